@@ -1,0 +1,366 @@
+//! The `bgl` command line: a thin front door over [`crate::pipeline`].
+
+use crate::diagnostics::{self, code, Diagnostic};
+use crate::equations::Style;
+use crate::pipeline::{self, Analysis, SimulationOptions};
+use crate::report;
+use crate::source::Sources;
+use crate::symbolic::format_number;
+use clap::{Parser, Subcommand, ValueEnum};
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+const EXAMPLES: &str = "\
+Examples:
+  bgl check examples/landing_gear.bgl
+  bgl equations examples/landing_gear.bgl --style campg
+  bgl equations examples/landing_gear.bgl --format json
+  bgl simulate examples/landing_gear.bgl -o out/landing_gear.csv --plot out/landing_gear.svg
+  bgl simulate examples/landing_gear.bgl --stop 2 --set m1=300 --rtol 1e-8
+
+Exit codes: 0 success, 1 the model has errors (or the solver failed), 2 usage errors.";
+
+#[derive(Parser, Debug)]
+#[command(name = "bgl", version, about = "Bond-graph modelling and simulation", after_help = EXAMPLES)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Check a model and print a one-line summary (elements, bonds, states)
+    Check {
+        file: PathBuf,
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+    },
+    /// Print the state equations, one line per state
+    Equations {
+        file: PathBuf,
+        /// `element`: der(I5.p) = … in the model's parameters; `campg`: dP5 = … in CAMP-G names
+        #[arg(long, value_enum, default_value_t = StyleArg::Element)]
+        style: StyleArg,
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+        /// Override a parameter: NAME=VALUE (repeatable)
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        set: Vec<String>,
+    },
+    /// Simulate with CVODE and write CSV (time, then every state)
+    Simulate {
+        file: PathBuf,
+        /// Stop time [default: experiment(stop), else 1]
+        #[arg(long)]
+        stop: Option<f64>,
+        /// Output interval [default: experiment(interval), else (stop - start)/500]
+        #[arg(long)]
+        interval: Option<f64>,
+        /// Relative tolerance [default: experiment(tolerance), else 1e-6]
+        #[arg(long)]
+        rtol: Option<f64>,
+        /// Absolute tolerance [default: the relative tolerance]
+        #[arg(long)]
+        atol: Option<f64>,
+        /// Override a parameter: NAME=VALUE (repeatable)
+        #[arg(long = "set", value_name = "NAME=VALUE")]
+        set: Vec<String>,
+        /// Write the CSV here instead of standard output
+        #[arg(short, long, value_name = "OUT.csv")]
+        output: Option<PathBuf>,
+        /// Also draw every state against time as SVG
+        #[arg(long, value_name = "OUT.svg")]
+        plot: Option<PathBuf>,
+        /// Print solver statistics to standard error
+        #[arg(short, long)]
+        verbose: bool,
+    },
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum Format {
+    Text,
+    Json,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum StyleArg {
+    Element,
+    Campg,
+}
+
+/// How a command ended.
+enum Outcome {
+    Ok,
+    /// Model errors, already printed.
+    ModelError,
+    /// Usage errors, already printed.
+    UsageError,
+}
+
+pub fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    match run(cli) {
+        Outcome::Ok => ExitCode::SUCCESS,
+        Outcome::ModelError => ExitCode::from(1),
+        Outcome::UsageError => ExitCode::from(2),
+    }
+}
+
+fn color() -> bool {
+    std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none()
+}
+
+fn print_diagnostics(diags: &[Diagnostic], sources: &Sources) {
+    eprint!("{}", diagnostics::render(diags, sources, color()));
+}
+
+fn usage(diag: Diagnostic) -> Outcome {
+    print_diagnostics(&[diag], &Sources::new());
+    Outcome::UsageError
+}
+
+/// Reads and analyses a file; prints diagnostics on failure.
+fn load(path: &Path, sources: &mut Sources) -> Result<Analysis, Outcome> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        usage(
+            Diagnostic::error(
+                code::USAGE,
+                format!("cannot read `{}`: {e}", path.display()),
+            )
+            .help("give the path of a .bgl model file"),
+        )
+    })?;
+    pipeline::analyse(sources, &path.display().to_string(), &text).map_err(|diags| {
+        print_diagnostics(&diags, sources);
+        Outcome::ModelError
+    })
+}
+
+/// `NAME=VALUE` pairs to parameter overrides; unknown names are usage errors.
+fn overrides(a: &Analysis, set: &[String]) -> Result<Vec<(usize, f64)>, Outcome> {
+    set.iter()
+        .map(|s| {
+            let Some((name, value)) = s.split_once('=') else {
+                return Err(usage(
+                    Diagnostic::error(code::USAGE, format!("`--set {s}` is not NAME=VALUE"))
+                        .help("write for example `--set m1=300`"),
+                ));
+            };
+            let Some(index) = a.model.parameter(name.trim()) else {
+                let names: Vec<&str> = a.model.parameters.iter().map(|p| p.name.as_str()).collect();
+                let hint = match crate::elaborate::closest(name.trim(), names.iter().copied()) {
+                    Some(c) => format!("did you mean `{c}`?"),
+                    None if names.is_empty() => "this model has no parameters".to_string(),
+                    None => format!("the parameters are {}", names.join(", ")),
+                };
+                return Err(usage(
+                    Diagnostic::error(
+                        code::USAGE,
+                        format!(
+                            "`{}` is not a parameter of model `{}`",
+                            name.trim(),
+                            a.model.name
+                        ),
+                    )
+                    .help(hint),
+                ));
+            };
+            match value.trim().parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok((index, v)),
+                _ => Err(usage(
+                    Diagnostic::error(code::USAGE, format!("`{}` is not a number", value.trim()))
+                        .help("write for example `--set m1=300` or `--set k=2e4`"),
+                )),
+            }
+        })
+        .collect()
+}
+
+fn write_output(path: Option<&Path>, contents: &str) -> Outcome {
+    match path {
+        None => {
+            let mut out = std::io::stdout().lock();
+            // A closed pipe (`| head`) is not an error worth reporting.
+            let _ = out.write_all(contents.as_bytes());
+            Outcome::Ok
+        }
+        Some(p) => match report::write_atomic(p, contents.as_bytes()) {
+            Ok(()) => Outcome::Ok,
+            Err(e) => usage(
+                Diagnostic::error(code::IO, format!("cannot write `{}`: {e}", p.display()))
+                    .help("check that the folder exists and is writable"),
+            ),
+        },
+    }
+}
+
+fn run(cli: Cli) -> Outcome {
+    let mut sources = Sources::new();
+    match cli.command {
+        Command::Check { file, format } => {
+            let text = match std::fs::read_to_string(&file) {
+                Ok(t) => t,
+                Err(e) => {
+                    return usage(
+                        Diagnostic::error(
+                            code::USAGE,
+                            format!("cannot read `{}`: {e}", file.display()),
+                        )
+                        .help("give the path of a .bgl model file"),
+                    )
+                }
+            };
+            let result = pipeline::analyse(&mut sources, &file.display().to_string(), &text);
+            match (format, result) {
+                (Format::Text, Ok(a)) => {
+                    println!("{}", summary(&a));
+                    Outcome::Ok
+                }
+                (Format::Text, Err(diags)) => {
+                    print_diagnostics(&diags, &sources);
+                    Outcome::ModelError
+                }
+                (Format::Json, Ok(a)) => {
+                    let g = &a.model.graph;
+                    let v = serde_json::json!({
+                        "ok": true, "model": a.model.name, "elements": g.element_count(),
+                        "junctions": g.graph.node_count() - g.element_count(), "bonds": g.bond_count(),
+                        "states": a.equations.states.len(), "diagnostics": [],
+                    });
+                    println!("{v}");
+                    Outcome::Ok
+                }
+                (Format::Json, Err(diags)) => {
+                    let v = serde_json::json!({"ok": false, "diagnostics": diagnostics::to_json(&diags, &sources)});
+                    println!("{v}");
+                    Outcome::ModelError
+                }
+            }
+        }
+        Command::Equations {
+            file,
+            style,
+            format,
+            set,
+        } => {
+            let a = match load(&file, &mut sources) {
+                Ok(a) => a,
+                Err(o) => return o,
+            };
+            let style = match style {
+                StyleArg::Element => Style::Element,
+                StyleArg::Campg => Style::Campg,
+            };
+            let overrides = match overrides(&a, &set) {
+                Ok(o) => o,
+                Err(o) => return o,
+            };
+            match format {
+                Format::Text => write_output(None, &report::equations_text(&a, style)),
+                Format::Json => match a.model.constant_values(&overrides) {
+                    Ok(values) => {
+                        let v = report::equations_json(&a, style, &values);
+                        write_output(
+                            None,
+                            &format!("{}\n", serde_json::to_string_pretty(&v).unwrap_or_default()),
+                        )
+                    }
+                    Err(d) => {
+                        print_diagnostics(&[d], &sources);
+                        Outcome::ModelError
+                    }
+                },
+            }
+        }
+        Command::Simulate {
+            file,
+            stop,
+            interval,
+            rtol,
+            atol,
+            set,
+            output,
+            plot,
+            verbose,
+        } => {
+            let a = match load(&file, &mut sources) {
+                Ok(a) => a,
+                Err(o) => return o,
+            };
+            let overrides = match overrides(&a, &set) {
+                Ok(o) => o,
+                Err(o) => return o,
+            };
+            let options = SimulationOptions {
+                stop,
+                interval,
+                rtol,
+                atol,
+                overrides,
+            };
+            let trajectory = match pipeline::simulate(&a, &options) {
+                Ok(t) => t,
+                Err(diags) => {
+                    let usage_only = diags.iter().all(|d| d.code == code::USAGE);
+                    print_diagnostics(&diags, &sources);
+                    return if usage_only {
+                        Outcome::UsageError
+                    } else {
+                        Outcome::ModelError
+                    };
+                }
+            };
+            if verbose {
+                let s = trajectory.stats;
+                eprintln!(
+                    "{}: {} states, t = {} … {}, rtol {}, atol {}; {} steps, {} rhs evaluations, {} Jacobians",
+                    a.model.name, trajectory.names.len(), trajectory.settings.start, trajectory.settings.stop,
+                    format_number(trajectory.settings.rtol), format_number(trajectory.settings.atol), s.steps, s.rhs_evals, s.jacobian_evals
+                );
+            }
+            if let Some(p) = &plot {
+                let svg = match report::trajectory_svg(&trajectory, &a.model.name) {
+                    Ok(svg) => svg,
+                    Err(e) => {
+                        return usage(
+                            Diagnostic::error(code::IO, format!("cannot draw the plot: {e}"))
+                                .help("report this as a bug"),
+                        )
+                    }
+                };
+                if let Outcome::UsageError = write_output(Some(p), &svg) {
+                    return Outcome::UsageError;
+                }
+            }
+            write_output(output.as_deref(), &report::trajectory_csv(&trajectory))
+        }
+    }
+}
+
+/// `LandingGear: 8 elements, 5 junctions, 12 bonds, 4 states (C2.q, I5.p, …)`.
+pub fn summary(a: &Analysis) -> String {
+    let g = &a.model.graph;
+    let states: Vec<&str> = a
+        .equations
+        .states
+        .iter()
+        .map(|s| a.equations.symbols.name(s.sym))
+        .collect();
+    format!(
+        "{}: {} elements, {} junctions, {} bonds, {} states ({})",
+        a.model.name,
+        g.element_count(),
+        g.graph.node_count() - g.element_count(),
+        g.bond_count(),
+        states.len(),
+        states.join(", ")
+    )
+}

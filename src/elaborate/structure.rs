@@ -1,0 +1,205 @@
+//! Bonds: ends resolved, numbers given, and the shape of the graph checked.
+
+use super::scope::{Named, Scope};
+use crate::diagnostics::{code, Diagnostic};
+use crate::graph::{Bond, BondGraph, ElementKind, End};
+use crate::source::Span;
+use crate::syntax::ast;
+use petgraph::stable_graph::NodeIndex;
+use std::collections::HashMap;
+
+/// Adds the declared bonds; an implicit number is one more than the bond before.
+pub fn add_bonds(
+    graph: &mut BondGraph,
+    bonds: &[&ast::BondDecl],
+    scope: &Scope,
+    errors: &mut Vec<Diagnostic>,
+) {
+    let mut numbers: HashMap<u32, Span> = HashMap::new();
+    let mut previous = 0;
+    for b in bonds {
+        let number = match b.number {
+            Some((0, _)) => continue, // already reported as a bad number
+            Some((n, _)) => n,
+            None => previous + 1,
+        };
+        previous = number;
+        let number_span = b.number.map_or(b.span, |(_, s)| s);
+        if let Some(first) = numbers.get(&number) {
+            let mut d = Diagnostic::error(
+                code::DUPLICATE_BOND_NUMBER,
+                format!("bond number {number} is used twice"),
+            )
+            .primary(number_span, format!("bond {number} again"))
+            .secondary(*first, "first used here");
+            d = if b.number.is_none() {
+                d.help("an unnumbered bond takes the number after the bond before it; number it explicitly")
+            } else {
+                d.help("give every bond its own number")
+            };
+            errors.push(d);
+            continue;
+        }
+        numbers.insert(number, number_span);
+        let from = resolve_end(&b.from, scope, errors);
+        let to = resolve_end(&b.to, scope, errors);
+        let (Some(from), Some(to)) = (from, to) else {
+            continue;
+        };
+        if from == to {
+            errors.push(
+                Diagnostic::error(
+                    code::SELF_BOND,
+                    format!("bond {number} joins `{}` to itself", graph.node(from).name),
+                )
+                .primary(b.span, "both ends are the same")
+                .help("a bond joins two different elements or junctions"),
+            );
+            continue;
+        }
+        graph.add_bond(
+            from,
+            to,
+            Bond {
+                number,
+                span: b.span,
+            },
+        );
+    }
+}
+
+fn resolve_end(
+    path: &[ast::Ident],
+    scope: &Scope,
+    errors: &mut Vec<Diagnostic>,
+) -> Option<NodeIndex> {
+    let name = ast::dotted(path);
+    let span = ast::path_span(path);
+    match scope.get(&name) {
+        Some(Named::Node(n)) => Some(n),
+        Some(Named::Broken) => None,
+        Some(Named::Parameter(..)) | Some(Named::Constant(_)) | Some(Named::Time(_)) => {
+            errors.push(
+                Diagnostic::error(
+                    code::BOND_TO_PARAMETER,
+                    format!("a bond ends at `{name}`, which is a value"),
+                )
+                .primary(span, "not an element or junction")
+                .help("bonds join elements (Se, Sf, I, C, R, TF, GY) and junctions (0, 1)"),
+            );
+            None
+        }
+        None => {
+            let mut d = Diagnostic::error(
+                code::UNKNOWN_BOND_END,
+                format!("a bond ends at `{name}`, which is not declared"),
+            )
+            .primary(span, "no element or junction of this name");
+            d = if path.len() > 1 {
+                d.help("ports of components (`inst.port`) are not supported yet; bond to an element or junction")
+            } else {
+                d.help(format!(
+                    "declare it, for example `1 {name};` or `C {name}(C = …);`"
+                ))
+            };
+            errors.push(d);
+            None
+        }
+    }
+}
+
+/// Every element has its number of bonds, every junction at least two, and every two-port
+/// one bond in and one out.
+pub fn check(graph: &BondGraph, errors: &mut Vec<Diagnostic>) {
+    for n in graph.nodes() {
+        let node = graph.node(n);
+        let ports = graph.ports(n);
+        let bond_list = || {
+            ports
+                .iter()
+                .map(|p| graph.bond(p.bond).number.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        match node.element() {
+            Some(kind) if ports.len() != kind.ports() => {
+                let mut d = Diagnostic::error(
+                    code::BOND_COUNT,
+                    format!(
+                        "{} `{}` has {} bond{}, but a {} takes exactly {}",
+                        kind.name(),
+                        node.name,
+                        ports.len(),
+                        if ports.len() == 1 { "" } else { "s" },
+                        kind.name(),
+                        kind.ports()
+                    ),
+                )
+                .primary(node.name_span, "declared here");
+                for p in &ports {
+                    d = d.secondary(
+                        graph.bond(p.bond).span,
+                        format!("bond {}", graph.bond(p.bond).number),
+                    );
+                }
+                d = if ports.is_empty() {
+                    d.help(format!("bond it to a junction: `bond j -> {};`", node.name))
+                } else {
+                    d.help("join several bonds at a 0- or 1-junction and bond the element to that junction")
+                };
+                errors.push(d);
+            }
+            Some(kind @ (ElementKind::TF | ElementKind::GY)) => {
+                let inward = ports.iter().filter(|p| p.end == End::Head).count();
+                if inward != 1 {
+                    let mut d = Diagnostic::error(
+                        code::TWO_PORT_DIRECTION,
+                        format!(
+                            "{} `{}` needs one bond in and one bond out",
+                            kind.name(),
+                            node.name
+                        ),
+                    )
+                    .primary(
+                        node.name_span,
+                        format!("{inward} bonds point into it (bonds {})", bond_list()),
+                    );
+                    for p in &ports {
+                        d = d.secondary(
+                            graph.bond(p.bond).span,
+                            format!("bond {}", graph.bond(p.bond).number),
+                        );
+                    }
+                    errors.push(d.help(format!(
+                        "power passes through a {}: write `bond a -> {n};` and `bond {n} -> b;`",
+                        kind.name(),
+                        n = node.name
+                    )));
+                }
+            }
+            Some(_) => {}
+            None if ports.len() < 2 => {
+                let mut d = Diagnostic::error(
+                    code::LONELY_JUNCTION,
+                    format!(
+                        "{} `{}` has {} bond{}",
+                        node.kind_name(),
+                        node.name,
+                        ports.len(),
+                        if ports.len() == 1 { "" } else { "s" }
+                    ),
+                )
+                .primary(node.name_span, "a junction joins at least two bonds");
+                for p in &ports {
+                    d = d.secondary(
+                        graph.bond(p.bond).span,
+                        format!("bond {}", graph.bond(p.bond).number),
+                    );
+                }
+                errors
+                    .push(d.help("bond it further, or bond its neighbour directly and remove it"));
+            }
+            None => {}
+        }
+    }
+}

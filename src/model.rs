@@ -1,0 +1,149 @@
+//! The elaborated model: parameters, the bond graph with its laws, the experiment, and
+//! the table that gives every symbol its meaning and name.
+
+use crate::diagnostics::{code, Diagnostic};
+use crate::graph::BondGraph;
+use crate::source::Span;
+use crate::symbolic::{Expr, Sym};
+use petgraph::stable_graph::{EdgeIndex, NodeIndex};
+
+/// What a symbol stands for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SymKind {
+    Time,
+    /// A named constant such as `pi`.
+    Constant(f64),
+    /// A model parameter, by index into [`Model::parameters`].
+    Parameter(usize),
+    /// An element's modulus (`I5`, `C2`, `R8`, `n`, `r`) kept as one symbol.
+    Modulus(NodeIndex),
+    /// A source's value (`SE4`, `SF1`) kept as one symbol.
+    Source(NodeIndex),
+    /// A storage element's state: `p` of an I, `q` of a C.
+    State(NodeIndex),
+    /// The effort or flow of a bond, while equations are being derived.
+    Effort(EdgeIndex),
+    Flow(EdgeIndex),
+}
+
+#[derive(Clone, Debug)]
+pub struct SymInfo {
+    pub name: String,
+    pub kind: SymKind,
+}
+
+/// Every symbol of a model, indexed by `Sym`.
+#[derive(Clone, Debug, Default)]
+pub struct Symbols {
+    table: Vec<SymInfo>,
+}
+
+impl Symbols {
+    pub fn add(&mut self, name: impl Into<String>, kind: SymKind) -> Sym {
+        self.table.push(SymInfo {
+            name: name.into(),
+            kind,
+        });
+        Sym(self.table.len() as u32 - 1)
+    }
+
+    pub fn info(&self, s: Sym) -> &SymInfo {
+        &self.table[s.0 as usize]
+    }
+
+    pub fn kind(&self, s: Sym) -> SymKind {
+        self.info(s).kind
+    }
+
+    pub fn name(&self, s: Sym) -> &str {
+        &self.info(s).name
+    }
+
+    pub fn len(&self) -> usize {
+        self.table.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.table.is_empty()
+    }
+
+    pub fn find(&self, kind: SymKind) -> Option<Sym> {
+        self.table
+            .iter()
+            .position(|i| i.kind == kind)
+            .map(|i| Sym(i as u32))
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Parameter {
+    pub name: String,
+    pub sym: Sym,
+    /// The binding, in other parameters and constants.
+    pub binding: Expr,
+    pub doc: Option<String>,
+    pub span: Span,
+}
+
+/// A setting of `experiment(…)`, kept as an expression until parameters are known.
+#[derive(Clone, Debug)]
+pub struct Setting {
+    pub value: Expr,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Experiment {
+    pub start: Option<Setting>,
+    pub stop: Option<Setting>,
+    pub interval: Option<Setting>,
+    pub tolerance: Option<Setting>,
+}
+
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub name: String,
+    pub name_span: Span,
+    pub doc: Option<String>,
+    pub symbols: Symbols,
+    pub time: Sym,
+    pub parameters: Vec<Parameter>,
+    /// Parameters in an order where each comes after those its binding uses.
+    pub parameter_order: Vec<usize>,
+    pub graph: BondGraph,
+    pub experiment: Experiment,
+}
+
+impl Model {
+    pub fn parameter(&self, name: &str) -> Option<usize> {
+        self.parameters.iter().position(|p| p.name == name)
+    }
+
+    /// The value of every symbol that has one (constants and parameters), NaN elsewhere;
+    /// `overrides` replace parameter bindings by index.
+    pub fn constant_values(&self, overrides: &[(usize, f64)]) -> Result<Vec<f64>, Diagnostic> {
+        let mut values = vec![f64::NAN; self.symbols.len()];
+        for (i, v) in values.iter_mut().enumerate() {
+            if let SymKind::Constant(c) = self.symbols.kind(Sym(i as u32)) {
+                *v = c;
+            }
+        }
+        for &p in &self.parameter_order {
+            let param = &self.parameters[p];
+            let value = match overrides.iter().find(|(i, _)| *i == p) {
+                Some((_, v)) => *v,
+                None => param.binding.eval(&values),
+            };
+            if !value.is_finite() {
+                return Err(Diagnostic::error(
+                    code::NOT_CONSTANT,
+                    format!("parameter `{}` evaluates to {value}", param.name),
+                )
+                .primary(param.span, "not a finite number")
+                .help("check for a division by zero or a function outside its domain"));
+            }
+            values[param.sym.0 as usize] = value;
+        }
+        Ok(values)
+    }
+}

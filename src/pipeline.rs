@@ -1,0 +1,197 @@
+//! The stages in order, from text to equations and on to a trajectory; the CLI, the tests
+//! and (later) the REPL all go through here.
+
+use crate::causality::{self, Causality};
+use crate::compile::OdeProgram;
+use crate::diagnostics::{code, Diagnostic, Result};
+use crate::elaborate::elaborate;
+use crate::equations::{self, Equations};
+use crate::model::{Model, Setting};
+use crate::solve::{self, Settings, Stats};
+use crate::source::{FileId, Sources, Span};
+use crate::syntax::parse_file;
+
+/// A model taken through every stage up to its state equations.
+#[derive(Clone, Debug)]
+pub struct Analysis {
+    pub file: FileId,
+    pub model: Model,
+    pub causality: Causality,
+    pub equations: Equations,
+}
+
+/// Adds `text` to `sources` and analyses it.
+pub fn analyse(sources: &mut Sources, name: &str, text: &str) -> Result<Analysis> {
+    let file = sources.add(name, text);
+    let ast = parse_file(sources, file)?;
+    let model = elaborate(&ast, file)?;
+    let causality = causality::assign(&model.graph)?;
+    let equations = equations::derive(&model, &causality)?;
+    Ok(Analysis {
+        file,
+        model,
+        causality,
+        equations,
+    })
+}
+
+/// Settings given on the command line; each overrides `experiment(…)`.
+#[derive(Clone, Debug, Default)]
+pub struct SimulationOptions {
+    pub stop: Option<f64>,
+    pub interval: Option<f64>,
+    pub rtol: Option<f64>,
+    pub atol: Option<f64>,
+    /// Parameter overrides by index.
+    pub overrides: Vec<(usize, f64)>,
+}
+
+/// A simulated trajectory: `time`, then every state.
+#[derive(Clone, Debug)]
+pub struct Trajectory {
+    pub names: Vec<String>,
+    pub times: Vec<f64>,
+    /// One row per output time, one column per name.
+    pub rows: Vec<Vec<f64>>,
+    pub stats: Stats,
+    pub settings: Settings,
+}
+
+impl Trajectory {
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let i = self.names.iter().position(|n| n == name)?;
+        Some(self.rows.iter().map(|r| r[i]).collect())
+    }
+}
+
+/// The default stop time when neither `experiment` nor the command line gives one.
+pub const DEFAULT_STOP: f64 = 1.0;
+/// Output points when no interval is given, as in Modelica tools.
+pub const DEFAULT_POINTS: f64 = 500.0;
+pub const DEFAULT_TOLERANCE: f64 = 1e-6;
+const MAX_STEPS: i64 = 100_000;
+
+pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Trajectory> {
+    let model = &analysis.model;
+    let values = model
+        .constant_values(&options.overrides)
+        .map_err(|d| vec![d])?;
+    let settings = settings(model, &values, options)?;
+    let rhs = analysis.equations.with_laws(model);
+    let states: Vec<_> = analysis.equations.states.iter().map(|s| s.sym).collect();
+    let mut program = OdeProgram::new(&rhs, &values, &states, model.time);
+    let y0 = vec![0.0; states.len()];
+    let mut times = Vec::new();
+    let mut rows = Vec::new();
+    let result = solve::run(&mut program, &y0, &settings, |t, y| {
+        times.push(t);
+        rows.push(y.to_vec());
+    });
+    let names: Vec<String> = analysis
+        .equations
+        .states
+        .iter()
+        .map(|s| analysis.equations.symbols.name(s.sym).to_string())
+        .collect();
+    match result {
+        Ok(stats) => Ok(Trajectory {
+            names,
+            times,
+            rows,
+            stats,
+            settings,
+        }),
+        Err(f) => {
+            let mut d = Diagnostic::error(
+                code::SOLVER_FAILURE,
+                format!("the solver failed at t = {} ({})", f.time, f.flag),
+            )
+            .help(f.cause);
+            match f.state {
+                Some(i) => {
+                    let node = model.graph.node(analysis.equations.states[i].node);
+                    d = d.primary(
+                        node.name_span,
+                        format!("`{}` has the largest error here", names[i]),
+                    );
+                }
+                None => d = d.primary(model.name_span, "in this model"),
+            }
+            Err(vec![d])
+        }
+    }
+}
+
+fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> Result<Settings> {
+    let x = &model.experiment;
+    let eval = |s: &Option<Setting>| s.as_ref().map(|s| (s.value.eval(values), s.span));
+    let pick =
+        |cli: Option<f64>, from_model: Option<(f64, Span)>, default: f64| match (cli, from_model) {
+            (Some(v), _) => (v, None),
+            (None, Some((v, span))) => (v, Some(span)),
+            (None, None) => (default, None),
+        };
+    let (start, _) = pick(None, eval(&x.start), 0.0);
+    let (stop, stop_span) = pick(options.stop, eval(&x.stop), DEFAULT_STOP);
+    let (interval, interval_span) = pick(
+        options.interval,
+        eval(&x.interval),
+        (stop - start) / DEFAULT_POINTS,
+    );
+    let (rtol, rtol_span) = pick(options.rtol, eval(&x.tolerance), DEFAULT_TOLERANCE);
+    let atol = options.atol.unwrap_or(rtol);
+    let mut errors = Vec::new();
+    let mut require = |ok: bool, span: Option<Span>, message: String, help: &str| {
+        if ok {
+            return;
+        }
+        let d = Diagnostic::error(
+            if span.is_some() {
+                code::BAD_EXPERIMENT
+            } else {
+                code::USAGE
+            },
+            message,
+        )
+        .help(help);
+        errors.push(match span {
+            Some(span) => d.primary(span, "set here"),
+            None => d,
+        });
+    };
+    require(
+        stop.is_finite() && stop > start,
+        stop_span,
+        format!("the stop time {stop} is not after the start time {start}"),
+        "give a stop time after the start",
+    );
+    require(
+        interval.is_finite() && interval > 0.0,
+        interval_span,
+        format!("the output interval {interval} is not positive"),
+        "give an interval greater than zero",
+    );
+    require(
+        rtol.is_finite() && rtol > 0.0,
+        rtol_span,
+        format!("the tolerance {rtol} is not positive"),
+        "a relative tolerance such as 1e-6",
+    );
+    require(
+        atol.is_finite() && atol > 0.0,
+        None,
+        format!("the absolute tolerance {atol} is not positive"),
+        "an absolute tolerance such as 1e-8",
+    );
+    if !errors.is_empty() {
+        return Err(errors);
+    }
+    Ok(Settings {
+        start,
+        stop,
+        interval,
+        rtol,
+        atol,
+        max_steps: MAX_STEPS,
+    })
+}

@@ -1,0 +1,107 @@
+use crate::equations::naming_of;
+use crate::equations::{StateKind, Style};
+use crate::model::SymKind;
+use crate::pipeline::Analysis;
+use crate::symbolic::{simplify, Expr, Printer, Sym};
+use serde_json::{json, Map, Value};
+
+/// The right-hand sides in a style: laws substituted for `Element`, kept for `Campg`.
+fn rhs(a: &Analysis, style: Style) -> Vec<Expr> {
+    match style {
+        Style::Element => a.equations.with_laws(&a.model),
+        Style::Campg => a.equations.rhs.clone(),
+    }
+}
+
+/// One line per state: `der(I5.p) = …` or, CAMP-G style, `dP5 = …`.
+pub fn equations_text(a: &Analysis, style: Style) -> String {
+    let name = |s: Sym| naming_of(&a.model, &a.equations.symbols, style, s);
+    let printer = Printer::new(&name);
+    let mut out = String::new();
+    for (st, r) in a.equations.states.iter().zip(rhs(a, style)) {
+        out.push_str(&format!(
+            "{} = {}\n",
+            crate::equations::derivative_name(&name(st.sym), style),
+            printer.print(&r)
+        ));
+    }
+    out
+}
+
+/// `{"states", "equations", "parameters", "inputs"}`; see docs/language.md.
+pub fn equations_json(a: &Analysis, style: Style, values: &[f64]) -> Value {
+    let symbols = &a.equations.symbols;
+    let name = |s: Sym| naming_of(&a.model, symbols, style, s);
+    let printer = Printer::new(&name);
+    let rhs = rhs(a, style);
+    let states: Vec<Value> = a
+        .equations
+        .states
+        .iter()
+        .map(|s| {
+            json!({
+                "name": name(s.sym),
+                "element": a.model.graph.node(s.node).name,
+                "kind": match s.kind { StateKind::Momentum => "momentum", StateKind::Displacement => "displacement" },
+            })
+        })
+        .collect();
+    let equations: Vec<Value> = a
+        .equations
+        .states
+        .iter()
+        .zip(&rhs)
+        .map(|(s, r)| json!({"state": name(s.sym), "rhs": printer.print(r)}))
+        .collect();
+    // The value of every free name that is constant; sources that vary go to `inputs`.
+    let law_value = |s: Sym| -> Option<Expr> {
+        match symbols.kind(s) {
+            SymKind::Modulus(n) | SymKind::Source(n) => {
+                a.model.graph.node(n).law().map(|l| simplify(&l.value))
+            }
+            _ => None,
+        }
+    };
+    let mut parameters = Map::new();
+    let mut free: Vec<Sym> = rhs.iter().flat_map(|r| r.symbols()).collect();
+    free.sort();
+    free.dedup();
+    for s in free {
+        let value = match symbols.kind(s) {
+            SymKind::Parameter(_) | SymKind::Constant(_) => Some(values[s.0 as usize]),
+            SymKind::Modulus(_) | SymKind::Source(_) => law_value(s)
+                .filter(|e| !e.depends_on(a.model.time))
+                .map(|e| e.eval(values)),
+            _ => None,
+        };
+        if let Some(v) = value {
+            parameters.insert(name(s), json!(v));
+        }
+    }
+    let element_name = |s: Sym| symbols.name(s).to_string();
+    let element_printer = Printer::new(&element_name);
+    let inputs: Vec<Value> = (0..symbols.len() as u32)
+        .map(Sym)
+        .filter(|s| matches!(symbols.kind(*s), SymKind::Source(_)))
+        .map(|s| {
+            let SymKind::Source(n) = symbols.kind(s) else {
+                unreachable!("filtered to sources")
+            };
+            let node = a.model.graph.node(n);
+            let law = law_value(s).unwrap_or_else(Expr::zero);
+            json!({
+                "name": name(s),
+                "element": node.name,
+                "kind": node.kind_name(),
+                "expr": element_printer.print(&law),
+                "constant": !law.depends_on(a.model.time),
+            })
+        })
+        .collect();
+    json!({
+        "states": states,
+        "equations": equations,
+        "parameters": parameters,
+        "inputs": inputs,
+    })
+}

@@ -1,0 +1,33 @@
+//! What bgl writes: equations as text or JSON, trajectories as CSV, plots as SVG.
+
+mod csv;
+mod equations;
+mod plot;
+
+pub use csv::{format_value, trajectory_csv};
+pub use equations::{equations_json, equations_text};
+pub use plot::trajectory_svg;
+
+use std::io;
+use std::path::Path;
+
+/// Writes a file whole or not at all: a temporary file beside it, then a rename.
+pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "not a file name"))?;
+    let tmp = dir.join(format!(
+        ".{}.{}.tmp",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let result = std::fs::write(&tmp, contents).and_then(|()| std::fs::rename(&tmp, path));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}

@@ -1,0 +1,58 @@
+use crate::pipeline::Trajectory;
+use plotters::prelude::*;
+
+/// The most columns drawn; a larger model draws its first ones.
+const MAX_PANELS: usize = 12;
+
+/// One panel per column against time, stacked, as SVG.
+pub fn trajectory_svg(t: &Trajectory, title: &str) -> Result<String, String> {
+    let panels = t.names.len().clamp(1, MAX_PANELS);
+    let mut svg = String::new();
+    {
+        let root =
+            SVGBackend::with_string(&mut svg, (900, 40 + 220 * panels as u32)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let root = root
+            .titled(title, ("sans-serif", 22))
+            .map_err(|e| e.to_string())?;
+        let (t0, t1) = (
+            t.times.first().copied().unwrap_or(0.0),
+            t.times.last().copied().unwrap_or(1.0),
+        );
+        for (i, area) in root.split_evenly((panels, 1)).iter().enumerate() {
+            let Some(name) = t.names.get(i) else { break };
+            let ys: Vec<f64> = t.rows.iter().map(|r| r[i]).collect();
+            let (lo, hi) = ys
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+                    (a.min(*y), b.max(*y))
+                });
+            let pad = if hi > lo {
+                0.05 * (hi - lo)
+            } else {
+                lo.abs().max(1.0) * 0.05
+            };
+            let mut chart = ChartBuilder::on(area)
+                .margin(8)
+                .x_label_area_size(30)
+                .y_label_area_size(80)
+                .caption(name, ("sans-serif", 16))
+                .build_cartesian_2d(t0..t1.max(t0 + f64::EPSILON), (lo - pad)..(hi + pad))
+                .map_err(|e| e.to_string())?;
+            chart
+                .configure_mesh()
+                .x_desc("time")
+                .y_label_formatter(&|v| format!("{v:.3e}"))
+                .draw()
+                .map_err(|e| e.to_string())?;
+            chart
+                .draw_series(LineSeries::new(
+                    t.times.iter().copied().zip(ys),
+                    &Palette99::pick(i),
+                ))
+                .map_err(|e| e.to_string())?;
+        }
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(svg)
+}

@@ -1,0 +1,75 @@
+//! Time integration: CVODE through sundials-sys (the only `unsafe` code in bgl).
+
+mod cvode;
+
+use crate::compile::OdeProgram;
+
+pub use cvode::integrate;
+
+/// How to integrate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    pub start: f64,
+    pub stop: f64,
+    pub interval: f64,
+    pub rtol: f64,
+    pub atol: f64,
+    pub max_steps: i64,
+}
+
+impl Settings {
+    /// The output times: every interval from start, and stop itself.
+    pub fn output_times(&self) -> Vec<f64> {
+        let span = self.stop - self.start;
+        let count = (span / self.interval * (1.0 + 1e-12)).floor() as usize;
+        let mut times: Vec<f64> = (0..=count)
+            .map(|k| self.start + k as f64 * self.interval)
+            .collect();
+        if let Some(last) = times.last_mut() {
+            if (self.stop - *last).abs() <= 1e-9 * self.interval {
+                *last = self.stop;
+            } else {
+                times.push(self.stop);
+            }
+        }
+        times
+    }
+}
+
+/// What the solver did, for `-v`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stats {
+    pub steps: i64,
+    pub rhs_evals: i64,
+    pub jacobian_evals: i64,
+}
+
+/// Why integration stopped early.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Failure {
+    /// The time reached.
+    pub time: f64,
+    /// The solver's return flag, by name.
+    pub flag: String,
+    /// What that flag means here and what usually causes it.
+    pub cause: String,
+    /// The state most responsible (largest weighted error, or the one that was not finite).
+    pub state: Option<usize>,
+}
+
+/// Integrates `program` from `y0`, calling `record(t, y)` at every output time.
+pub fn run(
+    program: &mut OdeProgram,
+    y0: &[f64],
+    settings: &Settings,
+    mut record: impl FnMut(f64, &[f64]),
+) -> Result<Stats, Failure> {
+    if program.n == 0 {
+        // Nothing to integrate: a model of sources and resistors only.
+        for t in settings.output_times() {
+            record(t, &[]);
+        }
+        return Ok(Stats::default());
+    }
+    integrate(program, y0, settings, record)
+}

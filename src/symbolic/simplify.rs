@@ -1,0 +1,263 @@
+//! Canonical form: sums and products flattened, sorted and collected, numbers folded,
+//! products distributed over sums. Two expressions that are equal as rational functions
+//! of their symbols (and share their function calls) simplify to the same tree.
+
+use super::expr::{pow_value, Expr, Func};
+use std::collections::BTreeMap;
+
+/// Products with more terms than this after distribution are left factored.
+const MAX_EXPANDED_TERMS: usize = 256;
+
+pub fn simplify(e: &Expr) -> Expr {
+    match e {
+        Expr::Num(_) | Expr::Sym(_) => e.clone(),
+        Expr::Add(ts) => sum(ts.iter().map(simplify).collect()),
+        Expr::Mul(fs) => product(fs.iter().map(simplify).collect()),
+        Expr::Pow(b, x) => power(simplify(b), simplify(x)),
+        Expr::Call(f, args) => call(*f, args.iter().map(simplify).collect()),
+    }
+}
+
+/// Splits a simplified term into its numeric coefficient and the rest.
+fn split_coefficient(t: Expr) -> (f64, Expr) {
+    match t {
+        Expr::Num(v) => (v, Expr::one()),
+        Expr::Mul(mut fs) => match fs.first() {
+            Some(Expr::Num(c)) => {
+                let c = *c;
+                fs.remove(0);
+                (
+                    c,
+                    if fs.len() == 1 {
+                        fs.remove(0)
+                    } else {
+                        Expr::Mul(fs)
+                    },
+                )
+            }
+            _ => (1.0, Expr::Mul(fs)),
+        },
+        other => (1.0, other),
+    }
+}
+
+fn scaled(c: f64, t: Expr) -> Expr {
+    if c == 1.0 {
+        return t;
+    }
+    match t {
+        Expr::Num(v) => Expr::Num(c * v),
+        Expr::Mul(mut fs) => {
+            fs.insert(0, Expr::Num(c));
+            Expr::Mul(fs)
+        }
+        other => Expr::Mul(vec![Expr::Num(c), other]),
+    }
+}
+
+/// Sum of simplified terms.
+fn sum(terms: Vec<Expr>) -> Expr {
+    let mut constant = 0.0;
+    let mut collected: BTreeMap<Expr, f64> = BTreeMap::new();
+    let mut stack = terms;
+    while let Some(t) = stack.pop() {
+        match t {
+            Expr::Add(inner) => stack.extend(inner),
+            Expr::Num(v) => constant += v,
+            t => {
+                let (c, rest) = split_coefficient(t);
+                *collected.entry(rest).or_insert(0.0) += c;
+            }
+        }
+    }
+    let mut out: Vec<Expr> = collected
+        .into_iter()
+        .filter(|(_, c)| *c != 0.0)
+        .map(|(t, c)| scaled(c, t))
+        .collect();
+    if constant != 0.0 || out.is_empty() {
+        out.insert(0, Expr::Num(constant));
+    }
+    if out.len() == 1 {
+        out.remove(0)
+    } else {
+        Expr::Add(out)
+    }
+}
+
+/// Product of simplified factors.
+fn product(factors: Vec<Expr>) -> Expr {
+    let mut coefficient = 1.0;
+    let mut flat = Vec::with_capacity(factors.len());
+    let mut stack = factors;
+    while let Some(f) = stack.pop() {
+        match f {
+            Expr::Mul(inner) => stack.extend(inner),
+            Expr::Num(v) => coefficient *= v,
+            f => flat.push(f),
+        }
+    }
+    if coefficient == 0.0 {
+        return Expr::zero();
+    }
+    // Distribute over sums, unless that would blow up.
+    if let Some(i) = flat.iter().position(|f| matches!(f, Expr::Add(_))) {
+        let width: usize = flat
+            .iter()
+            .map(|f| match f {
+                Expr::Add(ts) => ts.len(),
+                _ => 1,
+            })
+            .product();
+        if width <= MAX_EXPANDED_TERMS {
+            let Expr::Add(terms) = flat.swap_remove(i) else {
+                unreachable!("position found an Add")
+            };
+            let rest = flat;
+            return sum(terms
+                .into_iter()
+                .map(|t| {
+                    let mut fs = rest.clone();
+                    fs.push(t);
+                    fs.push(Expr::Num(coefficient));
+                    product(fs)
+                })
+                .collect());
+        }
+    }
+    // Collect powers of the same base.
+    let mut powers: BTreeMap<Expr, Vec<Expr>> = BTreeMap::new();
+    for f in flat {
+        let (base, exponent) = match f {
+            Expr::Pow(b, x) => (*b, *x),
+            other => (other, Expr::one()),
+        };
+        powers.entry(base).or_default().push(exponent);
+    }
+    let mut out = Vec::new();
+    for (base, exponents) in powers {
+        let exponent = sum(exponents);
+        match power(base, exponent) {
+            Expr::Num(v) => coefficient *= v,
+            Expr::Mul(inner) => {
+                // (a·b)^n came apart: fold any number it produced.
+                for f in inner {
+                    match f {
+                        Expr::Num(v) => coefficient *= v,
+                        f => out.push(f),
+                    }
+                }
+            }
+            f => out.push(f),
+        }
+    }
+    if coefficient == 0.0 {
+        return Expr::zero();
+    }
+    out.sort();
+    if coefficient != 1.0 || out.is_empty() {
+        out.insert(0, Expr::Num(coefficient));
+    }
+    if out.len() == 1 {
+        out.remove(0)
+    } else {
+        Expr::Mul(out)
+    }
+}
+
+fn is_integer(x: &Expr) -> bool {
+    matches!(x, Expr::Num(v) if v.fract() == 0.0)
+}
+
+/// `b^x` of simplified parts.
+fn power(b: Expr, x: Expr) -> Expr {
+    match (&b, &x) {
+        (_, Expr::Num(v)) if *v == 0.0 => Expr::one(),
+        (_, Expr::Num(v)) if *v == 1.0 => b,
+        (Expr::Num(v), _) if *v == 1.0 => Expr::one(),
+        (Expr::Num(a), Expr::Num(n)) => {
+            let v = pow_value(*a, *n);
+            if v.is_finite() && (*a >= 0.0 || n.fract() == 0.0) {
+                Expr::Num(v)
+            } else {
+                Expr::pow(b, x)
+            }
+        }
+        (Expr::Pow(..), _) if is_integer(&x) => {
+            let Expr::Pow(inner, y) = b else {
+                unreachable!("matched a Pow")
+            };
+            power(*inner, product(vec![*y, x]))
+        }
+        (Expr::Mul(_), _) if is_integer(&x) => {
+            let Expr::Mul(fs) = b else {
+                unreachable!("matched a Mul")
+            };
+            product(fs.into_iter().map(|f| power(f, x.clone())).collect())
+        }
+        _ => Expr::pow(b, x),
+    }
+}
+
+fn call(f: Func, args: Vec<Expr>) -> Expr {
+    let values: Option<Vec<f64>> = args.iter().map(Expr::as_num).collect();
+    if let Some(values) = values {
+        let v = f.apply(&values);
+        if v.is_finite() {
+            return Expr::Num(v);
+        }
+    }
+    Expr::Call(f, args)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::symbolic::Sym;
+
+    fn s(i: u32) -> Expr {
+        Expr::Sym(Sym(i))
+    }
+
+    #[test]
+    fn like_terms_cancel_in_any_order() {
+        // a/b*c - c*a/b = 0
+        let a = Expr::mul(Expr::div(s(0), s(1)), s(2));
+        let b = Expr::div(Expr::mul(s(2), s(0)), s(1));
+        assert_eq!(simplify(&Expr::sub(a, b)), Expr::zero());
+    }
+
+    #[test]
+    fn products_distribute_over_sums() {
+        // r*(x - y) - (r*x - r*y) = 0
+        let left = Expr::mul(s(0), Expr::sub(s(1), s(2)));
+        let right = Expr::sub(Expr::mul(s(0), s(1)), Expr::mul(s(0), s(2)));
+        assert_eq!(simplify(&Expr::sub(left, right)), Expr::zero());
+    }
+
+    #[test]
+    fn reciprocal_of_reciprocal_and_numbers_fold() {
+        // q / (1/k) = k*q ; 2*3 + 1 = 7
+        let e = Expr::div(s(0), Expr::div(Expr::one(), s(1)));
+        assert_eq!(simplify(&e), simplify(&Expr::mul(s(1), s(0))));
+        let n = Expr::add(Expr::mul(Expr::Num(2.0), Expr::Num(3.0)), Expr::one());
+        assert_eq!(simplify(&n), Expr::Num(7.0));
+    }
+
+    #[test]
+    fn powers_of_one_base_collect() {
+        // x * x^2 / x = x^2
+        let e = Expr::div(Expr::mul(s(0), Expr::pow(s(0), Expr::Num(2.0))), s(0));
+        assert_eq!(simplify(&e), Expr::pow(s(0), Expr::Num(2.0)));
+    }
+
+    #[test]
+    fn calls_of_numbers_fold_but_not_to_nan() {
+        assert_eq!(
+            simplify(&Expr::call(Func::Cos, vec![Expr::zero()])),
+            Expr::one()
+        );
+        let bad = Expr::call(Func::Log, vec![Expr::Num(-1.0)]);
+        assert_eq!(simplify(&bad), bad);
+    }
+}

@@ -1,0 +1,139 @@
+//! The syntax tree, with spans; independent of the parser generator.
+
+use crate::source::Span;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ident {
+    pub name: String,
+    pub span: Span,
+}
+
+/// A documentation string, `"…"`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Doc {
+    pub text: String,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct File {
+    pub models: Vec<Model>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Model {
+    pub name: Ident,
+    pub doc: Option<Doc>,
+    pub statements: Vec<Statement>,
+    pub end_name: Ident,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Statement {
+    /// `parameter Real a = 1 "doc", b = 2;`
+    Parameters(Vec<ParameterDecl>),
+    /// `Type name(arg = expr, …) "doc";`
+    Element(ElementDecl),
+    /// `0 a, b;` or `1 c;`
+    Junctions(JunctionDecl),
+    /// `bond 5: a -> b;`
+    Bond(BondDecl),
+    /// `experiment(stop = 10, …);`
+    Experiment(ExperimentDecl),
+    /// A statement that did not parse; its diagnostic is already reported.
+    Invalid(Span),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParameterDecl {
+    pub name: Ident,
+    pub value: Expr,
+    pub doc: Option<Doc>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ElementDecl {
+    /// The type, possibly qualified: `C` or `Mechanical.Mass`.
+    pub type_name: Vec<Ident>,
+    pub name: Ident,
+    pub args: Vec<Argument>,
+    pub doc: Option<Doc>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Argument {
+    pub name: Ident,
+    pub value: Expr,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JunctionKind {
+    /// Common effort.
+    Zero,
+    /// Common flow.
+    One,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct JunctionDecl {
+    pub kind: JunctionKind,
+    pub names: Vec<Ident>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct BondDecl {
+    pub number: Option<(u32, Span)>,
+    pub from: Vec<Ident>,
+    pub to: Vec<Ident>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExperimentDecl {
+    pub args: Vec<Argument>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Expr {
+    pub kind: ExprKind,
+    pub span: Span,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BinOp {
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Pow,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum ExprKind {
+    Number(f64),
+    /// A name, possibly dotted: `k1`, `plane.p`.
+    Name(Vec<Ident>),
+    Neg(Box<Expr>),
+    Binary(BinOp, Box<Expr>, Box<Expr>),
+    Call(Ident, Vec<Expr>),
+}
+
+/// `a.b.c` as written.
+pub fn dotted(path: &[Ident]) -> String {
+    path.iter()
+        .map(|i| i.name.as_str())
+        .collect::<Vec<_>>()
+        .join(".")
+}
+
+/// The span covering a whole path.
+pub fn path_span(path: &[Ident]) -> Span {
+    match (path.first(), path.last()) {
+        (Some(a), Some(b)) => a.span.to(b.span),
+        _ => Span::default(),
+    }
+}

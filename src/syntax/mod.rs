@@ -1,0 +1,218 @@
+//! Text to syntax tree: a logos lexer feeding the lalrpop grammar `grammar/bgl.lalrpop`.
+
+pub mod ast;
+pub mod lexer;
+
+use crate::diagnostics::{code, Diagnostic};
+use crate::source::{FileId, Sources, Span};
+use ast::{BinOp, Expr, ExprKind, JunctionKind};
+use lalrpop_util::{ErrorRecovery, ParseError};
+use lexer::{LexError, LexErrorKind, Token};
+
+lalrpop_util::lalrpop_mod!(
+    #[allow(clippy::all, clippy::pedantic, unused_parens)]
+    grammar,
+    "/bgl.rs"
+);
+
+/// Parses one file; reports every syntax error it can recover from.
+pub fn parse_file(sources: &Sources, file: FileId) -> crate::diagnostics::Result<ast::File> {
+    let text = &sources.get(file).text;
+    let mut diags = Vec::new();
+    let tokens: Vec<_> = lexer::lex(text)
+        .filter_map(|t| match t {
+            Ok(t) => Some(Ok(t)),
+            Err(e) => {
+                diags.push(lex_diagnostic(file, &e));
+                None
+            }
+        })
+        .collect::<Vec<Result<_, LexError>>>();
+    let result = grammar::FileParser::new().parse(file, &mut diags, tokens);
+    match result {
+        Ok(f) if diags.is_empty() => Ok(f),
+        Ok(_) => Err(diags),
+        Err(e) => {
+            diags.push(parse_diagnostic(file, e, text.len()));
+            Err(diags)
+        }
+    }
+}
+
+/// Parses a lone expression (the REPL and tests use it).
+pub fn parse_expr(sources: &Sources, file: FileId) -> crate::diagnostics::Result<Expr> {
+    let text = &sources.get(file).text;
+    let mut diags = Vec::new();
+    let mut tokens = Vec::new();
+    for t in lexer::lex(text) {
+        match t {
+            Ok(t) => tokens.push(Ok(t)),
+            Err(e) => diags.push(lex_diagnostic(file, &e)),
+        }
+    }
+    match grammar::ExprParser::new().parse(file, &mut diags, tokens) {
+        Ok(e) if diags.is_empty() => Ok(e),
+        Ok(_) => Err(diags),
+        Err(e) => {
+            diags.push(parse_diagnostic(file, e, text.len()));
+            Err(diags)
+        }
+    }
+}
+
+fn lex_diagnostic(file: FileId, e: &LexError) -> Diagnostic {
+    let span = Span::new(file, e.start, e.end);
+    match e.kind {
+        LexErrorKind::InvalidCharacter => Diagnostic::error(
+            code::INVALID_CHARACTER,
+            "invalid character",
+        )
+        .primary(span, "this character is not part of the language")
+        .help("names are letters, digits and `_`; operators are + - * / ^ = -> and ( ) , ; : ."),
+        LexErrorKind::UnclosedComment => {
+            Diagnostic::error(code::UNTERMINATED, "unterminated block comment")
+                .primary(
+                    Span::new(file, e.start, e.start + 2),
+                    "this comment is never closed",
+                )
+                .help("close it with `*/`")
+        }
+        LexErrorKind::UnclosedString => {
+            Diagnostic::error(code::UNTERMINATED, "unterminated string")
+                .primary(span, "this string has no closing quote on its line")
+                .help("close it with `\"`")
+        }
+    }
+}
+
+type GrammarError<'s> = ParseError<usize, Token<'s>, LexError>;
+
+fn parse_diagnostic(file: FileId, e: GrammarError<'_>, len: usize) -> Diagnostic {
+    match e {
+        ParseError::InvalidToken { location } => {
+            Diagnostic::error(code::INVALID_CHARACTER, "invalid token")
+                .primary(Span::new(file, location, location + 1), "not understood")
+        }
+        ParseError::UnrecognizedEof { expected, .. } => {
+            let at = Span::new(file, len.saturating_sub(1), len);
+            Diagnostic::error(code::UNEXPECTED_EOF, "unexpected end of file")
+                .primary(at, "the file ends here")
+                .help(format!("expected {}", expected_list(&expected)))
+        }
+        ParseError::UnrecognizedToken {
+            token: (l, t, r),
+            expected,
+        } => Diagnostic::error(code::SYNTAX, format!("unexpected {t}"))
+            .primary(
+                Span::new(file, l, r),
+                format!("expected {}", expected_list(&expected)),
+            )
+            .help(statement_help(&expected)),
+        ParseError::ExtraToken { token: (l, t, r) } => {
+            Diagnostic::error(code::SYNTAX, format!("unexpected {t}"))
+                .primary(Span::new(file, l, r), "nothing more was expected here")
+        }
+        ParseError::User { error } => lex_diagnostic(file, &error),
+    }
+}
+
+fn expected_list(expected: &[String]) -> String {
+    let mut names: Vec<String> = expected
+        .iter()
+        .map(|e| match e.as_str() {
+            "ident" => "a name".to_string(),
+            "num" => "a number".to_string(),
+            "string" => "a string".to_string(),
+            quoted => format!("`{}`", quoted.trim_matches('"')),
+        })
+        .collect();
+    names.sort();
+    names.dedup();
+    match names.len() {
+        0 => "nothing".to_string(),
+        1 => names.remove(0),
+        _ => {
+            let last = names.pop().unwrap_or_default();
+            format!("one of {} or {last}", names.join(", "))
+        }
+    }
+}
+
+fn statement_help(expected: &[String]) -> String {
+    if expected.iter().any(|e| e == "\";\"") {
+        "a statement ends with `;`".to_string()
+    } else {
+        "see docs/language.md for the statements a model may contain".to_string()
+    }
+}
+
+// Helpers called from grammar actions.
+
+pub(crate) fn recovered(
+    file: FileId,
+    e: ErrorRecovery<usize, Token<'_>, LexError>,
+    diags: &mut Vec<Diagnostic>,
+) -> Span {
+    let d = parse_diagnostic(file, e.error, 0);
+    let mut span = d.labels.first().map(|l| l.span).unwrap_or_default();
+    if let Some((_, _, r)) = e.dropped_tokens.last() {
+        span = span.to(Span::new(file, *r, *r));
+    }
+    diags.push(d);
+    span
+}
+
+pub(crate) fn binary(op: BinOp, a: Expr, b: Expr, span: Span) -> Expr {
+    Expr {
+        kind: ExprKind::Binary(op, Box::new(a), Box::new(b)),
+        span,
+    }
+}
+
+pub(crate) fn number(text: &str, span: Span, diags: &mut Vec<Diagnostic>) -> f64 {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() => v,
+        _ => {
+            diags.push(
+                Diagnostic::error(code::SYNTAX, format!("`{text}` is not a finite number"))
+                    .primary(span, "out of range")
+                    .help("numbers must fit in a 64-bit float"),
+            );
+            0.0
+        }
+    }
+}
+
+pub(crate) fn junction_kind(text: &str, span: Span, diags: &mut Vec<Diagnostic>) -> JunctionKind {
+    match text {
+        "0" => JunctionKind::Zero,
+        "1" => JunctionKind::One,
+        other => {
+            diags.push(
+                Diagnostic::error(
+                    code::BAD_JUNCTION_KIND,
+                    format!("`{other}` is not a junction kind"),
+                )
+                .primary(span, "expected `0` or `1`")
+                .help(
+                    "`0 name;` declares a common-effort junction, `1 name;` a common-flow junction",
+                ),
+            );
+            JunctionKind::Zero
+        }
+    }
+}
+
+pub(crate) fn bond_number(text: &str, span: Span, diags: &mut Vec<Diagnostic>) -> (u32, Span) {
+    match text.parse::<u32>() {
+        Ok(n) if n > 0 => (n, span),
+        _ => {
+            diags.push(
+                Diagnostic::error(code::BAD_BOND_NUMBER, format!("`{text}` is not a bond number"))
+                    .primary(span, "expected a whole number from 1 up")
+                    .help("write `bond 5: a -> b;`, or leave the number out to count on from the bond before"),
+            );
+            (0, span)
+        }
+    }
+}
