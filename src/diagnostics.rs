@@ -163,10 +163,12 @@ fn render_one(d: &Diagnostic, sources: &Sources, color: bool, out: &mut Vec<u8>)
                 .with_color(color)
                 .with_index_type(IndexType::Byte),
         );
-    for (order, label) in d.labels.iter().enumerate() {
-        let mut l = AriadneLabel::new((id(label.span), range(label.span)))
-            .with_message(&label.message)
-            .with_order(order as i32);
+    // In source order: ariadne starts a new section whenever a label goes back a line.
+    let mut labels: Vec<&Label> = d.labels.iter().collect();
+    labels.sort_by_key(|l| (l.span.file, l.span.start, l.span.end));
+    for label in labels {
+        let mut l =
+            AriadneLabel::new((id(label.span), range(label.span))).with_message(&label.message);
         if color {
             l = l.with_color(if label.primary {
                 Color::Red

@@ -23,6 +23,19 @@ pub struct Analysis {
 /// Adds `text` to `sources` and analyses it.
 pub fn analyse(sources: &mut Sources, name: &str, text: &str) -> Result<Analysis> {
     let file = sources.add(name, text);
+    stages(sources, file).map_err(|mut diags| {
+        // In the order of the file, whichever stage found them.
+        diags.sort_by_key(|d| {
+            d.labels
+                .iter()
+                .find(|l| l.primary)
+                .map(|l| (l.span.file, l.span.start))
+        });
+        diags
+    })
+}
+
+fn stages(sources: &Sources, file: FileId) -> Result<Analysis> {
     let ast = parse_file(sources, file)?;
     let model = elaborate(&ast, file)?;
     let causality = causality::assign(&model.graph)?;

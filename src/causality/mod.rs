@@ -82,7 +82,8 @@ pub fn assign(graph: &BondGraph) -> Result<Causality> {
         .collect();
     let first_port = |n: NodeIndex| graph.ports(n).into_iter().next();
 
-    // 1. Sources: Se imposes effort, Sf flow.
+    // 1. Sources, all at once so that two on one junction meet there: Se imposes
+    // effort, Sf flow.
     for &(n, kind) in &elements {
         let Some(p) = first_port(n) else { continue };
         let at = match kind {
@@ -91,8 +92,8 @@ pub fn assign(graph: &BondGraph) -> Result<Causality> {
             _ => continue,
         };
         scap.impose(n, p.bond, at, n, None);
-        scap.propagate();
     }
+    scap.propagate();
     // 2. Storage, preferring integral causality: a C imposes effort, an I flow.
     for &(n, kind) in &elements {
         let Some(p) = first_port(n) else { continue };

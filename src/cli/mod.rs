@@ -354,13 +354,14 @@ pub fn summary(a: &Analysis) -> String {
         .iter()
         .map(|s| a.equations.symbols.name(s.sym))
         .collect();
+    let count = |n: usize, what: &str| format!("{n} {what}{}", if n == 1 { "" } else { "s" });
     format!(
-        "{}: {} elements, {} junctions, {} bonds, {} states ({})",
+        "{}: {}, {}, {}, {} ({})",
         a.model.name,
-        g.element_count(),
-        g.graph.node_count() - g.element_count(),
-        g.bond_count(),
-        states.len(),
+        count(g.element_count(), "element"),
+        count(g.graph.node_count() - g.element_count(), "junction"),
+        count(g.bond_count(), "bond"),
+        count(states.len(), "state"),
         states.join(", ")
     )
 }

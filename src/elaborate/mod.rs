@@ -172,6 +172,9 @@ impl Elaborator {
                 None => d.help("the elements are Se, Sf, I, C, R, TF and GY; junctions are declared `0 name;` and `1 name;`"),
             };
             self.errors.push(d);
+            for arg in &e.args {
+                lower(&arg.value, &self.scope, Context::Law, &mut self.errors);
+            }
             // Declare the name anyway, so that its bonds do not add errors of their own.
             self.declare(&e.name, Named::Broken);
             return None;

@@ -126,7 +126,7 @@ pub fn check(graph: &BondGraph, errors: &mut Vec<Diagnostic>) {
                 let mut d = Diagnostic::error(
                     code::BOND_COUNT,
                     format!(
-                        "{} `{}` has {} bond{}, but a {} takes exactly {}",
+                        "{} `{}` has {} bond{}, but {} elements take exactly {}",
                         kind.name(),
                         node.name,
                         ports.len(),

@@ -1,0 +1,128 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use bgl::pipeline::{self, Analysis, SimulationOptions, Trajectory};
+use bgl::source::Sources;
+use bgl::symbolic::{simplify, Expr, Func, Sym};
+use bgl::syntax::ast::{BinOp, ExprKind};
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn read(relative: &str) -> String {
+    std::fs::read_to_string(root().join(relative)).unwrap_or_else(|e| panic!("{relative}: {e}"))
+}
+
+/// Analyses a file of the repository; panics with the rendered diagnostics on failure.
+pub fn analyse(relative: &str) -> Analysis {
+    analyse_text(relative, &read(relative))
+}
+
+pub fn analyse_text(name: &str, text: &str) -> Analysis {
+    let mut sources = Sources::new();
+    match pipeline::analyse(&mut sources, name, text) {
+        Ok(a) => a,
+        Err(d) => panic!("{}", bgl::diagnostics::render(&d, &sources, false)),
+    }
+}
+
+pub fn simulate(a: &Analysis, options: &SimulationOptions) -> Trajectory {
+    pipeline::simulate(a, options).unwrap_or_else(|d| panic!("{d:?}"))
+}
+
+/// Symbols by name, made up as new names appear, so that two texts can be compared.
+#[derive(Default)]
+pub struct Names(HashMap<String, Sym>);
+
+impl Names {
+    fn sym(&mut self, name: &str) -> Sym {
+        let next = Sym(self.0.len() as u32);
+        *self.0.entry(name.to_string()).or_insert(next)
+    }
+
+    /// Parses infix text (as `bgl equations` prints it) into an expression.
+    pub fn parse(&mut self, text: &str) -> Expr {
+        let mut sources = Sources::new();
+        let file = sources.add("expr", text);
+        let ast =
+            bgl::syntax::parse_expr(&sources, file).unwrap_or_else(|d| panic!("`{text}`: {d:?}"));
+        self.lower(&ast)
+    }
+
+    fn lower(&mut self, e: &bgl::syntax::ast::Expr) -> Expr {
+        match &e.kind {
+            ExprKind::Number(v) => Expr::Num(*v),
+            ExprKind::Name(path) => Expr::Sym(self.sym(&bgl::syntax::ast::dotted(path))),
+            ExprKind::Neg(x) => Expr::neg(self.lower(x)),
+            ExprKind::Binary(op, a, b) => {
+                let (a, b) = (self.lower(a), self.lower(b));
+                match op {
+                    BinOp::Add => Expr::add(a, b),
+                    BinOp::Sub => Expr::sub(a, b),
+                    BinOp::Mul => Expr::mul(a, b),
+                    BinOp::Div => Expr::div(a, b),
+                    BinOp::Pow => Expr::pow(a, b),
+                }
+            }
+            ExprKind::Call(f, args) => Expr::call(
+                Func::from_name(&f.name).unwrap_or_else(|| panic!("unknown function {}", f.name)),
+                args.iter().map(|a| self.lower(a)).collect(),
+            ),
+        }
+    }
+
+    /// Values for every symbol seen so far, from a fixed pseudo-random sequence in [0.5, 2).
+    pub fn sample(&self, seed: u64) -> Vec<f64> {
+        let mut x = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (0..self.0.len())
+            .map(|_| {
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                0.5 + 1.5 * ((x >> 11) as f64 / (1u64 << 53) as f64)
+            })
+            .collect()
+    }
+}
+
+/// Asserts that two infix texts are the same function: their difference simplifies to
+/// zero, and (a second, independent check) they agree at 20 random points.
+pub fn assert_same_function(got: &str, expected: &str) {
+    let mut names = Names::default();
+    let g = names.parse(got);
+    let e = names.parse(expected);
+    let difference = simplify(&Expr::sub(g.clone(), e.clone()));
+    assert!(
+        difference.is_zero(),
+        "`{got}` differs from `{expected}`: {difference:?}"
+    );
+    for seed in 0..20 {
+        let values = names.sample(seed);
+        let (a, b) = (g.eval(&values), e.eval(&values));
+        assert!(
+            (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1.0),
+            "`{got}` = {a} but `{expected}` = {b}"
+        );
+    }
+}
+
+/// The largest difference between a column and a reference, relative to the reference's range.
+pub fn relative_to_range(got: &[f64], reference: &[f64]) -> f64 {
+    assert_eq!(got.len(), reference.len(), "different numbers of points");
+    let (lo, hi) = reference
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(*v), b.max(*v))
+        });
+    let range = (hi - lo).max(f64::MIN_POSITIVE);
+    got.iter()
+        .zip(reference)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+        / range
+}
