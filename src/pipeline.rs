@@ -9,6 +9,7 @@ use crate::equations::{self, Equations};
 use crate::model::{Model, Setting};
 use crate::solve::{self, Settings, Stats};
 use crate::source::{FileId, Sources, Span};
+use crate::symbolic::format_number;
 use crate::syntax::parse_file;
 
 /// A model taken through every stage up to its state equations.
@@ -117,15 +118,22 @@ pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Traj
         Err(f) => {
             let mut d = Diagnostic::error(
                 code::SOLVER_FAILURE,
-                format!("the solver failed at t = {} ({})", f.time, f.flag),
+                format!(
+                    "the solver failed at t = {} ({})",
+                    format_number(f.time),
+                    f.flag
+                ),
             )
             .help(f.cause);
+            if f.step != 0.0 {
+                d = d.note(format!("the last step size was {}", format_number(f.step)));
+            }
             match f.state {
                 Some(i) => {
                     let node = model.graph.node(analysis.equations.states[i].node);
                     d = d.primary(
                         node.name_span,
-                        format!("`{}` has the largest error here", names[i]),
+                        format!("the solver struggles with `{}` here", names[i]),
                     );
                 }
                 None => d = d.primary(model.name_span, "in this model"),

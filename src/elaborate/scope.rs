@@ -85,14 +85,14 @@ pub fn lower(e: &ast::Expr, scope: &Scope, context: Context, errors: &mut Vec<Di
     let recurse = |x: &ast::Expr, errors: &mut Vec<Diagnostic>| lower(x, scope, context, errors);
     match &e.kind {
         ExprKind::Number(v) => Expr::Num(*v),
-        ExprKind::Neg(x) => Expr::neg(recurse(x, errors)),
+        ExprKind::Neg(x) => -recurse(x, errors),
         ExprKind::Binary(op, a, b) => {
             let (a, b) = (recurse(a, errors), recurse(b, errors));
             match op {
-                BinOp::Add => Expr::add(a, b),
-                BinOp::Sub => Expr::sub(a, b),
-                BinOp::Mul => Expr::mul(a, b),
-                BinOp::Div => Expr::div(a, b),
+                BinOp::Add => a + b,
+                BinOp::Sub => a - b,
+                BinOp::Mul => a * b,
+                BinOp::Div => a / b,
                 BinOp::Pow => Expr::pow(a, b),
             }
         }
@@ -199,9 +199,10 @@ fn signature(f: Func) -> String {
 
 /// Adds the built-in symbols to a fresh table and scope.
 pub fn builtins(symbols: &mut Symbols, scope: &mut Scope) -> Sym {
-    let time = symbols.add("time", SymKind::Time);
-    scope.builtin("time", Named::Time(time));
+    // Constants first, so that products print as `3*pi*time`.
     let pi = symbols.add("pi", SymKind::Constant(std::f64::consts::PI));
     scope.builtin("pi", Named::Constant(pi));
+    let time = symbols.add("time", SymKind::Time);
+    scope.builtin("time", Named::Time(time));
     time
 }

@@ -97,9 +97,7 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
                 match (kind, ports.as_slice()) {
                     (ElementKind::Se, [p]) => define(effort[&p.bond], m()),
                     (ElementKind::Sf, [p]) => define(flow[&p.bond], m()),
-                    (ElementKind::C, [p]) => {
-                        define(effort[&p.bond], Expr::div(Expr::Sym(state_of[&n]), m()))
-                    }
+                    (ElementKind::C, [p]) => define(effort[&p.bond], Expr::Sym(state_of[&n]) / m()),
                     (ElementKind::I, [p]) => define(
                         flow[&p.bond],
                         Expr::Mul(vec![
@@ -123,21 +121,21 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
                         match (kind, causality.receives_effort(pa)) {
                             // e_a = n e_c, f_c = n f_a
                             (ElementKind::TF, true) => {
-                                define(effort[&c], Expr::div(e(a), m()));
-                                define(flow[&a], Expr::div(f(c), m()));
+                                define(effort[&c], e(a) / m());
+                                define(flow[&a], f(c) / m());
                             }
                             (ElementKind::TF, false) => {
-                                define(effort[&a], Expr::mul(m(), e(c)));
-                                define(flow[&c], Expr::mul(m(), f(a)));
+                                define(effort[&a], m() * e(c));
+                                define(flow[&c], m() * f(a));
                             }
                             // e_a = r f_c, e_c = r f_a
                             (_, false) => {
-                                define(effort[&a], Expr::mul(m(), f(c)));
-                                define(effort[&c], Expr::mul(m(), f(a)));
+                                define(effort[&a], m() * f(c));
+                                define(effort[&c], m() * f(a));
                             }
                             (_, true) => {
-                                define(flow[&c], Expr::div(e(a), m()));
-                                define(flow[&a], Expr::div(e(c), m()));
+                                define(flow[&c], e(a) / m());
+                                define(flow[&a], e(c) / m());
                             }
                         }
                     }
@@ -160,10 +158,7 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
                 let mut sum = Vec::new();
                 for p in ports.iter().filter(|p| p.bond != s.bond) {
                     define(common[&p.bond], Expr::Sym(common[&s.bond]));
-                    sum.push(Expr::mul(
-                        Expr::Num(-s.inward() * p.inward()),
-                        Expr::Sym(balance[&p.bond]),
-                    ));
+                    sum.push(Expr::Num(-s.inward() * p.inward()) * Expr::Sym(balance[&p.bond]));
                 }
                 define(balance[&s.bond], Expr::Add(sum));
             }
@@ -178,7 +173,7 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
             let port = graph.ports(st.node)[0];
             let x = match st.kind {
                 StateKind::Momentum => e(port.bond),
-                StateKind::Displacement => Expr::mul(Expr::Num(port.inward()), f(port.bond)),
+                StateKind::Displacement => (Expr::Num(port.inward())) * f(port.bond),
             };
             simplify(&x.substitute(&lookup))
         })

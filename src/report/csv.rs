@@ -57,8 +57,8 @@ mod tests {
     #[test]
     fn twelve_significant_digits() {
         assert_eq!(format_value(0.030000000000000002), "0.03");
-        assert_eq!(format_value(-24.4677966722912345), "-24.4677966723");
-        assert_eq!(format_value(5.000065189250e-04), "0.00050000651892");
+        assert_eq!(format_value(-24.467_796_672_291_23), "-24.4677966723");
+        assert_eq!(format_value(5.000065189250e-04), "0.000500006518925");
         assert_eq!(format_value(1.5e-9), "1.5e-9");
         assert_eq!(format_value(0.0), "0");
         assert_eq!(format_value(2.0e13), "2e13");

@@ -50,6 +50,7 @@ impl Drop for Solver {
 fn setup_failure(what: &str, flag: c_int) -> Failure {
     Failure {
         time: 0.0,
+        step: 0.0,
         flag: flag_name(flag),
         cause: format!("CVODE rejected {what}"),
         state: None,
@@ -240,6 +241,11 @@ pub fn integrate(
             "the step limit",
             sun::CVodeSetMaxNumSteps(solver.mem, settings.max_steps),
         )?;
+        // A failure is reported once, as a diagnostic; no "t + h = t" warnings on the way.
+        check(
+            "the warning limit",
+            sun::CVodeSetMaxHnilWarns(solver.mem, -1),
+        )?;
         check(
             "the stop time",
             sun::CVodeSetStopTime(solver.mem, settings.stop),
@@ -252,7 +258,7 @@ pub fn integrate(
         // SAFETY: `solver` holds a fully set-up CVODE memory and state vector.
         let flag = unsafe { sun::CVode(solver.mem, tout, solver.y, &mut t, sun::CV_NORMAL) };
         if flag < 0 {
-            return Err(failure(&solver, &data, flag, settings));
+            return Err(failure(&solver, &mut data, flag, settings));
         }
         // SAFETY: the state vector is valid and not borrowed elsewhere.
         record(tout, unsafe { slice(solver.y, n) });
@@ -268,13 +274,16 @@ pub fn integrate(
 }
 
 /// Explains a failed `CVode` call: when, which state and why.
-fn failure(solver: &Solver, data: &UserData, flag: c_int, settings: &Settings) -> Failure {
+fn failure(solver: &Solver, data: &mut UserData, flag: c_int, settings: &Settings) -> Failure {
     let n = data.program.n;
     let mut time = settings.start;
+    let mut step = 0.0;
     let mut state = None;
+    let mut weights_copy = vec![1.0; n];
     // SAFETY: valid CVODE memory; the two work vectors are created and destroyed here.
     unsafe {
         sun::CVodeGetCurrentTime(solver.mem, &mut time);
+        sun::CVodeGetLastStep(solver.mem, &mut step);
         let errors = sun::N_VNew_Serial(n as i64, solver.ctx);
         let weights = sun::N_VNew_Serial(n as i64, solver.ctx);
         if !errors.is_null()
@@ -283,6 +292,7 @@ fn failure(solver: &Solver, data: &UserData, flag: c_int, settings: &Settings) -
             && sun::CVodeGetErrWeights(solver.mem, weights) >= 0
         {
             let (e, w) = (slice(errors, n), slice(weights, n));
+            weights_copy.copy_from_slice(w);
             state = (0..n)
                 .map(|i| (i, (e[i] * w[i]).abs()))
                 .filter(|(_, v)| v.is_finite() && *v > 0.0)
@@ -296,12 +306,24 @@ fn failure(solver: &Solver, data: &UserData, flag: c_int, settings: &Settings) -
             sun::N_VDestroy(weights);
         }
     }
+    if state.is_none() {
+        // No error estimate to go by: blame the state changing fastest (in its own scale).
+        let mut derivative = vec![0.0; n];
+        // SAFETY: the state vector is valid and not borrowed elsewhere.
+        let y = unsafe { slice(solver.y, n) }.to_vec();
+        data.program.rhs(time, &y, &mut derivative);
+        state = (0..n)
+            .map(|i| (i, (derivative[i] * weights_copy[i]).abs()))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _)| i);
+    }
     if let Some((t, i)) = data.non_finite {
         time = t;
         state = Some(i);
     }
     Failure {
         time,
+        step,
         flag: flag_name(flag),
         cause: cause(flag, settings.max_steps),
         state,

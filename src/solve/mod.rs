@@ -49,6 +49,8 @@ pub struct Stats {
 pub struct Failure {
     /// The time reached.
     pub time: f64,
+    /// The last step size tried.
+    pub step: f64,
     /// The solver's return flag, by name.
     pub flag: String,
     /// What that flag means here and what usually causes it.

@@ -10,10 +10,7 @@ pub fn diff(e: &Expr, s: Sym) -> Expr {
 
 /// Heaviside step, (1 + sign x)/2: the derivative weight of `min` and `max`.
 fn step(x: Expr) -> Expr {
-    Expr::mul(
-        Expr::Num(0.5),
-        Expr::add(Expr::one(), Expr::call(Func::Sign, vec![x])),
-    )
+    Expr::Num(0.5) * (Expr::one() + Expr::call(Func::Sign, vec![x]))
 }
 
 fn d(e: &Expr, s: Sym) -> Expr {
@@ -36,56 +33,49 @@ fn d(e: &Expr, s: Sym) -> Expr {
         ),
         Expr::Pow(b, x) if !x.depends_on(s) => Expr::Mul(vec![
             (**x).clone(),
-            Expr::pow((**b).clone(), Expr::sub((**x).clone(), Expr::one())),
+            Expr::pow((**b).clone(), (**x).clone() - Expr::one()),
             d(b, s),
         ]),
         Expr::Pow(b, x) => {
             // b^x · (x' ln b + x b'/b)
             let ln_b = Expr::call(Func::Log, vec![(**b).clone()]);
-            Expr::mul(
-                e.clone(),
-                Expr::add(
-                    Expr::mul(d(x, s), ln_b),
-                    Expr::Mul(vec![(**x).clone(), d(b, s), Expr::recip((**b).clone())]),
-                ),
-            )
+            e.clone()
+                * (d(x, s) * ln_b
+                    + Expr::Mul(vec![(**x).clone(), d(b, s), Expr::recip((**b).clone())]))
         }
         Expr::Call(f, args) => {
             let a = args[0].clone();
             let da = d(&args[0], s);
             let sq = |x: Expr| Expr::pow(x, Expr::Num(2.0));
             match f {
-                Func::Sin => Expr::mul(Expr::call(Func::Cos, vec![a]), da),
+                Func::Sin => Expr::call(Func::Cos, vec![a]) * da,
                 Func::Cos => Expr::Mul(vec![Expr::Num(-1.0), Expr::call(Func::Sin, vec![a]), da]),
-                Func::Tan => Expr::mul(da, Expr::recip(sq(Expr::call(Func::Cos, vec![a])))),
+                Func::Tan => da * Expr::recip(sq(Expr::call(Func::Cos, vec![a]))),
                 Func::Asin | Func::Acos => {
                     let sign = if *f == Func::Asin { 1.0 } else { -1.0 };
-                    let root = Expr::call(Func::Sqrt, vec![Expr::sub(Expr::one(), sq(a))]);
+                    let root = Expr::call(Func::Sqrt, vec![Expr::one() - sq(a)]);
                     Expr::Mul(vec![Expr::Num(sign), da, Expr::recip(root)])
                 }
-                Func::Atan => Expr::mul(da, Expr::recip(Expr::add(Expr::one(), sq(a)))),
+                Func::Atan => da * Expr::recip(Expr::one() + sq(a)),
                 Func::Atan2 => {
                     // d atan2(y, x) = (x y' - y x') / (x² + y²)
                     let (y, x) = (a, args[1].clone());
                     let dx = d(&args[1], s);
-                    Expr::mul(
-                        Expr::sub(Expr::mul(x.clone(), da), Expr::mul(y.clone(), dx)),
-                        Expr::recip(Expr::add(sq(x), sq(y))),
-                    )
+                    (x.clone() * da - y.clone() * dx) * Expr::recip(sq(x) + sq(y))
                 }
-                Func::Exp => Expr::mul(e.clone(), da),
-                Func::Log => Expr::mul(da, Expr::recip(a)),
+                Func::Exp => e.clone() * da,
+                Func::Log => da * Expr::recip(a),
                 Func::Sqrt => Expr::Mul(vec![Expr::Num(0.5), da, Expr::recip(e.clone())]),
-                Func::Abs => Expr::mul(Expr::call(Func::Sign, vec![a]), da),
+                Func::Abs => Expr::call(Func::Sign, vec![a]) * da,
                 Func::Min | Func::Max => {
                     let b = args[1].clone();
                     let db = d(&args[1], s);
                     let (wa, wb) = if *f == Func::Min {
-                        (step(Expr::sub(b.clone(), a.clone())), step(Expr::sub(a, b)))
+                        (step(b.clone() - a.clone()), step(a - b))
                     } else {
-                        (step(Expr::sub(a.clone(), b.clone())), step(Expr::sub(b, a)))
+                        (step(a.clone() - b.clone()), step(b - a))
                     };
-                    Expr::add(Expr::mul(wa, da), Expr::mul(wb, db))
+                    wa * da + wb * db
                 }
                 Func::Sign => Expr::zero(),
             }
@@ -113,22 +103,16 @@ mod tests {
         let x = || Expr::Sym(Sym(0));
         let y = || Expr::Sym(Sym(1));
         let cases = vec![
-            Expr::mul(
-                Expr::call(Func::Sin, vec![x()]),
-                Expr::pow(x(), Expr::Num(3.0)),
-            ),
-            Expr::div(Expr::call(Func::Exp, vec![x()]), Expr::add(x(), y())),
+            Expr::call(Func::Sin, vec![x()]) * Expr::pow(x(), Expr::Num(3.0)),
+            Expr::call(Func::Exp, vec![x()]) / (x() + y()),
             Expr::call(Func::Atan2, vec![x(), y()]),
-            Expr::call(
-                Func::Sqrt,
-                vec![Expr::add(Expr::one(), Expr::mul(x(), x()))],
-            ),
+            Expr::call(Func::Sqrt, vec![Expr::one() + x() * x()]),
             Expr::pow(x(), y()),
-            Expr::call(Func::Asin, vec![Expr::mul(Expr::Num(0.3), x())]),
+            Expr::call(Func::Asin, vec![(Expr::Num(0.3) * x())]),
             Expr::call(Func::Tan, vec![x()]),
             Expr::call(Func::Log, vec![x()]),
             Expr::call(Func::Max, vec![x(), y()]),
-            Expr::mul(Expr::call(Func::Abs, vec![x()]), x()),
+            Expr::call(Func::Abs, vec![x()]) * x(),
         ];
         for e in cases {
             let de = diff(&e, Sym(0));
@@ -145,7 +129,7 @@ mod tests {
 
     #[test]
     fn constants_differentiate_to_zero() {
-        let e = Expr::mul(Expr::Sym(Sym(1)), Expr::Num(4.0));
+        let e = (Expr::Sym(Sym(1))) * Expr::Num(4.0);
         assert_eq!(diff(&e, Sym(0)), Expr::zero());
     }
 }

@@ -125,26 +125,6 @@ impl Expr {
         Expr::Sym(s)
     }
 
-    pub fn add(a: Expr, b: Expr) -> Expr {
-        Expr::Add(vec![a, b])
-    }
-
-    pub fn sub(a: Expr, b: Expr) -> Expr {
-        Expr::Add(vec![a, Expr::neg(b)])
-    }
-
-    pub fn mul(a: Expr, b: Expr) -> Expr {
-        Expr::Mul(vec![a, b])
-    }
-
-    pub fn div(a: Expr, b: Expr) -> Expr {
-        Expr::Mul(vec![a, Expr::recip(b)])
-    }
-
-    pub fn neg(a: Expr) -> Expr {
-        Expr::Mul(vec![Expr::Num(-1.0), a])
-    }
-
     pub fn recip(a: Expr) -> Expr {
         Expr::pow(a, Expr::Num(-1.0))
     }
@@ -238,6 +218,41 @@ impl Expr {
             Expr::Add(_) => 4,
             Expr::Call(..) => 5,
         }
+    }
+}
+
+impl std::ops::Add for Expr {
+    type Output = Expr;
+    fn add(self, b: Expr) -> Expr {
+        Expr::Add(vec![self, b])
+    }
+}
+
+impl std::ops::Sub for Expr {
+    type Output = Expr;
+    fn sub(self, b: Expr) -> Expr {
+        Expr::Add(vec![self, -b])
+    }
+}
+
+impl std::ops::Mul for Expr {
+    type Output = Expr;
+    fn mul(self, b: Expr) -> Expr {
+        Expr::Mul(vec![self, b])
+    }
+}
+
+impl std::ops::Div for Expr {
+    type Output = Expr;
+    fn div(self, b: Expr) -> Expr {
+        Expr::Mul(vec![self, Expr::recip(b)])
+    }
+}
+
+impl std::ops::Neg for Expr {
+    type Output = Expr;
+    fn neg(self) -> Expr {
+        Expr::Mul(vec![Expr::Num(-1.0), self])
     }
 }
 

@@ -54,8 +54,10 @@ impl<'a> Printer<'a> {
             }
             Expr::Mul(fs) => self.product(fs),
             Expr::Add(ts) => {
+                // Positive terms first, then those subtracted: `x/y - 2*z`.
+                let (plus, minus): (Vec<&Expr>, Vec<&Expr>) = ts.iter().partition(|t| negated(t).is_none());
                 let mut out = String::new();
-                for (i, t) in ts.iter().enumerate() {
+                for (i, t) in plus.into_iter().chain(minus).enumerate() {
                     match (i, negated(t)) {
                         (0, _) => out.push_str(&self.wrapped(t, SUM)),
                         (_, Some(pos)) => {
@@ -159,16 +161,13 @@ mod tests {
 
     #[test]
     fn prints_minimal_parentheses() {
-        let e = simplify(&Expr::sub(
-            Expr::div(s(0), s(1)),
-            Expr::mul(s(2), Expr::Num(2.0)),
-        ));
+        let e = simplify(&(s(0) / s(1) - s(2) * Expr::Num(2.0)));
         assert_eq!(show(&e), "x/y - 2*z");
-        let p = Expr::pow(Expr::add(s(0), s(1)), Expr::Num(-2.0));
-        assert_eq!(show(&Expr::mul(s(2), p)), "z/(x + y)^2");
+        let p = Expr::pow(s(0) + s(1), Expr::Num(-2.0));
+        assert_eq!(show(&(s(2) * p)), "z/(x + y)^2");
         let n = Expr::pow(s(0), Expr::Num(-0.5));
         assert_eq!(show(&n), "x^(-0.5)");
-        let c = Expr::call(Func::Atan2, vec![s(0), Expr::neg(s(1))]);
+        let c = Expr::call(Func::Atan2, vec![s(0), -s(1)]);
         assert_eq!(show(&c), "atan2(x, -y)");
     }
 

@@ -222,32 +222,32 @@ mod tests {
     #[test]
     fn like_terms_cancel_in_any_order() {
         // a/b*c - c*a/b = 0
-        let a = Expr::mul(Expr::div(s(0), s(1)), s(2));
-        let b = Expr::div(Expr::mul(s(2), s(0)), s(1));
-        assert_eq!(simplify(&Expr::sub(a, b)), Expr::zero());
+        let a = (s(0) / s(1)) * s(2);
+        let b = (s(2) * s(0)) / s(1);
+        assert_eq!(simplify(&(a - b)), Expr::zero());
     }
 
     #[test]
     fn products_distribute_over_sums() {
         // r*(x - y) - (r*x - r*y) = 0
-        let left = Expr::mul(s(0), Expr::sub(s(1), s(2)));
-        let right = Expr::sub(Expr::mul(s(0), s(1)), Expr::mul(s(0), s(2)));
-        assert_eq!(simplify(&Expr::sub(left, right)), Expr::zero());
+        let left = s(0) * (s(1) - s(2));
+        let right = (s(0) * s(1)) - (s(0) * s(2));
+        assert_eq!(simplify(&(left - right)), Expr::zero());
     }
 
     #[test]
     fn reciprocal_of_reciprocal_and_numbers_fold() {
         // q / (1/k) = k*q ; 2*3 + 1 = 7
-        let e = Expr::div(s(0), Expr::div(Expr::one(), s(1)));
-        assert_eq!(simplify(&e), simplify(&Expr::mul(s(1), s(0))));
-        let n = Expr::add(Expr::mul(Expr::Num(2.0), Expr::Num(3.0)), Expr::one());
+        let e = s(0) / (Expr::one() / s(1));
+        assert_eq!(simplify(&e), simplify(&(s(1) * s(0))));
+        let n = (Expr::Num(2.0) * Expr::Num(3.0)) + Expr::one();
         assert_eq!(simplify(&n), Expr::Num(7.0));
     }
 
     #[test]
     fn powers_of_one_base_collect() {
         // x * x^2 / x = x^2
-        let e = Expr::div(Expr::mul(s(0), Expr::pow(s(0), Expr::Num(2.0))), s(0));
+        let e = (s(0) * (Expr::pow(s(0), Expr::Num(2.0)))) / s(0);
         assert_eq!(simplify(&e), Expr::pow(s(0), Expr::Num(2.0)));
     }
 

@@ -56,14 +56,14 @@ impl Names {
         match &e.kind {
             ExprKind::Number(v) => Expr::Num(*v),
             ExprKind::Name(path) => Expr::Sym(self.sym(&bgl::syntax::ast::dotted(path))),
-            ExprKind::Neg(x) => Expr::neg(self.lower(x)),
+            ExprKind::Neg(x) => -self.lower(x),
             ExprKind::Binary(op, a, b) => {
                 let (a, b) = (self.lower(a), self.lower(b));
                 match op {
-                    BinOp::Add => Expr::add(a, b),
-                    BinOp::Sub => Expr::sub(a, b),
-                    BinOp::Mul => Expr::mul(a, b),
-                    BinOp::Div => Expr::div(a, b),
+                    BinOp::Add => a + b,
+                    BinOp::Sub => a - b,
+                    BinOp::Mul => a * b,
+                    BinOp::Div => a / b,
                     BinOp::Pow => Expr::pow(a, b),
                 }
             }
@@ -96,7 +96,7 @@ pub fn assert_same_function(got: &str, expected: &str) {
     let mut names = Names::default();
     let g = names.parse(got);
     let e = names.parse(expected);
-    let difference = simplify(&Expr::sub(g.clone(), e.clone()));
+    let difference = simplify(&(g.clone() - e.clone()));
     assert!(
         difference.is_zero(),
         "`{got}` differs from `{expected}`: {difference:?}"

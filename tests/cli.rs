@@ -1,0 +1,276 @@
+//! The `bgl` binary as a user runs it: exit codes, output files, formats.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bgl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_bgl"))
+        .args(args)
+        .current_dir(common::root())
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("bgl runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A fresh scratch folder for one test.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("bgl-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch folder");
+    dir
+}
+
+fn path(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+#[test]
+fn check_summarises_a_good_model() {
+    let o = bgl(&["check", "examples/landing_gear.bgl"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(
+        stdout(&o).trim(),
+        "LandingGear: 8 elements, 5 junctions, 12 bonds, 4 states (C2.q, I5.p, C9.q, I12.p)"
+    );
+}
+
+#[test]
+fn check_renders_diagnostics_and_exits_1() {
+    let o = bgl(&["check", "tests/data/errors/causal_conflict.bgl"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(
+        err.contains("[E0401] Error: causal conflict at 1-junction `j`"),
+        "{err}"
+    );
+    assert!(err.contains("causal_conflict.bgl:5:5"), "{err}");
+}
+
+#[test]
+fn check_json_for_good_and_bad_models() {
+    let o = bgl(&["check", "examples/landing_gear.bgl", "--format", "json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
+    assert_eq!(
+        (v["ok"].as_bool(), v["states"].as_u64(), v["bonds"].as_u64()),
+        (Some(true), Some(4), Some(12))
+    );
+    let o = bgl(&[
+        "check",
+        "tests/data/errors/unknown_names.bgl",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
+    let diags = v["diagnostics"].as_array().expect("diagnostics");
+    assert_eq!(diags.len(), 6);
+    let first = &diags[0];
+    assert_eq!(first["code"], "E0202");
+    let label = &first["labels"][0];
+    for key in ["start", "end", "line", "column", "message"] {
+        assert!(!label[key].is_null(), "label lacks {key}: {label}");
+    }
+}
+
+#[test]
+fn equations_in_both_styles_and_json() {
+    let o = bgl(&["equations", "examples/landing_gear.bgl", "--style", "campg"]);
+    assert_eq!(o.status.code(), Some(0));
+    let lhs: Vec<String> = stdout(&o)
+        .lines()
+        .map(|l| l.split(" = ").next().unwrap_or("").to_string())
+        .collect();
+    assert_eq!(lhs, ["dQ2", "dP5", "dQ9", "dP12"]);
+    let o = bgl(&["equations", "examples/landing_gear.bgl"]);
+    assert!(stdout(&o).starts_with("der(C2.q) = "), "{}", stdout(&o));
+    let o = bgl(&[
+        "equations",
+        "examples/landing_gear.bgl",
+        "--format",
+        "json",
+        "--set",
+        "m2=30",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
+    for key in ["states", "equations", "parameters", "inputs"] {
+        assert!(!v[key].is_null(), "no {key}");
+    }
+    assert_eq!(v["parameters"]["m2"], 30.0);
+    assert_eq!(v["equations"][0]["state"], "C2.q");
+}
+
+#[test]
+fn simulate_writes_csv_and_plot_files() {
+    let dir = scratch("files");
+    let csv = dir.join("lg.csv");
+    let svg = dir.join("lg.svg");
+    let o = bgl(&[
+        "simulate",
+        "examples/landing_gear.bgl",
+        "-o",
+        path(&csv),
+        "--plot",
+        path(&svg),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stdout(&o).is_empty());
+    let text = std::fs::read_to_string(&csv).expect("csv");
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("time,C2.q,I5.p,C9.q,I12.p"));
+    assert_eq!(lines.count(), 1001, "every 0.01 s from 0 to 10");
+    let plot = std::fs::read_to_string(&svg).expect("svg");
+    assert!(plot.starts_with("<svg") && plot.contains("I12.p"));
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .expect("dir")
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left behind");
+}
+
+#[test]
+fn simulate_options_override_the_experiment() {
+    let o = bgl(&[
+        "simulate",
+        "examples/landing_gear.bgl",
+        "--stop",
+        "1",
+        "--interval",
+        "0.25",
+        "--rtol",
+        "1e-6",
+        "--atol",
+        "1e-9",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let times: Vec<String> = stdout(&o)
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap_or("").to_string())
+        .collect();
+    assert_eq!(times, ["0", "0.25", "0.5", "0.75", "1"]);
+}
+
+#[test]
+fn set_changes_a_parameter_and_rejects_unknown_names() {
+    let base = bgl(&["simulate", "examples/mass_spring_damper.bgl", "--stop", "1"]);
+    let heavier = bgl(&[
+        "simulate",
+        "examples/mass_spring_damper.bgl",
+        "--stop",
+        "1",
+        "--set",
+        "F=20",
+    ]);
+    assert_eq!(heavier.status.code(), Some(0));
+    // Linear in F: doubling the force doubles the displacement.
+    let last = |o: &Output| -> f64 {
+        let out = stdout(o);
+        let row = out.lines().last().unwrap_or_default().to_string();
+        row.split(',')
+            .nth(2)
+            .and_then(|v| v.parse().ok())
+            .expect("spring.q")
+    };
+    assert!((last(&heavier) - 2.0 * last(&base)).abs() < 1e-6 * last(&base).abs());
+    let o = bgl(&[
+        "simulate",
+        "examples/mass_spring_damper.bgl",
+        "--set",
+        "mass=3",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("`mass` is not a parameter"),
+        "{}",
+        stderr(&o)
+    );
+    let o = bgl(&[
+        "simulate",
+        "examples/mass_spring_damper.bgl",
+        "--set",
+        "m=heavy",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn a_solver_failure_says_when_and_where_and_leaves_no_file() {
+    let dir = scratch("failure");
+    let csv = dir.join("out.csv");
+    let o = bgl(&[
+        "simulate",
+        "tests/data/failing/blow_up.bgl",
+        "-o",
+        path(&csv),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(
+        err.contains("[E0501]") && err.contains("the solver failed at t = 0.99"),
+        "{err}"
+    );
+    assert!(err.contains("`mass.p`"), "{err}");
+    assert!(
+        !err.contains("[WARNING]"),
+        "SUNDIALS printed on its own: {err}"
+    );
+    assert!(!csv.exists(), "a failed run left an output file");
+    assert_eq!(
+        std::fs::read_dir(&dir).expect("dir").count(),
+        0,
+        "a failed run left a file"
+    );
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    assert_eq!(bgl(&["check", "no/such/file.bgl"]).status.code(), Some(2));
+    assert_eq!(bgl(&["simulate"]).status.code(), Some(2));
+    assert_eq!(bgl(&["frobnicate"]).status.code(), Some(2));
+    assert_eq!(
+        bgl(&["simulate", "examples/lever.bgl", "--stop", "-1"])
+            .status
+            .code(),
+        Some(2)
+    );
+}
+
+#[test]
+fn help_shows_examples() {
+    let o = bgl(&["--help"]);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(stdout(&o).contains("bgl simulate examples/landing_gear.bgl"));
+}
+
+#[test]
+fn every_example_checks_and_simulates() {
+    let mut count = 0;
+    for entry in std::fs::read_dir(common::root().join("examples")).expect("examples") {
+        let p = entry.expect("entry").path();
+        if p.extension().and_then(|e| e.to_str()) != Some("bgl") {
+            continue;
+        }
+        let rel = format!(
+            "examples/{}",
+            p.file_name().and_then(|n| n.to_str()).unwrap_or_default()
+        );
+        let o = bgl(&["check", &rel]);
+        assert_eq!(o.status.code(), Some(0), "{rel}: {}", stderr(&o));
+        let o = bgl(&["simulate", &rel]);
+        assert_eq!(o.status.code(), Some(0), "{rel}: {}", stderr(&o));
+        assert!(stdout(&o).lines().count() > 2, "{rel} wrote no rows");
+        count += 1;
+    }
+    assert!(count >= 5, "only {count} examples");
+}

@@ -1,0 +1,190 @@
+//! The parser over every construct of the language.
+
+use bgl::source::Sources;
+use bgl::syntax::ast::{self, BinOp, ExprKind, JunctionKind, Statement};
+use bgl::syntax::{parse_expr, parse_file};
+
+fn parse(text: &str) -> ast::Model {
+    let mut sources = Sources::new();
+    let file = sources.add("test.bgl", text);
+    let mut f = parse_file(&sources, file)
+        .unwrap_or_else(|d| panic!("{}", bgl::diagnostics::render(&d, &sources, false)));
+    assert_eq!(f.models.len(), 1);
+    f.models.remove(0)
+}
+
+/// An expression in fully parenthesised prefix form, to check precedence.
+fn shape(text: &str) -> String {
+    let mut sources = Sources::new();
+    let file = sources.add("e", text);
+    let e = parse_expr(&sources, file).unwrap_or_else(|d| panic!("{d:?}"));
+    fn go(e: &ast::Expr) -> String {
+        match &e.kind {
+            ExprKind::Number(v) => format!("{v}"),
+            ExprKind::Name(p) => ast::dotted(p),
+            ExprKind::Neg(x) => format!("(neg {})", go(x)),
+            ExprKind::Binary(op, a, b) => {
+                let op = match op {
+                    BinOp::Add => "+",
+                    BinOp::Sub => "-",
+                    BinOp::Mul => "*",
+                    BinOp::Div => "/",
+                    BinOp::Pow => "^",
+                };
+                format!("({op} {} {})", go(a), go(b))
+            }
+            ExprKind::Call(f, args) => format!(
+                "({} {})",
+                f.name,
+                args.iter().map(go).collect::<Vec<_>>().join(" ")
+            ),
+        }
+    }
+    go(&e)
+}
+
+#[test]
+fn model_header_doc_and_end() {
+    let m = parse("model A \"the doc\" end A;");
+    assert_eq!(m.name.name, "A");
+    assert_eq!(m.doc.map(|d| d.text), Some("the doc".to_string()));
+    assert_eq!(m.end_name.name, "A");
+    assert!(m.statements.is_empty());
+}
+
+#[test]
+fn parameters_several_per_declaration_with_docs() {
+    let m = parse("model A parameter Real a = 1 \"first\", b = 2*a; parameter Real c = -3; end A;");
+    let Statement::Parameters(ps) = &m.statements[0] else {
+        panic!("{:?}", m.statements[0])
+    };
+    assert_eq!(ps.len(), 2);
+    assert_eq!(ps[0].name.name, "a");
+    assert_eq!(ps[0].doc.as_ref().map(|d| d.text.as_str()), Some("first"));
+    assert_eq!(ps[1].name.name, "b");
+    assert!(ps[1].doc.is_none());
+    assert!(matches!(m.statements[1], Statement::Parameters(ref p) if p[0].name.name == "c"));
+}
+
+#[test]
+fn element_declarations_with_arguments_docs_and_qualified_types() {
+    let m = parse(
+        "model A C C2(C = 1/k2) \"tyre\"; Mechanical.Mass wheel(m = 20, g = 9.81); R r; end A;",
+    );
+    let els: Vec<&ast::ElementDecl> = m
+        .statements
+        .iter()
+        .map(|s| match s {
+            Statement::Element(e) => e,
+            other => panic!("{other:?}"),
+        })
+        .collect();
+    assert_eq!(ast::dotted(&els[0].type_name), "C");
+    assert_eq!(els[0].name.name, "C2");
+    assert_eq!(els[0].args[0].name.name, "C");
+    assert_eq!(els[0].doc.as_ref().map(|d| d.text.as_str()), Some("tyre"));
+    assert_eq!(ast::dotted(&els[1].type_name), "Mechanical.Mass");
+    assert_eq!(els[1].args.len(), 2);
+    assert!(els[2].args.is_empty());
+}
+
+#[test]
+fn junctions_several_names() {
+    let m = parse("model A 0 tyre, susp; 1 wheel; end A;");
+    let Statement::Junctions(j) = &m.statements[0] else {
+        panic!()
+    };
+    assert_eq!(j.kind, JunctionKind::Zero);
+    assert_eq!(
+        j.names.iter().map(|n| n.name.as_str()).collect::<Vec<_>>(),
+        ["tyre", "susp"]
+    );
+    let Statement::Junctions(j) = &m.statements[1] else {
+        panic!()
+    };
+    assert_eq!(j.kind, JunctionKind::One);
+}
+
+#[test]
+fn bonds_with_and_without_numbers() {
+    let m = parse("model A bond 5: a -> b; bond b -> c.p; end A;");
+    let Statement::Bond(b) = &m.statements[0] else {
+        panic!()
+    };
+    assert_eq!(b.number.map(|(n, _)| n), Some(5));
+    assert_eq!(ast::dotted(&b.from), "a");
+    let Statement::Bond(b) = &m.statements[1] else {
+        panic!()
+    };
+    assert!(b.number.is_none());
+    assert_eq!(ast::dotted(&b.to), "c.p");
+}
+
+#[test]
+fn experiment_settings() {
+    let m = parse("model A experiment(stop = 10, interval = 0.01, tolerance = 1e-8); end A;");
+    let Statement::Experiment(x) = &m.statements[0] else {
+        panic!()
+    };
+    let names: Vec<&str> = x.args.iter().map(|a| a.name.name.as_str()).collect();
+    assert_eq!(names, ["stop", "interval", "tolerance"]);
+}
+
+#[test]
+fn comments_anywhere() {
+    let m = parse("// line\nmodel /* inline */ A // after\n /* multi\n line */ 1 j; end A;");
+    assert_eq!(m.statements.len(), 1);
+}
+
+#[test]
+fn operator_precedence_and_associativity() {
+    assert_eq!(shape("1 + 2*3"), "(+ 1 (* 2 3))");
+    assert_eq!(shape("1 - 2 - 3"), "(- (- 1 2) 3)");
+    assert_eq!(shape("a/b*c"), "(* (/ a b) c)");
+    assert_eq!(shape("2^3^2"), "(^ 2 (^ 3 2))");
+    assert_eq!(shape("-2^2"), "(neg (^ 2 2))");
+    assert_eq!(shape("2^-1"), "(^ 2 (neg 1))");
+    assert_eq!(shape("-a*b"), "(* (neg a) b)");
+    assert_eq!(shape("(1 + 2)*3"), "(* (+ 1 2) 3)");
+    assert_eq!(shape("+a"), "a");
+}
+
+#[test]
+fn numbers_names_and_calls() {
+    assert_eq!(shape("1.5e-3"), "0.0015");
+    assert_eq!(shape(".5"), "0.5");
+    assert_eq!(shape("2E2"), "200");
+    assert_eq!(shape("plane.p"), "plane.p");
+    assert_eq!(shape("atan2(y, x + 1)"), "(atan2 y (+ x 1))");
+    assert_eq!(
+        shape("0.1*sin(2*pi*1.5*time)"),
+        "(* 0.1 (sin (* (* (* 2 pi) 1.5) time)))"
+    );
+}
+
+#[test]
+fn spans_cover_their_text() {
+    let text = "model A parameter Real k = 2*m; end A;";
+    let m = parse(text);
+    let Statement::Parameters(ps) = &m.statements[0] else {
+        panic!()
+    };
+    let span = ps[0].value.span;
+    assert_eq!(&text[span.start as usize..span.end as usize], "2*m");
+}
+
+#[test]
+fn the_design_example_parses() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/landing_gear.bgl"
+    ))
+    .expect("example");
+    let m = parse(&text);
+    let bonds = m
+        .statements
+        .iter()
+        .filter(|s| matches!(s, Statement::Bond(_)))
+        .count();
+    assert_eq!(bonds, 12);
+}
