@@ -136,7 +136,7 @@ impl Model {
             };
             if !value.is_finite() {
                 return Err(Diagnostic::error(
-                    code::NOT_CONSTANT,
+                    code::NON_FINITE,
                     format!("parameter `{}` evaluates to {value}", param.name),
                 )
                 .primary(param.span, "not a finite number")

@@ -34,6 +34,7 @@ pub fn trajectory_svg(t: &Trajectory, title: &str) -> Result<String, String> {
             };
             let mut chart = ChartBuilder::on(area)
                 .margin(8)
+                .margin_right(24)
                 .x_label_area_size(30)
                 .y_label_area_size(80)
                 .caption(name, ("sans-serif", 16))
