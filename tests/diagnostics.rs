@@ -43,6 +43,7 @@ snapshot!(
     algebraic_loop,
     bad_numbers,
     end_mismatch,
+    unbalanced_junction,
 );
 
 #[test]
@@ -58,6 +59,7 @@ fn every_error_file_has_a_snapshot_test() {
         "algebraic_loop",
         "bad_numbers",
         "end_mismatch",
+        "unbalanced_junction",
     ];
     for entry in std::fs::read_dir(common::root().join("tests/data/errors")).expect("folder") {
         let path = entry.expect("entry").path();

@@ -128,6 +128,28 @@ pub fn assign(graph: &BondGraph) -> Result<Causality> {
         }
     }
 
+    // A junction whose every bond had its common variable imposed from outside has none
+    // left to balance them.
+    for n in graph.nodes() {
+        let Some(kind) = graph.node(n).junction() else {
+            continue;
+        };
+        let ports = graph.ports(n);
+        let special = ports.iter().filter(|p| {
+            scap.strokes[p.bond.index()].is_some_and(|s| match kind {
+                JunctionKind::Zero => s.at == p.end,
+                JunctionKind::One => s.at != p.end,
+            })
+        });
+        if special.count() == 0 && !ports.is_empty() {
+            let origins: Vec<(EdgeIndex, NodeIndex)> = ports
+                .iter()
+                .filter_map(|p| scap.strokes[p.bond.index()].map(|s| (p.bond, s.origin)))
+                .collect();
+            scap.errors.push(unbalanced(graph, n, kind, &origins));
+        }
+    }
+
     let mut causality = Causality {
         strokes: scap.strokes,
         storage: Vec::new(),
@@ -311,6 +333,36 @@ fn conflict(graph: &BondGraph, at: NodeIndex, origins: &[(EdgeIndex, NodeIndex)]
         Some(JunctionKind::Zero) => "a 0-junction has one effort: two effort sources on it contradict each other; remove one, or join them through a 1-junction with a resistor",
         None => "the sources on either side fix the same variable; remove one of them",
     })
+}
+
+fn unbalanced(
+    graph: &BondGraph,
+    at: NodeIndex,
+    kind: JunctionKind,
+    origins: &[(EdgeIndex, NodeIndex)],
+) -> Diagnostic {
+    let node = graph.node(at);
+    let (common, balanced) = match kind {
+        JunctionKind::Zero => ("effort", "flow"),
+        JunctionKind::One => ("flow", "effort"),
+    };
+    let mut d = Diagnostic::error(
+        code::CAUSAL_CONFLICT,
+        format!("causal conflict at {} `{}`: the {balanced} of every bond is imposed, so none can balance the others", node.kind_name(), node.name),
+    )
+    .primary(node.name_span, format!("nothing here decides the common {common}"));
+    let mut seen = Vec::new();
+    for (_, o) in origins {
+        if !seen.contains(o) {
+            seen.push(*o);
+            let origin = graph.node(*o);
+            d = d.secondary(
+                origin.name_span,
+                format!("`{}` ({}) imposes one", origin.name, origin.kind_name()),
+            );
+        }
+    }
+    d.help(format!("the {balanced}s at a {} must add up; bond a storage element or a resistor to it so that one of them can adjust", node.kind_name()))
 }
 
 fn derivative_error(

@@ -90,6 +90,8 @@ enum StyleArg {
     Campg,
 }
 
+const STACK_BYTES: usize = 512 << 20;
+
 /// How a command ended.
 enum Outcome {
     Ok,
@@ -107,10 +109,17 @@ pub fn main() -> ExitCode {
             return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
         }
     };
-    match run(cli) {
-        Outcome::Ok => ExitCode::SUCCESS,
-        Outcome::ModelError => ExitCode::from(1),
-        Outcome::UsageError => ExitCode::from(2),
+    // Expressions are trees walked recursively: a deep stack keeps absurdly nested input
+    // from overflowing it.
+    let worker = std::thread::Builder::new()
+        .stack_size(STACK_BYTES)
+        .spawn(move || run(cli));
+    match worker.map(|w| w.join()) {
+        Ok(Ok(Outcome::Ok)) => ExitCode::SUCCESS,
+        Ok(Ok(Outcome::ModelError)) => ExitCode::from(1),
+        Ok(Ok(Outcome::UsageError)) => ExitCode::from(2),
+        // A panic has printed its message; it is a bug, not a model error.
+        _ => ExitCode::from(101),
     }
 }
 

@@ -55,7 +55,8 @@ impl<'a> Printer<'a> {
             Expr::Mul(fs) => self.product(fs),
             Expr::Add(ts) => {
                 // Positive terms first, then those subtracted: `x/y - 2*z`.
-                let (plus, minus): (Vec<&Expr>, Vec<&Expr>) = ts.iter().partition(|t| negated(t).is_none());
+                let (plus, minus): (Vec<&Expr>, Vec<&Expr>) =
+                    ts.iter().partition(|t| negated(t).is_none());
                 let mut out = String::new();
                 for (i, t) in plus.into_iter().chain(minus).enumerate() {
                     match (i, negated(t)) {

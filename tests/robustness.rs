@@ -1,0 +1,104 @@
+//! No input makes bgl panic: thousands of mutations of the examples and of the bad models
+//! go through every stage, and each either passes or gives diagnostics.
+
+mod common;
+
+use bgl::pipeline::{self, SimulationOptions};
+use bgl::source::Sources;
+
+/// A small deterministic generator, so that a failure can be replayed.
+struct Lcg(u64);
+
+impl Lcg {
+    fn next(&mut self) -> u64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        self.0 >> 33
+    }
+
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+const PIECES: [&str; 24] = [
+    ";", "(", ")", "->", "bond", "1", "0", "end", "model", "=", ",", "\"", "/*", "*/", ".", "x",
+    "C", "TF", "time", "1e999", "^", "-", "\n", "é",
+];
+
+fn mutate(text: &str, rng: &mut Lcg) -> String {
+    let mut chars: Vec<char> = text.chars().collect();
+    for _ in 0..1 + rng.below(4) {
+        let at = rng.below(chars.len() + 1);
+        match rng.below(3) {
+            0 if at < chars.len() => {
+                let len = 1 + rng.below(12).min(chars.len() - at - 1);
+                chars.drain(at..at + len);
+            }
+            1 => {
+                let piece: Vec<char> = PIECES[rng.below(PIECES.len())].chars().collect();
+                chars.splice(at..at, piece);
+            }
+            _ => {
+                // Move a slice elsewhere: statements out of order, bonds duplicated.
+                let from = rng.below(chars.len());
+                let len = rng.below(30).min(chars.len() - from);
+                let slice: Vec<char> = chars[from..from + len].to_vec();
+                let to = rng.below(chars.len() + 1);
+                chars.splice(to..to, slice);
+            }
+        }
+    }
+    chars.into_iter().collect()
+}
+
+#[test]
+fn mutated_models_never_panic() {
+    let mut seeds = Vec::new();
+    for dir in ["examples", "tests/data/errors"] {
+        for entry in std::fs::read_dir(common::root().join(dir)).expect("folder") {
+            let path = entry.expect("entry").path();
+            if path.extension().and_then(|e| e.to_str()) == Some("bgl") {
+                seeds.push(std::fs::read_to_string(path).expect("read"));
+            }
+        }
+    }
+    let mut rng = Lcg(2026);
+    let options = SimulationOptions {
+        stop: Some(0.05),
+        interval: Some(0.01),
+        ..SimulationOptions::default()
+    };
+    let (mut passed, mut rejected) = (0, 0);
+    for case in 0..3000 {
+        let text = mutate(&seeds[case % seeds.len()], &mut rng);
+        let mut sources = Sources::new();
+        let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            match pipeline::analyse(&mut sources, "fuzz.bgl", &text) {
+                Ok(a) => {
+                    let _ = bgl::report::equations_text(&a, bgl::equations::Style::Campg);
+                    let _ = pipeline::simulate(&a, &options);
+                    true
+                }
+                Err(diags) => {
+                    assert!(!diags.is_empty());
+                    let _ = bgl::diagnostics::render(&diags, &sources, false);
+                    let _ = bgl::diagnostics::to_json(&diags, &sources);
+                    false
+                }
+            }
+        }));
+        match outcome {
+            Ok(true) => passed += 1,
+            Ok(false) => rejected += 1,
+            Err(_) => panic!("case {case} panicked on:\n{text}"),
+        }
+    }
+    // Both kinds must occur, or the mutations test nothing.
+    assert!(
+        passed > 100 && rejected > 100,
+        "{passed} passed, {rejected} rejected"
+    );
+}
