@@ -27,6 +27,7 @@ pub mod code {
     pub const NOT_CONSTANT: &str = "E0210";
     pub const BAD_EXPERIMENT: &str = "E0211";
     pub const MODEL_COUNT: &str = "E0212";
+    pub const BAD_TABLE: &str = "E0213";
 
     pub const UNKNOWN_BOND_END: &str = "E0301";
     pub const BOND_TO_PARAMETER: &str = "E0302";
@@ -39,9 +40,11 @@ pub mod code {
     pub const CAUSAL_CONFLICT: &str = "E0401";
     pub const DERIVATIVE_CAUSALITY: &str = "E0402";
     pub const ALGEBRAIC_LOOP: &str = "E0403";
+    pub const INVERSE_LAW: &str = "E0404";
 
     pub const SOLVER_FAILURE: &str = "E0501";
     pub const NON_FINITE: &str = "E0502";
+    pub const STOP_NEVER: &str = "W0503";
 
     pub const USAGE: &str = "E0601";
     pub const IO: &str = "E0602";

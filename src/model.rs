@@ -6,6 +6,7 @@ use crate::graph::BondGraph;
 use crate::source::Span;
 use crate::symbolic::{Expr, Sym};
 use petgraph::stable_graph::{EdgeIndex, NodeIndex};
+use std::collections::HashMap;
 
 /// What a symbol stands for.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -21,9 +22,37 @@ pub enum SymKind {
     Source(NodeIndex),
     /// A storage element's state: `p` of an I, `q` of a C.
     State(NodeIndex),
+    /// A state declared with `state Real x`, by index into [`Model::aux_states`].
+    AuxState(usize),
+    /// An `output`, by index into [`Model::outputs`].
+    Output(usize),
+    /// An element's own variable inside its law: `q` in `C c(e = q/C0)`.
+    Own(OwnVar),
     /// The effort or flow of a bond, while equations are being derived.
     Effort(EdgeIndex),
     Flow(EdgeIndex),
+}
+
+/// The variables an element's law may be written in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum OwnVar {
+    E,
+    F,
+    P,
+    Q,
+}
+
+impl OwnVar {
+    pub const ALL: [OwnVar; 4] = [OwnVar::E, OwnVar::F, OwnVar::P, OwnVar::Q];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            OwnVar::E => "e",
+            OwnVar::F => "f",
+            OwnVar::P => "p",
+            OwnVar::Q => "q",
+        }
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -85,6 +114,33 @@ pub struct Parameter {
     pub span: Span,
 }
 
+/// `output Real name = value;`: recorded beside the states.
+#[derive(Clone, Debug)]
+pub struct Output {
+    pub name: String,
+    pub sym: Sym,
+    pub value: Expr,
+    pub doc: Option<String>,
+    pub span: Span,
+}
+
+/// `state Real x(start = …); der(x) = …;`
+#[derive(Clone, Debug)]
+pub struct AuxState {
+    pub name: String,
+    pub sym: Sym,
+    pub start: Expr,
+    pub derivative: Expr,
+    pub span: Span,
+}
+
+/// `stop when condition;`
+#[derive(Clone, Debug)]
+pub struct StopWhen {
+    pub condition: Expr,
+    pub span: Span,
+}
+
 /// A setting of `experiment(…)`, kept as an expression until parameters are known.
 #[derive(Clone, Debug)]
 pub struct Setting {
@@ -111,6 +167,13 @@ pub struct Model {
     /// Parameters in an order where each comes after those its binding uses.
     pub parameter_order: Vec<usize>,
     pub graph: BondGraph,
+    /// The state symbol of every storage element (I and C).
+    pub storage: HashMap<NodeIndex, Sym>,
+    /// The effort and flow symbols of every bond.
+    pub bond_vars: HashMap<EdgeIndex, (Sym, Sym)>,
+    pub outputs: Vec<Output>,
+    pub aux_states: Vec<AuxState>,
+    pub stops: Vec<StopWhen>,
     pub experiment: Experiment,
 }
 

@@ -2,12 +2,12 @@
 //! and (later) the REPL all go through here.
 
 use crate::causality::{self, Causality};
-use crate::compile::OdeProgram;
+use crate::compile::{OdeProgram, Source};
 use crate::diagnostics::{code, Diagnostic, Result};
 use crate::elaborate::elaborate;
 use crate::equations::{self, Equations};
 use crate::model::{Model, Setting};
-use crate::solve::{self, Settings, Stats};
+use crate::solve::{self, Method, Settings, Stats};
 use crate::source::{FileId, Sources, Span};
 use crate::symbolic::format_number;
 use crate::syntax::parse_file;
@@ -58,9 +58,18 @@ pub struct SimulationOptions {
     pub atol: Option<f64>,
     /// Parameter overrides by index.
     pub overrides: Vec<(usize, f64)>,
+    pub method: Method,
 }
 
-/// A simulated trajectory: `time`, then every state.
+/// A relation that changed at an event, in the model's names.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EventRecord {
+    pub time: f64,
+    pub relation: String,
+    pub value: bool,
+}
+
+/// A simulated trajectory: `time`, then every state, then every output.
 #[derive(Clone, Debug)]
 pub struct Trajectory {
     pub names: Vec<String>,
@@ -68,6 +77,11 @@ pub struct Trajectory {
     /// One row per output time, one column per name.
     pub rows: Vec<Vec<f64>>,
     pub stats: Stats,
+    pub events: Vec<EventRecord>,
+    /// When a `stop when` ended the run.
+    pub stopped: Option<f64>,
+    /// Things worth knowing that did not stop the run.
+    pub warnings: Vec<Diagnostic>,
     pub settings: Settings,
 }
 
@@ -87,34 +101,69 @@ const MAX_STEPS: i64 = 100_000;
 
 pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Trajectory> {
     let model = &analysis.model;
+    let eqs = &analysis.equations;
     let values = model
         .constant_values(&options.overrides)
         .map_err(|d| vec![d])?;
     let settings = settings(model, &values, options)?;
-    let rhs = analysis.equations.with_laws(model);
-    let states: Vec<_> = analysis.equations.states.iter().map(|s| s.sym).collect();
-    let mut program = OdeProgram::new(&rhs, &values, &states, model.time);
-    let y0 = vec![0.0; states.len()];
+    let states: Vec<_> = eqs.states.iter().map(|s| s.sym).collect();
+    let state_names: Vec<String> = states
+        .iter()
+        .map(|s| eqs.symbols.name(*s).to_string())
+        .collect();
+    let mut program = OdeProgram::new(&Source {
+        rhs: &eqs.rhs_full,
+        outputs: &eqs.outputs,
+        stops: &eqs.stops,
+        values: &values,
+        states: &states,
+        state_names: &state_names,
+        time: model.time,
+    });
+    let y0 = start_values(analysis, &values)?;
     let mut times = Vec::new();
     let mut rows = Vec::new();
-    let result = solve::run(&mut program, &y0, &settings, |t, y| {
+    let result = solve::run(&mut program, &y0, &settings, |t, row| {
         times.push(t);
-        rows.push(y.to_vec());
+        rows.push(row.to_vec());
     });
-    let names: Vec<String> = analysis
-        .equations
-        .states
-        .iter()
-        .map(|s| analysis.equations.symbols.name(s.sym).to_string())
-        .collect();
+    let mut names = state_names.clone();
+    names.extend(model.outputs.iter().map(|o| o.name.clone()));
     match result {
-        Ok(stats) => Ok(Trajectory {
-            names,
-            times,
-            rows,
-            stats,
-            settings,
-        }),
+        Ok(run) => {
+            let events = run
+                .events
+                .iter()
+                .map(|e| EventRecord {
+                    time: e.time,
+                    relation: program.relation(e.relation).to_string(),
+                    value: e.value,
+                })
+                .collect();
+            let mut warnings = Vec::new();
+            for (stop, _) in model
+                .stops
+                .iter()
+                .zip(&eqs.stops)
+                .filter(|_| run.stopped.is_none())
+            {
+                warnings.push(
+                    Diagnostic::warning(code::STOP_NEVER, format!("the stop condition was never met before t = {}", format_number(settings.stop)))
+                        .primary(stop.span, "never true during the run")
+                        .help("the run went on to the stop time; check the condition or give a later --stop"),
+                );
+            }
+            Ok(Trajectory {
+                names,
+                times,
+                rows,
+                stats: run.stats,
+                events,
+                stopped: run.stopped,
+                warnings,
+                settings,
+            })
+        }
         Err(f) => {
             let mut d = Diagnostic::error(
                 code::SOLVER_FAILURE,
@@ -128,18 +177,67 @@ pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Traj
             if f.step != 0.0 {
                 d = d.note(format!("the last step size was {}", format_number(f.step)));
             }
-            match f.state {
-                Some(i) => {
-                    let node = model.graph.node(analysis.equations.states[i].node);
+            let span = f.state.map(|i| state_span(analysis, i));
+            match (f.state, span) {
+                (Some(i), Some(span)) => {
                     d = d.primary(
-                        node.name_span,
-                        format!("the solver struggles with `{}` here", names[i]),
-                    );
+                        span,
+                        format!("the solver struggles with `{}` here", state_names[i]),
+                    )
                 }
-                None => d = d.primary(model.name_span, "in this model"),
+                _ => d = d.primary(model.name_span, "in this model"),
             }
             Err(vec![d])
         }
+    }
+}
+
+/// Where a state is declared.
+fn state_span(analysis: &Analysis, i: usize) -> Span {
+    let st = &analysis.equations.states[i];
+    match st.node {
+        Some(n) => analysis.model.graph.node(n).name_span,
+        None => analysis
+            .model
+            .aux_states
+            .iter()
+            .find(|x| x.sym == st.sym)
+            .map_or(analysis.model.name_span, |x| x.span),
+    }
+}
+
+fn start_values(analysis: &Analysis, values: &[f64]) -> Result<Vec<f64>> {
+    let mut errors = Vec::new();
+    let y0: Vec<f64> = analysis
+        .equations
+        .starts
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let v = s.eval(values);
+            if !v.is_finite() {
+                errors.push(
+                    Diagnostic::error(
+                        code::NON_FINITE,
+                        format!(
+                            "the start value of `{}` is {v}",
+                            analysis
+                                .equations
+                                .symbols
+                                .name(analysis.equations.states[i].sym)
+                        ),
+                    )
+                    .primary(state_span(analysis, i), "not a finite number")
+                    .help("check for a division by zero or a function outside its domain"),
+                );
+            }
+            v
+        })
+        .collect();
+    if errors.is_empty() {
+        Ok(y0)
+    } else {
+        Err(errors)
     }
 }
 
@@ -208,6 +306,7 @@ fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> Resul
         return Err(errors);
     }
     Ok(Settings {
+        method: options.method,
         start,
         stop,
         interval,

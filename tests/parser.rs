@@ -30,6 +30,14 @@ fn shape(text: &str) -> String {
                     BinOp::Mul => "*",
                     BinOp::Div => "/",
                     BinOp::Pow => "^",
+                    BinOp::Lt => "<",
+                    BinOp::Le => "<=",
+                    BinOp::Gt => ">",
+                    BinOp::Ge => ">=",
+                    BinOp::Eq => "==",
+                    BinOp::Ne => "<>",
+                    BinOp::And => "and",
+                    BinOp::Or => "or",
                 };
                 format!("({op} {} {})", go(a), go(b))
             }
@@ -38,6 +46,9 @@ fn shape(text: &str) -> String {
                 f.name,
                 args.iter().map(go).collect::<Vec<_>>().join(" ")
             ),
+            ExprKind::Not(x) => format!("(not {})", go(x)),
+            ExprKind::If(c, a, b) => format!("(if {} {} {})", go(c), go(a), go(b)),
+            ExprKind::BondVar(n, v) => format!("bond[{n}].{}", v.name),
         }
     }
     go(&e)
@@ -160,6 +171,60 @@ fn numbers_names_and_calls() {
         shape("0.1*sin(2*pi*1.5*time)"),
         "(* 0.1 (sin (* (* (* 2 pi) 1.5) time)))"
     );
+}
+
+#[test]
+fn conditions_logic_and_bond_variables() {
+    assert_eq!(
+        shape("if q > 0 then K1*q else 0"),
+        "(if (> q 0) (* K1 q) 0)"
+    );
+    assert_eq!(
+        shape("a < b and not c >= d or e == f"),
+        "(or (and (< a b) (not (>= c d))) (== e f))"
+    );
+    assert_eq!(shape("x <> 1 + 2"), "(<> x (+ 1 2))");
+    assert_eq!(
+        shape("if a then if b then 1 else 2 else 3"),
+        "(if a (if b 1 2) 3)"
+    );
+    assert_eq!(shape("bond[5].e * 2"), "(* bond[5].e 2)");
+    assert_eq!(
+        shape("interp(drag, y3) * f*abs(f)"),
+        "(* (* (interp drag y3) f) (abs f))"
+    );
+}
+
+#[test]
+fn tables_outputs_states_derivatives_and_stops() {
+    let m = parse(
+        "model A table drag = [0, 1.0; 100, -1.4]; output Real theta = atan2(x, h) \"deg\"; \
+         state Real x(start = 0); der(x) = plane.f; stop when plane.f < 0.1; end A;",
+    );
+    let Statement::Table(t) = &m.statements[0] else {
+        panic!("{:?}", m.statements[0])
+    };
+    assert_eq!(
+        (t.name.name.as_str(), t.rows.len(), t.rows[1].len()),
+        ("drag", 2, 2)
+    );
+    let Statement::Output(o) = &m.statements[1] else {
+        panic!()
+    };
+    assert_eq!(o.name.name, "theta");
+    assert_eq!(o.doc.as_ref().map(|d| d.text.as_str()), Some("deg"));
+    let Statement::State(s) = &m.statements[2] else {
+        panic!()
+    };
+    assert_eq!(
+        (s.name.name.as_str(), s.args[0].name.name.as_str()),
+        ("x", "start")
+    );
+    let Statement::Der(d) = &m.statements[3] else {
+        panic!()
+    };
+    assert_eq!(d.name.name, "x");
+    assert!(matches!(m.statements[4], Statement::StopWhen(_)));
 }
 
 #[test]

@@ -2,8 +2,9 @@
 
 use crate::diagnostics::{self, code, Diagnostic};
 use crate::equations::Style;
-use crate::pipeline::{self, Analysis, SimulationOptions};
+use crate::pipeline::{self, Analysis, SimulationOptions, Trajectory};
 use crate::report;
+use crate::solve::Method;
 use crate::source::Sources;
 use crate::symbolic::format_number;
 use clap::{Parser, Subcommand, ValueEnum};
@@ -48,34 +49,52 @@ enum Command {
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
     },
-    /// Simulate with CVODE and write CSV (time, then every state)
-    Simulate {
-        file: PathBuf,
-        /// Stop time [default: experiment(stop), else 1]
-        #[arg(long)]
-        stop: Option<f64>,
-        /// Output interval [default: experiment(interval), else (stop - start)/500]
-        #[arg(long)]
-        interval: Option<f64>,
-        /// Relative tolerance [default: experiment(tolerance), else 1e-6]
-        #[arg(long)]
-        rtol: Option<f64>,
-        /// Absolute tolerance [default: the relative tolerance]
-        #[arg(long)]
-        atol: Option<f64>,
-        /// Override a parameter: NAME=VALUE (repeatable)
-        #[arg(long = "set", value_name = "NAME=VALUE")]
-        set: Vec<String>,
-        /// Write the CSV here instead of standard output
-        #[arg(short, long, value_name = "OUT.csv")]
-        output: Option<PathBuf>,
-        /// Also draw every state against time as SVG
-        #[arg(long, value_name = "OUT.svg")]
-        plot: Option<PathBuf>,
-        /// Print solver statistics to standard error
-        #[arg(short, long)]
-        verbose: bool,
-    },
+    /// Simulate with CVODE and write CSV (time, every state, every output)
+    Simulate(SimulateArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct SimulateArgs {
+    file: PathBuf,
+    /// Stop time [default: experiment(stop), else 1]
+    #[arg(long)]
+    stop: Option<f64>,
+    /// Output interval [default: experiment(interval), else (stop - start)/500]
+    #[arg(long)]
+    interval: Option<f64>,
+    /// Relative tolerance [default: experiment(tolerance), else 1e-6]
+    #[arg(long)]
+    rtol: Option<f64>,
+    /// Absolute tolerance [default: the relative tolerance]
+    #[arg(long)]
+    atol: Option<f64>,
+    /// Override a parameter: NAME=VALUE (repeatable)
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    set: Vec<String>,
+    /// Write the CSV here instead of standard output
+    #[arg(short, long, value_name = "OUT.csv")]
+    output: Option<PathBuf>,
+    /// Also draw every column against time as SVG
+    #[arg(long, value_name = "OUT.svg")]
+    plot: Option<PathBuf>,
+    /// Print solver statistics and every event to standard error
+    #[arg(short, long)]
+    verbose: bool,
+    /// Print the final value, minimum and maximum of every column instead of the CSV
+    #[arg(long)]
+    summary: bool,
+    /// The form of --summary
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    format: Format,
+    /// CVODE's method: bdf for stiff models, adams for smooth non-stiff ones
+    #[arg(long, value_enum, default_value_t = MethodArg::Bdf)]
+    method: MethodArg,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum MethodArg {
+    Bdf,
+    Adams,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -134,6 +153,14 @@ fn print_diagnostics(diags: &[Diagnostic], sources: &Sources) {
 fn usage(diag: Diagnostic) -> Outcome {
     print_diagnostics(&[diag], &Sources::new());
     Outcome::UsageError
+}
+
+fn unreadable(path: &Path, e: &std::io::Error) -> Diagnostic {
+    Diagnostic::error(
+        code::USAGE,
+        format!("cannot read `{}`: {e}", path.display()),
+    )
+    .help("give the path of a .bgl model file")
 }
 
 /// Reads and analyses a file; prints diagnostics on failure.
@@ -212,146 +239,185 @@ fn write_output(path: Option<&Path>, contents: &str) -> Outcome {
 }
 
 fn run(cli: Cli) -> Outcome {
-    let mut sources = Sources::new();
     match cli.command {
-        Command::Check { file, format } => {
-            let text = match std::fs::read_to_string(&file) {
-                Ok(t) => t,
-                Err(e) => {
-                    return usage(
-                        Diagnostic::error(
-                            code::USAGE,
-                            format!("cannot read `{}`: {e}", file.display()),
-                        )
-                        .help("give the path of a .bgl model file"),
-                    )
-                }
-            };
-            let result = pipeline::analyse(&mut sources, &file.display().to_string(), &text);
-            match (format, result) {
-                (Format::Text, Ok(a)) => {
-                    println!("{}", summary(&a));
-                    Outcome::Ok
-                }
-                (Format::Text, Err(diags)) => {
-                    print_diagnostics(&diags, &sources);
-                    Outcome::ModelError
-                }
-                (Format::Json, Ok(a)) => {
-                    let g = &a.model.graph;
-                    let v = serde_json::json!({
-                        "ok": true, "model": a.model.name, "elements": g.element_count(),
-                        "junctions": g.graph.node_count() - g.element_count(), "bonds": g.bond_count(),
-                        "states": a.equations.states.len(), "diagnostics": [],
-                    });
-                    println!("{v}");
-                    Outcome::Ok
-                }
-                (Format::Json, Err(diags)) => {
-                    let v = serde_json::json!({"ok": false, "diagnostics": diagnostics::to_json(&diags, &sources)});
-                    println!("{v}");
-                    Outcome::ModelError
-                }
-            }
-        }
+        Command::Check { file, format } => check(&file, format),
         Command::Equations {
             file,
             style,
             format,
             set,
-        } => {
-            let a = match load(&file, &mut sources) {
-                Ok(a) => a,
-                Err(o) => return o,
-            };
-            let style = match style {
-                StyleArg::Element => Style::Element,
-                StyleArg::Campg => Style::Campg,
-            };
-            let overrides = match overrides(&a, &set) {
-                Ok(o) => o,
-                Err(o) => return o,
-            };
-            match format {
-                Format::Text => write_output(None, &report::equations_text(&a, style)),
-                Format::Json => match a.model.constant_values(&overrides) {
-                    Ok(values) => {
-                        let v = report::equations_json(&a, style, &values);
-                        write_output(
-                            None,
-                            &format!("{}\n", serde_json::to_string_pretty(&v).unwrap_or_default()),
-                        )
-                    }
-                    Err(d) => {
-                        print_diagnostics(&[d], &sources);
-                        Outcome::ModelError
-                    }
-                },
-            }
+        } => equations(&file, style, format, &set),
+        Command::Simulate(args) => simulate(args),
+    }
+}
+
+fn check(file: &Path, format: Format) -> Outcome {
+    let mut sources = Sources::new();
+    let text = match std::fs::read_to_string(file) {
+        Ok(t) => t,
+        Err(e) => return usage(unreadable(file, &e)),
+    };
+    match (
+        format,
+        pipeline::analyse(&mut sources, &file.display().to_string(), &text),
+    ) {
+        (Format::Text, Ok(a)) => {
+            println!("{}", summary(&a));
+            Outcome::Ok
         }
-        Command::Simulate {
-            file,
-            stop,
-            interval,
-            rtol,
-            atol,
-            set,
-            output,
-            plot,
-            verbose,
-        } => {
-            let a = match load(&file, &mut sources) {
-                Ok(a) => a,
-                Err(o) => return o,
-            };
-            let overrides = match overrides(&a, &set) {
-                Ok(o) => o,
-                Err(o) => return o,
-            };
-            let options = SimulationOptions {
-                stop,
-                interval,
-                rtol,
-                atol,
-                overrides,
-            };
-            let trajectory = match pipeline::simulate(&a, &options) {
-                Ok(t) => t,
-                Err(diags) => {
-                    let usage_only = diags.iter().all(|d| d.code == code::USAGE);
-                    print_diagnostics(&diags, &sources);
-                    return if usage_only {
-                        Outcome::UsageError
-                    } else {
-                        Outcome::ModelError
-                    };
-                }
-            };
-            if verbose {
-                let s = trajectory.stats;
-                eprintln!(
-                    "{}: {} states, t = {} … {}, rtol {}, atol {}; {} steps, {} rhs evaluations, {} Jacobians",
-                    a.model.name, trajectory.names.len(), trajectory.settings.start, trajectory.settings.stop,
-                    format_number(trajectory.settings.rtol), format_number(trajectory.settings.atol), s.steps, s.rhs_evals, s.jacobian_evals
-                );
-            }
-            if let Some(p) = &plot {
-                let svg = match report::trajectory_svg(&trajectory, &a.model.name) {
-                    Ok(svg) => svg,
-                    Err(e) => {
-                        return usage(
-                            Diagnostic::error(code::IO, format!("cannot draw the plot: {e}"))
-                                .help("report this as a bug"),
-                        )
-                    }
-                };
-                if let Outcome::UsageError = write_output(Some(p), &svg) {
-                    return Outcome::UsageError;
-                }
-            }
-            write_output(output.as_deref(), &report::trajectory_csv(&trajectory))
+        (Format::Text, Err(diags)) => {
+            print_diagnostics(&diags, &sources);
+            Outcome::ModelError
+        }
+        (Format::Json, Ok(a)) => {
+            let g = &a.model.graph;
+            let v = serde_json::json!({
+                "ok": true, "model": a.model.name, "elements": g.element_count(),
+                "junctions": g.graph.node_count() - g.element_count(), "bonds": g.bond_count(),
+                "states": a.equations.states.len(), "diagnostics": [],
+            });
+            println!("{v}");
+            Outcome::Ok
+        }
+        (Format::Json, Err(diags)) => {
+            let v = serde_json::json!({"ok": false, "diagnostics": diagnostics::to_json(&diags, &sources)});
+            println!("{v}");
+            Outcome::ModelError
         }
     }
+}
+
+fn equations(file: &Path, style: StyleArg, format: Format, set: &[String]) -> Outcome {
+    let mut sources = Sources::new();
+    let a = match load(file, &mut sources) {
+        Ok(a) => a,
+        Err(o) => return o,
+    };
+    let style = match style {
+        StyleArg::Element => Style::Element,
+        StyleArg::Campg => Style::Campg,
+    };
+    let overrides = match overrides(&a, set) {
+        Ok(o) => o,
+        Err(o) => return o,
+    };
+    match format {
+        Format::Text => write_output(None, &report::equations_text(&a, style)),
+        Format::Json => match a.model.constant_values(&overrides) {
+            Ok(values) => {
+                let v = report::equations_json(&a, style, &values);
+                write_output(
+                    None,
+                    &format!("{}\n", serde_json::to_string_pretty(&v).unwrap_or_default()),
+                )
+            }
+            Err(d) => {
+                print_diagnostics(&[d], &sources);
+                Outcome::ModelError
+            }
+        },
+    }
+}
+
+fn simulate(args: SimulateArgs) -> Outcome {
+    let mut sources = Sources::new();
+    let a = match load(&args.file, &mut sources) {
+        Ok(a) => a,
+        Err(o) => return o,
+    };
+    let overrides = match overrides(&a, &args.set) {
+        Ok(o) => o,
+        Err(o) => return o,
+    };
+    let options = SimulationOptions {
+        stop: args.stop,
+        interval: args.interval,
+        rtol: args.rtol,
+        atol: args.atol,
+        overrides,
+        method: match args.method {
+            MethodArg::Bdf => Method::Bdf,
+            MethodArg::Adams => Method::Adams,
+        },
+    };
+    let trajectory = match pipeline::simulate(&a, &options) {
+        Ok(t) => t,
+        Err(diags) => {
+            let usage_only = diags.iter().all(|d| d.code == code::USAGE);
+            print_diagnostics(&diags, &sources);
+            return if usage_only {
+                Outcome::UsageError
+            } else {
+                Outcome::ModelError
+            };
+        }
+    };
+    print_diagnostics(&trajectory.warnings, &sources);
+    if args.verbose {
+        eprint!("{}", run_report(&a, &trajectory));
+    }
+    if let Some(p) = &args.plot {
+        let svg = match report::trajectory_svg(&trajectory, &a.model.name) {
+            Ok(svg) => svg,
+            Err(e) => {
+                return usage(
+                    Diagnostic::error(code::IO, format!("cannot draw the plot: {e}"))
+                        .help("report this as a bug"),
+                )
+            }
+        };
+        if let Outcome::UsageError = write_output(Some(p), &svg) {
+            return Outcome::UsageError;
+        }
+    }
+    if args.summary {
+        if args.output.is_some() {
+            if let Outcome::UsageError =
+                write_output(args.output.as_deref(), &report::trajectory_csv(&trajectory))
+            {
+                return Outcome::UsageError;
+            }
+        }
+        return match args.format {
+            Format::Text => write_output(None, &report::summary_text(&trajectory)),
+            Format::Json => write_output(None, &format!("{}\n", report::summary_json(&trajectory))),
+        };
+    }
+    write_output(args.output.as_deref(), &report::trajectory_csv(&trajectory))
+}
+
+/// What `-v` prints: settings, solver counters, every event and the stop.
+fn run_report(a: &Analysis, t: &Trajectory) -> String {
+    let s = t.stats;
+    let mut out = format!(
+        "{}: {} states, t = {} … {}, rtol {}, atol {}, {:?}; {} steps, {} rhs evaluations, {} Jacobians, {} events\n",
+        a.model.name,
+        a.equations.states.len(),
+        format_number(t.settings.start),
+        format_number(t.settings.stop),
+        format_number(t.settings.rtol),
+        format_number(t.settings.atol),
+        t.settings.method,
+        s.steps,
+        s.rhs_evals,
+        s.jacobian_evals,
+        t.events.len()
+    );
+    for e in &t.events {
+        out.push_str(&format!(
+            "  event at t = {}: `{}` becomes {}\n",
+            report::format_value(e.time),
+            e.relation,
+            e.value
+        ));
+    }
+    if let Some(stop) = t.stopped {
+        out.push_str(&format!(
+            "  stopped at t = {} by `stop when`\n",
+            report::format_value(stop)
+        ));
+    }
+    out
 }
 
 /// `LandingGear: 8 elements, 5 junctions, 12 bonds, 4 states (C2.q, I5.p, …)`.

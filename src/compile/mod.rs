@@ -1,40 +1,75 @@
-//! Numeric programs for the solver: right-hand sides and their analytic Jacobian with
-//! every parameter folded in, reading states from `y` and time from one slot.
+//! Numeric programs for the solver: right-hand sides, their analytic Jacobian, outputs,
+//! event functions and stop conditions, with every parameter folded in. They read the
+//! states from `y`, time from one slot, and each relation (`q > 0`) from a mode slot that
+//! holds still between events, so the solver integrates smooth pieces.
 
-use crate::symbolic::{diff, simplify, Expr, Sym};
+use crate::symbolic::{diff, simplify, CmpOp, Expr, Printer, Sym};
 
-/// `der(y) = f(t, y)` and `∂f/∂y`, ready to evaluate.
+/// A relation whose truth is frozen between events.
+#[derive(Clone, Debug)]
+struct Relation {
+    op: CmpOp,
+    /// `a - b` of `a op b`: the event function.
+    gap: Expr,
+    /// The relation itself, for checking the mode against the state.
+    live: Expr,
+    label: String,
+}
+
+/// `der(y) = f(t, y)`, `∂f/∂y`, outputs, events and stop conditions, ready to evaluate.
 #[derive(Clone, Debug)]
 pub struct OdeProgram {
     pub n: usize,
     rhs: Vec<Expr>,
     /// Non-zero Jacobian entries (row, column, expression).
     jacobian: Vec<(usize, usize, Expr)>,
-    /// `[y_0 … y_{n-1}, t]`, reused between calls.
+    outputs: Vec<Expr>,
+    stops: Vec<Expr>,
+    relations: Vec<Relation>,
+    /// `[y_0 … y_{n-1}, t, mode_0 …]`, reused between calls.
     slots: Vec<f64>,
 }
 
+/// The expressions of a model, over the model's symbols.
+pub struct Source<'a> {
+    pub rhs: &'a [Expr],
+    pub outputs: &'a [Expr],
+    pub stops: &'a [Expr],
+    /// The value of every constant symbol (NaN for the others).
+    pub values: &'a [f64],
+    /// The symbols of `y`, in order, and their names.
+    pub states: &'a [Sym],
+    pub state_names: &'a [String],
+    pub time: Sym,
+}
+
 impl OdeProgram {
-    /// `rhs` over the model's symbols; `values` gives every constant symbol its value,
-    /// `states` are the symbols of `y` in order and `time` the symbol of time.
-    pub fn new(rhs: &[Expr], values: &[f64], states: &[Sym], time: Sym) -> OdeProgram {
-        let n = states.len();
+    pub fn new(src: &Source) -> OdeProgram {
+        let n = src.states.len();
         let slot_of = |s: Sym| -> Option<Expr> {
-            if s == time {
+            if s == src.time {
                 return Some(Expr::Sym(Sym(n as u32)));
             }
-            if let Some(i) = states.iter().position(|x| *x == s) {
+            if let Some(i) = src.states.iter().position(|x| *x == s) {
                 return Some(Expr::Sym(Sym(i as u32)));
             }
-            values
+            src.values
                 .get(s.0 as usize)
                 .filter(|v| !v.is_nan())
                 .map(|v| Expr::Num(*v))
         };
-        let rhs: Vec<Expr> = rhs
-            .iter()
-            .map(|r| simplify(&r.substitute(&slot_of)))
-            .collect();
+        let fold = |x: &Expr| simplify(&x.substitute(&slot_of));
+        let mut relations: Vec<Relation> = Vec::new();
+        let name = |s: Sym| match s.0 as usize {
+            i if i < n => src.state_names[i].clone(),
+            i if i == n => "time".to_string(),
+            i => format!("mode{}", i - n - 1),
+        };
+        let printer = Printer::new(&name);
+        let mut freeze = |x: &Expr| freeze_relations(&fold(x), n, &mut relations, &printer);
+        let rhs: Vec<Expr> = src.rhs.iter().map(&mut freeze).collect();
+        let outputs: Vec<Expr> = src.outputs.iter().map(&mut freeze).collect();
+        let stops: Vec<Expr> = src.stops.iter().map(&mut freeze).collect();
         let mut jacobian = Vec::new();
         for (i, r) in rhs.iter().enumerate() {
             for j in 0..n {
@@ -47,17 +82,42 @@ impl OdeProgram {
                 }
             }
         }
+        let slots = vec![0.0; n + 1 + relations.len()];
         OdeProgram {
             n,
             rhs,
             jacobian,
-            slots: vec![0.0; n + 1],
+            outputs,
+            stops,
+            relations,
+            slots,
         }
+    }
+
+    pub fn output_count(&self) -> usize {
+        self.outputs.len()
+    }
+
+    pub fn event_count(&self) -> usize {
+        self.relations.len()
+    }
+
+    /// What relation `k` says, in state names.
+    pub fn relation(&self, k: usize) -> &str {
+        &self.relations[k].label
+    }
+
+    pub fn mode(&self, k: usize) -> bool {
+        self.slots[self.n + 1 + k] != 0.0
     }
 
     fn load(&mut self, t: f64, y: &[f64]) {
         self.slots[..self.n].copy_from_slice(y);
         self.slots[self.n] = t;
+    }
+
+    fn set_mode(&mut self, k: usize, value: bool) {
+        self.slots[self.n + 1 + k] = if value { 1.0 } else { 0.0 };
     }
 
     /// Writes `f(t, y)` into `out`; returns the first component that is not finite.
@@ -80,4 +140,94 @@ impl OdeProgram {
             set(*i, *j, e.eval(&self.slots));
         }
     }
+
+    /// The event functions: each relation's `a - b`.
+    pub fn gaps(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        self.load(t, y);
+        for (o, r) in out.iter_mut().zip(&self.relations) {
+            *o = r.gap.eval(&self.slots);
+        }
+    }
+
+    pub fn outputs(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        self.load(t, y);
+        for (o, e) in out.iter_mut().zip(&self.outputs) {
+            *o = e.eval(&self.slots);
+        }
+    }
+
+    pub fn stopped(&mut self, t: f64, y: &[f64]) -> bool {
+        self.load(t, y);
+        self.stops.iter().any(|s| s.eval(&self.slots) != 0.0)
+    }
+
+    /// Relation `k` crossed zero in `direction` (±1): its new mode.
+    pub fn cross(&mut self, k: usize, direction: f64) -> bool {
+        let value = self.relations[k].op.after_crossing(direction);
+        self.set_mode(k, value);
+        value
+    }
+
+    /// Sets every mode from the state. Where a relation sits exactly on its edge (a cable
+    /// that starts slack at zero stretch) it looks a little ahead along the derivative.
+    pub fn init_modes(&mut self, t: f64, y: &[f64], horizon: f64) {
+        for _ in 0..2 {
+            let mut derivative = vec![0.0; self.n];
+            self.rhs(t, y, &mut derivative);
+            let ahead: Vec<f64> = y
+                .iter()
+                .zip(&derivative)
+                .map(|(y, d)| y + horizon * d)
+                .collect();
+            for k in 0..self.relations.len() {
+                self.load(t, y);
+                let on_edge = self.relations[k].gap.eval(&self.slots) == 0.0;
+                if on_edge {
+                    self.load(t + horizon, &ahead);
+                }
+                let value = self.relations[k].live.eval(&self.slots) != 0.0;
+                self.set_mode(k, value);
+            }
+        }
+    }
+
+    /// Brings modes that disagree with the state (away from their edge) back in line;
+    /// returns whether any changed.
+    pub fn resync_modes(&mut self, t: f64, y: &[f64]) -> bool {
+        self.load(t, y);
+        let mut changed = false;
+        for k in 0..self.relations.len() {
+            let r = &self.relations[k];
+            if r.gap.eval(&self.slots) == 0.0 {
+                continue;
+            }
+            let value = r.live.eval(&self.slots) != 0.0;
+            if value != self.mode(k) {
+                self.set_mode(k, value);
+                changed = true;
+            }
+        }
+        changed
+    }
+}
+
+/// Replaces every relation by a mode slot (inner ones first), collecting them.
+fn freeze_relations(e: &Expr, n: usize, relations: &mut Vec<Relation>, printer: &Printer) -> Expr {
+    let inner = e.map_children(&mut |x| freeze_relations(x, n, relations, printer));
+    let Expr::Cmp(op, a, b) = &inner else {
+        return inner;
+    };
+    let k = match relations.iter().position(|r| r.live == inner) {
+        Some(k) => k,
+        None => {
+            relations.push(Relation {
+                op: *op,
+                gap: simplify(&((**a).clone() - (**b).clone())),
+                live: inner.clone(),
+                label: printer.print(&inner),
+            });
+            relations.len() - 1
+        }
+    };
+    Expr::Sym(Sym((n + 1 + k) as u32))
 }

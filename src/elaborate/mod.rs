@@ -1,21 +1,26 @@
 //! Syntax tree to model: names resolved, parameters ordered, elements and junctions made
-//! nodes of the bond graph, bonds numbered and checked.
+//! nodes of the bond graph, bonds numbered and checked, laws and signals lowered.
 
 mod scope;
 mod structure;
 mod suggest;
 
 use crate::diagnostics::{code, Diagnostic, Result};
-use crate::graph::{BondGraph, ElementKind, Law, Node, NodeKind};
-use crate::model::{Experiment, Model, Parameter, Setting, SymKind, Symbols};
+use crate::graph::{BondGraph, ElementKind, Law, LawForm, Node, NodeKind};
+use crate::model::{
+    AuxState, Experiment, Model, Output, Parameter, Setting, StopWhen, SymKind, Symbols,
+};
 use crate::source::{FileId, Span};
-use crate::symbolic::Expr;
+use crate::symbolic::{Expr, Sym, Table};
 use crate::syntax::ast::{self, Statement};
 use petgraph::algo::toposort;
 use petgraph::graph::DiGraph;
-use scope::{builtins, lower, Context, Named, Scope};
+use petgraph::stable_graph::NodeIndex;
+use scope::{builtins, Context, Lowering, Named, Scope};
 use std::collections::HashMap;
+use std::rc::Rc;
 
+pub use scope::article;
 pub use suggest::closest;
 
 /// Elaborates the one model of a parsed file.
@@ -54,6 +59,21 @@ struct Elaborator {
     scope: Scope,
 }
 
+/// The declarations of one model, gathered before anything is lowered.
+#[derive(Default)]
+struct Declarations<'a> {
+    parameters: Vec<(&'a ast::ParameterDecl, Sym)>,
+    elements: Vec<(&'a ast::ElementDecl, NodeIndex, ElementKind)>,
+    /// Elements of unknown type: their arguments are still checked.
+    untyped: Vec<&'a ast::ElementDecl>,
+    tables: Vec<Rc<Table>>,
+    outputs: Vec<(&'a ast::OutputDecl, Sym)>,
+    states: Vec<(&'a ast::StateDecl, Sym)>,
+    bonds: Vec<&'a ast::BondDecl>,
+    ders: Vec<&'a ast::DerDecl>,
+    stops: Vec<&'a ast::StopDecl>,
+}
+
 impl Elaborator {
     fn model(mut self, m: &ast::Model) -> Result<Model> {
         if m.end_name.name != m.name.name {
@@ -67,73 +87,90 @@ impl Elaborator {
                 .help(format!("write `end {};`", m.name.name)),
             );
         }
-        let time = builtins(&mut self.symbols, &mut self.scope);
+        let (time, own) = builtins(&mut self.symbols, &mut self.scope);
         let mut graph = BondGraph::default();
+        let d = self.declare(m, &mut graph);
 
-        // Declare every name first, so that declarations may come in any order.
-        let mut param_decls = Vec::new();
-        let mut element_decls = Vec::new();
-        for st in &m.statements {
-            match st {
-                Statement::Parameters(ps) => {
-                    for p in ps {
-                        let index = param_decls.len();
-                        let sym = self.symbols.add(&p.name.name, SymKind::Parameter(index));
-                        self.declare(&p.name, Named::Parameter(sym));
-                        param_decls.push((p, sym));
-                    }
-                }
-                Statement::Element(e) => element_decls.push(e),
-                Statement::Junctions(j) => {
-                    for name in &j.names {
-                        let node = graph.add_node(Node {
-                            name: name.name.clone(),
-                            kind: NodeKind::Junction(j.kind),
-                            span: j.span,
-                            name_span: name.span,
-                        });
-                        self.declare(name, Named::Node(node));
-                    }
-                }
-                Statement::Bond(_) | Statement::Experiment(_) | Statement::Invalid(_) => {}
+        let bond_numbers =
+            structure::add_bonds(&mut graph, &d.bonds, &self.scope, &mut self.errors);
+        structure::check(&graph, &mut self.errors);
+        let mut storage = HashMap::new();
+        for &(e, n, kind) in &d.elements {
+            if matches!(kind, ElementKind::I | ElementKind::C) {
+                let var = if kind == ElementKind::I { "p" } else { "q" };
+                storage.insert(
+                    n,
+                    self.symbols
+                        .add(format!("{}.{var}", e.name.name), SymKind::State(n)),
+                );
             }
         }
-        for e in element_decls {
-            if let Some((kind, law)) = self.element(e) {
-                let node = graph.add_node(Node {
-                    name: e.name.name.clone(),
-                    kind: NodeKind::Element(kind, law),
-                    span: e.span,
-                    name_span: e.name.span,
-                });
-                self.declare(&e.name, Named::Node(node));
-            }
+        let mut bond_vars = HashMap::new();
+        for b in graph.bonds() {
+            let number = graph.bond(b).number;
+            let effort = self.symbols.add(format!("e{number}"), SymKind::Effort(b));
+            let flow = self.symbols.add(format!("f{number}"), SymKind::Flow(b));
+            bond_vars.insert(b, (effort, flow));
         }
 
-        let parameters: Vec<Parameter> = param_decls
+        let lowering = Lowering {
+            scope: &self.scope,
+            graph: &graph,
+            storage: &storage,
+            bond_vars: &bond_vars,
+            bond_numbers: &bond_numbers,
+            tables: &d.tables,
+            own: &own,
+        };
+        let errors = &mut self.errors;
+        let parameters: Vec<Parameter> = d
+            .parameters
             .iter()
             .map(|(p, sym)| Parameter {
                 name: p.name.name.clone(),
                 sym: *sym,
-                binding: lower(&p.value, &self.scope, Context::Constant, &mut self.errors),
+                binding: lowering.lower(&p.value, Context::Constant, errors),
                 doc: p.doc.as_ref().map(|d| d.text.clone()),
                 span: p.name.span,
             })
             .collect();
-        let parameter_order = self.order_parameters(&parameters);
-
-        let bonds: Vec<&ast::BondDecl> = m
-            .statements
+        let laws: Vec<(NodeIndex, Law)> = d
+            .elements
             .iter()
-            .filter_map(|s| match s {
-                Statement::Bond(b) => Some(b),
-                _ => None,
+            .map(|&(e, n, kind)| (n, element_law(&lowering, e, kind, errors)))
+            .collect();
+        for e in &d.untyped {
+            for arg in &e.args {
+                lowering.lower(&arg.value, Context::Signal, errors);
+            }
+        }
+        let outputs: Vec<Output> = d
+            .outputs
+            .iter()
+            .map(|(o, sym)| Output {
+                name: o.name.name.clone(),
+                sym: *sym,
+                value: lowering.lower(&o.value, Context::Signal, errors),
+                doc: o.doc.as_ref().map(|d| d.text.clone()),
+                span: o.name.span,
             })
             .collect();
-        structure::add_bonds(&mut graph, &bonds, &self.scope, &mut self.errors);
-        structure::check(&graph, &mut self.errors);
-
-        let experiment = self.experiment(m);
+        let aux_states = aux_states(&lowering, &d, errors);
+        let stops = d
+            .stops
+            .iter()
+            .map(|s| StopWhen {
+                condition: lowering.lower(&s.condition, Context::Signal, errors),
+                span: s.span,
+            })
+            .collect();
+        let experiment = experiment(&lowering, m, errors);
+        for (n, law) in laws {
+            if let NodeKind::Element(_, slot) = &mut graph.graph[n].kind {
+                *slot = law;
+            }
+        }
+        let parameter_order = self.order_parameters(&parameters);
         if !self.errors.is_empty() {
             return Err(self.errors);
         }
@@ -146,98 +183,115 @@ impl Elaborator {
             parameters,
             parameter_order,
             graph,
+            storage,
+            bond_vars,
+            outputs,
+            aux_states,
+            stops,
             experiment,
         })
     }
 
-    fn declare(&mut self, name: &ast::Ident, what: Named) {
+    /// Declares every name first, so that declarations may come in any order.
+    fn declare<'a>(&mut self, m: &'a ast::Model, graph: &mut BondGraph) -> Declarations<'a> {
+        let mut d = Declarations::default();
+        for st in &m.statements {
+            match st {
+                Statement::Parameters(ps) => {
+                    for p in ps {
+                        let sym = self
+                            .symbols
+                            .add(&p.name.name, SymKind::Parameter(d.parameters.len()));
+                        self.declare_name(&p.name, Named::Parameter(sym));
+                        d.parameters.push((p, sym));
+                    }
+                }
+                Statement::Element(e) => {
+                    let type_name = ast::dotted(&e.type_name);
+                    let Some(kind) = ElementKind::from_name(&type_name) else {
+                        self.unknown_type(e, &type_name);
+                        d.untyped.push(e);
+                        continue;
+                    };
+                    let placeholder = Law {
+                        form: LawForm::Value,
+                        value: Expr::zero(),
+                        span: e.span,
+                        start: None,
+                    };
+                    let node = graph.add_node(Node {
+                        name: e.name.name.clone(),
+                        kind: NodeKind::Element(kind, placeholder),
+                        span: e.span,
+                        name_span: e.name.span,
+                    });
+                    self.declare_name(&e.name, Named::Node(node));
+                    d.elements.push((e, node, kind));
+                }
+                Statement::Junctions(j) => {
+                    for name in &j.names {
+                        let node = graph.add_node(Node {
+                            name: name.name.clone(),
+                            kind: NodeKind::Junction(j.kind),
+                            span: j.span,
+                            name_span: name.span,
+                        });
+                        self.declare_name(name, Named::Node(node));
+                    }
+                }
+                Statement::Table(t) => match table(t) {
+                    Ok(table) => {
+                        self.declare_name(&t.name, Named::Table(d.tables.len()));
+                        d.tables.push(Rc::new(table));
+                    }
+                    Err(e) => {
+                        self.errors.push(e);
+                        self.declare_name(&t.name, Named::Broken);
+                    }
+                },
+                Statement::Output(o) => {
+                    let sym = self
+                        .symbols
+                        .add(&o.name.name, SymKind::Output(d.outputs.len()));
+                    self.declare_name(&o.name, Named::Signal(sym));
+                    d.outputs.push((o, sym));
+                }
+                Statement::State(s) => {
+                    let sym = self
+                        .symbols
+                        .add(&s.name.name, SymKind::AuxState(d.states.len()));
+                    self.declare_name(&s.name, Named::Signal(sym));
+                    d.states.push((s, sym));
+                }
+                Statement::Bond(b) => d.bonds.push(b),
+                Statement::Der(x) => d.ders.push(x),
+                Statement::StopWhen(s) => d.stops.push(s),
+                Statement::Experiment(_) | Statement::Invalid(_) => {}
+            }
+        }
+        d
+    }
+
+    fn declare_name(&mut self, name: &ast::Ident, what: Named) {
         if let Err(d) = self.scope.declare(&name.name, name.span, what) {
             self.errors.push(d);
         }
     }
 
-    /// Checks an element declaration and lowers its law.
-    fn element(&mut self, e: &ast::ElementDecl) -> Option<(ElementKind, Law)> {
-        let type_name = ast::dotted(&e.type_name);
-        let type_span = ast::path_span(&e.type_name);
-        let Some(kind) = ElementKind::from_name(&type_name) else {
-            let names = ElementKind::ALL.iter().map(|k| k.name());
-            let mut d = Diagnostic::error(
-                code::UNKNOWN_TYPE,
-                format!("unknown element type `{type_name}`"),
-            )
-            .primary(type_span, "not a bond-graph element");
-            d = match closest(&type_name, names) {
-                Some(s) => d.help(format!("did you mean `{s}`?")),
-                None => d.help("the elements are Se, Sf, I, C, R, TF and GY; junctions are declared `0 name;` and `1 name;`"),
-            };
-            self.errors.push(d);
-            for arg in &e.args {
-                lower(&arg.value, &self.scope, Context::Law, &mut self.errors);
-            }
-            // Declare the name anyway, so that its bonds do not add errors of their own.
-            self.declare(&e.name, Named::Broken);
-            return None;
+    fn unknown_type(&mut self, e: &ast::ElementDecl, type_name: &str) {
+        let names = ElementKind::ALL.iter().map(|k| k.name());
+        let mut d = Diagnostic::error(
+            code::UNKNOWN_TYPE,
+            format!("unknown element type `{type_name}`"),
+        )
+        .primary(ast::path_span(&e.type_name), "not a bond-graph element");
+        d = match closest(type_name, names) {
+            Some(s) => d.help(format!("did you mean `{s}`?")),
+            None => d.help("the elements are Se, Sf, I, C, R, TF, GY, MTF and MGY; junctions are declared `0 name;` and `1 name;`"),
         };
-        let wanted = kind.argument();
-        let mut law = None;
-        for arg in &e.args {
-            if arg.name.name != wanted {
-                self.errors.push(
-                    Diagnostic::error(
-                        code::UNKNOWN_ARGUMENT,
-                        format!("{} has no argument `{}`", kind.name(), arg.name.name),
-                    )
-                    .primary(arg.name.span, "unknown argument")
-                    .help(format!(
-                        "{} takes `{wanted}`, {}",
-                        kind.name(),
-                        kind.describe_argument()
-                    )),
-                );
-            } else if law.is_some() {
-                self.errors.push(
-                    Diagnostic::error(
-                        code::DUPLICATE_ARGUMENT,
-                        format!("`{wanted}` is given twice"),
-                    )
-                    .primary(arg.name.span, "given again here")
-                    .help("give each argument once"),
-                );
-            } else {
-                let value = lower(&arg.value, &self.scope, Context::Law, &mut self.errors);
-                law = Some(Law {
-                    value,
-                    span: arg.value.span,
-                });
-            }
-        }
-        match law {
-            Some(law) => Some((kind, law)),
-            None => {
-                self.errors.push(
-                    Diagnostic::error(
-                        code::MISSING_ARGUMENT,
-                        format!("{} `{}` needs `{wanted}`", kind.name(), e.name.name),
-                    )
-                    .primary(e.span, format!("`{wanted}` is missing"))
-                    .help(format!(
-                        "write `{} {}({wanted} = …);` with {}",
-                        kind.name(),
-                        e.name.name,
-                        kind.describe_argument()
-                    )),
-                );
-                // Keep the node so that its bonds resolve; the model is rejected anyway.
-                Some((
-                    kind,
-                    Law {
-                        value: Expr::zero(),
-                        span: e.span,
-                    },
-                ))
-            }
-        }
+        self.errors.push(d);
+        // Declare the name anyway, so that its bonds and uses add no errors of their own.
+        self.declare_name(&e.name, Named::Broken);
     }
 
     /// An evaluation order for parameters; a cycle is an error.
@@ -272,60 +326,293 @@ impl Elaborator {
             }
         }
     }
+}
 
-    fn experiment(&mut self, m: &ast::Model) -> Experiment {
-        let mut experiment = Experiment::default();
-        let mut seen: Option<Span> = None;
-        for st in &m.statements {
-            let Statement::Experiment(x) = st else {
-                continue;
-            };
-            if let Some(first) = seen {
-                self.errors.push(
-                    Diagnostic::error(code::BAD_EXPERIMENT, "a second `experiment`")
-                        .primary(x.span, "given again here")
-                        .secondary(first, "first given here")
-                        .help("give one `experiment(…)` with all settings"),
-                );
-                continue;
+/// Checks an element's arguments and lowers its law and start value.
+fn element_law(
+    lowering: &Lowering,
+    e: &ast::ElementDecl,
+    kind: ElementKind,
+    errors: &mut Vec<Diagnostic>,
+) -> Law {
+    let mut law: Option<(Law, Span)> = None;
+    let mut start: Option<(Expr, Span)> = None;
+    for arg in &e.args {
+        let name = arg.name.name.as_str();
+        if Some(name) == kind.start_argument() {
+            if start.is_some() {
+                errors.push(duplicate(arg));
             }
-            seen = Some(x.span);
-            for arg in &x.args {
-                let value = lower(&arg.value, &self.scope, Context::Constant, &mut self.errors);
-                let setting = Some(Setting {
-                    value,
-                    span: arg.value.span,
-                });
-                let slot = match arg.name.name.as_str() {
-                    "start" => &mut experiment.start,
-                    "stop" => &mut experiment.stop,
-                    "interval" => &mut experiment.interval,
-                    "tolerance" => &mut experiment.tolerance,
-                    other => {
-                        self.errors.push(
-                            Diagnostic::error(
-                                code::BAD_EXPERIMENT,
-                                format!("unknown experiment setting `{other}`"),
-                            )
-                            .primary(arg.name.span, "not a setting")
-                            .help("the settings are start, stop, interval and tolerance"),
-                        );
-                        continue;
-                    }
-                };
-                if slot.is_some() {
-                    self.errors.push(
-                        Diagnostic::error(
-                            code::DUPLICATE_ARGUMENT,
-                            format!("`{}` is given twice", arg.name.name),
-                        )
-                        .primary(arg.name.span, "given again here")
-                        .help("give each setting once"),
-                    );
-                }
-                *slot = setting;
+            start = Some((
+                lowering.lower(&arg.value, Context::Constant, errors),
+                arg.name.span,
+            ));
+            continue;
+        }
+        let Some(&(_, form, own)) = kind.laws().iter().find(|(n, _, _)| *n == name) else {
+            errors.push(
+                Diagnostic::error(
+                    code::UNKNOWN_ARGUMENT,
+                    format!("{} has no argument `{name}`", kind.name()),
+                )
+                .primary(arg.name.span, "unknown argument")
+                .help(format!("{} takes {}", kind.name(), kind.describe())),
+            );
+            continue;
+        };
+        let value = lowering.lower(&arg.value, Context::Law { kind, own }, errors);
+        if let Some((_, first)) = &law {
+            errors.push(
+                Diagnostic::error(
+                    code::DUPLICATE_ARGUMENT,
+                    format!("{} `{}` is given two laws", kind.name(), e.name.name),
+                )
+                .primary(arg.name.span, "a second law")
+                .secondary(*first, "the first")
+                .help(format!("give one of {}", kind.describe())),
+            );
+            continue;
+        }
+        law = Some((
+            Law {
+                form,
+                value,
+                span: arg.value.span,
+                start: None,
+            },
+            arg.name.span,
+        ));
+    }
+    let mut law = match law {
+        Some((law, _)) => law,
+        None => {
+            errors.push(
+                Diagnostic::error(
+                    code::MISSING_ARGUMENT,
+                    format!("{} `{}` needs a law", kind.name(), e.name.name),
+                )
+                .primary(e.span, "no law given")
+                .help(format!("{} takes {}", kind.name(), kind.describe())),
+            );
+            Law {
+                form: LawForm::Value,
+                value: Expr::zero(),
+                span: e.span,
+                start: None,
             }
         }
-        experiment
+    };
+    law.start = start.map(|(s, _)| s);
+    law
+}
+
+fn duplicate(arg: &ast::Argument) -> Diagnostic {
+    Diagnostic::error(
+        code::DUPLICATE_ARGUMENT,
+        format!("`{}` is given twice", arg.name.name),
+    )
+    .primary(arg.name.span, "given again here")
+    .help("give each argument once")
+}
+
+/// Declared states, each with its start value and its one `der(…)` equation.
+fn aux_states(
+    lowering: &Lowering,
+    d: &Declarations,
+    errors: &mut Vec<Diagnostic>,
+) -> Vec<AuxState> {
+    let mut derivatives: Vec<Option<(Expr, Span)>> = vec![None; d.states.len()];
+    for x in &d.ders {
+        let index = d
+            .states
+            .iter()
+            .position(|(s, _)| s.name.name == x.name.name);
+        let Some(i) = index else {
+            let d = Diagnostic::error(
+                code::UNKNOWN_NAME,
+                format!(
+                    "`der({})` of something that is not a declared state",
+                    x.name.name
+                ),
+            )
+            .primary(x.name.span, "not a `state Real`");
+            errors.push(match lowering.scope.get(&x.name.name) {
+                Some(Named::Node(_)) => {
+                    d.help("the states of I and C elements get their equations from the bond graph")
+                }
+                _ => d.help(format!(
+                    "declare it: `state Real {}(start = 0);`",
+                    x.name.name
+                )),
+            });
+            continue;
+        };
+        let value = lowering.lower(&x.value, Context::Signal, errors);
+        if let Some((_, first)) = &derivatives[i] {
+            errors.push(
+                Diagnostic::error(
+                    code::DUPLICATE_ARGUMENT,
+                    format!("`der({})` is given twice", x.name.name),
+                )
+                .primary(x.span, "a second equation")
+                .secondary(*first, "the first")
+                .help("a declared state has exactly one `der(…)` equation"),
+            );
+            continue;
+        }
+        derivatives[i] = Some((value, x.span));
     }
+    d.states
+        .iter()
+        .zip(derivatives)
+        .map(|((s, sym), der)| {
+            let mut start = Expr::zero();
+            for arg in &s.args {
+                if arg.name.name == "start" {
+                    start = lowering.lower(&arg.value, Context::Constant, errors);
+                } else {
+                    errors.push(
+                        Diagnostic::error(
+                            code::UNKNOWN_ARGUMENT,
+                            format!("a state has no argument `{}`", arg.name.name),
+                        )
+                        .primary(arg.name.span, "unknown argument")
+                        .help("write `state Real x(start = 0);`"),
+                    );
+                }
+            }
+            let derivative = match der {
+                Some((value, _)) => value,
+                None => {
+                    errors.push(
+                        Diagnostic::error(
+                            code::MISSING_ARGUMENT,
+                            format!(
+                                "state `{}` has no `der({})` equation",
+                                s.name.name, s.name.name
+                            ),
+                        )
+                        .primary(s.name.span, "declared here")
+                        .help(format!("give its rate: `der({}) = …;`", s.name.name)),
+                    );
+                    Expr::zero()
+                }
+            };
+            AuxState {
+                name: s.name.name.clone(),
+                sym: *sym,
+                start,
+                derivative,
+                span: s.name.span,
+            }
+        })
+        .collect()
+}
+
+/// A table's rows: numbers, two to a row, the first column strictly increasing.
+fn table(t: &ast::TableDecl) -> std::result::Result<Table, Diagnostic> {
+    let bad = |span: Span, message: String, help: &str| {
+        Diagnostic::error(
+            code::BAD_TABLE,
+            format!("table `{}`: {message}", t.name.name),
+        )
+        .primary(span, "here")
+        .help(help)
+    };
+    let number = |e: &ast::Expr| match &e.kind {
+        ast::ExprKind::Number(v) => Some(*v),
+        ast::ExprKind::Neg(x) => match x.kind {
+            ast::ExprKind::Number(v) => Some(-v),
+            _ => None,
+        },
+        _ => None,
+    };
+    let mut xs = Vec::new();
+    let mut ys = Vec::new();
+    for row in &t.rows {
+        let span = row[0].span.to(row[row.len() - 1].span);
+        if row.len() != 2 {
+            return Err(bad(
+                span,
+                format!("a row has {} entries", row.len()),
+                "each row is one input and one output: `[x1, y1; x2, y2; …]`",
+            ));
+        }
+        match (number(&row[0]), number(&row[1])) {
+            (Some(x), Some(y)) => {
+                if xs.last().is_some_and(|&last| x <= last) {
+                    return Err(bad(
+                        span,
+                        "the inputs are not increasing".to_string(),
+                        "sort the rows by their first column; no input may repeat",
+                    ));
+                }
+                xs.push(x);
+                ys.push(y);
+            }
+            _ => {
+                return Err(bad(
+                    span,
+                    "an entry is not a number".to_string(),
+                    "table entries are numbers such as `2.5` or `-1e3`",
+                ))
+            }
+        }
+    }
+    if xs.len() < 2 {
+        return Err(bad(
+            t.span,
+            "one row is not a table".to_string(),
+            "give at least two rows to interpolate between",
+        ));
+    }
+    Ok(Table::linear(t.name.name.clone(), xs, ys))
+}
+
+fn experiment(lowering: &Lowering, m: &ast::Model, errors: &mut Vec<Diagnostic>) -> Experiment {
+    let mut experiment = Experiment::default();
+    let mut seen: Option<Span> = None;
+    for st in &m.statements {
+        let Statement::Experiment(x) = st else {
+            continue;
+        };
+        if let Some(first) = seen {
+            errors.push(
+                Diagnostic::error(code::BAD_EXPERIMENT, "a second `experiment`")
+                    .primary(x.span, "given again here")
+                    .secondary(first, "first given here")
+                    .help("give one `experiment(…)` with all settings"),
+            );
+            continue;
+        }
+        seen = Some(x.span);
+        for arg in &x.args {
+            let value = lowering.lower(&arg.value, Context::Constant, errors);
+            let slot = match arg.name.name.as_str() {
+                "start" => &mut experiment.start,
+                "stop" => &mut experiment.stop,
+                "interval" => &mut experiment.interval,
+                "tolerance" => &mut experiment.tolerance,
+                other => {
+                    errors.push(
+                        Diagnostic::error(
+                            code::BAD_EXPERIMENT,
+                            format!("unknown experiment setting `{other}`"),
+                        )
+                        .primary(arg.name.span, "not a setting")
+                        .help("the settings are start, stop, interval and tolerance"),
+                    );
+                    continue;
+                }
+            };
+            if slot.is_some() {
+                errors.push(duplicate(arg));
+            }
+            *slot = Some(Setting {
+                value,
+                span: arg.value.span,
+            });
+        }
+    }
+    experiment
 }

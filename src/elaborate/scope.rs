@@ -2,12 +2,14 @@
 
 use super::suggest::closest;
 use crate::diagnostics::{code, Diagnostic};
-use crate::model::{SymKind, Symbols};
+use crate::graph::{BondGraph, ElementKind, JunctionKind};
+use crate::model::{OwnVar, SymKind, Symbols};
 use crate::source::Span;
-use crate::symbolic::{Expr, Func, Sym};
+use crate::symbolic::{CmpOp, Expr, Func, Sym, Table};
 use crate::syntax::ast::{self, BinOp, ExprKind};
-use petgraph::stable_graph::NodeIndex;
+use petgraph::stable_graph::{EdgeIndex, NodeIndex};
 use std::collections::HashMap;
+use std::rc::Rc;
 
 /// What a model-level name refers to.
 #[derive(Clone, Copy, Debug)]
@@ -16,6 +18,9 @@ pub enum Named {
     Constant(Sym),
     Time(Sym),
     Node(NodeIndex),
+    Table(usize),
+    /// An output or a declared state: a value that varies in time.
+    Signal(Sym),
     /// Declared, but the declaration was rejected; uses add no further errors.
     Broken,
 }
@@ -43,13 +48,10 @@ impl Scope {
             )));
         }
         if let Some((_, first)) = self.names.get(name) {
-            return Err(Diagnostic::error(
-                code::DUPLICATE_NAME,
-                format!("`{name}` is declared twice"),
-            )
-            .primary(span, "declared again here")
-            .secondary(*first, "first declared here")
-            .help("parameters, elements and junctions share one namespace; rename one of them"));
+            return Err(Diagnostic::error(code::DUPLICATE_NAME, format!("`{name}` is declared twice"))
+                .primary(span, "declared again here")
+                .secondary(*first, "first declared here")
+                .help("parameters, elements, junctions, tables, outputs and states share one namespace; rename one of them"));
         }
         self.names.insert(name.to_string(), (what, span));
         Ok(())
@@ -63,10 +65,15 @@ impl Scope {
         self.names.get(name).map(|(n, _)| *n)
     }
 
-    fn parameter_names(&self) -> impl Iterator<Item = &str> {
+    fn value_names(&self) -> impl Iterator<Item = &str> {
         self.names
             .iter()
-            .filter(|(_, (n, _))| matches!(n, Named::Parameter(..) | Named::Constant(_)))
+            .filter(|(_, (n, _))| {
+                matches!(
+                    n,
+                    Named::Parameter(_) | Named::Constant(_) | Named::Signal(_)
+                )
+            })
             .map(|(k, _)| k.as_str())
     }
 }
@@ -74,112 +81,376 @@ impl Scope {
 /// Where an expression stands decides which names it may use.
 #[derive(Clone, Copy, PartialEq, Eq)]
 pub enum Context {
-    /// Parameter bindings and experiment settings: constants only.
+    /// Parameter bindings, start values and experiment settings: constants only.
     Constant,
-    /// Element laws: parameters and `time`.
-    Law,
+    /// Outputs, derivatives, stop conditions and laws: anything that varies in time.
+    Signal,
+    /// An element's law, which may also use one of its own variables.
+    Law {
+        kind: ElementKind,
+        own: Option<OwnVar>,
+    },
 }
 
-/// Lowers a syntax expression, collecting every problem in `errors`.
-pub fn lower(e: &ast::Expr, scope: &Scope, context: Context, errors: &mut Vec<Diagnostic>) -> Expr {
-    let recurse = |x: &ast::Expr, errors: &mut Vec<Diagnostic>| lower(x, scope, context, errors);
-    match &e.kind {
-        ExprKind::Number(v) => Expr::Num(*v),
-        ExprKind::Neg(x) => -recurse(x, errors),
-        ExprKind::Binary(op, a, b) => {
-            let (a, b) = (recurse(a, errors), recurse(b, errors));
-            match op {
-                BinOp::Add => a + b,
-                BinOp::Sub => a - b,
-                BinOp::Mul => a * b,
-                BinOp::Div => a / b,
-                BinOp::Pow => Expr::pow(a, b),
+/// Everything lowering needs to resolve names.
+pub struct Lowering<'a> {
+    pub scope: &'a Scope,
+    pub graph: &'a BondGraph,
+    pub storage: &'a HashMap<NodeIndex, Sym>,
+    pub bond_vars: &'a HashMap<EdgeIndex, (Sym, Sym)>,
+    pub bond_numbers: &'a HashMap<u32, EdgeIndex>,
+    pub tables: &'a [Rc<Table>],
+    pub own: &'a [Sym; 4],
+}
+
+impl Lowering<'_> {
+    /// Lowers a syntax expression, collecting every problem in `errors`.
+    pub fn lower(&self, e: &ast::Expr, context: Context, errors: &mut Vec<Diagnostic>) -> Expr {
+        let go = |x: &ast::Expr, errors: &mut Vec<Diagnostic>| self.lower(x, context, errors);
+        match &e.kind {
+            ExprKind::Number(v) => Expr::Num(*v),
+            ExprKind::Neg(x) => -go(x, errors),
+            ExprKind::Not(x) => Expr::Not(Box::new(go(x, errors))),
+            ExprKind::If(c, a, b) => {
+                Expr::if_then_else(go(c, errors), go(a, errors), go(b, errors))
             }
-        }
-        ExprKind::Call(f, args) => {
-            let lowered: Vec<Expr> = args.iter().map(|a| recurse(a, errors)).collect();
-            match Func::from_name(&f.name) {
-                Some(func) if func.arity() == args.len() => Expr::call(func, lowered),
-                Some(func) => {
-                    errors.push(
-                        Diagnostic::error(
-                            code::BAD_CALL,
-                            format!(
-                                "`{}` takes {} argument{}, not {}",
-                                f.name,
-                                func.arity(),
-                                plural(func.arity()),
-                                args.len()
-                            ),
-                        )
-                        .primary(e.span, "called here")
-                        .help(format!("write `{}`", signature(func))),
-                    );
-                    Expr::zero()
-                }
-                None => {
-                    let names = Func::ALL.iter().map(|f| f.name());
-                    let mut d =
-                        Diagnostic::error(code::BAD_CALL, format!("unknown function `{}`", f.name))
-                            .primary(f.span, "not a built-in function");
-                    d = match closest(&f.name, names) {
-                        Some(s) => d.help(format!("did you mean `{s}`?")),
-                        None => d.help(format!(
-                            "the functions are {}",
-                            Func::ALL
-                                .iter()
-                                .map(|f| f.name())
-                                .collect::<Vec<_>>()
-                                .join(", ")
-                        )),
-                    };
-                    errors.push(d);
-                    Expr::zero()
+            ExprKind::Binary(op, a, b) => {
+                let (a, b) = (go(a, errors), go(b, errors));
+                let cmp = |op| Expr::cmp(op, a.clone(), b.clone());
+                match op {
+                    BinOp::Add => a + b,
+                    BinOp::Sub => a - b,
+                    BinOp::Mul => a * b,
+                    BinOp::Div => a / b,
+                    BinOp::Pow => Expr::pow(a, b),
+                    BinOp::Lt => cmp(CmpOp::Lt),
+                    BinOp::Le => cmp(CmpOp::Le),
+                    BinOp::Gt => cmp(CmpOp::Gt),
+                    BinOp::Ge => cmp(CmpOp::Ge),
+                    BinOp::Eq => cmp(CmpOp::Eq),
+                    BinOp::Ne => cmp(CmpOp::Ne),
+                    BinOp::And => Expr::And(vec![a, b]),
+                    BinOp::Or => Expr::Or(vec![a, b]),
                 }
             }
-        }
-        ExprKind::Name(path) => {
-            let name = ast::dotted(path);
-            match scope.get(&name) {
-                Some(Named::Parameter(s)) | Some(Named::Constant(s)) => Expr::Sym(s),
-                Some(Named::Time(s)) if context == Context::Law => Expr::Sym(s),
-                Some(Named::Time(_)) => {
-                    errors.push(
-                        Diagnostic::error(code::NOT_CONSTANT, "`time` in a constant expression")
-                            .primary(
-                                e.span,
-                                "parameters and experiment settings cannot depend on time",
+            ExprKind::Call(f, args) if f.name == "interp" => self.interp(e, args, context, errors),
+            ExprKind::Call(f, args) => {
+                let lowered: Vec<Expr> = args.iter().map(|a| go(a, errors)).collect();
+                match Func::from_name(&f.name) {
+                    Some(func) if func.arity() == args.len() => Expr::call(func, lowered),
+                    Some(func) => {
+                        errors.push(
+                            Diagnostic::error(
+                                code::BAD_CALL,
+                                format!(
+                                    "`{}` takes {} argument{}, not {}",
+                                    f.name,
+                                    func.arity(),
+                                    plural(func.arity()),
+                                    args.len()
+                                ),
                             )
-                            .help("use `time` in an element's law, such as `Sf s(f = sin(time))`"),
-                    );
-                    Expr::zero()
-                }
-                Some(Named::Broken) => Expr::zero(),
-                Some(Named::Node(_)) => {
-                    errors.push(
-                        Diagnostic::error(
-                            code::UNKNOWN_NAME,
-                            format!("`{name}` is an element or junction, not a value"),
+                            .primary(e.span, "called here")
+                            .help(format!("write `{}`", signature(func))),
+                        );
+                        Expr::zero()
+                    }
+                    None => {
+                        let names = Func::ALL.iter().map(|f| f.name()).chain(["interp"]);
+                        let mut d = Diagnostic::error(
+                            code::BAD_CALL,
+                            format!("unknown function `{}`", f.name),
                         )
-                        .primary(e.span, "used as a value here")
-                        .help("expressions use parameters, `time` and `pi`"),
+                        .primary(f.span, "not a built-in function");
+                        d = match closest(&f.name, names) {
+                            Some(s) => d.help(format!("did you mean `{s}`?")),
+                            None => d.help(format!(
+                                "the functions are {} and interp(table, x)",
+                                Func::ALL
+                                    .iter()
+                                    .map(|f| f.name())
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            )),
+                        };
+                        errors.push(d);
+                        Expr::zero()
+                    }
+                }
+            }
+            ExprKind::BondVar(number, var) => {
+                if !self.varying(context, e.span, errors) {
+                    return Expr::zero();
+                }
+                let Some(&b) = self.bond_numbers.get(number) else {
+                    errors.push(
+                        Diagnostic::error(code::UNKNOWN_NAME, format!("there is no bond {number}"))
+                            .primary(e.span, "not a bond of this model")
+                            .help(
+                                "bond numbers are given by `bond N: a -> b;` or counted in order",
+                            ),
                     );
+                    return Expr::zero();
+                };
+                let (effort, flow) = self.bond_vars[&b];
+                match var.name.as_str() {
+                    "e" => Expr::Sym(effort),
+                    "f" => Expr::Sym(flow),
+                    other => {
+                        errors.push(
+                            Diagnostic::error(
+                                code::UNKNOWN_NAME,
+                                format!("a bond has no variable `{other}`"),
+                            )
+                            .primary(var.span, "not `e` or `f`")
+                            .help(format!("write `bond[{number}].e` or `bond[{number}].f`")),
+                        );
+                        Expr::zero()
+                    }
+                }
+            }
+            ExprKind::Name(path) if path.len() == 2 => {
+                self.element_variable(e.span, &path[0], &path[1], context, errors)
+            }
+            ExprKind::Name(path) => self.name(e.span, path, context, errors),
+        }
+    }
+
+    /// Time-varying values are not allowed in constants.
+    fn varying(&self, context: Context, span: Span, errors: &mut Vec<Diagnostic>) -> bool {
+        if context == Context::Constant {
+            errors.push(
+                Diagnostic::error(code::NOT_CONSTANT, "a time-varying value in a constant expression")
+                    .primary(span, "parameters, start values and experiment settings cannot depend on time or states")
+                    .help("use it in an element's law, an output, or a `der(…)` equation"),
+            );
+            return false;
+        }
+        true
+    }
+
+    fn name(
+        &self,
+        span: Span,
+        path: &[ast::Ident],
+        context: Context,
+        errors: &mut Vec<Diagnostic>,
+    ) -> Expr {
+        let name = ast::dotted(path);
+        // Inside a law, the element's own variable comes first.
+        if let Context::Law { kind, own } = context {
+            if let Some(var) = OwnVar::ALL.into_iter().find(|v| v.name() == name) {
+                if own == Some(var) {
+                    return Expr::Sym(self.own[var as usize]);
+                }
+                if self.scope.get(&name).is_none() {
+                    errors.push(wrong_own_variable(span, kind, var, own));
+                    return Expr::zero();
+                }
+            }
+        }
+        match self.scope.get(&name) {
+            Some(Named::Parameter(s)) | Some(Named::Constant(s)) => Expr::Sym(s),
+            Some(Named::Time(s)) | Some(Named::Signal(s)) => {
+                if self.varying(context, span, errors) {
+                    Expr::Sym(s)
+                } else {
                     Expr::zero()
                 }
-                None => {
-                    let mut d =
-                        Diagnostic::error(code::UNKNOWN_NAME, format!("unknown name `{name}`"))
-                            .primary(e.span, "not declared in this model");
-                    d = match closest(&name, scope.parameter_names()) {
-                        Some(s) => d.help(format!("did you mean `{s}`?")),
-                        None => d.help(format!("declare it: `parameter Real {name} = …;`")),
-                    };
-                    errors.push(d);
-                    Expr::zero()
-                }
+            }
+            Some(Named::Broken) => Expr::zero(),
+            Some(Named::Table(_)) => {
+                errors.push(
+                    Diagnostic::error(
+                        code::UNKNOWN_NAME,
+                        format!("`{name}` is a table, not a value"),
+                    )
+                    .primary(span, "used as a value here")
+                    .help(format!("look a value up with `interp({name}, x)`")),
+                );
+                Expr::zero()
+            }
+            Some(Named::Node(n)) => {
+                let node = self.graph.node(n);
+                errors.push(
+                    Diagnostic::error(
+                        code::UNKNOWN_NAME,
+                        format!("`{name}` is {}, not a value", article(node.kind_name())),
+                    )
+                    .primary(span, "used as a value here")
+                    .help(format!(
+                        "use one of its variables, such as `{name}.e` or `{name}.f`"
+                    )),
+                );
+                Expr::zero()
+            }
+            None => {
+                let mut d = Diagnostic::error(code::UNKNOWN_NAME, format!("unknown name `{name}`"))
+                    .primary(span, "not declared in this model");
+                d = match closest(&name, self.scope.value_names()) {
+                    Some(s) => d.help(format!("did you mean `{s}`?")),
+                    None => d.help(format!("declare it: `parameter Real {name} = …;`")),
+                };
+                errors.push(d);
+                Expr::zero()
             }
         }
     }
+
+    /// `x.e`, `x.f`, `x.p`, `x.q` of an element or junction.
+    fn element_variable(
+        &self,
+        span: Span,
+        owner: &ast::Ident,
+        var: &ast::Ident,
+        context: Context,
+        errors: &mut Vec<Diagnostic>,
+    ) -> Expr {
+        let full = format!("{}.{}", owner.name, var.name);
+        let node = match self.scope.get(&owner.name) {
+            Some(Named::Node(n)) => n,
+            Some(Named::Broken) => return Expr::zero(),
+            _ => return self.name(span, &[owner.clone(), var.clone()], context, errors),
+        };
+        if !self.varying(context, span, errors) {
+            return Expr::zero();
+        }
+        let element = self.graph.node(node);
+        let ports = self.graph.ports(node);
+        let bad = |errors: &mut Vec<Diagnostic>, why: String, help: String| {
+            errors.push(
+                Diagnostic::error(code::UNKNOWN_NAME, format!("`{full}` does not exist"))
+                    .primary(var.span, why)
+                    .help(help),
+            );
+            Expr::zero()
+        };
+        let Some(first) = ports.first() else {
+            return Expr::zero(); // a bond-count error is reported already
+        };
+        let (effort, flow) = self.bond_vars[&first.bond];
+        match (element.element(), element.junction(), var.name.as_str()) {
+            (Some(k), _, _) if k.ports() == 2 => bad(
+                errors,
+                format!("{} `{}` has two bonds", k.name(), owner.name),
+                "name the bond: `bond[N].e` or `bond[N].f`".to_string(),
+            ),
+            (Some(_), _, "e") => Expr::Sym(effort),
+            // An element's own flow follows its power convention (into the element).
+            (Some(_), _, "f") => Expr::Num(first.inward()) * Expr::Sym(flow),
+            (Some(k @ (ElementKind::I | ElementKind::C)), _, v) if v == state_letter(k) => {
+                Expr::Sym(self.storage[&node])
+            }
+            (Some(k), _, v) => bad(
+                errors,
+                format!("{} has no variable `{v}`", article(k.name())),
+                match k {
+                    ElementKind::I => "an I has e, f and its momentum p".to_string(),
+                    ElementKind::C => "a C has e, f and its displacement q".to_string(),
+                    _ => format!("{} has e and f", article(k.name())),
+                },
+            ),
+            (_, Some(JunctionKind::Zero), "e") => Expr::Sym(effort),
+            (_, Some(JunctionKind::One), "f") => Expr::Sym(flow),
+            (_, Some(j), v) => {
+                let common = if j == JunctionKind::Zero { "e" } else { "f" };
+                bad(
+                    errors,
+                    format!("{} has no single `{v}`", article(element.kind_name())),
+                    format!("a junction's common variable is `{}.{common}`; name a bond for the others: `bond[N].{v}`", owner.name),
+                )
+            }
+            (None, None, _) => Expr::zero(),
+        }
+    }
+
+    fn interp(
+        &self,
+        e: &ast::Expr,
+        args: &[ast::Expr],
+        context: Context,
+        errors: &mut Vec<Diagnostic>,
+    ) -> Expr {
+        let table = match args {
+            [t, _] => match &t.kind {
+                ExprKind::Name(p) if p.len() == 1 => match self.scope.get(&p[0].name) {
+                    Some(Named::Table(i)) => Some(i),
+                    Some(Named::Broken) => return Expr::zero(),
+                    _ => None,
+                },
+                _ => None,
+            },
+            _ => {
+                errors.push(
+                    Diagnostic::error(
+                        code::BAD_CALL,
+                        format!("`interp` takes 2 arguments, not {}", args.len()),
+                    )
+                    .primary(e.span, "called here")
+                    .help("write `interp(table, x)`: one input, one output per table row"),
+                );
+                return Expr::zero();
+            }
+        };
+        let Some(i) = table else {
+            errors.push(
+                Diagnostic::error(
+                    code::BAD_CALL,
+                    "the first argument of `interp` is not a table",
+                )
+                .primary(args[0].span, "expected the name of a table")
+                .help("declare one: `table drag = [0, 1.0; 100, 1.4];`"),
+            );
+            return Expr::zero();
+        };
+        let x = self.lower(&args[1], context, errors);
+        Expr::Table(self.tables[i].clone(), Box::new(x))
+    }
+}
+
+fn state_letter(k: ElementKind) -> &'static str {
+    if k == ElementKind::I {
+        "p"
+    } else {
+        "q"
+    }
+}
+
+fn wrong_own_variable(
+    span: Span,
+    kind: ElementKind,
+    var: OwnVar,
+    own: Option<OwnVar>,
+) -> Diagnostic {
+    let d = Diagnostic::error(
+        code::UNKNOWN_NAME,
+        format!("`{}` is not a variable of this law", var.name()),
+    )
+    .primary(
+        span,
+        format!("not available in {} law", article(kind.name())),
+    );
+    match own {
+        Some(own) => d.help(format!(
+            "this law of {} is written in `{}`: {}",
+            article(kind.name()),
+            own.name(),
+            kind.describe()
+        )),
+        None => d.help(format!(
+            "this law takes no own variable; {} takes {}",
+            kind.name(),
+            kind.describe()
+        )),
+    }
+}
+
+/// "an R", "a C".
+pub fn article(name: &str) -> String {
+    let vowel_sound = name.starts_with([
+        'A', 'E', 'F', 'H', 'I', 'L', 'M', 'N', 'O', 'R', 'S', 'X', 'a', 'e', 'i', 'o', 'u',
+    ]);
+    format!("{} {name}", if vowel_sound { "an" } else { "a" })
 }
 
 fn plural(n: usize) -> &'static str {
@@ -198,11 +469,12 @@ fn signature(f: Func) -> String {
 }
 
 /// Adds the built-in symbols to a fresh table and scope.
-pub fn builtins(symbols: &mut Symbols, scope: &mut Scope) -> Sym {
+pub fn builtins(symbols: &mut Symbols, scope: &mut Scope) -> (Sym, [Sym; 4]) {
     // Constants first, so that products print as `3*pi*time`.
     let pi = symbols.add("pi", SymKind::Constant(std::f64::consts::PI));
     scope.builtin("pi", Named::Constant(pi));
     let time = symbols.add("time", SymKind::Time);
     scope.builtin("time", Named::Time(time));
-    time
+    let own = OwnVar::ALL.map(|v| symbols.add(v.name(), SymKind::Own(v)));
+    (time, own)
 }

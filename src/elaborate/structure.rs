@@ -2,19 +2,20 @@
 
 use super::scope::{Named, Scope};
 use crate::diagnostics::{code, Diagnostic};
-use crate::graph::{Bond, BondGraph, ElementKind, End};
+use crate::graph::{Bond, BondGraph, End};
 use crate::source::Span;
 use crate::syntax::ast;
-use petgraph::stable_graph::NodeIndex;
+use petgraph::stable_graph::{EdgeIndex, NodeIndex};
 use std::collections::HashMap;
 
-/// Adds the declared bonds; an implicit number is one more than the bond before.
+/// Adds the declared bonds, by number; an implicit number is one more than the bond before.
 pub fn add_bonds(
     graph: &mut BondGraph,
     bonds: &[&ast::BondDecl],
     scope: &Scope,
     errors: &mut Vec<Diagnostic>,
-) {
+) -> HashMap<u32, EdgeIndex> {
+    let mut by_number = HashMap::new();
     let mut numbers: HashMap<u32, Span> = HashMap::new();
     let mut previous = 0;
     for b in bonds {
@@ -57,15 +58,13 @@ pub fn add_bonds(
             );
             continue;
         }
-        graph.add_bond(
-            from,
-            to,
-            Bond {
-                number,
-                span: b.span,
-            },
-        );
+        let bond = Bond {
+            number,
+            span: b.span,
+        };
+        by_number.insert(number, graph.add_bond(from, to, bond));
     }
+    by_number
 }
 
 fn resolve_end(
@@ -78,7 +77,13 @@ fn resolve_end(
     match scope.get(&name) {
         Some(Named::Node(n)) => Some(n),
         Some(Named::Broken) => None,
-        Some(Named::Parameter(..)) | Some(Named::Constant(_)) | Some(Named::Time(_)) => {
+        Some(
+            Named::Parameter(_)
+            | Named::Constant(_)
+            | Named::Time(_)
+            | Named::Signal(_)
+            | Named::Table(_),
+        ) => {
             errors.push(
                 Diagnostic::error(
                     code::BOND_TO_PARAMETER,
@@ -149,7 +154,7 @@ pub fn check(graph: &BondGraph, errors: &mut Vec<Diagnostic>) {
                 };
                 errors.push(d);
             }
-            Some(kind @ (ElementKind::TF | ElementKind::GY)) => {
+            Some(kind) if kind.ports() == 2 => {
                 let inward = ports.iter().filter(|p| p.end == End::Head).count();
                 if inward != 1 {
                     let mut d = Diagnostic::error(

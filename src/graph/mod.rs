@@ -1,6 +1,7 @@
 //! The flat bond graph: elements and junctions as nodes, bonds as directed edges in the
 //! direction of positive power (the half-arrow of `a -> b`).
 
+use crate::model::OwnVar;
 use crate::source::Span;
 use crate::symbolic::Expr;
 use petgraph::stable_graph::{EdgeIndex, NodeIndex, StableDiGraph};
@@ -18,10 +19,12 @@ pub enum ElementKind {
     R,
     TF,
     GY,
+    MTF,
+    MGY,
 }
 
 impl ElementKind {
-    pub const ALL: [ElementKind; 7] = [
+    pub const ALL: [ElementKind; 9] = [
         ElementKind::Se,
         ElementKind::Sf,
         ElementKind::I,
@@ -29,6 +32,8 @@ impl ElementKind {
         ElementKind::R,
         ElementKind::TF,
         ElementKind::GY,
+        ElementKind::MTF,
+        ElementKind::MGY,
     ];
 
     pub fn name(self) -> &'static str {
@@ -40,6 +45,8 @@ impl ElementKind {
             ElementKind::R => "R",
             ElementKind::TF => "TF",
             ElementKind::GY => "GY",
+            ElementKind::MTF => "MTF",
+            ElementKind::MGY => "MGY",
         }
     }
 
@@ -47,36 +54,65 @@ impl ElementKind {
         ElementKind::ALL.into_iter().find(|k| k.name() == name)
     }
 
-    /// The one argument its law takes: `C(C = …)`, `TF(n = …)`, `Se(e = …)`.
-    pub fn argument(self) -> &'static str {
+    /// The ways its law may be given: argument name, form, and the own variable it may use.
+    pub fn laws(self) -> &'static [(&'static str, LawForm, Option<OwnVar>)] {
+        use LawForm::*;
         match self {
-            ElementKind::Se => "e",
-            ElementKind::Sf => "f",
-            ElementKind::I => "I",
-            ElementKind::C => "C",
-            ElementKind::R => "R",
-            ElementKind::TF => "n",
-            ElementKind::GY => "r",
+            ElementKind::Se => &[("e", Value, None)],
+            ElementKind::Sf => &[("f", Value, None)],
+            ElementKind::I => &[("I", Modulus, None), ("f", Flow, Some(OwnVar::P))],
+            ElementKind::C => &[("C", Modulus, None), ("e", Effort, Some(OwnVar::Q))],
+            ElementKind::R => &[
+                ("R", Modulus, None),
+                ("e", Effort, Some(OwnVar::F)),
+                ("f", Flow, Some(OwnVar::E)),
+            ],
+            ElementKind::TF => &[("n", Modulus, None)],
+            ElementKind::GY | ElementKind::MGY => &[("r", Modulus, None)],
+            ElementKind::MTF => &[("m", Modulus, None)],
         }
     }
 
-    pub fn describe_argument(self) -> &'static str {
+    /// The start-value argument of a storage element.
+    pub fn start_argument(self) -> Option<&'static str> {
         match self {
-            ElementKind::Se => "the effort it imposes",
-            ElementKind::Sf => "the flow it imposes",
-            ElementKind::I => "the inertance, f = p/I",
-            ElementKind::C => "the compliance, e = q/C",
-            ElementKind::R => "the resistance, e = R·f",
-            ElementKind::TF => "the modulus, e_in = n·e_out and f_out = n·f_in",
-            ElementKind::GY => "the modulus, e_in = r·f_out and e_out = r·f_in",
+            ElementKind::I => Some("p0"),
+            ElementKind::C => Some("q0"),
+            _ => None,
+        }
+    }
+
+    /// How its laws read, for help texts.
+    pub fn describe(self) -> &'static str {
+        match self {
+            ElementKind::Se => "`e = …`, the effort it imposes",
+            ElementKind::Sf => "`f = …`, the flow it imposes",
+            ElementKind::I => "`I = …` (f = p/I) or `f = …` in its momentum p; `p0 = …` starts it",
+            ElementKind::C => {
+                "`C = …` (e = q/C) or `e = …` in its displacement q; `q0 = …` starts it"
+            }
+            ElementKind::R => {
+                "`R = …` (e = R·f), `e = …` in its flow f, or `f = …` in its effort e"
+            }
+            ElementKind::TF => "`n = …`: e_in = n·e_out, f_out = n·f_in",
+            ElementKind::MTF => "`m = …`: e_in = m·e_out, f_out = m·f_in",
+            ElementKind::GY | ElementKind::MGY => "`r = …`: e_in = r·f_out, e_out = r·f_in",
         }
     }
 
     pub fn ports(self) -> usize {
         match self {
-            ElementKind::TF | ElementKind::GY => 2,
+            ElementKind::TF | ElementKind::GY | ElementKind::MTF | ElementKind::MGY => 2,
             _ => 1,
         }
+    }
+
+    pub fn is_transformer(self) -> bool {
+        matches!(self, ElementKind::TF | ElementKind::MTF)
+    }
+
+    pub fn is_gyrator(self) -> bool {
+        matches!(self, ElementKind::GY | ElementKind::MGY)
     }
 
     pub fn is_source(self) -> bool {
@@ -88,11 +124,27 @@ impl ElementKind {
     }
 }
 
-/// An element's constitutive law: its argument's expression.
+/// What a law's expression gives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LawForm {
+    /// A source's effort or flow.
+    Value,
+    /// A linear modulus: I, C, R, n, m or r.
+    Modulus,
+    /// The effort, in the element's own flow or displacement.
+    Effort,
+    /// The flow, in the element's own effort or momentum.
+    Flow,
+}
+
+/// An element's constitutive law.
 #[derive(Clone, Debug)]
 pub struct Law {
+    pub form: LawForm,
     pub value: Expr,
     pub span: Span,
+    /// The start value of a storage element's state (zero when not given).
+    pub start: Option<Expr>,
 }
 
 #[derive(Clone, Debug)]

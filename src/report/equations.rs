@@ -2,13 +2,13 @@ use crate::equations::naming_of;
 use crate::equations::{StateKind, Style};
 use crate::model::SymKind;
 use crate::pipeline::Analysis;
-use crate::symbolic::{simplify, Expr, Printer, Sym};
+use crate::symbolic::{Expr, Printer, Sym};
 use serde_json::{json, Map, Value};
 
 /// The right-hand sides in a style: laws substituted for `Element`, kept for `Campg`.
 fn rhs(a: &Analysis, style: Style) -> Vec<Expr> {
     match style {
-        Style::Element => a.equations.with_laws(&a.model),
+        Style::Element => a.equations.rhs_full.clone(),
         Style::Campg => a.equations.rhs.clone(),
     }
 }
@@ -24,6 +24,9 @@ pub fn equations_text(a: &Analysis, style: Style) -> String {
             crate::equations::derivative_name(&name(st.sym), style),
             printer.print(&r)
         ));
+    }
+    for (o, e) in a.model.outputs.iter().zip(&a.equations.outputs) {
+        out.push_str(&format!("output {} = {}\n", o.name, printer.print(e)));
     }
     out
 }
@@ -41,8 +44,12 @@ pub fn equations_json(a: &Analysis, style: Style, values: &[f64]) -> Value {
         .map(|s| {
             json!({
                 "name": name(s.sym),
-                "element": a.model.graph.node(s.node).name,
-                "kind": match s.kind { StateKind::Momentum => "momentum", StateKind::Displacement => "displacement" },
+                "element": s.node.map_or_else(|| symbols.name(s.sym).to_string(), |n| a.model.graph.node(n).name.clone()),
+                "kind": match s.kind {
+                    StateKind::Momentum => "momentum",
+                    StateKind::Displacement => "displacement",
+                    StateKind::Declared => "declared",
+                },
             })
         })
         .collect();
@@ -54,14 +61,7 @@ pub fn equations_json(a: &Analysis, style: Style, values: &[f64]) -> Value {
         .map(|(s, r)| json!({"state": name(s.sym), "rhs": printer.print(r)}))
         .collect();
     // The value of every free name that is constant; sources that vary go to `inputs`.
-    let law_value = |s: Sym| -> Option<Expr> {
-        match symbols.kind(s) {
-            SymKind::Modulus(n) | SymKind::Source(n) => {
-                a.model.graph.node(n).law().map(|l| simplify(&l.value))
-            }
-            _ => None,
-        }
-    };
+    let law_value = |s: Sym| a.equations.laws.get(&s).cloned();
     let mut parameters = Map::new();
     let mut free: Vec<Sym> = rhs.iter().flat_map(|r| r.symbols()).collect();
     free.sort();
@@ -98,9 +98,17 @@ pub fn equations_json(a: &Analysis, style: Style, values: &[f64]) -> Value {
             })
         })
         .collect();
+    let outputs: Vec<Value> = a
+        .model
+        .outputs
+        .iter()
+        .zip(&a.equations.outputs)
+        .map(|(o, e)| json!({"name": o.name, "expr": printer.print(e)}))
+        .collect();
     json!({
         "states": states,
         "equations": equations,
+        "outputs": outputs,
         "parameters": parameters,
         "inputs": inputs,
     })

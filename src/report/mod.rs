@@ -3,10 +3,12 @@
 mod csv;
 mod equations;
 mod plot;
+mod summary;
 
 pub use csv::{format_value, trajectory_csv};
 pub use equations::{equations_json, equations_text};
 pub use plot::trajectory_svg;
+pub use summary::{summarise, summary_json, summary_text, ColumnSummary};
 
 use std::io;
 use std::path::Path;

@@ -1,6 +1,6 @@
 //! CVODE (BDF, Newton, dense direct solver, analytic Jacobian) over an [`OdeProgram`].
 
-use super::{Failure, Settings, Stats};
+use super::{Event, Failure, Method, Run, Settings};
 use crate::compile::OdeProgram;
 use std::ffi::{c_int, c_void, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -135,6 +135,21 @@ extern "C" fn rhs_callback(
     result.unwrap_or(-1)
 }
 
+extern "C" fn root_callback(t: f64, y: sun::N_Vector, gout: *mut f64, data: *mut c_void) -> c_int {
+    let result = catch_unwind(AssertUnwindSafe(|| {
+        // SAFETY: as in `rhs_callback`; `gout` has room for the number of event functions
+        // bgl gave CVodeRootInit.
+        unsafe {
+            let data = &mut *data.cast::<UserData>();
+            let n = data.program.n;
+            let out = std::slice::from_raw_parts_mut(gout, data.program.event_count());
+            data.program.gaps(t, &*slice(y, n), out);
+        }
+        0
+    }));
+    result.unwrap_or(-1)
+}
+
 #[allow(clippy::too_many_arguments)]
 extern "C" fn jacobian_callback(
     t: f64,
@@ -180,7 +195,7 @@ pub fn integrate(
     y0: &[f64],
     settings: &Settings,
     mut record: impl FnMut(f64, &[f64]),
-) -> Result<Stats, Failure> {
+) -> Result<Run, Failure> {
     let n = program.n;
     let mut solver = Solver {
         ctx: std::ptr::null_mut(),
@@ -208,7 +223,11 @@ pub fn integrate(
             return Err(setup_failure("the state vector", -1));
         }
         slice(solver.y, n).copy_from_slice(y0);
-        solver.mem = sun::CVodeCreate(sun::CV_BDF, solver.ctx);
+        let method = match settings.method {
+            Method::Bdf => sun::CV_BDF,
+            Method::Adams => sun::CV_ADAMS,
+        };
+        solver.mem = sun::CVodeCreate(method, solver.ctx);
         if solver.mem.is_null() {
             return Err(setup_failure("the integrator", -1));
         }
@@ -250,27 +269,87 @@ pub fn integrate(
             "the stop time",
             sun::CVodeSetStopTime(solver.mem, settings.stop),
         )?;
+        let events = data.program.event_count();
+        if events > 0 {
+            check(
+                "the event functions",
+                sun::CVodeRootInit(solver.mem, events as c_int, Some(root_callback)),
+            )?;
+        }
     }
 
-    record(settings.start, y0);
-    for tout in settings.output_times().into_iter().skip(1) {
-        let mut t = settings.start;
-        // SAFETY: `solver` holds a fully set-up CVODE memory and state vector.
-        let flag = unsafe { sun::CVode(solver.mem, tout, solver.y, &mut t, sun::CV_NORMAL) };
-        if flag < 0 {
-            return Err(failure(&solver, &mut data, flag, settings));
-        }
-        // SAFETY: the state vector is valid and not borrowed elsewhere.
-        record(tout, unsafe { slice(solver.y, n) });
+    let mut run = Run::default();
+    let mut row = vec![0.0; n + data.program.output_count()];
+    let mut emit =
+        |program: &mut OdeProgram, t: f64, y: &[f64], record: &mut dyn FnMut(f64, &[f64])| {
+            row[..n].copy_from_slice(y);
+            program.outputs(t, y, &mut row[n..]);
+            record(t, &row);
+        };
+    data.program
+        .init_modes(settings.start, y0, 1e-9 * (settings.stop - settings.start));
+    emit(data.program, settings.start, y0, &mut record);
+    if data.program.stopped(settings.start, y0) {
+        run.stopped = Some(settings.start);
+        return Ok(run);
     }
-    let mut stats = Stats::default();
+    let mut found = vec![0 as c_int; data.program.event_count()];
+    for tout in settings.output_times().into_iter().skip(1) {
+        loop {
+            let mut t = settings.start;
+            // SAFETY: `solver` holds a fully set-up CVODE memory and state vector.
+            let flag = unsafe { sun::CVode(solver.mem, tout, solver.y, &mut t, sun::CV_NORMAL) };
+            if flag < 0 {
+                return Err(failure(&solver, &mut data, flag, settings));
+            }
+            // SAFETY: the state vector is valid and not borrowed elsewhere.
+            let y = unsafe { slice(solver.y, n) };
+            let mut changed = false;
+            if flag == sun::CV_ROOT_RETURN {
+                // SAFETY: `found` has one slot per event function.
+                unsafe { sun::CVodeGetRootInfo(solver.mem, found.as_mut_ptr()) };
+                for (k, &direction) in found.iter().enumerate().filter(|(_, d)| **d != 0) {
+                    let value = data.program.cross(k, f64::from(direction));
+                    run.events.push(Event {
+                        time: t,
+                        relation: k,
+                        value,
+                    });
+                }
+                changed = true;
+            }
+            // A relation may also have changed without a sign change CVODE could see.
+            changed |= data.program.resync_modes(t, y);
+            if data.program.stopped(t, y) {
+                emit(data.program, t, y, &mut record);
+                run.stopped = Some(t);
+                return Ok(finish(&solver, run));
+            }
+            if changed {
+                // SAFETY: valid memory and vector; a restart after a discontinuity.
+                check("the restart after an event", unsafe {
+                    sun::CVodeReInit(solver.mem, t, solver.y)
+                })?;
+            }
+            if flag != sun::CV_ROOT_RETURN {
+                emit(data.program, tout, y, &mut record);
+                break;
+            }
+        }
+    }
+    Ok(finish(&solver, run))
+}
+
+/// Adds the solver's counters to a finished run.
+fn finish(solver: &Solver, mut run: Run) -> Run {
+    let stats = &mut run.stats;
     // SAFETY: counters of a valid CVODE memory, written into locals.
     unsafe {
         sun::CVodeGetNumSteps(solver.mem, &mut stats.steps);
         sun::CVodeGetNumRhsEvals(solver.mem, &mut stats.rhs_evals);
         sun::CVodeGetNumJacEvals(solver.mem, &mut stats.jacobian_evals);
     }
-    Ok(stats)
+    run
 }
 
 /// Explains a failed `CVode` call: when, which state and why.

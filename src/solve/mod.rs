@@ -6,9 +6,20 @@ use crate::compile::OdeProgram;
 
 pub use cvode::integrate;
 
+/// CVODE's linear multistep method.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Method {
+    /// Backward differentiation formulas: for stiff models (the default).
+    #[default]
+    Bdf,
+    /// Adams–Moulton: for smooth, non-stiff models.
+    Adams,
+}
+
 /// How to integrate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
+    pub method: Method,
     pub start: f64,
     pub stop: f64,
     pub interval: f64,
@@ -44,6 +55,24 @@ pub struct Stats {
     pub jacobian_evals: i64,
 }
 
+/// A relation changed its truth at an event.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Event {
+    pub time: f64,
+    /// Which relation, as numbered by the program.
+    pub relation: usize,
+    pub value: bool,
+}
+
+/// A finished integration.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Run {
+    pub stats: Stats,
+    pub events: Vec<Event>,
+    /// When a `stop when` condition ended the run.
+    pub stopped: Option<f64>,
+}
+
 /// Why integration stopped early.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Failure {
@@ -59,19 +88,22 @@ pub struct Failure {
     pub state: Option<usize>,
 }
 
-/// Integrates `program` from `y0`, calling `record(t, y)` at every output time.
+/// Integrates `program` from `y0`, calling `record(t, row)` at every output time, at a
+/// stop, with the states and then the outputs in `row`.
 pub fn run(
     program: &mut OdeProgram,
     y0: &[f64],
     settings: &Settings,
     mut record: impl FnMut(f64, &[f64]),
-) -> Result<Stats, Failure> {
+) -> Result<Run, Failure> {
     if program.n == 0 {
         // Nothing to integrate: a model of sources and resistors only.
+        let mut row = vec![0.0; program.output_count()];
         for t in settings.output_times() {
-            record(t, &[]);
+            program.outputs(t, &[], &mut row);
+            record(t, &row);
         }
-        return Ok(Stats::default());
+        return Ok(Run::default());
     }
     integrate(program, y0, settings, record)
 }

@@ -2,10 +2,22 @@
 
 use super::expr::{Expr, Func, Sym};
 use super::simplify::simplify;
+use super::table::Interpolation;
+use std::rc::Rc;
 
 /// d e / d s, simplified.
 pub fn diff(e: &Expr, s: Sym) -> Expr {
     simplify(&d(e, s))
+}
+
+/// `e` as `a·s + c` when it is linear in `s` (`a` and `c` free of `s`, `a` not zero).
+pub fn solve_linear(e: &Expr, s: Sym) -> Option<(Expr, Expr)> {
+    let a = diff(e, s);
+    if a.is_zero() || a.depends_on(s) {
+        return None;
+    }
+    let c = simplify(&e.substitute(&|t| (t == s).then(Expr::zero)));
+    Some((a, c))
 }
 
 /// Heaviside step, (1 + sign x)/2: the derivative weight of `min` and `max`.
@@ -43,6 +55,12 @@ fn d(e: &Expr, s: Sym) -> Expr {
                 * (d(x, s) * ln_b
                     + Expr::Mul(vec![(**x).clone(), d(b, s), Expr::recip((**b).clone())]))
         }
+        Expr::Cmp(..) | Expr::And(_) | Expr::Or(_) | Expr::Not(_) => Expr::zero(),
+        Expr::If(c, a, b) => Expr::if_then_else((**c).clone(), d(a, s), d(b, s)),
+        Expr::Table(t, x) => match t.interpolation {
+            Interpolation::Linear => Expr::Table(Rc::new(t.slopes()), x.clone()) * d(x, s),
+            Interpolation::Steps => Expr::zero(),
+        },
         Expr::Call(f, args) => {
             let a = args[0].clone();
             let da = d(&args[0], s);

@@ -1,5 +1,7 @@
+use super::table::Table;
 use std::cmp::Ordering;
 use std::collections::BTreeSet;
+use std::rc::Rc;
 
 /// A symbol: its meaning (state, parameter, time, …) lives in the caller's table.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -101,7 +103,53 @@ impl Func {
     }
 }
 
-/// An expression tree. `a - b` is `a + (-1)·b` and `a / b` is `a·b^(-1)`.
+/// A comparison; it evaluates to 1 (true) or 0 (false).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum CmpOp {
+    Lt,
+    Le,
+    Gt,
+    Ge,
+    Eq,
+    Ne,
+}
+
+impl CmpOp {
+    pub fn text(self) -> &'static str {
+        match self {
+            CmpOp::Lt => "<",
+            CmpOp::Le => "<=",
+            CmpOp::Gt => ">",
+            CmpOp::Ge => ">=",
+            CmpOp::Eq => "==",
+            CmpOp::Ne => "<>",
+        }
+    }
+
+    pub fn holds(self, a: f64, b: f64) -> bool {
+        match self {
+            CmpOp::Lt => a < b,
+            CmpOp::Le => a <= b,
+            CmpOp::Gt => a > b,
+            CmpOp::Ge => a >= b,
+            CmpOp::Eq => a == b,
+            CmpOp::Ne => a != b,
+        }
+    }
+
+    /// Whether the relation holds just after `a - b` crosses zero in `direction` (±1).
+    pub fn after_crossing(self, direction: f64) -> bool {
+        match self {
+            CmpOp::Gt | CmpOp::Ge => direction > 0.0,
+            CmpOp::Lt | CmpOp::Le => direction < 0.0,
+            CmpOp::Eq => false,
+            CmpOp::Ne => true,
+        }
+    }
+}
+
+/// An expression tree. `a - b` is `a + (-1)·b` and `a / b` is `a·b^(-1)`; truth values
+/// are 1 and 0.
 #[derive(Clone, Debug)]
 pub enum Expr {
     Num(f64),
@@ -110,6 +158,13 @@ pub enum Expr {
     Mul(Vec<Expr>),
     Pow(Box<Expr>, Box<Expr>),
     Call(Func, Vec<Expr>),
+    Cmp(CmpOp, Box<Expr>, Box<Expr>),
+    And(Vec<Expr>),
+    Or(Vec<Expr>),
+    Not(Box<Expr>),
+    If(Box<Expr>, Box<Expr>, Box<Expr>),
+    /// Interpolation in a table at the argument.
+    Table(Rc<Table>, Box<Expr>),
 }
 
 impl Expr {
@@ -137,6 +192,14 @@ impl Expr {
         Expr::Call(f, args)
     }
 
+    pub fn cmp(op: CmpOp, a: Expr, b: Expr) -> Expr {
+        Expr::Cmp(op, Box::new(a), Box::new(b))
+    }
+
+    pub fn if_then_else(c: Expr, a: Expr, b: Expr) -> Expr {
+        Expr::If(Box::new(c), Box::new(a), Box::new(b))
+    }
+
     pub fn as_num(&self) -> Option<f64> {
         match self {
             Expr::Num(v) => Some(*v),
@@ -148,8 +211,47 @@ impl Expr {
         self.as_num() == Some(0.0)
     }
 
+    /// Visits the direct children.
+    pub fn for_each_child(&self, f: &mut dyn FnMut(&Expr)) {
+        match self {
+            Expr::Num(_) | Expr::Sym(_) => {}
+            Expr::Add(xs) | Expr::Mul(xs) | Expr::Call(_, xs) | Expr::And(xs) | Expr::Or(xs) => {
+                xs.iter().for_each(f)
+            }
+            Expr::Pow(a, b) | Expr::Cmp(_, a, b) => {
+                f(a);
+                f(b);
+            }
+            Expr::Not(a) | Expr::Table(_, a) => f(a),
+            Expr::If(c, a, b) => {
+                f(c);
+                f(a);
+                f(b);
+            }
+        }
+    }
+
+    /// The same node with every direct child replaced by `f(child)`.
+    pub fn map_children(&self, f: &mut dyn FnMut(&Expr) -> Expr) -> Expr {
+        let mut b = |x: &Expr| Box::new(f(x));
+        match self {
+            Expr::Num(_) | Expr::Sym(_) => self.clone(),
+            Expr::Add(xs) => Expr::Add(xs.iter().map(|x| *b(x)).collect()),
+            Expr::Mul(xs) => Expr::Mul(xs.iter().map(|x| *b(x)).collect()),
+            Expr::And(xs) => Expr::And(xs.iter().map(|x| *b(x)).collect()),
+            Expr::Or(xs) => Expr::Or(xs.iter().map(|x| *b(x)).collect()),
+            Expr::Call(func, xs) => Expr::Call(*func, xs.iter().map(|x| *b(x)).collect()),
+            Expr::Pow(x, y) => Expr::Pow(b(x), b(y)),
+            Expr::Cmp(op, x, y) => Expr::Cmp(*op, b(x), b(y)),
+            Expr::Not(x) => Expr::Not(b(x)),
+            Expr::Table(t, x) => Expr::Table(t.clone(), b(x)),
+            Expr::If(c, x, y) => Expr::If(b(c), b(x), b(y)),
+        }
+    }
+
     /// The value, with symbol `Sym(i)` taking `values[i]`.
     pub fn eval(&self, values: &[f64]) -> f64 {
+        let truth = |b: bool| if b { 1.0 } else { 0.0 };
         match self {
             Expr::Num(v) => *v,
             Expr::Sym(s) => values[s.0 as usize],
@@ -163,36 +265,41 @@ impl Expr {
                 }
                 f.apply(&a[..args.len()])
             }
+            Expr::Cmp(op, a, b) => truth(op.holds(a.eval(values), b.eval(values))),
+            Expr::And(xs) => truth(xs.iter().all(|x| x.eval(values) != 0.0)),
+            Expr::Or(xs) => truth(xs.iter().any(|x| x.eval(values) != 0.0)),
+            Expr::Not(x) => truth(x.eval(values) == 0.0),
+            Expr::If(c, a, b) => {
+                if c.eval(values) != 0.0 {
+                    a.eval(values)
+                } else {
+                    b.eval(values)
+                }
+            }
+            Expr::Table(t, x) => t.at(x.eval(values)),
         }
     }
 
     /// Replaces every symbol for which `f` answers.
     pub fn substitute(&self, f: &dyn Fn(Sym) -> Option<Expr>) -> Expr {
         match self {
-            Expr::Num(_) => self.clone(),
             Expr::Sym(s) => f(*s).unwrap_or_else(|| self.clone()),
-            Expr::Add(ts) => Expr::Add(ts.iter().map(|t| t.substitute(f)).collect()),
-            Expr::Mul(fs) => Expr::Mul(fs.iter().map(|t| t.substitute(f)).collect()),
-            Expr::Pow(b, e) => Expr::pow(b.substitute(f), e.substitute(f)),
-            Expr::Call(func, args) => {
-                Expr::Call(*func, args.iter().map(|a| a.substitute(f)).collect())
-            }
+            _ => self.map_children(&mut |x| x.substitute(f)),
         }
     }
 
     /// Calls `visit` on every symbol, in tree order.
     pub fn for_each_sym(&self, visit: &mut dyn FnMut(Sym)) {
         match self {
-            Expr::Num(_) => {}
             Expr::Sym(s) => visit(*s),
-            Expr::Add(xs) | Expr::Mul(xs) | Expr::Call(_, xs) => {
-                xs.iter().for_each(|x| x.for_each_sym(visit))
-            }
-            Expr::Pow(b, e) => {
-                b.for_each_sym(visit);
-                e.for_each_sym(visit);
-            }
+            _ => self.for_each_child(&mut |x| x.for_each_sym(visit)),
         }
+    }
+
+    /// Calls `visit` on every node, parents before children.
+    pub fn for_each_node(&self, visit: &mut dyn FnMut(&Expr)) {
+        visit(self);
+        self.for_each_child(&mut |x| x.for_each_node(visit));
     }
 
     pub fn symbols(&self) -> BTreeSet<Sym> {
@@ -217,6 +324,12 @@ impl Expr {
             Expr::Mul(_) => 3,
             Expr::Add(_) => 4,
             Expr::Call(..) => 5,
+            Expr::Table(..) => 6,
+            Expr::Cmp(..) => 7,
+            Expr::Not(_) => 8,
+            Expr::And(_) => 9,
+            Expr::Or(_) => 10,
+            Expr::If(..) => 11,
         }
     }
 }
@@ -276,8 +389,17 @@ impl Ord for Expr {
             (Expr::Num(a), Expr::Num(b)) => a.total_cmp(b),
             (Expr::Sym(a), Expr::Sym(b)) => a.cmp(b),
             (Expr::Add(a), Expr::Add(b)) | (Expr::Mul(a), Expr::Mul(b)) => a.cmp(b),
+            (Expr::And(a), Expr::And(b)) | (Expr::Or(a), Expr::Or(b)) => a.cmp(b),
             (Expr::Pow(a, x), Expr::Pow(b, y)) => a.cmp(b).then_with(|| x.cmp(y)),
             (Expr::Call(f, a), Expr::Call(g, b)) => f.cmp(g).then_with(|| a.cmp(b)),
+            (Expr::Cmp(o, a, x), Expr::Cmp(p, b, y)) => {
+                o.cmp(p).then_with(|| a.cmp(b)).then_with(|| x.cmp(y))
+            }
+            (Expr::Not(a), Expr::Not(b)) => a.cmp(b),
+            (Expr::If(c, a, x), Expr::If(d, b, y)) => {
+                c.cmp(d).then_with(|| a.cmp(b)).then_with(|| x.cmp(y))
+            }
+            (Expr::Table(t, a), Expr::Table(u, b)) => t.key().cmp(&u.key()).then_with(|| a.cmp(b)),
             _ => self.rank().cmp(&other.rank()),
         }
     }

@@ -5,8 +5,10 @@ mod diff;
 mod expr;
 mod print;
 mod simplify;
+mod table;
 
-pub use diff::diff;
-pub use expr::{Expr, Func, Sym};
+pub use diff::{diff, solve_linear};
+pub use expr::{CmpOp, Expr, Func, Sym};
 pub use print::{format_number, Printer};
 pub use simplify::simplify;
+pub use table::{Interpolation, Table};

@@ -22,11 +22,16 @@ pub struct Printer<'a> {
 }
 
 // Binding strength of what an expression prints as.
-const SUM: u8 = 1;
-const PRODUCT: u8 = 2;
-const UNARY: u8 = 3;
-const POWER: u8 = 4;
-const ATOM: u8 = 5;
+const IF: u8 = 1;
+const OR: u8 = 2;
+const AND: u8 = 3;
+const NOT: u8 = 4;
+const CMP: u8 = 5;
+const SUM: u8 = 6;
+const PRODUCT: u8 = 7;
+const UNARY: u8 = 8;
+const POWER: u8 = 9;
+const ATOM: u8 = 10;
 
 impl<'a> Printer<'a> {
     pub fn new(name: &'a dyn Fn(Sym) -> String) -> Printer<'a> {
@@ -53,6 +58,28 @@ impl<'a> Printer<'a> {
                 (format!("{base}^{exp}"), POWER)
             }
             Expr::Mul(fs) => self.product(fs),
+            Expr::Cmp(op, a, b) => (
+                format!(
+                    "{} {} {}",
+                    self.wrapped(a, SUM),
+                    op.text(),
+                    self.wrapped(b, SUM)
+                ),
+                CMP,
+            ),
+            Expr::And(xs) => (self.joined(xs, " and ", NOT), AND),
+            Expr::Or(xs) => (self.joined(xs, " or ", AND), OR),
+            Expr::Not(x) => (format!("not {}", self.wrapped(x, CMP)), NOT),
+            Expr::If(c, a, b) => (
+                format!(
+                    "if {} then {} else {}",
+                    self.wrapped(c, OR),
+                    self.wrapped(a, OR),
+                    self.wrapped(b, IF)
+                ),
+                IF,
+            ),
+            Expr::Table(t, x) => (format!("interp({}, {})", t.name, self.print(x)), ATOM),
             Expr::Add(ts) => {
                 // Positive terms first, then those subtracted: `x/y - 2*z`.
                 let (plus, minus): (Vec<&Expr>, Vec<&Expr>) =
@@ -74,6 +101,13 @@ impl<'a> Printer<'a> {
                 (out, SUM)
             }
         }
+    }
+
+    fn joined(&self, xs: &[Expr], separator: &str, at_least: u8) -> String {
+        xs.iter()
+            .map(|x| self.wrapped(x, at_least))
+            .collect::<Vec<_>>()
+            .join(separator)
     }
 
     fn wrapped(&self, e: &Expr, at_least: u8) -> String {

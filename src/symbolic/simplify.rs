@@ -15,6 +15,54 @@ pub fn simplify(e: &Expr) -> Expr {
         Expr::Mul(fs) => product(fs.iter().map(simplify).collect()),
         Expr::Pow(b, x) => power(simplify(b), simplify(x)),
         Expr::Call(f, args) => call(*f, args.iter().map(simplify).collect()),
+        Expr::Cmp(op, a, b) => match (simplify(a), simplify(b)) {
+            (Expr::Num(x), Expr::Num(y)) => truth(op.holds(x, y)),
+            (a, b) => Expr::cmp(*op, a, b),
+        },
+        Expr::And(xs) => logic(xs, false),
+        Expr::Or(xs) => logic(xs, true),
+        Expr::Not(x) => match simplify(x) {
+            Expr::Num(v) => truth(v == 0.0),
+            x => Expr::Not(Box::new(x)),
+        },
+        Expr::If(c, a, b) => match simplify(c) {
+            Expr::Num(v) if v != 0.0 => simplify(a),
+            Expr::Num(_) => simplify(b),
+            c => {
+                let (a, b) = (simplify(a), simplify(b));
+                if a == b {
+                    a
+                } else {
+                    Expr::if_then_else(c, a, b)
+                }
+            }
+        },
+        Expr::Table(t, x) => match simplify(x) {
+            Expr::Num(v) => Expr::Num(t.at(v)),
+            x => Expr::Table(t.clone(), Box::new(x)),
+        },
+    }
+}
+
+fn truth(b: bool) -> Expr {
+    Expr::Num(if b { 1.0 } else { 0.0 })
+}
+
+/// `and` (decisive value false) or `or` (decisive value true) of simplified operands.
+fn logic(xs: &[Expr], decisive: bool) -> Expr {
+    let mut out = Vec::new();
+    for x in xs.iter().map(simplify) {
+        match x {
+            Expr::Num(v) if (v != 0.0) == decisive => return truth(decisive),
+            Expr::Num(_) => {}
+            x => out.push(x),
+        }
+    }
+    match out.len() {
+        0 => truth(!decisive),
+        1 => out.remove(0),
+        _ if decisive => Expr::Or(out),
+        _ => Expr::And(out),
     }
 }
 

@@ -41,6 +41,16 @@ pub enum Statement {
     Bond(BondDecl),
     /// `experiment(stop = 10, …);`
     Experiment(ExperimentDecl),
+    /// `table drag = [0, 1.0; 100, 1.4];`
+    Table(TableDecl),
+    /// `output Real theta = atan2(x, h) "doc";`
+    Output(OutputDecl),
+    /// `state Real x(start = 0) "doc";`
+    State(StateDecl),
+    /// `der(x) = plane.f;`
+    Der(DerDecl),
+    /// `stop when plane.f < 0.1;`
+    StopWhen(StopDecl),
     /// A statement that did not parse; its diagnostic is already reported.
     Invalid(Span),
 }
@@ -98,6 +108,40 @@ pub struct ExperimentDecl {
 }
 
 #[derive(Clone, Debug, PartialEq)]
+pub struct TableDecl {
+    pub name: Ident,
+    pub rows: Vec<Vec<Expr>>,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutputDecl {
+    pub name: Ident,
+    pub value: Expr,
+    pub doc: Option<Doc>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct StateDecl {
+    pub name: Ident,
+    pub args: Vec<Argument>,
+    pub doc: Option<Doc>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct DerDecl {
+    pub name: Ident,
+    pub value: Expr,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct StopDecl {
+    pub condition: Expr,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
 pub struct Expr {
     pub kind: ExprKind,
     pub span: Span,
@@ -110,6 +154,14 @@ pub enum BinOp {
     Mul,
     Div,
     Pow,
+    Lt,
+    Le,
+    Gt,
+    Ge,
+    Eq,
+    Ne,
+    And,
+    Or,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -120,6 +172,11 @@ pub enum ExprKind {
     Neg(Box<Expr>),
     Binary(BinOp, Box<Expr>, Box<Expr>),
     Call(Ident, Vec<Expr>),
+    Not(Box<Expr>),
+    /// `if c then a else b`
+    If(Box<Expr>, Box<Expr>, Box<Expr>),
+    /// `bond[5].e`: a bond's effort or flow by number.
+    BondVar(u32, Ident),
 }
 
 /// `a.b.c` as written.

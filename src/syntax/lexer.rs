@@ -20,6 +20,28 @@ pub enum Token<'s> {
     Bond,
     #[token("experiment")]
     Experiment,
+    #[token("table")]
+    Table,
+    #[token("output")]
+    Output,
+    #[token("state")]
+    State,
+    #[token("der")]
+    Der,
+    #[token("when")]
+    When,
+    #[token("if")]
+    If,
+    #[token("then")]
+    Then,
+    #[token("else")]
+    Else,
+    #[token("and")]
+    And,
+    #[token("or")]
+    Or,
+    #[token("not")]
+    Not,
 
     #[regex(r"[A-Za-z_][A-Za-z0-9_]*")]
     Ident(&'s str),
@@ -55,6 +77,22 @@ pub enum Token<'s> {
     Slash,
     #[token("^")]
     Caret,
+    #[token("[")]
+    LBracket,
+    #[token("]")]
+    RBracket,
+    #[token("<")]
+    Lt,
+    #[token("<=")]
+    Le,
+    #[token(">")]
+    Gt,
+    #[token(">=")]
+    Ge,
+    #[token("==")]
+    EqEq,
+    #[token("<>")]
+    Ne,
 
     // Openings that never close; a longer complete match wins over these.
     #[token("/*")]
@@ -82,6 +120,25 @@ fn token_text(t: &Token) -> &'static str {
         Token::Real => "Real",
         Token::Bond => "bond",
         Token::Experiment => "experiment",
+        Token::Table => "table",
+        Token::Output => "output",
+        Token::State => "state",
+        Token::Der => "der",
+        Token::When => "when",
+        Token::If => "if",
+        Token::Then => "then",
+        Token::Else => "else",
+        Token::And => "and",
+        Token::Or => "or",
+        Token::Not => "not",
+        Token::LBracket => "[",
+        Token::RBracket => "]",
+        Token::Lt => "<",
+        Token::Le => "<=",
+        Token::Gt => ">",
+        Token::Ge => ">=",
+        Token::EqEq => "==",
+        Token::Ne => "<>",
         Token::LParen => "(",
         Token::RParen => ")",
         Token::Comma => ",",

@@ -116,9 +116,20 @@ fn parse_diagnostic(file: FileId, e: GrammarError<'_>, len: usize) -> Diagnostic
     }
 }
 
+/// Operators are listed as one entry: after an operand, nearly all of them may follow.
+const OPERATORS: [&str; 13] = [
+    "+", "-", "*", "/", "^", "<", "<=", ">", ">=", "==", "<>", "and", "or",
+];
+
 fn expected_list(expected: &[String]) -> String {
+    let operators = expected
+        .iter()
+        .filter(|e| OPERATORS.contains(&e.trim_matches('"')))
+        .count();
+    let group = operators >= 3;
     let mut names: Vec<String> = expected
         .iter()
+        .filter(|e| !(group && OPERATORS.contains(&e.trim_matches('"'))))
         .map(|e| match e.as_str() {
             "ident" => "a name".to_string(),
             "num" => "a number".to_string(),
@@ -128,6 +139,9 @@ fn expected_list(expected: &[String]) -> String {
         .collect();
     names.sort();
     names.dedup();
+    if group {
+        names.push("an operator".to_string());
+    }
     match names.len() {
         0 => "nothing".to_string(),
         1 => names.remove(0),
@@ -160,6 +174,16 @@ pub(crate) fn recovered(
     }
     diags.push(d);
     span
+}
+
+pub(crate) fn stop_keyword(word: &ast::Ident, diags: &mut Vec<Diagnostic>) {
+    if word.name != "stop" {
+        diags.push(
+            Diagnostic::error(code::SYNTAX, format!("unexpected `{} when`", word.name))
+                .primary(word.span, "expected `stop`")
+                .help("a run ends early with `stop when condition;`"),
+        );
+    }
 }
 
 pub(crate) fn binary(op: BinOp, a: Expr, b: Expr, span: Span) -> Expr {

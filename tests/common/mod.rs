@@ -65,12 +65,14 @@ impl Names {
                     BinOp::Mul => a * b,
                     BinOp::Div => a / b,
                     BinOp::Pow => Expr::pow(a, b),
+                    other => panic!("`{other:?}` is not needed in test expressions"),
                 }
             }
             ExprKind::Call(f, args) => Expr::call(
                 Func::from_name(&f.name).unwrap_or_else(|| panic!("unknown function {}", f.name)),
                 args.iter().map(|a| self.lower(a)).collect(),
             ),
+            other => panic!("`{other:?}` is not needed in test expressions"),
         }
     }
 
