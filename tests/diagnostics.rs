@@ -44,6 +44,9 @@ snapshot!(
     bad_numbers,
     end_mismatch,
     unbalanced_junction,
+    nonlinear_laws,
+    tables,
+    inverse_law,
 );
 
 #[test]
@@ -60,6 +63,9 @@ fn every_error_file_has_a_snapshot_test() {
         "bad_numbers",
         "end_mismatch",
         "unbalanced_junction",
+        "nonlinear_laws",
+        "tables",
+        "inverse_law",
     ];
     for entry in std::fs::read_dir(common::root().join("tests/data/errors")).expect("folder") {
         let path = entry.expect("entry").path();

@@ -192,10 +192,10 @@ impl OdeProgram {
     }
 
     /// Brings modes that disagree with the state (away from their edge) back in line;
-    /// returns whether any changed.
-    pub fn resync_modes(&mut self, t: f64, y: &[f64]) -> bool {
+    /// returns those that changed, with their new value.
+    pub fn resync_modes(&mut self, t: f64, y: &[f64]) -> Vec<(usize, bool)> {
         self.load(t, y);
-        let mut changed = false;
+        let mut changed = Vec::new();
         for k in 0..self.relations.len() {
             let r = &self.relations[k];
             if r.gap.eval(&self.slots) == 0.0 {
@@ -204,10 +204,18 @@ impl OdeProgram {
             let value = r.live.eval(&self.slots) != 0.0;
             if value != self.mode(k) {
                 self.set_mode(k, value);
-                changed = true;
+                changed.push((k, value));
             }
         }
         changed
+    }
+
+    /// Whether some relation sits exactly on its edge.
+    pub fn on_edge(&mut self, t: f64, y: &[f64]) -> bool {
+        self.load(t, y);
+        self.relations
+            .iter()
+            .any(|r| r.gap.eval(&self.slots) == 0.0)
     }
 }
 

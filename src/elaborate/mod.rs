@@ -516,7 +516,14 @@ fn table(t: &ast::TableDecl) -> std::result::Result<Table, Diagnostic> {
             code::BAD_TABLE,
             format!("table `{}`: {message}", t.name.name),
         )
-        .primary(span, "here")
+        .primary(
+            span,
+            if span == t.span {
+                "this table"
+            } else {
+                "this row"
+            },
+        )
         .help(help)
     };
     let number = |e: &ast::Expr| match &e.kind {

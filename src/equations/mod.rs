@@ -205,8 +205,20 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
                 };
                 // A 0-junction shares the effort and balances the flows; a 1-junction the reverse.
                 let shares_effort = *kind == JunctionKind::Zero;
-                let common = |p: &Port| if shares_effort { effort_of(p) } else { flow_of(p) };
-                let balance = |p: &Port| if shares_effort { flow_of(p) } else { effort_of(p) };
+                let common = |p: &Port| {
+                    if shares_effort {
+                        effort_of(p)
+                    } else {
+                        flow_of(p)
+                    }
+                };
+                let balance = |p: &Port| {
+                    if shares_effort {
+                        flow_of(p)
+                    } else {
+                        effort_of(p)
+                    }
+                };
                 let mut sum = Vec::new();
                 for p in ports.iter().filter(|p| p.bond != s.bond) {
                     define(common(p), Expr::Sym(common(s)));

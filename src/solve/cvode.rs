@@ -275,6 +275,11 @@ pub fn integrate(
                 "the event functions",
                 sun::CVodeRootInit(solver.mem, events as c_int, Some(root_callback)),
             )?;
+            // Relations on their edge at the start are handled below; no warning for them.
+            check(
+                "the event warnings",
+                sun::CVodeSetNoInactiveRootWarn(solver.mem),
+            )?;
         }
     }
 
@@ -294,11 +299,23 @@ pub fn integrate(
         return Ok(run);
     }
     let mut found = vec![0 as c_int; data.program.event_count()];
+    // A relation that starts exactly on its edge (a cable at zero stretch) is watched one
+    // internal step at a time until it leaves it: CVODE sees no sign change there.
+    let mut on_edge = data.program.on_edge(settings.start, y0);
     for tout in settings.output_times().into_iter().skip(1) {
         loop {
             let mut t = settings.start;
+            let task = if on_edge {
+                // SAFETY: valid CVODE memory; the stop time keeps single steps inside the interval.
+                check("the stop time", unsafe {
+                    sun::CVodeSetStopTime(solver.mem, tout)
+                })?;
+                sun::CV_ONE_STEP
+            } else {
+                sun::CV_NORMAL
+            };
             // SAFETY: `solver` holds a fully set-up CVODE memory and state vector.
-            let flag = unsafe { sun::CVode(solver.mem, tout, solver.y, &mut t, sun::CV_NORMAL) };
+            let flag = unsafe { sun::CVode(solver.mem, tout, solver.y, &mut t, task) };
             if flag < 0 {
                 return Err(failure(&solver, &mut data, flag, settings));
             }
@@ -319,7 +336,21 @@ pub fn integrate(
                 changed = true;
             }
             // A relation may also have changed without a sign change CVODE could see.
-            changed |= data.program.resync_modes(t, y);
+            for (k, value) in data.program.resync_modes(t, y) {
+                run.events.push(Event {
+                    time: t,
+                    relation: k,
+                    value,
+                });
+                changed = true;
+            }
+            if on_edge && !data.program.on_edge(t, y) {
+                on_edge = false;
+                // SAFETY: valid CVODE memory.
+                check("the stop time", unsafe {
+                    sun::CVodeSetStopTime(solver.mem, settings.stop)
+                })?;
+            }
             if data.program.stopped(t, y) {
                 emit(data.program, t, y, &mut record);
                 run.stopped = Some(t);
@@ -331,7 +362,7 @@ pub fn integrate(
                     sun::CVodeReInit(solver.mem, t, solver.y)
                 })?;
             }
-            if flag != sun::CV_ROOT_RETURN {
+            if flag != sun::CV_ROOT_RETURN && t >= tout {
                 emit(data.program, tout, y, &mut record);
                 break;
             }

@@ -1,0 +1,181 @@
+//! Nonlinear laws, tables and events: the seed's arresting gear against the independent
+//! reconstruction, a slack rope against its analytic event times, `stop when`.
+
+mod common;
+
+use bgl::pipeline::SimulationOptions;
+use bgl::report::summarise;
+use common::{analyse, analyse_text};
+
+/// The reconstruction's table in tests/data/reference/arresting_gear.md: name → values at
+/// v0 = 200, 250, 300.
+fn reference() -> Vec<(String, [f64; 3])> {
+    common::read("tests/data/reference/arresting_gear.md")
+        .lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| quantity"))
+        .filter_map(|l| {
+            let cells: Vec<&str> = l
+                .split('|')
+                .map(str::trim)
+                .filter(|c| !c.is_empty())
+                .collect();
+            let name = cells.first()?.split_whitespace().next()?.to_string();
+            let values: Vec<f64> = cells
+                .get(1..4)?
+                .iter()
+                .filter_map(|c| c.parse().ok())
+                .collect();
+            Some((name, values.try_into().ok()?))
+        })
+        .collect()
+}
+
+#[test]
+fn arresting_gear_matches_the_reconstruction_at_three_speeds() {
+    let a = analyse("examples/arresting_gear.bgl");
+    let v0 = a.model.parameter("v0").expect("v0");
+    let reference = reference();
+    assert_eq!(reference.len(), 9, "{reference:?}");
+    for (run, speed) in [200.0, 250.0, 300.0].into_iter().enumerate() {
+        let t = common::simulate(
+            &a,
+            &SimulationOptions {
+                overrides: vec![(v0, speed)],
+                ..SimulationOptions::default()
+            },
+        );
+        let summary = summarise(&t);
+        for (name, values) in &reference {
+            let s = summary
+                .iter()
+                .find(|(n, _)| n == name)
+                .unwrap_or_else(|| panic!("no column {name}"))
+                .1;
+            // Q1, THETA, Q11 and F1 are end values, the rest maxima (the reference's rule).
+            let got = if ["Q1", "THETA", "Q11", "F1"].contains(&name.as_str()) {
+                s.last
+            } else {
+                s.max
+            };
+            let want = values[run];
+            // The reference agrees with itself to 1e-3 and prints two decimals.
+            let bound = (1e-3 * want.abs()).max(0.005);
+            assert!(
+                (got - want).abs() <= bound,
+                "v0 = {speed}: {name} = {got}, reference {want}"
+            );
+        }
+    }
+}
+
+#[test]
+fn slack_rope_events_come_at_the_analytic_times() {
+    let a = analyse("examples/bouncing_rope.bgl");
+    let t = common::simulate(&a, &SimulationOptions::default());
+    let (m, k, g, v0) = (2.0_f64, 800.0_f64, 9.81_f64, 3.0_f64);
+    let w = (k / m).sqrt();
+    // Free flight up and back: 2 v0/g. On the rope the stretch x(τ) = g/w²(1 - cos wτ) +
+    // v0/w sin wτ returns to zero when tan(wτ/2) = -v0 w/g, with the speed v0 again.
+    let flight = 2.0 * v0 / g;
+    let taut = (2.0 * std::f64::consts::PI - 2.0 * (v0 * w / g).atan()) / w;
+    let mut expected = Vec::new();
+    let mut at = 0.0;
+    while at + flight < 3.0 {
+        at += flight;
+        expected.push((at, true));
+        if at + taut >= 3.0 {
+            break;
+        }
+        at += taut;
+        expected.push((at, false));
+    }
+    let got: Vec<(f64, bool)> = t.events.iter().map(|e| (e.time, e.value)).collect();
+    assert_eq!(got.len(), expected.len(), "{got:?} vs {expected:?}");
+    for ((tg, vg), (te, ve)) in got.iter().zip(&expected) {
+        assert_eq!(vg, ve);
+        // Root finding at rtol 1e-10 places events far closer than this.
+        assert!((tg - te).abs() < 1e-7, "event at {tg}, analytic {te}");
+    }
+    // The tension never pulls the wrong way.
+    let tension = t.column("tension").expect("tension");
+    assert!(tension.iter().all(|&v| v >= 0.0));
+}
+
+#[test]
+fn stop_when_ends_the_run_at_the_condition() {
+    // A mass falling from rest: x = g t²/2 passes 10 m at t = sqrt(20/g).
+    let a = analyse_text(
+        "fall.bgl",
+        "model Fall parameter Real g = 9.81; Se w(e = 2*g); I m(I = 2); 1 v; bond w -> v; bond v -> m;
+         state Real x(start = 0); der(x) = m.f; stop when x > 10; experiment(stop = 5, interval = 0.1); end Fall;",
+    );
+    let t = common::simulate(&a, &SimulationOptions::default());
+    let expected = (20.0_f64 / 9.81).sqrt();
+    let stopped = t.stopped.expect("the condition is met");
+    assert!(
+        (stopped - expected).abs() < 1e-6,
+        "stopped at {stopped}, expected {expected}"
+    );
+    assert_eq!(
+        t.times.last().copied(),
+        Some(stopped),
+        "the last row is the stop"
+    );
+    assert!(t.warnings.is_empty());
+}
+
+#[test]
+fn a_stop_condition_never_met_is_a_warning() {
+    let a = analyse_text(
+        "never.bgl",
+        "model Never Se w(e = 1); I m(I = 1); 1 v; bond w -> v; bond v -> m; stop when m.f < -1; end Never;",
+    );
+    let t = common::simulate(&a, &SimulationOptions::default());
+    assert_eq!(t.stopped, None);
+    assert_eq!(t.warnings.len(), 1);
+    assert_eq!(t.warnings[0].code, "W0503");
+    assert!(!t.warnings[0].is_error());
+}
+
+#[test]
+fn a_charged_capacitor_discharges_from_its_start_value() {
+    // der(q) = -(q/C)/R with q(0) = q0, so q = q0 exp(-t/(R C)).
+    let a = analyse_text(
+        "rc.bgl",
+        "model RC parameter Real R = 2, Cap = 0.5; C c(C = Cap, q0 = 3); R r(R = R); 0 n; bond n -> c; bond n -> r;
+         output Real voltage = c.e; experiment(stop = 2, interval = 0.01); end RC;",
+    );
+    let t = common::simulate(
+        &a,
+        &SimulationOptions {
+            rtol: Some(1e-10),
+            atol: Some(1e-12),
+            ..SimulationOptions::default()
+        },
+    );
+    let q = t.column("c.q").expect("c.q");
+    let v = t.column("voltage").expect("voltage");
+    for ((time, q), v) in t.times.iter().zip(&q).zip(&v) {
+        let exact = 3.0 * (-time / 1.0).exp();
+        assert!((q - exact).abs() < 1e-8, "q({time}) = {q}, exact {exact}");
+        assert!((v - q / 0.5).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn adams_and_bdf_agree_on_a_smooth_model() {
+    let a = analyse("examples/mass_spring_damper.bgl");
+    let options = |method| SimulationOptions {
+        rtol: Some(1e-10),
+        atol: Some(1e-12),
+        method,
+        ..SimulationOptions::default()
+    };
+    let bdf = common::simulate(&a, &options(bgl::solve::Method::Bdf));
+    let adams = common::simulate(&a, &options(bgl::solve::Method::Adams));
+    let (x, y) = (
+        bdf.column("spring.q").expect("q"),
+        adams.column("spring.q").expect("q"),
+    );
+    assert!(common::relative_to_range(&y, &x) < 1e-7);
+}
