@@ -41,6 +41,7 @@ pub mod code {
     pub const DERIVATIVE_CAUSALITY: &str = "E0402";
     pub const ALGEBRAIC_LOOP: &str = "E0403";
     pub const INVERSE_LAW: &str = "E0404";
+    pub const SINGULAR: &str = "E0405";
 
     pub const SOLVER_FAILURE: &str = "E0501";
     pub const NON_FINITE: &str = "E0502";

@@ -31,6 +31,8 @@ pub enum SymKind {
     /// The effort or flow of a bond, while equations are being derived.
     Effort(EdgeIndex),
     Flow(EdgeIndex),
+    /// The time derivative of a state, by index into the equations' states.
+    Rate(usize),
 }
 
 /// The variables an element's law may be written in.

@@ -4,7 +4,7 @@ mod common;
 
 use bgl::equations::Style;
 use bgl::pipeline::SimulationOptions;
-use common::{analyse, analyse_text, assert_same_function};
+use common::{analyse, analyse_text, assert_identical};
 
 fn equations(relative: &str) -> Vec<(String, String)> {
     let a = analyse(relative);
@@ -22,7 +22,7 @@ fn assert_equations(relative: &str, expected: &[(&str, &str)]) {
     assert_eq!(got.len(), expected.len(), "{got:?}");
     for ((lhs, rhs), (elhs, erhs)) in got.iter().zip(expected) {
         assert_eq!(lhs, elhs);
-        assert_same_function(rhs, erhs);
+        assert_identical(rhs, erhs);
     }
 }
 

@@ -5,7 +5,7 @@ mod common;
 
 use bgl::equations::Style;
 use bgl::pipeline::SimulationOptions;
-use common::{analyse, assert_same_function, relative_to_range};
+use common::{analyse, assert_identical, assert_same_function, relative_to_range};
 
 /// Equations (12)–(15) of the seed, as printed there.
 const SEED: [(&str, &str); 4] = [
@@ -29,7 +29,7 @@ fn campg_equations_are_the_seeds_12_to_15() {
             .iter()
             .find(|(l, _)| *l == lhs)
             .unwrap_or_else(|| panic!("no equation for {lhs} in\n{text}"));
-        assert_same_function(got, rhs);
+        assert_identical(got, rhs);
     }
 }
 

@@ -155,7 +155,7 @@ pub fn assign(graph: &BondGraph) -> Result<Causality> {
         storage: Vec::new(),
         arbitrary,
     };
-    let mut errors = scap.errors;
+    let errors = scap.errors;
     for &(n, kind) in &elements {
         let Some(p) = first_port(n) else { continue };
         let Some(stroke) = causality.strokes[p.bond.index()] else {
@@ -170,7 +170,6 @@ pub fn assign(graph: &BondGraph) -> Result<Causality> {
             causality.storage.push((n, StorageCausality::Integral));
         } else {
             causality.storage.push((n, StorageCausality::Derivative));
-            errors.push(derivative_error(graph, &causality, n, p.bond));
         }
     }
     if errors.is_empty() {
@@ -201,7 +200,9 @@ impl Scap<'_> {
             Some(s) if s.at == at => {}
             Some(s) => {
                 let d = conflict(self.graph, at_node, &[(b, s.origin), (b, origin)]);
-                self.errors.push(d);
+                if !self.errors.contains(&d) {
+                    self.errors.push(d);
+                }
             }
             None => {
                 self.strokes[b.index()] = Some(Stroke { at, origin, via });
@@ -274,7 +275,7 @@ impl Scap<'_> {
             }
             return;
         }
-        let Some(kind @ (ElementKind::TF | ElementKind::GY)) = node.element() else {
+        let Some(kind) = node.element().filter(|k| k.ports() == 2) else {
             return;
         };
         let [a, c] = ports.as_slice() else { return };
@@ -284,7 +285,7 @@ impl Scap<'_> {
             };
             let receives = s.at == from.end;
             // A TF passes effort through; a GY turns effort on one side into flow on the other.
-            let to_receives = if kind == ElementKind::TF {
+            let to_receives = if kind.is_transformer() {
                 !receives
             } else {
                 receives
@@ -306,29 +307,42 @@ fn conflict(graph: &BondGraph, at: NodeIndex, origins: &[(EdgeIndex, NodeIndex)]
         Some(JunctionKind::One) => "flow",
         None => "causality",
     };
-    let mut d = Diagnostic::error(
-        code::CAUSAL_CONFLICT,
+    // The same choice coming back around a loop of junctions and two-ports.
+    let looped = origins.iter().all(|(_, o)| *o == origins[0].1);
+    let message = if looped {
         format!(
-            "causal conflict at {} `{}`: {} imposed by both {}",
+            "causal conflict at {} `{}`: the causality around a loop through it contradicts itself",
+            node.kind_name(),
+            node.name
+        )
+    } else {
+        format!(
+            "causal conflict at {} `{}`: {what} imposed by both {}",
             node.kind_name(),
             node.name,
-            what,
             names.join(" and ")
-        ),
-    )
-    .primary(node.name_span, format!("{what} is fixed twice here"));
+        )
+    };
+    let mut d = Diagnostic::error(code::CAUSAL_CONFLICT, message)
+        .primary(node.name_span, format!("{what} is fixed twice here"));
     let mut seen = Vec::new();
     for (_, o) in origins {
         if !seen.contains(o) {
             seen.push(*o);
             let origin = graph.node(*o);
-            d = d.secondary(
-                origin.name_span,
-                format!("`{}` ({}) imposes it", origin.name, origin.kind_name()),
-            );
+            let label = if looped {
+                format!(
+                    "the causality chosen at `{}` comes back contradicted",
+                    origin.name
+                )
+            } else {
+                format!("`{}` ({}) imposes it", origin.name, origin.kind_name())
+            };
+            d = d.secondary(origin.name_span, label);
         }
     }
     d.help(match node.junction() {
+        _ if looped => "a loop of junctions and two-ports allows no consistent causality; put a storage or resistance element on it, or remove a bond",
         Some(JunctionKind::One) => "a 1-junction has one flow: two flow sources on it contradict each other; remove one, or join them through a 0-junction with a resistor",
         Some(JunctionKind::Zero) => "a 0-junction has one effort: two effort sources on it contradict each other; remove one, or join them through a 1-junction with a resistor",
         None => "the sources on either side fix the same variable; remove one of them",
@@ -365,32 +379,21 @@ fn unbalanced(
     d.help(format!("the {balanced}s at a {} must add up; bond a storage element or a resistor to it so that one of them can adjust", node.kind_name()))
 }
 
-fn derivative_error(
-    graph: &BondGraph,
-    causality: &Causality,
-    n: NodeIndex,
-    bond: EdgeIndex,
-) -> Diagnostic {
-    let node = graph.node(n);
-    let stroke = causality.stroke(bond);
-    let origin = graph.node(stroke.origin);
+/// Which element forces a storage element into derivative causality, and along which bonds.
+pub fn derivative_cause(graph: &BondGraph, causality: &Causality, n: NodeIndex) -> String {
+    let Some(port) = graph.ports(n).into_iter().next() else {
+        return String::new();
+    };
+    let stroke = causality.stroke(port.bond);
     let path: Vec<String> = causality
-        .path(bond)
+        .path(port.bond)
         .iter()
         .map(|b| graph.bond(*b).number.to_string())
         .collect();
-    let state = if node.element() == Some(ElementKind::I) {
-        "momentum"
-    } else {
-        "displacement"
-    };
-    Diagnostic::error(
-        code::DERIVATIVE_CAUSALITY,
-        format!("{} `{}` is forced into derivative causality by `{}`", node.kind_name(), node.name, origin.name),
+    format!(
+        "`{}` is fixed by `{}` through bonds {}",
+        graph.node(n).name,
+        graph.node(stroke.origin).name,
+        path.join(" → ")
     )
-    .primary(node.name_span, format!("its {state} is not a free state"))
-    .secondary(origin.name_span, format!("`{}` ({}) fixes it", origin.name, origin.kind_name()))
-    .secondary(graph.bond(bond).span, format!("causal path: bonds {}", path.join(" → ")))
-    .note("derivative causality (dependent storage, an index-1 DAE) is not supported yet")
-    .help("remove the dependency: put a compliance (C) or resistance (R) between the two, or merge the dependent storage into the other one")
 }

@@ -3,16 +3,18 @@
 //! substituted, and storage elements give the state derivatives.
 
 mod naming;
+mod resolve;
 
-use crate::causality::Causality;
+use crate::causality::{Causality, StorageCausality};
 use crate::diagnostics::{code, Diagnostic, Result};
 use crate::graph::{ElementKind, JunctionKind, LawForm, NodeKind, Port};
 use crate::model::{Model, OwnVar, SymKind, Symbols};
 use crate::symbolic::{simplify, solve_linear, Expr, Sym};
-use petgraph::algo::{tarjan_scc, toposort};
-use petgraph::graph::DiGraph;
 use petgraph::stable_graph::NodeIndex;
+use resolve::{resolve, Definition, Rule};
 use std::collections::HashMap;
+
+pub use resolve::SolvedLoop;
 
 pub use naming::{derivative as derivative_name, name as naming_of, Style};
 
@@ -51,14 +53,10 @@ pub struct Equations {
     pub stops: Vec<Expr>,
     /// The value of every kept modulus and source symbol, fully substituted.
     pub laws: HashMap<Sym, Expr>,
-}
-
-/// What defines a symbol, and which node (if any) stands behind the definition.
-struct Definition {
-    value: Expr,
-    node: Option<NodeIndex>,
-    /// Kept as a symbol in CAMP-G form.
-    kept: bool,
+    /// Storage in derivative causality: its state, eliminated, and its value.
+    pub dependent: Vec<(NodeIndex, Sym, Expr)>,
+    /// Algebraic loops, each solved symbolically.
+    pub loops: Vec<SolvedLoop>,
 }
 
 pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
@@ -67,6 +65,11 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
     let own = |v: OwnVar| symbols_own(&model.symbols, v);
     let mut definitions: HashMap<Sym, Definition> = HashMap::new();
     let mut errors = Vec::new();
+    let value = |x: Expr, node: Option<NodeIndex>, kept: bool| Definition {
+        rule: Rule::Value(x),
+        node,
+        kept,
+    };
 
     // Linear moduli and source values get a symbol of their own.
     let mut law_sym: HashMap<NodeIndex, Sym> = HashMap::new();
@@ -87,26 +90,81 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
             .map_or("value", |(a, _, _)| *a);
         let s = symbols.add(format!("{}.{argument}", node.name), sym_kind);
         law_sym.insert(n, s);
-        definitions.insert(
-            s,
-            Definition {
-                value: law.value.clone(),
-                node: Some(n),
-                kept: true,
-            },
+        definitions.insert(s, value(law.value.clone(), Some(n), true));
+    }
+    let integral = |n: NodeIndex| {
+        causality
+            .storage
+            .iter()
+            .any(|&(m, c)| m == n && c == StorageCausality::Integral)
+    };
+
+    // The states: storage in integral causality, then declared states; each has a rate.
+    let mut states: Vec<State> = Vec::new();
+    let mut derivatives: Vec<Expr> = Vec::new();
+    let mut starts: Vec<Expr> = Vec::new();
+    for &(n, c) in &causality.storage {
+        if c != StorageCausality::Integral {
+            continue;
+        }
+        let port = graph.ports(n)[0];
+        let (e, f) = model.bond_vars[&port.bond];
+        let (kind, derivative) = match graph.node(n).element() {
+            Some(ElementKind::I) => (StateKind::Momentum, Expr::Sym(e)),
+            _ => (
+                StateKind::Displacement,
+                Expr::Num(port.inward()) * Expr::Sym(f),
+            ),
+        };
+        states.push(State {
+            sym: model.storage[&n],
+            kind,
+            node: Some(n),
+        });
+        derivatives.push(derivative);
+        starts.push(
+            graph
+                .node(n)
+                .law()
+                .and_then(|l| l.start.clone())
+                .unwrap_or_else(Expr::zero),
         );
+    }
+    for x in &model.aux_states {
+        states.push(State {
+            sym: x.sym,
+            kind: StateKind::Declared,
+            node: None,
+        });
+        derivatives.push(x.derivative.clone());
+        starts.push(x.start.clone());
+    }
+    let state_syms: Vec<Sym> = states.iter().map(|s| s.sym).collect();
+    let rates: Vec<Sym> = states
+        .iter()
+        .enumerate()
+        .map(|(j, st)| {
+            symbols.add(
+                format!("der({})", model.symbols.name(st.sym)),
+                SymKind::Rate(j),
+            )
+        })
+        .collect();
+    for (r, d) in rates.iter().zip(&derivatives) {
+        definitions.insert(*r, value(d.clone(), None, false));
     }
 
     let e = |p: &Port| Expr::Sym(model.bond_vars[&p.bond].0);
     let f = |p: &Port| Expr::Sym(model.bond_vars[&p.bond].1);
+    let mut dependent = Vec::new();
     for n in graph.nodes() {
         let node = graph.node(n);
         let ports = graph.ports(n);
-        let mut define = |s: Sym, x: Expr| {
+        let mut define = |s: Sym, rule: Rule| {
             definitions.insert(
                 s,
                 Definition {
-                    value: x,
+                    rule,
                     node: Some(n),
                     kept: false,
                 },
@@ -124,23 +182,56 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
                 };
                 let state = || Expr::Sym(model.storage[&n]);
                 match (kind, ports.as_slice()) {
-                    (ElementKind::Se, [p]) => define(effort_of(p), m()),
-                    (ElementKind::Sf, [p]) => define(flow_of(p), m()),
-                    (ElementKind::C, [p]) => define(
+                    (ElementKind::Se, [p]) => define(effort_of(p), Rule::Value(m())),
+                    (ElementKind::Sf, [p]) => define(flow_of(p), Rule::Value(m())),
+                    (ElementKind::C, [p]) if integral(n) => define(
                         effort_of(p),
-                        match law.form {
+                        Rule::Value(match law.form {
                             LawForm::Modulus => state() / m(),
                             _ => with_own(OwnVar::Q, state()),
-                        },
+                        }),
                     ),
-                    (ElementKind::I, [p]) => define(
+                    (ElementKind::I, [p]) if integral(n) => define(
                         flow_of(p),
-                        Expr::Num(p.inward())
-                            * match law.form {
-                                LawForm::Modulus => state() / m(),
-                                _ => with_own(OwnVar::P, state()),
-                            },
+                        Rule::Value(
+                            Expr::Num(p.inward())
+                                * match law.form {
+                                    LawForm::Modulus => state() / m(),
+                                    _ => with_own(OwnVar::P, state()),
+                                },
+                        ),
                     ),
+                    // Derivative causality: the state follows from what is imposed, and
+                    // the element answers with the state's rate.
+                    (ElementKind::C | ElementKind::I, [p]) => {
+                        let (imposed, law_var, out) = if *kind == ElementKind::C {
+                            (e(p), OwnVar::Q, flow_of(p))
+                        } else {
+                            (Expr::Num(p.inward()) * f(p), OwnVar::P, effort_of(p))
+                        };
+                        let stored = match law.form {
+                            LawForm::Modulus => Some(m() * imposed),
+                            _ => invert(&law.value, own(law_var), imposed),
+                        };
+                        match stored {
+                            Some(x) => {
+                                define(model.storage[&n], Rule::Value(x));
+                                dependent.push(n);
+                                let rate = symbols.add(
+                                    format!("der({})", model.symbols.name(model.storage[&n])),
+                                    SymKind::Rate(usize::MAX),
+                                );
+                                define(rate, Rule::Rate(model.storage[&n]));
+                                let sigma = if *kind == ElementKind::C {
+                                    p.inward()
+                                } else {
+                                    1.0
+                                };
+                                define(out, Rule::Value(Expr::Num(sigma) * Expr::Sym(rate)));
+                            }
+                            None => errors.push(dependent_law(model, causality, n)),
+                        }
+                    }
                     (ElementKind::R, [p]) => {
                         let sigma = Expr::Num(p.inward());
                         if causality.receives_effort(p) {
@@ -151,7 +242,7 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
                                 _ => invert(&law.value, own(OwnVar::F), e(p)),
                             };
                             match flow {
-                                Some(x) => define(flow_of(p), sigma * x),
+                                Some(x) => define(flow_of(p), Rule::Value(sigma * x)),
                                 None => errors.push(inverse_needed(model, n, "f", "e")),
                             }
                         } else {
@@ -162,7 +253,7 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
                                 _ => invert(&law.value, own(OwnVar::E), sigma * f(p)),
                             };
                             match effort {
-                                Some(x) => define(effort_of(p), x),
+                                Some(x) => define(effort_of(p), Rule::Value(x)),
                                 None => errors.push(inverse_needed(model, n, "e", "f")),
                             }
                         }
@@ -170,24 +261,25 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
                     (k, [x, y]) if k.ports() == 2 => {
                         // `a` is the bond in, `c` the bond out.
                         let (a, c) = if x.inward() > 0.0 { (x, y) } else { (y, x) };
+                        let mut set = |s: Sym, v: Expr| define(s, Rule::Value(v));
                         match (k.is_transformer(), causality.receives_effort(a)) {
                             // e_a = n e_c, f_c = n f_a
                             (true, true) => {
-                                define(effort_of(c), e(a) / m());
-                                define(flow_of(a), f(c) / m());
+                                set(effort_of(c), e(a) / m());
+                                set(flow_of(a), f(c) / m());
                             }
                             (true, false) => {
-                                define(effort_of(a), m() * e(c));
-                                define(flow_of(c), m() * f(a));
+                                set(effort_of(a), m() * e(c));
+                                set(flow_of(c), m() * f(a));
                             }
                             // e_a = r f_c, e_c = r f_a
                             (false, false) => {
-                                define(effort_of(a), m() * f(c));
-                                define(effort_of(c), m() * f(a));
+                                set(effort_of(a), m() * f(c));
+                                set(effort_of(c), m() * f(a));
                             }
                             (false, true) => {
-                                define(flow_of(c), e(a) / m());
-                                define(flow_of(a), e(c) / m());
+                                set(flow_of(c), e(a) / m());
+                                set(flow_of(a), e(c) / m());
                             }
                         }
                     }
@@ -221,70 +313,35 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
                 };
                 let mut sum = Vec::new();
                 for p in ports.iter().filter(|p| p.bond != s.bond) {
-                    define(common(p), Expr::Sym(common(s)));
+                    define(common(p), Rule::Value(Expr::Sym(common(s))));
                     sum.push(Expr::Num(-s.inward() * p.inward()) * Expr::Sym(balance(p)));
                 }
-                define(balance(s), Expr::Add(sum));
+                define(balance(s), Rule::Value(Expr::Add(sum)));
             }
         }
     }
     for o in &model.outputs {
-        definitions.insert(
-            o.sym,
-            Definition {
-                value: o.value.clone(),
-                node: None,
-                kept: false,
-            },
-        );
+        definitions.insert(o.sym, value(o.value.clone(), None, false));
     }
     if !errors.is_empty() {
         return Err(errors);
     }
 
-    let (kept, full) = resolve(model, &symbols, &definitions)?;
-    let in_kept = |x: &Expr| simplify(&x.substitute(&|s| kept.get(&s).cloned()));
+    let resolution = resolve(model, &symbols, &definitions, &state_syms, &rates)?;
+    let (kept, full) = (&resolution.kept, &resolution.full);
     let in_full = |x: &Expr| simplify(&x.substitute(&|s| full.get(&s).cloned()));
-
-    let mut states = Vec::new();
-    let mut derivatives = Vec::new();
-    let mut starts = Vec::new();
-    for &(n, _) in &causality.storage {
-        let port = graph.ports(n)[0];
-        let (kind, derivative) = match graph.node(n).element() {
-            Some(ElementKind::I) => (StateKind::Momentum, e(&port)),
-            _ => (StateKind::Displacement, Expr::Num(port.inward()) * f(&port)),
-        };
-        states.push(State {
-            sym: model.storage[&n],
-            kind,
-            node: Some(n),
-        });
-        derivatives.push(derivative);
-        starts.push(
-            graph
-                .node(n)
-                .law()
-                .and_then(|l| l.start.clone())
-                .unwrap_or_else(Expr::zero),
-        );
-    }
-    for x in &model.aux_states {
-        states.push(State {
-            sym: x.sym,
-            kind: StateKind::Declared,
-            node: None,
-        });
-        derivatives.push(x.derivative.clone());
-        starts.push(x.start.clone());
-    }
     let laws = law_sym.values().map(|s| (*s, full[s].clone())).collect();
     Ok(Equations {
-        rhs: derivatives.iter().map(in_kept).collect(),
-        rhs_full: derivatives.iter().map(in_full).collect(),
+        rhs: rates.iter().map(|r| kept[r].clone()).collect(),
+        rhs_full: rates.iter().map(|r| full[r].clone()).collect(),
         outputs: model.outputs.iter().map(|o| full[&o.sym].clone()).collect(),
         stops: model.stops.iter().map(|s| in_full(&s.condition)).collect(),
         starts,
+        dependent: dependent
+            .iter()
+            .map(|n| (*n, model.storage[n], full[&model.storage[n]].clone()))
+            .collect(),
+        loops: resolution.loops,
         states,
         symbols,
         laws,
@@ -301,6 +358,16 @@ fn symbols_own(symbols: &Symbols, v: OwnVar) -> Sym {
 fn invert(law: &Expr, own: Sym, target: Expr) -> Option<Expr> {
     let (a, c) = solve_linear(law, own)?;
     Some((target - c) / a)
+}
+
+fn dependent_law(model: &Model, causality: &Causality, n: NodeIndex) -> Diagnostic {
+    let node = model.graph.node(n);
+    let span = node.law().map_or(node.name_span, |l| l.span);
+    Diagnostic::error(code::INVERSE_LAW, format!("{} `{}` is in derivative causality, and its law cannot be solved for its state", node.kind_name(), node.name))
+        .primary(span, "not linear in the state")
+        .secondary(node.name_span, crate::causality::derivative_cause(&model.graph, causality, n))
+        .note("implicit laws (solved by IDA) are not supported yet")
+        .help("give a linear law (`I = …` or `C = …`), or put a compliance or resistance between it and what fixes it")
 }
 
 fn inverse_needed(model: &Model, n: NodeIndex, given: &str, wanted: &str) -> Diagnostic {
@@ -328,132 +395,4 @@ fn inverse_needed(model: &Model, n: NodeIndex, given: &str, wanted: &str) -> Dia
     .help(format!(
         "write the law as `{given} = …`, the form this causality needs"
     ))
-}
-
-type Resolved = HashMap<Sym, Expr>;
-
-/// Substitutes the definitions in dependency order, once keeping the law symbols and once
-/// replacing them; a cycle is an algebraic loop.
-fn resolve(
-    model: &Model,
-    symbols: &Symbols,
-    definitions: &HashMap<Sym, Definition>,
-) -> Result<(Resolved, Resolved)> {
-    let mut deps = DiGraph::<Sym, ()>::new();
-    let mut index = HashMap::new();
-    let mut keys: Vec<Sym> = definitions.keys().copied().collect();
-    keys.sort();
-    for &s in &keys {
-        index.insert(s, deps.add_node(s));
-    }
-    for &s in &keys {
-        definitions[&s].value.for_each_sym(&mut |used| {
-            if let Some(&u) = index.get(&used) {
-                deps.update_edge(u, index[&s], ());
-            }
-        });
-    }
-    let order = match toposort(&deps, None) {
-        Ok(order) => order,
-        Err(_) => {
-            let loops = tarjan_scc(&deps)
-                .into_iter()
-                .filter(|c| c.len() > 1 || deps.contains_edge(c[0], c[0]))
-                .map(|c| {
-                    algebraic_loop(
-                        model,
-                        symbols,
-                        definitions,
-                        &c.iter().map(|n| deps[*n]).collect::<Vec<_>>(),
-                    )
-                })
-                .collect();
-            return Err(loops);
-        }
-    };
-    let mut kept: Resolved = HashMap::new();
-    let mut full: Resolved = HashMap::new();
-    for n in order {
-        let s = deps[n];
-        let d = &definitions[&s];
-        full.insert(s, simplify(&d.value.substitute(&|u| full.get(&u).cloned())));
-        if !d.kept {
-            kept.insert(s, simplify(&d.value.substitute(&|u| kept.get(&u).cloned())));
-        }
-    }
-    Ok((kept, full))
-}
-
-fn algebraic_loop(
-    model: &Model,
-    symbols: &Symbols,
-    definitions: &HashMap<Sym, Definition>,
-    vars: &[Sym],
-) -> Diagnostic {
-    let graph = &model.graph;
-    let mut bonds: Vec<u32> = vars
-        .iter()
-        .filter_map(|s| match symbols.kind(*s) {
-            SymKind::Effort(b) | SymKind::Flow(b) => Some(graph.bond(b).number),
-            _ => None,
-        })
-        .collect();
-    bonds.sort();
-    bonds.dedup();
-    let mut elements: Vec<NodeIndex> = vars
-        .iter()
-        .filter_map(|s| definitions[s].node)
-        .filter(|n| graph.node(*n).element().is_some())
-        .collect();
-    elements.sort();
-    elements.dedup();
-    let outputs: Vec<&crate::model::Output> = model
-        .outputs
-        .iter()
-        .filter(|o| vars.contains(&o.sym))
-        .collect();
-    let mut names: Vec<String> = elements
-        .iter()
-        .map(|n| format!("`{}`", graph.node(*n).name))
-        .collect();
-    names.extend(outputs.iter().map(|o| format!("`{}`", o.name)));
-    let bond_list: Vec<String> = bonds.iter().map(|b| b.to_string()).collect();
-    let through = if bond_list.is_empty() {
-        String::new()
-    } else {
-        format!(" (bonds {})", bond_list.join(", "))
-    };
-    let mut d = Diagnostic::error(
-        code::ALGEBRAIC_LOOP,
-        format!("algebraic loop through {}{through}", names.join(", ")),
-    );
-    let mut spans: Vec<(crate::source::Span, String)> = elements
-        .iter()
-        .map(|n| {
-            let node = graph.node(*n);
-            (
-                node.name_span,
-                format!("`{}` ({}) is on the loop", node.name, node.kind_name()),
-            )
-        })
-        .collect();
-    spans.extend(
-        outputs
-            .iter()
-            .map(|o| (o.span, format!("output `{}` is on the loop", o.name))),
-    );
-    for (i, (span, message)) in spans.into_iter().enumerate() {
-        d = if i == 0 {
-            d.primary(span, message)
-        } else {
-            d.secondary(span, message)
-        };
-    }
-    if d.labels.is_empty() {
-        d = d.primary(model.name_span, "in this model");
-    }
-    d.note(
-        "algebraic loops (resistors or signals that need each other's value) are not supported yet",
-    )
-    .help("a storage element (a small C or I) on the loop breaks it into ordinary state equations")
 }

@@ -254,7 +254,8 @@ impl Expr {
         let truth = |b: bool| if b { 1.0 } else { 0.0 };
         match self {
             Expr::Num(v) => *v,
-            Expr::Sym(s) => values[s.0 as usize],
+            // A symbol without a value is a bug upstream; NaN reports it through the solver.
+            Expr::Sym(s) => values.get(s.0 as usize).copied().unwrap_or(f64::NAN),
             Expr::Add(ts) => ts.iter().map(|t| t.eval(values)).sum(),
             Expr::Mul(fs) => fs.iter().map(|f| f.eval(values)).product(),
             Expr::Pow(b, e) => pow_value(b.eval(values), e.eval(values)),

@@ -3,12 +3,14 @@
 
 mod diff;
 mod expr;
+mod linear;
 mod print;
 mod simplify;
 mod table;
 
 pub use diff::{diff, solve_linear};
 pub use expr::{CmpOp, Expr, Func, Sym};
+pub use linear::{solve_linear_system, Unsolvable};
 pub use print::{format_number, Printer};
 pub use simplify::simplify;
 pub use table::{Interpolation, Table};

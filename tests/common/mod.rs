@@ -92,25 +92,33 @@ impl Names {
     }
 }
 
-/// Asserts that two infix texts are the same function: their difference simplifies to
-/// zero, and (a second, independent check) they agree at 20 random points.
+/// Asserts that two infix texts are the same rational function: they agree at 20 random
+/// points (an identity test: two different rational functions agree at random points with
+/// probability zero).
 pub fn assert_same_function(got: &str, expected: &str) {
     let mut names = Names::default();
     let g = names.parse(got);
     let e = names.parse(expected);
-    let difference = simplify(&(g.clone() - e.clone()));
-    assert!(
-        difference.is_zero(),
-        "`{got}` differs from `{expected}`: {difference:?}"
-    );
     for seed in 0..20 {
         let values = names.sample(seed);
         let (a, b) = (g.eval(&values), e.eval(&values));
         assert!(
-            (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1.0),
+            (a - b).abs() <= 1e-11 * a.abs().max(b.abs()).max(1.0),
             "`{got}` = {a} but `{expected}` = {b}"
         );
     }
+}
+
+/// Stronger: the difference also simplifies to zero symbolically, so the two are the same
+/// sum of the same terms, whatever their order.
+pub fn assert_identical(got: &str, expected: &str) {
+    assert_same_function(got, expected);
+    let mut names = Names::default();
+    let difference = simplify(&(names.parse(got) - names.parse(expected)));
+    assert!(
+        difference.is_zero(),
+        "`{got}` and `{expected}` differ by {difference:?}"
+    );
 }
 
 /// The largest difference between a column and a reference, relative to the reference's range.

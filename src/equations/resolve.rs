@@ -1,0 +1,263 @@
+//! Orders the definitions by dependency and substitutes them. A strongly connected set of
+//! definitions is an algebraic loop: linear loops are solved symbolically, so the model
+//! stays an explicit ODE.
+
+use crate::diagnostics::{code, Diagnostic, Result};
+use crate::model::{Model, SymKind, Symbols};
+use crate::source::Span;
+use crate::symbolic::{diff, simplify, solve_linear_system, Expr, Sym, Unsolvable};
+use petgraph::algo::tarjan_scc;
+use petgraph::graph::DiGraph;
+use petgraph::stable_graph::NodeIndex;
+use std::collections::HashMap;
+
+/// How a symbol is defined.
+#[derive(Clone, Debug)]
+pub enum Rule {
+    Value(Expr),
+    /// The time derivative of another symbol's value (a storage element in derivative
+    /// causality): d/dt of its value, through the state rates.
+    Rate(Sym),
+}
+
+#[derive(Clone, Debug)]
+pub struct Definition {
+    pub rule: Rule,
+    /// The node behind the definition, for diagnostics.
+    pub node: Option<NodeIndex>,
+    /// Kept as a symbol in CAMP-G form.
+    pub kept: bool,
+}
+
+pub type Resolved = HashMap<Sym, Expr>;
+
+/// An algebraic loop that was solved, by its symbols.
+#[derive(Clone, Debug)]
+pub struct SolvedLoop {
+    pub symbols: Vec<Sym>,
+    pub nodes: Vec<NodeIndex>,
+}
+
+pub struct Resolution {
+    /// Law symbols kept.
+    pub kept: Resolved,
+    /// Everything substituted.
+    pub full: Resolved,
+    pub loops: Vec<SolvedLoop>,
+}
+
+/// `states[j]` is the symbol of state j and `rates[j]` that of its derivative.
+pub fn resolve(
+    model: &Model,
+    symbols: &Symbols,
+    definitions: &HashMap<Sym, Definition>,
+    states: &[Sym],
+    rates: &[Sym],
+) -> Result<Resolution> {
+    let mut deps = DiGraph::<Sym, ()>::new();
+    let mut index = HashMap::new();
+    let mut keys: Vec<Sym> = definitions.keys().copied().collect();
+    keys.sort();
+    for &s in &keys {
+        index.insert(s, deps.add_node(s));
+    }
+    for &s in &keys {
+        let mut edge = |used: Sym| {
+            if let Some(&u) = index.get(&used) {
+                deps.update_edge(u, index[&s], ());
+            }
+        };
+        match &definitions[&s].rule {
+            Rule::Value(e) => e.for_each_sym(&mut edge),
+            Rule::Rate(of) => {
+                // Its value depends on every state's rate (known once `of` is resolved;
+                // conservatively all of them).
+                edge(*of);
+                rates.iter().for_each(|r| edge(*r));
+            }
+        }
+    }
+    let mut r = Resolution {
+        kept: HashMap::new(),
+        full: HashMap::new(),
+        loops: Vec::new(),
+    };
+    let mut errors = Vec::new();
+    // Tarjan's algorithm yields the components in reverse topological order.
+    for component in tarjan_scc(&deps).into_iter().rev() {
+        let syms: Vec<Sym> = component.iter().map(|n| deps[*n]).collect();
+        let is_loop = syms.len() > 1 || deps.contains_edge(component[0], component[0]);
+        if !is_loop {
+            let s = syms[0];
+            let d = &definitions[&s];
+            r.full
+                .insert(s, evaluate(&d.rule, &r.full, &[], states, rates));
+            if !d.kept {
+                let v = evaluate(&d.rule, &r.kept, &[], states, rates);
+                r.kept.insert(s, v);
+            }
+            continue;
+        }
+        let full = solve_loop(&syms, definitions, &r.full, states, rates, false);
+        let kept = solve_loop(&syms, definitions, &r.kept, states, rates, true);
+        match (full, kept) {
+            (Ok(full), Ok(kept)) => {
+                r.full.extend(full);
+                r.kept.extend(kept);
+                let mut nodes: Vec<NodeIndex> =
+                    syms.iter().filter_map(|s| definitions[s].node).collect();
+                nodes.sort();
+                nodes.dedup();
+                r.loops.push(SolvedLoop {
+                    symbols: syms,
+                    nodes,
+                });
+            }
+            (Err(why), _) | (_, Err(why)) => {
+                errors.push(algebraic_loop(model, symbols, definitions, &syms, why))
+            }
+        }
+    }
+    if errors.is_empty() {
+        Ok(r)
+    } else {
+        Err(errors)
+    }
+}
+
+/// A rule's value with what is resolved substituted; `unknowns` stay symbols.
+fn evaluate(
+    rule: &Rule,
+    resolved: &Resolved,
+    unknowns: &[Sym],
+    states: &[Sym],
+    rates: &[Sym],
+) -> Expr {
+    let lookup = |s: Sym| {
+        if unknowns.contains(&s) {
+            None
+        } else {
+            resolved.get(&s).cloned()
+        }
+    };
+    match rule {
+        Rule::Value(e) => simplify(&e.substitute(&lookup)),
+        Rule::Rate(of) => {
+            let value = resolved.get(of).cloned().unwrap_or(Expr::Sym(*of));
+            let mut terms = Vec::new();
+            for (x, rate) in states.iter().zip(rates) {
+                if value.depends_on(*x) {
+                    let rate_value = lookup(*rate).unwrap_or(Expr::Sym(*rate));
+                    terms.push(diff(&value, *x) * rate_value);
+                }
+            }
+            simplify(&Expr::Add(terms))
+        }
+    }
+}
+
+/// Solves a loop's definitions together; `None` when they are not linear in each other.
+fn solve_loop(
+    syms: &[Sym],
+    definitions: &HashMap<Sym, Definition>,
+    resolved: &Resolved,
+    states: &[Sym],
+    rates: &[Sym],
+    keep_laws: bool,
+) -> std::result::Result<Resolved, Unsolvable> {
+    // In CAMP-G form a kept law symbol is not an unknown: it stays a name.
+    let unknowns: Vec<Sym> = syms
+        .iter()
+        .copied()
+        .filter(|s| !(keep_laws && definitions[s].kept))
+        .collect();
+    // A rate of something still unknown cannot be differentiated.
+    if unknowns
+        .iter()
+        .any(|u| matches!(definitions[u].rule, Rule::Rate(of) if unknowns.contains(&of)))
+    {
+        return Err(Unsolvable::Nonlinear);
+    }
+    let equations: Vec<Expr> = unknowns
+        .iter()
+        .map(|u| Expr::Sym(*u) - evaluate(&definitions[u].rule, resolved, &unknowns, states, rates))
+        .collect();
+    let values = solve_linear_system(&unknowns, &equations)?;
+    Ok(unknowns.into_iter().zip(values).collect())
+}
+
+fn algebraic_loop(
+    model: &Model,
+    symbols: &Symbols,
+    definitions: &HashMap<Sym, Definition>,
+    vars: &[Sym],
+    why: Unsolvable,
+) -> Diagnostic {
+    let graph = &model.graph;
+    let mut bonds: Vec<u32> = vars
+        .iter()
+        .filter_map(|s| match symbols.kind(*s) {
+            SymKind::Effort(b) | SymKind::Flow(b) => Some(graph.bond(b).number),
+            _ => None,
+        })
+        .collect();
+    bonds.sort();
+    bonds.dedup();
+    let mut elements: Vec<NodeIndex> = vars
+        .iter()
+        .filter_map(|s| definitions[s].node)
+        .filter(|n| graph.node(*n).element().is_some())
+        .collect();
+    elements.sort();
+    elements.dedup();
+    let outputs: Vec<&crate::model::Output> = model
+        .outputs
+        .iter()
+        .filter(|o| vars.contains(&o.sym))
+        .collect();
+    let mut names: Vec<String> = elements
+        .iter()
+        .map(|n| format!("`{}`", graph.node(*n).name))
+        .collect();
+    names.extend(outputs.iter().map(|o| format!("`{}`", o.name)));
+    let bond_list: Vec<String> = bonds.iter().map(|b| b.to_string()).collect();
+    let through = if bond_list.is_empty() {
+        String::new()
+    } else {
+        format!(" (bonds {})", bond_list.join(", "))
+    };
+    let mut d = match why {
+        Unsolvable::Nonlinear => Diagnostic::error(code::ALGEBRAIC_LOOP, format!("nonlinear algebraic loop through {}{through}", names.join(", ")))
+            .note("linear loops are solved symbolically; nonlinear ones need IDA, which is not supported yet")
+            .help("a storage element (a small C or I) on the loop breaks it into ordinary state equations"),
+        Unsolvable::Singular => Diagnostic::error(code::SINGULAR, format!("the model is structurally singular: the equations through {}{through} do not determine their unknowns", names.join(", ")))
+            .note(format!("unknowns: {}", vars.iter().map(|s| symbols.name(*s).to_string()).collect::<Vec<_>>().join(", ")))
+            .help("some variable is fixed twice and another not at all: check the sources and the storage elements on this part of the graph"),
+    };
+    let mut spans: Vec<(Span, String)> = elements
+        .iter()
+        .map(|n| {
+            let node = graph.node(*n);
+            (
+                node.name_span,
+                format!("`{}` ({}) is on the loop", node.name, node.kind_name()),
+            )
+        })
+        .collect();
+    spans.extend(
+        outputs
+            .iter()
+            .map(|o| (o.span, format!("output `{}` is on the loop", o.name))),
+    );
+    for (i, (span, message)) in spans.into_iter().enumerate() {
+        d = if i == 0 {
+            d.primary(span, message)
+        } else {
+            d.secondary(span, message)
+        };
+    }
+    if d.labels.is_empty() {
+        d = d.primary(model.name_span, "in this model");
+    }
+    d
+}

@@ -1,0 +1,111 @@
+//! Algebraic loops and derivative causality, solved symbolically: each model against an
+//! independent solution.
+
+mod common;
+
+use bgl::equations::Style;
+use bgl::pipeline::SimulationOptions;
+use common::{analyse, assert_same_function};
+
+fn tight() -> SimulationOptions {
+    SimulationOptions {
+        rtol: Some(1e-10),
+        atol: Some(1e-12),
+        ..SimulationOptions::default()
+    }
+}
+
+#[test]
+fn geared_inertias_behave_as_the_single_equivalent_inertia() {
+    let a = analyse("examples/geared_inertias.bgl");
+    assert_eq!(
+        a.equations.states.len(),
+        1,
+        "the load's momentum is eliminated"
+    );
+    assert_eq!(a.equations.dependent.len(), 1);
+    let t = common::simulate(&a, &tight());
+    let (tau, j1, j2, b1, b2, n) = (2.0_f64, 0.01_f64, 0.5_f64, 1e-3_f64, 0.05_f64, 0.2_f64);
+    // Referred to the motor shaft: J = J1 + n² J2, b = b1 + n² b2.
+    let (j, b) = (j1 + n * n * j2, b1 + n * n * b2);
+    let speed = t.column("speed").expect("speed");
+    let load = t.column("load_speed").expect("load_speed");
+    for ((time, w), wl) in t.times.iter().zip(&speed).zip(&load) {
+        let exact = tau / b * (1.0 - (-b * time / j).exp());
+        assert!(
+            (w - exact).abs() < 1e-7 * (tau / b),
+            "w({time}) = {w}, exact {exact}"
+        );
+        assert!((wl - n * w).abs() < 1e-9 * (tau / b));
+    }
+}
+
+#[test]
+fn resistive_bridge_is_its_hand_solved_ode() {
+    let a = analyse("examples/resistive_bridge.bgl");
+    assert_eq!(a.equations.loops.len(), 1, "one algebraic loop, solved");
+    // Node voltage v = (U/R1 + vc/R3)/G with G = 1/R1 + 1/R2 + 1/R3; dq/dt = (v - q/C)/R3.
+    let text = bgl::report::equations_text(&a, Style::Element);
+    let rhs = text
+        .lines()
+        .next()
+        .and_then(|l| l.split_once(" = "))
+        .map(|(_, r)| r.to_string())
+        .expect("an equation");
+    let g = "(1/R1 + 1/R2 + 1/R3)";
+    assert_same_function(&rhs, &format!("((U/R1 + c.q/Cap/R3)/{g} - c.q/Cap)/R3"));
+    let t = common::simulate(&a, &tight());
+    let (u, r1, r2, r3, cap) = (10.0_f64, 100.0_f64, 200.0_f64, 300.0_f64, 1e-4_f64);
+    let gsum = 1.0 / r1 + 1.0 / r2 + 1.0 / r3;
+    // dq/dt = k0 - k1 q: q = k0/k1 (1 - exp(-k1 t)).
+    let k0 = u / r1 / gsum / r3;
+    let k1 = (1.0 - 1.0 / (r3 * gsum)) / (cap * r3);
+    let q = t.column("c.q").expect("c.q");
+    for (time, q) in t.times.iter().zip(&q) {
+        let exact = k0 / k1 * (1.0 - (-k1 * time).exp());
+        assert!(
+            (q - exact).abs() < 1e-8 * k0 / k1,
+            "q({time}) = {q}, exact {exact}"
+        );
+    }
+}
+
+/// θ'' = −(g/L) sin θ by classical Runge–Kutta with a small fixed step: a second method,
+/// independent of bgl's bond graph and of CVODE.
+fn pendulum_reference(theta0: f64, g_over_l: f64, times: &[f64]) -> Vec<f64> {
+    let f = |(th, w): (f64, f64)| (w, -g_over_l * th.sin());
+    let h: f64 = 1e-4;
+    let mut state = (theta0, 0.0);
+    let mut t = 0.0;
+    let mut out = Vec::new();
+    for &target in times {
+        while t < target - 1e-12 {
+            let step = h.min(target - t);
+            let k1 = f(state);
+            let k2 = f((state.0 + step / 2.0 * k1.0, state.1 + step / 2.0 * k1.1));
+            let k3 = f((state.0 + step / 2.0 * k2.0, state.1 + step / 2.0 * k2.1));
+            let k4 = f((state.0 + step * k3.0, state.1 + step * k3.1));
+            state.0 += step / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+            state.1 += step / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+            t += step;
+        }
+        out.push(state.0);
+    }
+    out
+}
+
+#[test]
+fn cartesian_pendulum_follows_the_angle_equation() {
+    let a = analyse("examples/pendulum.bgl");
+    assert_eq!(
+        a.equations.dependent.len(),
+        1,
+        "one mass in derivative causality"
+    );
+    let t = common::simulate(&a, &tight());
+    let theta = t.column("theta").expect("theta");
+    let reference = pendulum_reference(0.5, 9.81, &t.times);
+    // RK4 at h = 1e-4 is accurate to ~1e-12 over 5 s; CVODE at rtol 1e-10 to ~1e-8.
+    let err = common::relative_to_range(&theta, &reference);
+    assert!(err < 1e-6, "theta differs by {err:e} of its range");
+}
