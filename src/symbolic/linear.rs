@@ -44,10 +44,11 @@ pub fn solve_linear_system(unknowns: &[Sym], equations: &[Expr]) -> Result<Vec<E
             if rows[r][col].is_zero() {
                 continue;
             }
-            let factor = simplify(&(rows[r][col].clone() / rows[col][col].clone()));
-            for c in col..=k {
-                let updated = rows[r][c].clone() - factor.clone() * rows[col][c].clone();
-                rows[r][c] = simplify(&updated);
+                        let (above, below) = rows.split_at_mut(r);
+            let (pivot_row, row) = (&above[col], &mut below[0]);
+            let factor = simplify(&(row[col].clone() / pivot_row[col].clone()));
+            for (x, p) in row.iter_mut().zip(pivot_row).skip(col) {
+                *x = simplify(&(x.clone() - factor.clone() * p.clone()));
             }
         }
     }
