@@ -38,7 +38,6 @@ pub mod code {
     pub const SELF_BOND: &str = "E0307";
 
     pub const CAUSAL_CONFLICT: &str = "E0401";
-    pub const DERIVATIVE_CAUSALITY: &str = "E0402";
     pub const ALGEBRAIC_LOOP: &str = "E0403";
     pub const INVERSE_LAW: &str = "E0404";
     pub const SINGULAR: &str = "E0405";

@@ -33,6 +33,8 @@ pub enum SymKind {
     Flow(EdgeIndex),
     /// The time derivative of a state, by index into the equations' states.
     Rate(usize),
+    /// The time derivative of the state of a storage element in derivative causality.
+    DependentRate(NodeIndex),
 }
 
 /// The variables an element's law may be written in.

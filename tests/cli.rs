@@ -274,3 +274,77 @@ fn every_example_checks_and_simulates() {
     }
     assert!(count >= 5, "only {count} examples");
 }
+
+#[test]
+fn causality_lists_strokes_storage_and_loops() {
+    let o = bgl(&["causality", "examples/landing_gear.bgl", "--format", "json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
+    let bond1 = &v["bonds"][0];
+    // The flow source sets bond 1's flow: the stroke is at SF1, which receives the effort.
+    assert_eq!(
+        (
+            bond1["number"].as_u64(),
+            bond1["stroke"].as_str(),
+            bond1["flow_by"].as_str()
+        ),
+        (Some(1), Some("SF1"), Some("SF1"))
+    );
+    assert!(v["storage"]
+        .as_array()
+        .expect("storage")
+        .iter()
+        .all(|s| s["causality"] == "integral"));
+    let o = bgl(&["causality", "examples/resistive_bridge.bgl"]);
+    assert!(
+        stdout(&o).contains(
+            "algebraic loop through r1, r2, r3 (bonds 2, 3, 4, 5, 6): solved symbolically"
+        ),
+        "{}",
+        stdout(&o)
+    );
+    let o = bgl(&[
+        "causality",
+        "examples/geared_inertias.bgl",
+        "--format",
+        "json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
+    assert_eq!(v["dependent"][0]["state"], "load.p");
+}
+
+#[test]
+fn summary_as_text_and_json() {
+    let o = bgl(&[
+        "simulate",
+        "examples/arresting_gear.bgl",
+        "--set",
+        "v0=250",
+        "--summary",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
+    for key in ["final", "min", "t_min", "max", "t_max"] {
+        assert!(v["E4"][key].is_number(), "E4 lacks {key}");
+    }
+    let e4 = v["E4"]["max"].as_f64().expect("E4 max");
+    assert!((e4 - 19793.50).abs() < 20.0, "E4 max {e4}");
+    let o = bgl(&["simulate", "examples/bouncing_rope.bgl", "--summary", "-v"]);
+    assert!(stdout(&o).starts_with("name"), "{}", stdout(&o));
+    assert!(
+        stderr(&o).contains("event at t = 0.611620795"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn writing_to_a_device_writes_through_it() {
+    // A rename over /dev/null would replace the device with a file.
+    let o = bgl(&["simulate", "examples/lever.bgl", "-o", "/dev/null"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let meta = std::fs::metadata("/dev/null").expect("/dev/null");
+    assert!(!meta.is_file(), "/dev/null became a regular file");
+}

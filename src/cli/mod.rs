@@ -17,6 +17,8 @@ Examples:
   bgl check examples/landing_gear.bgl
   bgl equations examples/landing_gear.bgl --style campg
   bgl equations examples/landing_gear.bgl --format json
+  bgl causality examples/resistive_bridge.bgl
+  bgl simulate examples/arresting_gear.bgl --set v0=250 --summary
   bgl simulate examples/landing_gear.bgl -o out/landing_gear.csv --plot out/landing_gear.svg
   bgl simulate examples/landing_gear.bgl --stop 2 --set m1=300 --rtol 1e-8
 
@@ -33,6 +35,12 @@ pub struct Cli {
 enum Command {
     /// Check a model and print a one-line summary (elements, bonds, states)
     Check {
+        file: PathBuf,
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+    },
+    /// Print every bond's causal stroke, each storage element's causality and the loops
+    Causality {
         file: PathBuf,
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
@@ -247,6 +255,7 @@ fn run(cli: Cli) -> Outcome {
             format,
             set,
         } => equations(&file, style, format, &set),
+        Command::Causality { file, format } => causality(&file, format),
         Command::Simulate(args) => simulate(args),
     }
 }
@@ -316,6 +325,23 @@ fn equations(file: &Path, style: StyleArg, format: Format, set: &[String]) -> Ou
                 Outcome::ModelError
             }
         },
+    }
+}
+
+fn causality(file: &Path, format: Format) -> Outcome {
+    let mut sources = Sources::new();
+    match load(file, &mut sources) {
+        Ok(a) => match format {
+            Format::Text => write_output(None, &report::causality_text(&a)),
+            Format::Json => write_output(
+                None,
+                &format!(
+                    "{}\n",
+                    serde_json::to_string_pretty(&report::causality_json(&a)).unwrap_or_default()
+                ),
+            ),
+        },
+        Err(o) => o,
     }
 }
 

@@ -219,7 +219,7 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
                                 dependent.push(n);
                                 let rate = symbols.add(
                                     format!("der({})", model.symbols.name(model.storage[&n])),
-                                    SymKind::Rate(usize::MAX),
+                                    SymKind::DependentRate(n),
                                 );
                                 define(rate, Rule::Rate(model.storage[&n]));
                                 let sigma = if *kind == ElementKind::C {

@@ -28,6 +28,26 @@ pub fn equations_text(a: &Analysis, style: Style) -> String {
     for (o, e) in a.model.outputs.iter().zip(&a.equations.outputs) {
         out.push_str(&format!("output {} = {}\n", o.name, printer.print(e)));
     }
+    for (_, s, e) in &a.equations.dependent {
+        out.push_str(&format!(
+            "// {} = {}: derivative causality, eliminated\n",
+            name(*s),
+            printer.print(e)
+        ));
+    }
+    for l in &a.equations.loops {
+        let g = &a.model.graph;
+        let names: Vec<&str> = l
+            .nodes
+            .iter()
+            .filter(|n| g.node(**n).element().is_some())
+            .map(|n| g.node(*n).name.as_str())
+            .collect();
+        out.push_str(&format!(
+            "// algebraic loop through {}: solved symbolically\n",
+            names.join(", ")
+        ));
+    }
     out
 }
 

@@ -1,10 +1,12 @@
 //! What bgl writes: equations as text or JSON, trajectories as CSV, plots as SVG.
 
+mod causality;
 mod csv;
 mod equations;
 mod plot;
 mod summary;
 
+pub use causality::{causality_json, causality_text};
 pub use csv::{format_value, trajectory_csv};
 pub use equations::{equations_json, equations_text};
 pub use plot::trajectory_svg;
@@ -13,8 +15,12 @@ pub use summary::{summarise, summary_json, summary_text, ColumnSummary};
 use std::io;
 use std::path::Path;
 
-/// Writes a file whole or not at all: a temporary file beside it, then a rename.
+/// Writes a file whole or not at all: a temporary file beside it, then a rename. A target
+/// that is not a regular file (`/dev/null`, a pipe) is written to directly.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+        return std::fs::write(path, contents);
+    }
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())

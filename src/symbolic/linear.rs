@@ -44,7 +44,7 @@ pub fn solve_linear_system(unknowns: &[Sym], equations: &[Expr]) -> Result<Vec<E
             if rows[r][col].is_zero() {
                 continue;
             }
-                        let (above, below) = rows.split_at_mut(r);
+            let (above, below) = rows.split_at_mut(r);
             let (pivot_row, row) = (&above[col], &mut below[0]);
             let factor = simplify(&(row[col].clone() / pivot_row[col].clone()));
             for (x, p) in row.iter_mut().zip(pivot_row).skip(col) {
