@@ -157,7 +157,10 @@ fn render_one(d: &Diagnostic, sources: &Sources, color: bool, out: &mut Vec<u8>)
         return;
     };
     let id = |span: Span| sources.get(span.file).name.clone();
-    let range = |span: Span| span.start as usize..span.end as usize;
+    let range = |span: Span| {
+        let span = sources.clamp(span);
+        span.start as usize..span.end as usize
+    };
     let mut report = Report::build(kind, (id(anchor.span), range(anchor.span)))
         .with_code(d.code)
         .with_message(&d.message)

@@ -2,12 +2,12 @@
 //! and (later) the REPL all go through here.
 
 use crate::causality::{self, Causality};
-use crate::compile::{OdeProgram, Source};
+use crate::compile::{Program, Source};
 use crate::diagnostics::{code, Diagnostic, Result};
 use crate::elaborate::elaborate;
 use crate::equations::{self, Equations};
 use crate::model::{Model, Setting};
-use crate::solve::{self, Method, Settings, Stats};
+use crate::solve::{self, Method, Settings, Solver, Stats};
 use crate::source::{FileId, Sources, Span};
 use crate::symbolic::format_number;
 use crate::syntax::parse_file;
@@ -59,6 +59,7 @@ pub struct SimulationOptions {
     /// Parameter overrides by index.
     pub overrides: Vec<(usize, f64)>,
     pub method: Method,
+    pub solver: Solver,
 }
 
 /// A relation that changed at an event, in the model's names.
@@ -111,8 +112,21 @@ pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Traj
         .iter()
         .map(|s| eqs.symbols.name(*s).to_string())
         .collect();
-    let mut program = OdeProgram::new(&Source {
+    if settings.solver == Solver::Cvode && !eqs.algebraic.is_empty() {
+        return Err(vec![Diagnostic::error(
+            code::USAGE,
+            "this model is a DAE: CVODE cannot integrate it",
+        )
+        .help(
+            "its nonlinear algebraic loops need IDA: leave out --solver, or give --solver ida",
+        )]);
+    }
+    let algebraic: Vec<_> = eqs.algebraic.iter().map(|a| a.sym).collect();
+    let residuals: Vec<_> = eqs.algebraic.iter().map(|a| a.residual.clone()).collect();
+    let mut program = Program::new(&Source {
         rhs: &eqs.rhs_full,
+        algebraic: &algebraic,
+        residuals: &residuals,
         outputs: &eqs.outputs,
         stops: &eqs.stops,
         values: &values,
@@ -177,19 +191,63 @@ pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Traj
             if f.step != 0.0 {
                 d = d.note(format!("the last step size was {}", format_number(f.step)));
             }
-            let span = f.state.map(|i| state_span(analysis, i));
-            match (f.state, span) {
-                (Some(i), Some(span)) => {
-                    d = d.primary(
-                        span,
-                        format!("the solver struggles with `{}` here", state_names[i]),
-                    )
-                }
-                _ => d = d.primary(model.name_span, "in this model"),
+            if let Some((k, value)) = f.residual {
+                d = d.note(loop_residual(analysis, k, value));
             }
+            d = match (f.state, f.residual) {
+                (Some(i), _) => d.primary(
+                    state_span(analysis, i),
+                    format!("the solver struggles with `{}` here", state_names[i]),
+                ),
+                (None, Some((k, _))) => match loop_span(analysis, k) {
+                    Some(span) => d.primary(span, "on the algebraic loop that does not converge"),
+                    None => d.primary(model.name_span, "in this model"),
+                },
+                (None, None) => d.primary(model.name_span, "in this model"),
+            };
             Err(vec![d])
         }
     }
+}
+
+/// Which loop an algebraic variable belongs to, and how far its equation is from holding.
+fn loop_residual(analysis: &Analysis, k: usize, value: f64) -> String {
+    let eqs = &analysis.equations;
+    let sym = eqs.algebraic[k].sym;
+    let g = &analysis.model.graph;
+    let elements: Vec<&str> = eqs
+        .loops
+        .iter()
+        .find(|l| l.symbols.contains(&sym))
+        .map(|l| {
+            l.nodes
+                .iter()
+                .filter(|n| g.node(**n).element().is_some())
+                .map(|n| g.node(*n).name.as_str())
+                .collect()
+        })
+        .unwrap_or_default();
+    format!(
+        "the algebraic loop through {} is furthest off at `{}`: residual {}",
+        elements.join(", "),
+        eqs.symbols.name(sym),
+        format_number(value)
+    )
+}
+
+/// The first element of the loop an algebraic variable belongs to.
+fn loop_span(analysis: &Analysis, k: usize) -> Option<Span> {
+    let sym = analysis.equations.algebraic.get(k)?.sym;
+    let g = &analysis.model.graph;
+    let l = analysis
+        .equations
+        .loops
+        .iter()
+        .find(|l| l.symbols.contains(&sym))?;
+    l.nodes
+        .iter()
+        .find(|n| g.node(**n).element().is_some())
+        .map(|n| g.node(*n).name_span)
 }
 
 /// Where a state is declared.
@@ -307,6 +365,7 @@ fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> Resul
     }
     Ok(Settings {
         method: options.method,
+        solver: options.solver,
         start,
         stop,
         interval,

@@ -76,6 +76,14 @@ impl Sources {
         (line, col)
     }
 
+    /// The span moved onto character boundaries inside its file.
+    pub fn clamp(&self, span: Span) -> Span {
+        let text = &self.get(span.file).text;
+        let start = floor_char_boundary(text, span.start as usize);
+        let end = floor_char_boundary(text, span.end as usize).max(start);
+        Span::new(span.file, start, end)
+    }
+
     /// The text a span covers.
     pub fn snippet(&self, span: Span) -> &str {
         let text = &self.get(span.file).text;

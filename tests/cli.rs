@@ -348,3 +348,28 @@ fn writing_to_a_device_writes_through_it() {
     let meta = std::fs::metadata("/dev/null").expect("/dev/null");
     assert!(!meta.is_file(), "/dev/null became a regular file");
 }
+
+#[test]
+fn an_algebraic_loop_without_a_solution_says_where_and_how_far_off() {
+    let dir = scratch("noroot");
+    let csv = dir.join("out.csv");
+    let o = bgl(&[
+        "simulate",
+        "tests/data/failing/no_root.bgl",
+        "-o",
+        path(&csv),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(err.contains("the solver failed at t = 0"), "{err}");
+    assert!(
+        err.contains("the algebraic loop through resistor, odd is furthest off")
+            && err.contains("residual"),
+        "{err}"
+    );
+    assert!(
+        err.contains("no_root.bgl:5:6"),
+        "the label points at the loop: {err}"
+    );
+    assert!(!csv.exists());
+}

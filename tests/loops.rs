@@ -109,3 +109,61 @@ fn cartesian_pendulum_follows_the_angle_equation() {
     let err = common::relative_to_range(&theta, &reference);
     assert!(err < 1e-6, "theta differs by {err:e} of its range");
 }
+
+/// The current of a diode behind a resistor, f = Is(exp((u − R f)/Vt) − 1), by bisection:
+/// the residual falls monotonically in f, so the root is bracketed by 0 and u/R.
+fn diode_current(u: f64, r: f64, is: f64, vt: f64) -> f64 {
+    let residual = |f: f64| is * (((u - r * f) / vt).exp() - 1.0) - f;
+    let (mut lo, mut hi) = if u >= 0.0 { (0.0, u / r) } else { (-is, 0.0) };
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if residual(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[test]
+fn diode_loop_is_solved_by_ida_at_every_instant() {
+    let a = analyse("examples/diode.bgl");
+    assert!(
+        !a.equations.algebraic.is_empty(),
+        "a nonlinear loop becomes algebraic equations"
+    );
+    let t = common::simulate(&a, &tight());
+    let current = t.column("current").expect("current");
+    let (amplitude, fr, r, is, vt) = (5.0_f64, 50.0_f64, 1e3_f64, 1e-12_f64, 0.025_f64);
+    let peak = diode_current(amplitude, r, is, vt);
+    for (time, i) in t.times.iter().zip(&current) {
+        let u = amplitude * (2.0 * std::f64::consts::PI * fr * time).sin();
+        let exact = diode_current(u, r, is, vt);
+        // IDA's Newton iteration meets the algebraic equations to about rtol.
+        assert!(
+            (i - exact).abs() <= 1e-7 * peak,
+            "i({time}) = {i}, bisection {exact}"
+        );
+    }
+}
+
+#[test]
+fn cvode_refuses_a_dae_and_ida_integrates_an_ode() {
+    let dae = analyse("examples/diode.bgl");
+    let options = SimulationOptions {
+        solver: bgl::solve::Solver::Cvode,
+        ..SimulationOptions::default()
+    };
+    let err = bgl::pipeline::simulate(&dae, &options).expect_err("CVODE cannot take a DAE");
+    assert_eq!(err[0].code, "E0601");
+    // IDA on a plain ODE gives CVODE's answer.
+    let ode = analyse("examples/mass_spring_damper.bgl");
+    let by = |solver| common::simulate(&ode, &SimulationOptions { solver, ..tight() });
+    let (c, i) = (by(bgl::solve::Solver::Cvode), by(bgl::solve::Solver::Ida));
+    let (x, y) = (
+        c.column("spring.q").expect("q"),
+        i.column("spring.q").expect("q"),
+    );
+    assert!(common::relative_to_range(&y, &x) < 1e-6);
+}

@@ -23,9 +23,47 @@ impl Lcg {
     }
 }
 
-const PIECES: [&str; 24] = [
-    ";", "(", ")", "->", "bond", "1", "0", "end", "model", "=", ",", "\"", "/*", "*/", ".", "x",
-    "C", "TF", "time", "1e999", "^", "-", "\n", "é",
+const PIECES: [&str; 40] = [
+    ";",
+    "(",
+    ")",
+    "->",
+    "bond",
+    "1",
+    "0",
+    "end",
+    "model",
+    "=",
+    ",",
+    "\"",
+    "/*",
+    "*/",
+    ".",
+    "x",
+    "C",
+    "TF",
+    "time",
+    "1e999",
+    "^",
+    "-",
+    "\n",
+    "é",
+    "if",
+    "then",
+    "else",
+    ">",
+    "<=",
+    "and",
+    "not",
+    "interp(",
+    "der(",
+    "state Real",
+    "table t = [",
+    "]",
+    ".e",
+    ".p",
+    "bond[2].f",
+    "when",
 ];
 
 fn mutate(text: &str, rng: &mut Lcg) -> String {
@@ -72,7 +110,7 @@ fn mutated_models_never_panic() {
         ..SimulationOptions::default()
     };
     let (mut passed, mut rejected) = (0, 0);
-    for case in 0..3000 {
+    for case in 0..4000 {
         let text = mutate(&seeds[case % seeds.len()], &mut rng);
         let mut sources = Sources::new();
         let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {

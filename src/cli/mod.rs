@@ -4,7 +4,7 @@ use crate::diagnostics::{self, code, Diagnostic};
 use crate::equations::Style;
 use crate::pipeline::{self, Analysis, SimulationOptions, Trajectory};
 use crate::report;
-use crate::solve::Method;
+use crate::solve::{Method, Solver};
 use crate::source::Sources;
 use crate::symbolic::format_number;
 use clap::{Parser, Subcommand, ValueEnum};
@@ -97,6 +97,16 @@ struct SimulateArgs {
     /// CVODE's method: bdf for stiff models, adams for smooth non-stiff ones
     #[arg(long, value_enum, default_value_t = MethodArg::Bdf)]
     method: MethodArg,
+    /// The solver: auto takes CVODE for an ODE and IDA for a DAE
+    #[arg(long, value_enum, default_value_t = SolverArg::Auto)]
+    solver: SolverArg,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum SolverArg {
+    Auto,
+    Cvode,
+    Ida,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -364,6 +374,11 @@ fn simulate(args: SimulateArgs) -> Outcome {
         method: match args.method {
             MethodArg::Bdf => Method::Bdf,
             MethodArg::Adams => Method::Adams,
+        },
+        solver: match args.solver {
+            SolverArg::Auto => Solver::Auto,
+            SolverArg::Cvode => Solver::Cvode,
+            SolverArg::Ida => Solver::Ida,
         },
     };
     let trajectory = match pipeline::simulate(&a, &options) {

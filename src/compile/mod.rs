@@ -1,7 +1,8 @@
-//! Numeric programs for the solver: right-hand sides, their analytic Jacobian, outputs,
-//! event functions and stop conditions, with every parameter folded in. They read the
-//! states from `y`, time from one slot, and each relation (`q > 0`) from a mode slot that
-//! holds still between events, so the solver integrates smooth pieces.
+//! Numeric programs for the solver: right-hand sides, algebraic residuals, their analytic
+//! Jacobians, outputs, event functions and stop conditions, with every parameter folded
+//! in. They read `y` — the n states, then the m algebraic variables of a DAE — time from
+//! one slot, and each relation (`q > 0`) from a mode slot that holds still between
+//! events, so the solver integrates smooth pieces.
 
 use crate::symbolic::{diff, simplify, CmpOp, Expr, Printer, Sym};
 
@@ -16,23 +17,32 @@ struct Relation {
     label: String,
 }
 
-/// `der(y) = f(t, y)`, `∂f/∂y`, outputs, events and stop conditions, ready to evaluate.
+/// `der(x) = f(t, x, z)`, `0 = g(t, x, z)`, their Jacobians in `y = [x, z]`, outputs,
+/// events and stop conditions, ready to evaluate.
 #[derive(Clone, Debug)]
-pub struct OdeProgram {
+pub struct Program {
+    /// Differential variables (states).
     pub n: usize,
+    /// Algebraic variables.
+    pub m: usize,
     rhs: Vec<Expr>,
-    /// Non-zero Jacobian entries (row, column, expression).
+    residuals: Vec<Expr>,
+    /// Non-zero Jacobian entries (row, column, expression) of `f`, then of `g`.
     jacobian: Vec<(usize, usize, Expr)>,
+    residual_jacobian: Vec<(usize, usize, Expr)>,
     outputs: Vec<Expr>,
     stops: Vec<Expr>,
     relations: Vec<Relation>,
-    /// `[y_0 … y_{n-1}, t, mode_0 …]`, reused between calls.
+    /// `[x…, z…, t, mode…]`, reused between calls.
     slots: Vec<f64>,
 }
 
 /// The expressions of a model, over the model's symbols.
 pub struct Source<'a> {
     pub rhs: &'a [Expr],
+    /// The algebraic variables and their residuals (empty for an ODE).
+    pub algebraic: &'a [Sym],
+    pub residuals: &'a [Expr],
     pub outputs: &'a [Expr],
     pub stops: &'a [Expr],
     /// The value of every constant symbol (NaN for the others).
@@ -43,15 +53,37 @@ pub struct Source<'a> {
     pub time: Sym,
 }
 
-impl OdeProgram {
-    pub fn new(src: &Source) -> OdeProgram {
+/// Non-zero partial derivatives of `rows` in slots `0..width`.
+fn jacobian_of(rows: &[Expr], width: usize) -> Vec<(usize, usize, Expr)> {
+    let mut out = Vec::new();
+    for (i, r) in rows.iter().enumerate() {
+        for j in 0..width {
+            let s = Sym(j as u32);
+            if r.depends_on(s) {
+                let d = diff(r, s);
+                if !d.is_zero() {
+                    out.push((i, j, d));
+                }
+            }
+        }
+    }
+    out
+}
+
+impl Program {
+    pub fn new(src: &Source) -> Program {
         let n = src.states.len();
+        let m = src.algebraic.len();
+        let width = n + m;
         let slot_of = |s: Sym| -> Option<Expr> {
             if s == src.time {
-                return Some(Expr::Sym(Sym(n as u32)));
+                return Some(Expr::Sym(Sym(width as u32)));
             }
             if let Some(i) = src.states.iter().position(|x| *x == s) {
                 return Some(Expr::Sym(Sym(i as u32)));
+            }
+            if let Some(k) = src.algebraic.iter().position(|x| *x == s) {
+                return Some(Expr::Sym(Sym((n + k) as u32)));
             }
             src.values
                 .get(s.0 as usize)
@@ -62,31 +94,26 @@ impl OdeProgram {
         let mut relations: Vec<Relation> = Vec::new();
         let name = |s: Sym| match s.0 as usize {
             i if i < n => src.state_names[i].clone(),
-            i if i == n => "time".to_string(),
-            i => format!("mode{}", i - n - 1),
+            i if i < width => format!("z{}", i - n),
+            i if i == width => "time".to_string(),
+            i => format!("mode{}", i - width - 1),
         };
         let printer = Printer::new(&name);
-        let mut freeze = |x: &Expr| freeze_relations(&fold(x), n, &mut relations, &printer);
+        let mut freeze = |x: &Expr| freeze_relations(&fold(x), width, &mut relations, &printer);
         let rhs: Vec<Expr> = src.rhs.iter().map(&mut freeze).collect();
+        let residuals: Vec<Expr> = src.residuals.iter().map(&mut freeze).collect();
         let outputs: Vec<Expr> = src.outputs.iter().map(&mut freeze).collect();
         let stops: Vec<Expr> = src.stops.iter().map(&mut freeze).collect();
-        let mut jacobian = Vec::new();
-        for (i, r) in rhs.iter().enumerate() {
-            for j in 0..n {
-                let s = Sym(j as u32);
-                if r.depends_on(s) {
-                    let d = diff(r, s);
-                    if !d.is_zero() {
-                        jacobian.push((i, j, d));
-                    }
-                }
-            }
-        }
-        let slots = vec![0.0; n + 1 + relations.len()];
-        OdeProgram {
+        let jacobian = jacobian_of(&rhs, width);
+        let residual_jacobian = jacobian_of(&residuals, width);
+        let slots = vec![0.0; width + 1 + relations.len()];
+        Program {
             n,
+            m,
             rhs,
+            residuals,
             jacobian,
+            residual_jacobian,
             outputs,
             stops,
             relations,
@@ -107,20 +134,48 @@ impl OdeProgram {
         &self.relations[k].label
     }
 
+    /// Differential plus algebraic variables: the length of `y`.
+    pub fn width(&self) -> usize {
+        self.n + self.m
+    }
+
     pub fn mode(&self, k: usize) -> bool {
-        self.slots[self.n + 1 + k] != 0.0
+        self.slots[self.width() + 1 + k] != 0.0
     }
 
     fn load(&mut self, t: f64, y: &[f64]) {
-        self.slots[..self.n].copy_from_slice(y);
-        self.slots[self.n] = t;
+        let w = self.width();
+        self.slots[..w].copy_from_slice(&y[..w]);
+        self.slots[w] = t;
     }
 
     fn set_mode(&mut self, k: usize, value: bool) {
-        self.slots[self.n + 1 + k] = if value { 1.0 } else { 0.0 };
+        let w = self.width();
+        self.slots[w + 1 + k] = if value { 1.0 } else { 0.0 };
     }
 
-    /// Writes `f(t, y)` into `out`; returns the first component that is not finite.
+    /// Writes `g(t, y)` into `out` (length m); returns the first that is not finite.
+    pub fn residuals(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize> {
+        self.load(t, y);
+        let mut bad = None;
+        for (i, (o, r)) in out.iter_mut().zip(&self.residuals).enumerate() {
+            *o = r.eval(&self.slots);
+            if !o.is_finite() && bad.is_none() {
+                bad = Some(i);
+            }
+        }
+        bad
+    }
+
+    /// Calls `set(row, column, value)` for every non-zero entry of `∂g/∂y`.
+    pub fn residual_jacobian(&mut self, t: f64, y: &[f64], mut set: impl FnMut(usize, usize, f64)) {
+        self.load(t, y);
+        for (i, j, e) in &self.residual_jacobian {
+            set(*i, *j, e.eval(&self.slots));
+        }
+    }
+
+    /// Writes `f(t, y)` into `out` (length n); returns the first component that is not finite.
     pub fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize> {
         self.load(t, y);
         let mut bad = None;
@@ -133,7 +188,7 @@ impl OdeProgram {
         bad
     }
 
-    /// Calls `set(row, column, value)` for every structurally non-zero Jacobian entry.
+    /// Calls `set(row, column, value)` for every non-zero entry of `∂f/∂y`.
     pub fn jacobian(&mut self, t: f64, y: &[f64], mut set: impl FnMut(usize, usize, f64)) {
         self.load(t, y);
         for (i, j, e) in &self.jacobian {
@@ -172,8 +227,8 @@ impl OdeProgram {
     /// that starts slack at zero stretch) it looks a little ahead along the derivative.
     pub fn init_modes(&mut self, t: f64, y: &[f64], horizon: f64) {
         for _ in 0..2 {
-            let mut derivative = vec![0.0; self.n];
-            self.rhs(t, y, &mut derivative);
+            let mut derivative = vec![0.0; self.width()];
+            self.rhs(t, y, &mut derivative[..self.n]);
             let ahead: Vec<f64> = y
                 .iter()
                 .zip(&derivative)
@@ -220,8 +275,13 @@ impl OdeProgram {
 }
 
 /// Replaces every relation by a mode slot (inner ones first), collecting them.
-fn freeze_relations(e: &Expr, n: usize, relations: &mut Vec<Relation>, printer: &Printer) -> Expr {
-    let inner = e.map_children(&mut |x| freeze_relations(x, n, relations, printer));
+fn freeze_relations(
+    e: &Expr,
+    width: usize,
+    relations: &mut Vec<Relation>,
+    printer: &Printer,
+) -> Expr {
+    let inner = e.map_children(&mut |x| freeze_relations(x, width, relations, printer));
     let Expr::Cmp(op, a, b) = &inner else {
         return inner;
     };
@@ -237,5 +297,5 @@ fn freeze_relations(e: &Expr, n: usize, relations: &mut Vec<Relation>, printer: 
             relations.len() - 1
         }
     };
-    Expr::Sym(Sym((n + 1 + k) as u32))
+    Expr::Sym(Sym((width + 1 + k) as u32))
 }

@@ -14,7 +14,7 @@ use petgraph::stable_graph::NodeIndex;
 use resolve::{resolve, Definition, Rule};
 use std::collections::HashMap;
 
-pub use resolve::SolvedLoop;
+pub use resolve::{Algebraic, LoopSolution, SolvedLoop};
 
 pub use naming::{derivative as derivative_name, name as naming_of, Style};
 
@@ -55,8 +55,10 @@ pub struct Equations {
     pub laws: HashMap<Sym, Expr>,
     /// Storage in derivative causality: its state, eliminated, and its value.
     pub dependent: Vec<(NodeIndex, Sym, Expr)>,
-    /// Algebraic loops, each solved symbolically.
+    /// Algebraic loops, and how each is solved.
     pub loops: Vec<SolvedLoop>,
+    /// The algebraic variables of a DAE (from nonlinear loops), for IDA; empty for an ODE.
+    pub algebraic: Vec<Algebraic>,
 }
 
 pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
@@ -342,6 +344,7 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
             .map(|n| (*n, model.storage[n], full[&model.storage[n]].clone()))
             .collect(),
         loops: resolution.loops,
+        algebraic: resolution.algebraic,
         states,
         symbols,
         laws,

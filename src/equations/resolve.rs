@@ -31,11 +31,31 @@ pub struct Definition {
 
 pub type Resolved = HashMap<Sym, Expr>;
 
-/// An algebraic loop that was solved, by its symbols.
+/// How an algebraic loop is solved.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LoopSolution {
+    /// Linear: solved symbolically, the model stays an explicit ODE.
+    Symbolic,
+    /// Nonlinear: its unknowns become algebraic variables of a DAE, for IDA.
+    Algebraic,
+}
+
+/// An algebraic loop, by its symbols.
 #[derive(Clone, Debug)]
 pub struct SolvedLoop {
     pub symbols: Vec<Sym>,
     pub nodes: Vec<NodeIndex>,
+    pub solution: LoopSolution,
+}
+
+/// An unknown of a nonlinear loop and its residual, zero when it is consistent.
+#[derive(Clone, Debug)]
+pub struct Algebraic {
+    pub sym: Sym,
+    /// In states, time, constants and the loop's unknowns.
+    pub residual: Expr,
+    /// The same with the law symbols kept, for printing.
+    pub residual_kept: Expr,
 }
 
 pub struct Resolution {
@@ -44,6 +64,7 @@ pub struct Resolution {
     /// Everything substituted.
     pub full: Resolved,
     pub loops: Vec<SolvedLoop>,
+    pub algebraic: Vec<Algebraic>,
 }
 
 /// `states[j]` is the symbol of state j and `rates[j]` that of its derivative.
@@ -81,6 +102,7 @@ pub fn resolve(
         kept: HashMap::new(),
         full: HashMap::new(),
         loops: Vec::new(),
+        algebraic: Vec::new(),
     };
     let mut errors = Vec::new();
     // Tarjan's algorithm yields the components in reverse topological order.
@@ -98,31 +120,67 @@ pub fn resolve(
             }
             continue;
         }
+        let mut nodes: Vec<NodeIndex> = syms.iter().filter_map(|s| definitions[s].node).collect();
+        nodes.sort();
+        nodes.dedup();
         let full = solve_loop(&syms, definitions, &r.full, states, rates, false);
         let kept = solve_loop(&syms, definitions, &r.kept, states, rates, true);
-        match (full, kept) {
+        let solution = match (full, kept) {
             (Ok(full), Ok(kept)) => {
                 r.full.extend(full);
                 r.kept.extend(kept);
-                let mut nodes: Vec<NodeIndex> =
-                    syms.iter().filter_map(|s| definitions[s].node).collect();
-                nodes.sort();
-                nodes.dedup();
-                r.loops.push(SolvedLoop {
-                    symbols: syms,
-                    nodes,
-                });
+                LoopSolution::Symbolic
+            }
+            (Err(Unsolvable::Nonlinear), _) | (_, Err(Unsolvable::Nonlinear))
+                if !differentiates_unknown(&syms, definitions) =>
+            {
+                // Every unknown of the loop becomes an algebraic variable.
+                for &u in &syms {
+                    let residual = simplify(
+                        &(Expr::Sym(u)
+                            - evaluate(&definitions[&u].rule, &r.full, &syms, states, rates)),
+                    );
+                    let residual_kept = simplify(
+                        &(Expr::Sym(u)
+                            - evaluate(&definitions[&u].rule, &r.kept, &syms, states, rates)),
+                    );
+                    r.algebraic.push(Algebraic {
+                        sym: u,
+                        residual,
+                        residual_kept,
+                    });
+                }
+                for &u in &syms {
+                    r.full.insert(u, Expr::Sym(u));
+                    if !definitions[&u].kept {
+                        r.kept.insert(u, Expr::Sym(u));
+                    }
+                }
+                LoopSolution::Algebraic
             }
             (Err(why), _) | (_, Err(why)) => {
-                errors.push(algebraic_loop(model, symbols, definitions, &syms, why))
+                errors.push(algebraic_loop(model, symbols, definitions, &syms, why));
+                continue;
             }
-        }
+        };
+        r.loops.push(SolvedLoop {
+            symbols: syms,
+            nodes,
+            solution,
+        });
     }
     if errors.is_empty() {
         Ok(r)
     } else {
         Err(errors)
     }
+}
+
+/// Whether the loop would need the time derivative of one of its own unknowns (a DAE of
+/// index above one).
+fn differentiates_unknown(syms: &[Sym], definitions: &HashMap<Sym, Definition>) -> bool {
+    syms.iter()
+        .any(|u| matches!(definitions[u].rule, Rule::Rate(of) if syms.contains(&of)))
 }
 
 /// A rule's value with what is resolved substituted; `unknowns` stay symbols.
@@ -172,10 +230,7 @@ fn solve_loop(
         .filter(|s| !(keep_laws && definitions[s].kept))
         .collect();
     // A rate of something still unknown cannot be differentiated.
-    if unknowns
-        .iter()
-        .any(|u| matches!(definitions[u].rule, Rule::Rate(of) if unknowns.contains(&of)))
-    {
+    if differentiates_unknown(&unknowns, definitions) {
         return Err(Unsolvable::Nonlinear);
     }
     let equations: Vec<Expr> = unknowns
@@ -227,9 +282,9 @@ fn algebraic_loop(
         format!(" (bonds {})", bond_list.join(", "))
     };
     let mut d = match why {
-        Unsolvable::Nonlinear => Diagnostic::error(code::ALGEBRAIC_LOOP, format!("nonlinear algebraic loop through {}{through}", names.join(", ")))
-            .note("linear loops are solved symbolically; nonlinear ones need IDA, which is not supported yet")
-            .help("a storage element (a small C or I) on the loop breaks it into ordinary state equations"),
+                Unsolvable::Nonlinear => Diagnostic::error(code::ALGEBRAIC_LOOP, format!("a storage element in derivative causality on a nonlinear loop through {}{through}", names.join(", ")))
+            .note("its state would have to be differentiated through the loop: a DAE of index above one, which bgl does not reduce yet")
+            .help("a compliance or resistance between the storage element and what fixes it removes the derivative causality"),
         Unsolvable::Singular => Diagnostic::error(code::SINGULAR, format!("the model is structurally singular: the equations through {}{through} do not determine their unknowns", names.join(", ")))
             .note(format!("unknowns: {}", vars.iter().map(|s| symbols.name(*s).to_string()).collect::<Vec<_>>().join(", ")))
             .help("some variable is fixed twice and another not at all: check the sources and the storage elements on this part of the graph"),

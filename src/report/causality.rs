@@ -3,6 +3,7 @@ use crate::equations::{naming_of, Style};
 use crate::graph::End;
 use crate::model::SymKind;
 use crate::pipeline::Analysis;
+use crate::report::equations::{loop_elements, loop_solution};
 use crate::symbolic::{Printer, Sym};
 use serde_json::{json, Value};
 
@@ -58,13 +59,7 @@ pub fn causality_json(a: &Analysis) -> Value {
                 .collect();
             bonds.sort();
             bonds.dedup();
-            let elements: Vec<&str> = l
-                .nodes
-                .iter()
-                .filter(|n| g.node(**n).element().is_some())
-                .map(|n| g.node(*n).name.as_str())
-                .collect();
-            json!({"elements": elements, "bonds": bonds, "solved": "symbolically"})
+                        json!({"elements": loop_elements(a, l), "bonds": bonds, "solved": loop_solution(l.solution)})
         })
         .collect();
     let dependent: Vec<Value> = a
@@ -115,9 +110,10 @@ pub fn causality_text(a: &Analysis) -> String {
     }
     for l in v["loops"].as_array().into_iter().flatten() {
         out.push_str(&format!(
-            "algebraic loop through {} (bonds {}): solved symbolically\n",
+            "algebraic loop through {} (bonds {}): {}\n",
             join(&l["elements"]),
-            join(&l["bonds"])
+            join(&l["bonds"]),
+            l["solved"].as_str().unwrap_or("")
         ));
     }
     for d in v["dependent"].as_array().into_iter().flatten() {

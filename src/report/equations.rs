@@ -1,9 +1,27 @@
 use crate::equations::naming_of;
-use crate::equations::{StateKind, Style};
+use crate::equations::{LoopSolution, SolvedLoop, StateKind, Style};
 use crate::model::SymKind;
 use crate::pipeline::Analysis;
 use crate::symbolic::{Expr, Printer, Sym};
 use serde_json::{json, Map, Value};
+
+/// The elements on a loop, by name.
+pub fn loop_elements<'a>(a: &'a Analysis, l: &SolvedLoop) -> Vec<&'a str> {
+    let g = &a.model.graph;
+    l.nodes
+        .iter()
+        .filter(|n| g.node(**n).element().is_some())
+        .map(|n| g.node(*n).name.as_str())
+        .collect()
+}
+
+/// How a loop is solved, in words.
+pub fn loop_solution(s: LoopSolution) -> &'static str {
+    match s {
+        LoopSolution::Symbolic => "solved symbolically",
+        LoopSolution::Algebraic => "kept as algebraic equations for IDA",
+    }
+}
 
 /// The right-hand sides in a style: laws substituted for `Element`, kept for `Campg`.
 fn rhs(a: &Analysis, style: Style) -> Vec<Expr> {
@@ -28,6 +46,18 @@ pub fn equations_text(a: &Analysis, style: Style) -> String {
     for (o, e) in a.model.outputs.iter().zip(&a.equations.outputs) {
         out.push_str(&format!("output {} = {}\n", o.name, printer.print(e)));
     }
+    for alg in &a.equations.algebraic {
+        let residual = if style == Style::Campg {
+            &alg.residual_kept
+        } else {
+            &alg.residual
+        };
+        out.push_str(&format!(
+            "0 = {}    (algebraic, solves {})\n",
+            printer.print(residual),
+            name(alg.sym)
+        ));
+    }
     for (_, s, e) in &a.equations.dependent {
         out.push_str(&format!(
             "// {} = {}: derivative causality, eliminated\n",
@@ -36,16 +66,10 @@ pub fn equations_text(a: &Analysis, style: Style) -> String {
         ));
     }
     for l in &a.equations.loops {
-        let g = &a.model.graph;
-        let names: Vec<&str> = l
-            .nodes
-            .iter()
-            .filter(|n| g.node(**n).element().is_some())
-            .map(|n| g.node(*n).name.as_str())
-            .collect();
         out.push_str(&format!(
-            "// algebraic loop through {}: solved symbolically\n",
-            names.join(", ")
+            "// algebraic loop through {}: {}\n",
+            loop_elements(a, l).join(", "),
+            loop_solution(l.solution)
         ));
     }
     out
@@ -125,9 +149,23 @@ pub fn equations_json(a: &Analysis, style: Style, values: &[f64]) -> Value {
         .zip(&a.equations.outputs)
         .map(|(o, e)| json!({"name": o.name, "expr": printer.print(e)}))
         .collect();
+    let algebraic: Vec<Value> = a
+        .equations
+        .algebraic
+        .iter()
+        .map(|alg| {
+            let residual = if style == Style::Campg {
+                &alg.residual_kept
+            } else {
+                &alg.residual
+            };
+            json!({"solves": name(alg.sym), "residual": printer.print(residual)})
+        })
+        .collect();
     json!({
         "states": states,
         "equations": equations,
+        "algebraic": algebraic,
         "outputs": outputs,
         "parameters": parameters,
         "inputs": inputs,

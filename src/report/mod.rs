@@ -2,7 +2,7 @@
 
 mod causality;
 mod csv;
-mod equations;
+pub(crate) mod equations;
 mod plot;
 mod summary;
 

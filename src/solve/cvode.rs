@@ -1,31 +1,38 @@
-//! CVODE (BDF, Newton, dense direct solver, analytic Jacobian) over an [`OdeProgram`].
+//! CVODE (BDF or Adams, Newton, dense direct solver, analytic Jacobian) for a program
+//! without algebraic variables.
 
-use super::{Event, Failure, Method, Run, Settings};
-use crate::compile::OdeProgram;
-use std::ffi::{c_int, c_void, CStr};
-use std::panic::{catch_unwind, AssertUnwindSafe};
+use super::driver::{Step, Stepper};
+use super::sundials::{
+    flag_name, guarded, largest_weighted, setup_failure, slice, Context, Vector,
+};
+use super::{Failure, Method, Settings, Stats};
+use crate::compile::Program;
+use std::ffi::{c_int, c_void};
 use sundials_sys as sun;
 
 /// What the callbacks see through CVODE's user-data pointer.
 struct UserData<'a> {
-    program: &'a mut OdeProgram,
+    program: &'a mut Program,
     /// The first state whose derivative was not finite, and when.
     non_finite: Option<(f64, usize)>,
 }
 
-/// Owns the SUNDIALS objects and frees them on every path out.
-struct Solver {
-    ctx: sun::SUNContext,
-    y: sun::N_Vector,
+pub struct Cvode<'a> {
+    /// Boxed so that the pointer CVODE keeps stays valid.
+    data: Box<UserData<'a>>,
+    y: Vector,
     matrix: sun::SUNMatrix,
     linear: sun::SUNLinearSolver,
     mem: *mut c_void,
+    max_steps: i64,
+    ctx: Context,
 }
 
-impl Drop for Solver {
+impl Drop for Cvode<'_> {
     fn drop(&mut self) {
-        // SAFETY: each pointer was created by the matching SUNDIALS constructor in
-        // `integrate`, is freed exactly once here, and null pointers are skipped.
+        // SAFETY: each pointer was created by its SUNDIALS constructor in `new`, is freed
+        // exactly once here, and null pointers are skipped; the vector and the context
+        // are dropped after this, in that order.
         unsafe {
             if !self.mem.is_null() {
                 sun::CVodeFree(&mut self.mem);
@@ -36,52 +43,20 @@ impl Drop for Solver {
             if !self.matrix.is_null() {
                 sun::SUNMatDestroy(self.matrix);
             }
-            if !self.y.is_null() {
-                sun::N_VDestroy(self.y);
-            }
-            if !self.ctx.is_null() {
-                sun::SUNContext_Free(&mut self.ctx);
-            }
         }
     }
 }
 
-/// A setup call failed: bgl handed CVODE something it rejects.
-fn setup_failure(what: &str, flag: c_int) -> Failure {
-    Failure {
-        time: 0.0,
-        step: 0.0,
-        flag: flag_name(flag),
-        cause: format!("CVODE rejected {what}"),
-        state: None,
-    }
+fn name(flag: c_int) -> String {
+    flag_name(flag, sun::CVodeGetReturnFlagName)
 }
 
 fn check(what: &str, flag: c_int) -> Result<(), Failure> {
     if flag < 0 {
-        Err(setup_failure(what, flag))
+        Err(setup_failure(what, flag, Some(name(flag))))
     } else {
         Ok(())
     }
-}
-
-fn flag_name(flag: c_int) -> String {
-    // SAFETY: CVodeGetReturnFlagName returns a freshly malloc'd NUL-terminated string
-    // (or null), which is copied and then freed here.
-    unsafe {
-        let p = sun::CVodeGetReturnFlagName(flag.into());
-        if p.is_null() {
-            return format!("flag {flag}");
-        }
-        let name = CStr::from_ptr(p).to_string_lossy().into_owned();
-        libc_free(p.cast());
-        name
-    }
-}
-
-extern "C" {
-    #[link_name = "free"]
-    fn libc_free(p: *mut c_void);
 }
 
 fn cause(flag: c_int, max_steps: i64) -> String {
@@ -100,25 +75,15 @@ fn cause(flag: c_int, max_steps: i64) -> String {
     }
 }
 
-/// Borrows an N_Vector's data.
-///
-/// # Safety
-/// `v` must be a valid serial N_Vector of length `n` that outlives the slice and is not
-/// aliased mutably elsewhere while it is used.
-unsafe fn slice<'a>(v: sun::N_Vector, n: usize) -> &'a mut [f64] {
-    // SAFETY: guaranteed by the caller.
-    unsafe { std::slice::from_raw_parts_mut(sun::N_VGetArrayPointer(v), n) }
-}
-
 extern "C" fn rhs_callback(
     t: f64,
     y: sun::N_Vector,
     ydot: sun::N_Vector,
     data: *mut c_void,
 ) -> c_int {
-    let result = catch_unwind(AssertUnwindSafe(|| {
-        // SAFETY: `data` is the `UserData` that `integrate` registered and keeps alive for
-        // the whole integration; CVODE passes valid vectors of the problem's length.
+    guarded(|| {
+        // SAFETY: `data` is the boxed `UserData` that `Cvode` registered and keeps alive;
+        // CVODE passes valid vectors of the problem's length.
         let (data, y, ydot) = unsafe {
             let data = &mut *data.cast::<UserData>();
             let n = data.program.n;
@@ -131,23 +96,21 @@ extern "C" fn rhs_callback(
                 1 // recoverable: CVODE retries with a smaller step
             }
         }
-    }));
-    result.unwrap_or(-1)
+    })
 }
 
 extern "C" fn root_callback(t: f64, y: sun::N_Vector, gout: *mut f64, data: *mut c_void) -> c_int {
-    let result = catch_unwind(AssertUnwindSafe(|| {
+    guarded(|| {
         // SAFETY: as in `rhs_callback`; `gout` has room for the number of event functions
-        // bgl gave CVodeRootInit.
+        // given to CVodeRootInit.
         unsafe {
             let data = &mut *data.cast::<UserData>();
-            let n = data.program.n;
             let out = std::slice::from_raw_parts_mut(gout, data.program.event_count());
+            let n = data.program.n;
             data.program.gaps(t, &*slice(y, n), out);
         }
         0
-    }));
-    result.unwrap_or(-1)
+    })
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -161,9 +124,9 @@ extern "C" fn jacobian_callback(
     _tmp2: sun::N_Vector,
     _tmp3: sun::N_Vector,
 ) -> c_int {
-    let result = catch_unwind(AssertUnwindSafe(|| {
-        // SAFETY: as in `rhs_callback`; `jac` is the n×n dense matrix bgl attached, whose
-        // columns are contiguous arrays of n reals.
+    guarded(|| {
+        // SAFETY: as in `rhs_callback`; `jac` is the n×n dense matrix attached in `new`,
+        // whose columns are contiguous arrays of n reals.
         unsafe {
             let data = &mut *data.cast::<UserData>();
             let n = data.program.n;
@@ -185,257 +148,186 @@ extern "C" fn jacobian_callback(
                 1
             }
         }
-    }));
-    result.unwrap_or(-1)
+    })
 }
 
-/// Integrates with CVODE; see [`super::run`].
-pub fn integrate(
-    program: &mut OdeProgram,
-    y0: &[f64],
-    settings: &Settings,
-    mut record: impl FnMut(f64, &[f64]),
-) -> Result<Run, Failure> {
-    let n = program.n;
-    let mut solver = Solver {
-        ctx: std::ptr::null_mut(),
-        y: std::ptr::null_mut(),
-        matrix: std::ptr::null_mut(),
-        linear: std::ptr::null_mut(),
-        mem: std::ptr::null_mut(),
-    };
-    let mut data = UserData {
-        program,
-        non_finite: None,
-    };
-    // SAFETY: plain SUNDIALS set-up calls on objects owned by `solver`; every pointer is
-    // checked for null before use, and `data` outlives the CVODE memory that points to it
-    // (the `Solver` guard frees that memory before `data` goes out of scope).
-    unsafe {
-        check(
-            "a context",
-            sun::SUNContext_Create(sun::SUN_COMM_NULL, &mut solver.ctx),
-        )?;
-        // bgl reports failures itself; keep SUNDIALS from printing to stderr.
-        sun::SUNContext_ClearErrHandlers(solver.ctx);
-        solver.y = sun::N_VNew_Serial(n as i64, solver.ctx);
-        if solver.y.is_null() {
-            return Err(setup_failure("the state vector", -1));
-        }
-        slice(solver.y, n).copy_from_slice(y0);
+impl<'a> Cvode<'a> {
+    pub fn new(
+        program: &'a mut Program,
+        y0: &[f64],
+        settings: &Settings,
+    ) -> Result<Cvode<'a>, Failure> {
+        let n = program.n;
+        let ctx = Context::new()?;
+        let y = ctx.vector(y0)?;
+        let mut s = Cvode {
+            data: Box::new(UserData {
+                program,
+                non_finite: None,
+            }),
+            y,
+            matrix: std::ptr::null_mut(),
+            linear: std::ptr::null_mut(),
+            mem: std::ptr::null_mut(),
+            max_steps: settings.max_steps,
+            ctx,
+        };
         let method = match settings.method {
             Method::Bdf => sun::CV_BDF,
             Method::Adams => sun::CV_ADAMS,
         };
-        solver.mem = sun::CVodeCreate(method, solver.ctx);
-        if solver.mem.is_null() {
-            return Err(setup_failure("the integrator", -1));
-        }
-        check(
-            "the initial state",
-            sun::CVodeInit(solver.mem, Some(rhs_callback), settings.start, solver.y),
-        )?;
-        check(
-            "the tolerances",
-            sun::CVodeSStolerances(solver.mem, settings.rtol, settings.atol),
-        )?;
-        solver.matrix = sun::SUNDenseMatrix(n as i64, n as i64, solver.ctx);
-        solver.linear = sun::SUNLinSol_Dense(solver.y, solver.matrix, solver.ctx);
-        if solver.matrix.is_null() || solver.linear.is_null() {
-            return Err(setup_failure("the dense linear solver", -1));
-        }
-        check(
-            "the linear solver",
-            sun::CVodeSetLinearSolver(solver.mem, solver.linear, solver.matrix),
-        )?;
-        check(
-            "the Jacobian",
-            sun::CVodeSetJacFn(solver.mem, Some(jacobian_callback)),
-        )?;
-        check(
-            "the user data",
-            sun::CVodeSetUserData(solver.mem, (&mut data as *mut UserData).cast()),
-        )?;
-        check(
-            "the step limit",
-            sun::CVodeSetMaxNumSteps(solver.mem, settings.max_steps),
-        )?;
-        // A failure is reported once, as a diagnostic; no "t + h = t" warnings on the way.
-        check(
-            "the warning limit",
-            sun::CVodeSetMaxHnilWarns(solver.mem, -1),
-        )?;
-        check(
-            "the stop time",
-            sun::CVodeSetStopTime(solver.mem, settings.stop),
-        )?;
-        let events = data.program.event_count();
-        if events > 0 {
+        // SAFETY: plain SUNDIALS set-up calls on objects owned by `s`; every pointer is
+        // checked for null before use, and the boxed user data outlives the CVODE memory
+        // that points to it (`Drop` frees that memory first).
+        unsafe {
+            s.mem = sun::CVodeCreate(method, s.ctx.0);
+            if s.mem.is_null() {
+                return Err(setup_failure("the integrator", -1, None));
+            }
             check(
-                "the event functions",
-                sun::CVodeRootInit(solver.mem, events as c_int, Some(root_callback)),
+                "the initial state",
+                sun::CVodeInit(s.mem, Some(rhs_callback), settings.start, s.y.0),
             )?;
-            // Relations on their edge at the start are handled below; no warning for them.
             check(
-                "the event warnings",
-                sun::CVodeSetNoInactiveRootWarn(solver.mem),
+                "the tolerances",
+                sun::CVodeSStolerances(s.mem, settings.rtol, settings.atol),
             )?;
+            s.matrix = sun::SUNDenseMatrix(n as i64, n as i64, s.ctx.0);
+            if s.matrix.is_null() {
+                return Err(setup_failure("the dense matrix", -1, None));
+            }
+            s.linear = sun::SUNLinSol_Dense(s.y.0, s.matrix, s.ctx.0);
+            if s.linear.is_null() {
+                return Err(setup_failure("the dense linear solver", -1, None));
+            }
+            check(
+                "the linear solver",
+                sun::CVodeSetLinearSolver(s.mem, s.linear, s.matrix),
+            )?;
+            check(
+                "the Jacobian",
+                sun::CVodeSetJacFn(s.mem, Some(jacobian_callback)),
+            )?;
+            let data: *mut UserData = &mut *s.data;
+            check("the user data", sun::CVodeSetUserData(s.mem, data.cast()))?;
+            check(
+                "the step limit",
+                sun::CVodeSetMaxNumSteps(s.mem, settings.max_steps),
+            )?;
+            // A failure is reported once, as a diagnostic; no "t + h = t" warnings.
+            check("the warning limit", sun::CVodeSetMaxHnilWarns(s.mem, -1))?;
+            check("the stop time", sun::CVodeSetStopTime(s.mem, settings.stop))?;
+            let events = s.data.program.event_count();
+            if events > 0 {
+                check(
+                    "the event functions",
+                    sun::CVodeRootInit(s.mem, events as c_int, Some(root_callback)),
+                )?;
+                // Relations on their edge at the start are watched by the driver.
+                check("the event warnings", sun::CVodeSetNoInactiveRootWarn(s.mem))?;
+            }
         }
+        Ok(s)
     }
 
-    let mut run = Run::default();
-    let mut row = vec![0.0; n + data.program.output_count()];
-    let mut emit =
-        |program: &mut OdeProgram, t: f64, y: &[f64], record: &mut dyn FnMut(f64, &[f64])| {
-            row[..n].copy_from_slice(y);
-            program.outputs(t, y, &mut row[n..]);
-            record(t, &row);
-        };
-    data.program
-        .init_modes(settings.start, y0, 1e-9 * (settings.stop - settings.start));
-    emit(data.program, settings.start, y0, &mut record);
-    if data.program.stopped(settings.start, y0) {
-        run.stopped = Some(settings.start);
-        return Ok(run);
-    }
-    let mut found = vec![0 as c_int; data.program.event_count()];
-    // A relation that starts exactly on its edge (a cable at zero stretch) is watched one
-    // internal step at a time until it leaves it: CVODE sees no sign change there.
-    let mut on_edge = data.program.on_edge(settings.start, y0);
-    for tout in settings.output_times().into_iter().skip(1) {
-        loop {
-            let mut t = settings.start;
-            let task = if on_edge {
-                // SAFETY: valid CVODE memory; the stop time keeps single steps inside the interval.
-                check("the stop time", unsafe {
-                    sun::CVodeSetStopTime(solver.mem, tout)
-                })?;
-                sun::CV_ONE_STEP
-            } else {
-                sun::CV_NORMAL
-            };
-            // SAFETY: `solver` holds a fully set-up CVODE memory and state vector.
-            let flag = unsafe { sun::CVode(solver.mem, tout, solver.y, &mut t, task) };
-            if flag < 0 {
-                return Err(failure(&solver, &mut data, flag, settings));
-            }
-            // SAFETY: the state vector is valid and not borrowed elsewhere.
-            let y = unsafe { slice(solver.y, n) };
-            let mut changed = false;
-            if flag == sun::CV_ROOT_RETURN {
-                // SAFETY: `found` has one slot per event function.
-                unsafe { sun::CVodeGetRootInfo(solver.mem, found.as_mut_ptr()) };
-                for (k, &direction) in found.iter().enumerate().filter(|(_, d)| **d != 0) {
-                    let value = data.program.cross(k, f64::from(direction));
-                    run.events.push(Event {
-                        time: t,
-                        relation: k,
-                        value,
-                    });
+    /// Explains a failed `CVode` call: when, which state and why.
+    fn failure(&mut self, flag: c_int) -> Failure {
+        let n = self.data.program.n;
+        let (mut time, mut step) = (0.0, 0.0);
+        let mut state = None;
+        let mut weights = vec![1.0; n];
+        if let (Ok(errors), Ok(w)) = (
+            self.ctx.vector(&vec![0.0; n]),
+            self.ctx.vector(&vec![0.0; n]),
+        ) {
+            // SAFETY: valid CVODE memory; the work vectors have the problem's length.
+            unsafe {
+                sun::CVodeGetCurrentTime(self.mem, &mut time);
+                sun::CVodeGetLastStep(self.mem, &mut step);
+                if sun::CVodeGetEstLocalErrors(self.mem, errors.0) >= 0
+                    && sun::CVodeGetErrWeights(self.mem, w.0) >= 0
+                {
+                    weights.copy_from_slice(w.slice());
+                    state = largest_weighted(errors.slice(), w.slice());
                 }
-                changed = true;
-            }
-            // A relation may also have changed without a sign change CVODE could see.
-            for (k, value) in data.program.resync_modes(t, y) {
-                run.events.push(Event {
-                    time: t,
-                    relation: k,
-                    value,
-                });
-                changed = true;
-            }
-            if on_edge && !data.program.on_edge(t, y) {
-                on_edge = false;
-                // SAFETY: valid CVODE memory.
-                check("the stop time", unsafe {
-                    sun::CVodeSetStopTime(solver.mem, settings.stop)
-                })?;
-            }
-            if data.program.stopped(t, y) {
-                emit(data.program, t, y, &mut record);
-                run.stopped = Some(t);
-                return Ok(finish(&solver, run));
-            }
-            if changed {
-                // SAFETY: valid memory and vector; a restart after a discontinuity.
-                check("the restart after an event", unsafe {
-                    sun::CVodeReInit(solver.mem, t, solver.y)
-                })?;
-            }
-            if flag != sun::CV_ROOT_RETURN && t >= tout {
-                emit(data.program, tout, y, &mut record);
-                break;
             }
         }
+        if state.is_none() {
+            // No error estimate to go by: blame the state changing fastest (in its own scale).
+            let mut derivative = vec![0.0; n];
+            let y = self.y.slice().to_vec();
+            self.data.program.rhs(time, &y, &mut derivative);
+            state = largest_weighted(&derivative, &weights);
+        }
+        if let Some((t, i)) = self.data.non_finite {
+            time = t;
+            state = Some(i);
+        }
+        Failure {
+            time,
+            step,
+            flag: name(flag),
+            cause: cause(flag, self.max_steps),
+            state,
+            residual: None,
+        }
     }
-    Ok(finish(&solver, run))
 }
 
-/// Adds the solver's counters to a finished run.
-fn finish(solver: &Solver, mut run: Run) -> Run {
-    let stats = &mut run.stats;
-    // SAFETY: counters of a valid CVODE memory, written into locals.
-    unsafe {
-        sun::CVodeGetNumSteps(solver.mem, &mut stats.steps);
-        sun::CVodeGetNumRhsEvals(solver.mem, &mut stats.rhs_evals);
-        sun::CVodeGetNumJacEvals(solver.mem, &mut stats.jacobian_evals);
+impl Stepper for Cvode<'_> {
+    fn program(&mut self) -> &mut Program {
+        self.data.program
     }
-    run
-}
 
-/// Explains a failed `CVode` call: when, which state and why.
-fn failure(solver: &Solver, data: &mut UserData, flag: c_int, settings: &Settings) -> Failure {
-    let n = data.program.n;
-    let mut time = settings.start;
-    let mut step = 0.0;
-    let mut state = None;
-    let mut weights_copy = vec![1.0; n];
-    // SAFETY: valid CVODE memory; the two work vectors are created and destroyed here.
-    unsafe {
-        sun::CVodeGetCurrentTime(solver.mem, &mut time);
-        sun::CVodeGetLastStep(solver.mem, &mut step);
-        let errors = sun::N_VNew_Serial(n as i64, solver.ctx);
-        let weights = sun::N_VNew_Serial(n as i64, solver.ctx);
-        if !errors.is_null()
-            && !weights.is_null()
-            && sun::CVodeGetEstLocalErrors(solver.mem, errors) >= 0
-            && sun::CVodeGetErrWeights(solver.mem, weights) >= 0
-        {
-            let (e, w) = (slice(errors, n), slice(weights, n));
-            weights_copy.copy_from_slice(w);
-            state = (0..n)
-                .map(|i| (i, (e[i] * w[i]).abs()))
-                .filter(|(_, v)| v.is_finite() && *v > 0.0)
-                .max_by(|a, b| a.1.total_cmp(&b.1))
-                .map(|(i, _)| i);
-        }
-        if !errors.is_null() {
-            sun::N_VDestroy(errors);
-        }
-        if !weights.is_null() {
-            sun::N_VDestroy(weights);
-        }
+    fn y(&self) -> &[f64] {
+        self.y.slice()
     }
-    if state.is_none() {
-        // No error estimate to go by: blame the state changing fastest (in its own scale).
-        let mut derivative = vec![0.0; n];
-        // SAFETY: the state vector is valid and not borrowed elsewhere.
-        let y = unsafe { slice(solver.y, n) }.to_vec();
-        data.program.rhs(time, &y, &mut derivative);
-        state = (0..n)
-            .map(|i| (i, (derivative[i] * weights_copy[i]).abs()))
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(i, _)| i);
+
+    fn advance(&mut self, tout: f64, one_step: bool) -> Result<Step, Failure> {
+        let mut t = tout;
+        let task = if one_step {
+            sun::CV_ONE_STEP
+        } else {
+            sun::CV_NORMAL
+        };
+        // SAFETY: a fully set-up CVODE memory and state vector.
+        let flag = unsafe { sun::CVode(self.mem, tout, self.y.0, &mut t, task) };
+        if flag < 0 {
+            return Err(self.failure(flag));
+        }
+        Ok(Step {
+            time: t,
+            root: flag == sun::CV_ROOT_RETURN,
+        })
     }
-    if let Some((t, i)) = data.non_finite {
-        time = t;
-        state = Some(i);
+
+    fn roots(&mut self, found: &mut [i32]) {
+        // SAFETY: `found` has one slot per event function.
+        unsafe { sun::CVodeGetRootInfo(self.mem, found.as_mut_ptr()) };
     }
-    Failure {
-        time,
-        step,
-        flag: flag_name(flag),
-        cause: cause(flag, settings.max_steps),
-        state,
+
+    fn restart(&mut self, t: f64) -> Result<(), Failure> {
+        // SAFETY: valid memory and vector; a restart after a discontinuity.
+        check("the restart after an event", unsafe {
+            sun::CVodeReInit(self.mem, t, self.y.0)
+        })
+    }
+
+    fn set_stop_time(&mut self, t: f64) -> Result<(), Failure> {
+        // SAFETY: valid CVODE memory.
+        check("the stop time", unsafe {
+            sun::CVodeSetStopTime(self.mem, t)
+        })
+    }
+
+    fn stats(&self) -> Stats {
+        let mut s = Stats::default();
+        // SAFETY: counters of a valid CVODE memory, written into locals.
+        unsafe {
+            sun::CVodeGetNumSteps(self.mem, &mut s.steps);
+            sun::CVodeGetNumRhsEvals(self.mem, &mut s.rhs_evals);
+            sun::CVodeGetNumJacEvals(self.mem, &mut s.jacobian_evals);
+        }
+        s
     }
 }

@@ -1,10 +1,13 @@
-//! Time integration: CVODE through sundials-sys (the only `unsafe` code in bgl).
+//! Time integration: CVODE for ODEs and IDA for DAEs, through sundials-sys (the only
+//! `unsafe` code in bgl), driven by one loop for output times and events.
 
 mod cvode;
+mod driver;
+mod ida;
+mod newton;
+mod sundials;
 
-use crate::compile::OdeProgram;
-
-pub use cvode::integrate;
+use crate::compile::Program;
 
 /// CVODE's linear multistep method.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -16,10 +19,21 @@ pub enum Method {
     Adams,
 }
 
+/// Which SUNDIALS solver.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Solver {
+    /// CVODE for an explicit ODE, IDA for a DAE.
+    #[default]
+    Auto,
+    Cvode,
+    Ida,
+}
+
 /// How to integrate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
     pub method: Method,
+    pub solver: Solver,
     pub start: f64,
     pub stop: f64,
     pub interval: f64,
@@ -86,17 +100,19 @@ pub struct Failure {
     pub cause: String,
     /// The state most responsible (largest weighted error, or the one that was not finite).
     pub state: Option<usize>,
+    /// The algebraic equation furthest from holding, and its residual.
+    pub residual: Option<(usize, f64)>,
 }
 
-/// Integrates `program` from `y0`, calling `record(t, row)` at every output time, at a
-/// stop, with the states and then the outputs in `row`.
+/// Integrates `program` from the states `y0`, calling `record(t, row)` at every output
+/// time and at a stop, with the states and then the outputs in `row`.
 pub fn run(
-    program: &mut OdeProgram,
+    program: &mut Program,
     y0: &[f64],
     settings: &Settings,
     mut record: impl FnMut(f64, &[f64]),
 ) -> Result<Run, Failure> {
-    if program.n == 0 {
+    if program.width() == 0 {
         // Nothing to integrate: a model of sources and resistors only.
         let mut row = vec![0.0; program.output_count()];
         for t in settings.output_times() {
@@ -105,5 +121,14 @@ pub fn run(
         }
         return Ok(Run::default());
     }
-    integrate(program, y0, settings, record)
+    let mut y = y0.to_vec();
+    y.resize(program.width(), 0.0);
+    program.init_modes(settings.start, &y, 1e-9 * (settings.stop - settings.start));
+    let dae = program.m > 0 || settings.solver == Solver::Ida;
+    let mut stepper: Box<dyn driver::Stepper + '_> = if dae {
+        Box::new(ida::Ida::new(program, &y, settings)?)
+    } else {
+        Box::new(cvode::Cvode::new(program, &y, settings)?)
+    };
+    driver::drive(stepper.as_mut(), settings, &mut record)
 }

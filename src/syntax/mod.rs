@@ -33,7 +33,7 @@ pub fn parse_file(sources: &Sources, file: FileId) -> crate::diagnostics::Result
         Ok(f) if diags.is_empty() => Ok(f),
         Ok(_) => Err(diags),
         Err(e) => {
-            diags.push(parse_diagnostic(file, e, text.len()));
+            diags.push(parse_diagnostic(file, e, text));
             Err(diags)
         }
     }
@@ -54,7 +54,7 @@ pub fn parse_expr(sources: &Sources, file: FileId) -> crate::diagnostics::Result
         Ok(e) if diags.is_empty() => Ok(e),
         Ok(_) => Err(diags),
         Err(e) => {
-            diags.push(parse_diagnostic(file, e, text.len()));
+            diags.push(parse_diagnostic(file, e, text));
             Err(diags)
         }
     }
@@ -87,14 +87,17 @@ fn lex_diagnostic(file: FileId, e: &LexError) -> Diagnostic {
 
 type GrammarError<'s> = ParseError<usize, Token<'s>, LexError>;
 
-fn parse_diagnostic(file: FileId, e: GrammarError<'_>, len: usize) -> Diagnostic {
+fn parse_diagnostic(file: FileId, e: GrammarError<'_>, text: &str) -> Diagnostic {
+    let len = text.len();
+    let last_char_start = text.char_indices().last().map_or(0, |(i, _)| i);
     match e {
         ParseError::InvalidToken { location } => {
             Diagnostic::error(code::INVALID_CHARACTER, "invalid token")
                 .primary(Span::new(file, location, location + 1), "not understood")
         }
         ParseError::UnrecognizedEof { expected, .. } => {
-            let at = Span::new(file, len.saturating_sub(1), len);
+            // The last character, whole (it may take several bytes).
+            let at = Span::new(file, last_char_start, len);
             Diagnostic::error(code::UNEXPECTED_EOF, "unexpected end of file")
                 .primary(at, "the file ends here")
                 .help(format!("expected {}", expected_list(&expected)))
@@ -167,7 +170,7 @@ pub(crate) fn recovered(
     e: ErrorRecovery<usize, Token<'_>, LexError>,
     diags: &mut Vec<Diagnostic>,
 ) -> Span {
-    let d = parse_diagnostic(file, e.error, 0);
+    let d = parse_diagnostic(file, e.error, "");
     let mut span = d.labels.first().map(|l| l.span).unwrap_or_default();
     if let Some((_, _, r)) = e.dropped_tokens.last() {
         span = span.to(Span::new(file, *r, *r));

@@ -1,0 +1,128 @@
+//! What CVODE and IDA share: the context and vectors that own SUNDIALS memory, slices over
+//! vectors, flag names and the choice of the state to blame for a failure.
+
+use super::Failure;
+use std::ffi::{c_int, c_long, c_void, CStr};
+use sundials_sys as sun;
+
+/// A SUNDIALS context, freed on drop, with SUNDIALS' own error printing switched off
+/// (bgl reports failures itself).
+pub struct Context(pub sun::SUNContext);
+
+impl Context {
+    pub fn new() -> Result<Context, Failure> {
+        let mut ctx: sun::SUNContext = std::ptr::null_mut();
+        // SAFETY: creates a context into a local out-pointer; checked before use.
+        let flag = unsafe { sun::SUNContext_Create(sun::SUN_COMM_NULL, &mut ctx) };
+        if flag < 0 || ctx.is_null() {
+            return Err(setup_failure("a context", flag, None));
+        }
+        // SAFETY: `ctx` is a valid context.
+        unsafe { sun::SUNContext_ClearErrHandlers(ctx) };
+        Ok(Context(ctx))
+    }
+
+    /// A serial vector holding `values`, freed on drop.
+    pub fn vector(&self, values: &[f64]) -> Result<Vector, Failure> {
+        // SAFETY: a new vector in a valid context; checked for null before use.
+        let v = unsafe { sun::N_VNew_Serial(values.len() as i64, self.0) };
+        if v.is_null() {
+            return Err(setup_failure("a vector", -1, None));
+        }
+        let mut vector = Vector(v, values.len());
+        vector.slice_mut().copy_from_slice(values);
+        Ok(vector)
+    }
+}
+
+impl Drop for Context {
+    fn drop(&mut self) {
+        // SAFETY: created by SUNContext_Create, freed once; everything made in it is
+        // dropped first (every owner declares its context last).
+        unsafe { sun::SUNContext_Free(&mut self.0) };
+    }
+}
+
+/// A serial N_Vector and its length, freed on drop.
+pub struct Vector(pub sun::N_Vector, pub usize);
+
+impl Vector {
+    pub fn slice(&self) -> &[f64] {
+        // SAFETY: a valid serial vector of this length, alive as long as `self`.
+        unsafe { slice(self.0, self.1) }
+    }
+
+    pub fn slice_mut(&mut self) -> &mut [f64] {
+        // SAFETY: as above, and `&mut self` rules out another borrow through `self`.
+        unsafe { slice(self.0, self.1) }
+    }
+}
+
+impl Drop for Vector {
+    fn drop(&mut self) {
+        // SAFETY: created by N_VNew_Serial, destroyed once.
+        unsafe { sun::N_VDestroy(self.0) };
+    }
+}
+
+/// Borrows an N_Vector's data.
+///
+/// # Safety
+/// `v` must be a valid serial N_Vector of length `n` that outlives the slice and is not
+/// aliased mutably elsewhere while it is used.
+pub unsafe fn slice<'a>(v: sun::N_Vector, n: usize) -> &'a mut [f64] {
+    // SAFETY: guaranteed by the caller.
+    unsafe { std::slice::from_raw_parts_mut(sun::N_VGetArrayPointer(v), n) }
+}
+
+extern "C" {
+    #[link_name = "free"]
+    fn libc_free(p: *mut c_void);
+}
+
+/// The name of a solver flag, from CVodeGetReturnFlagName or IDAGetReturnFlagName.
+pub fn flag_name(
+    flag: c_int,
+    name_of: unsafe extern "C" fn(c_long) -> *mut std::ffi::c_char,
+) -> String {
+    // SAFETY: the name functions return a freshly malloc'd NUL-terminated string (or
+    // null), which is copied and then freed here.
+    unsafe {
+        let p = name_of(flag.into());
+        if p.is_null() {
+            return format!("flag {flag}");
+        }
+        let name = CStr::from_ptr(p).to_string_lossy().into_owned();
+        libc_free(p.cast());
+        name
+    }
+}
+
+/// A set-up call failed: bgl handed the solver something it rejects.
+pub fn setup_failure(what: &str, flag: c_int, name: Option<String>) -> Failure {
+    Failure {
+        time: 0.0,
+        step: 0.0,
+        flag: name.unwrap_or_else(|| format!("flag {flag}")),
+        cause: format!("SUNDIALS rejected {what}"),
+        state: None,
+        residual: None,
+    }
+}
+
+/// The variable with the largest weighted local error, if the estimate says anything.
+pub fn largest_weighted(errors: &[f64], weights: &[f64]) -> Option<usize> {
+    errors
+        .iter()
+        .zip(weights)
+        .map(|(e, w)| (e * w).abs())
+        .enumerate()
+        .filter(|(_, v)| v.is_finite() && *v > 0.0)
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(i, _)| i)
+}
+
+/// Runs a callback body, turning a panic into SUNDIALS' "unrecoverable" flag.
+pub fn guarded(body: impl FnOnce() -> c_int) -> c_int {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(body)).unwrap_or(-1)
+}
