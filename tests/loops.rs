@@ -167,3 +167,19 @@ fn cvode_refuses_a_dae_and_ida_integrates_an_ode() {
     );
     assert!(common::relative_to_range(&y, &x) < 1e-6);
 }
+
+#[test]
+fn an_implicit_law_is_kept_for_ida() {
+    // The supply fixes the valve's pressure drop: its flow solves 2e3*f*|f| = 1e5.
+    let a = common::analyse_text(
+        "valve.bgl",
+        "model Valve Se supply(e = 1e5); R valve(e = 2e3*f*abs(f)); bond supply -> valve;
+         output Real flow = valve.f; experiment(stop = 1, interval = 0.5); end Valve;",
+    );
+    assert_eq!(a.equations.algebraic.len(), 1);
+    let t = common::simulate(&a, &SimulationOptions::default());
+    let exact = (1e5_f64 / 2e3).sqrt();
+    for f in t.column("flow").expect("flow") {
+        assert!((f - exact).abs() < 1e-10 * exact, "flow {f}, exact {exact}");
+    }
+}

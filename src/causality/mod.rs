@@ -391,9 +391,10 @@ pub fn derivative_cause(graph: &BondGraph, causality: &Causality, n: NodeIndex) 
         .map(|b| graph.bond(*b).number.to_string())
         .collect();
     format!(
-        "`{}` is fixed by `{}` through bonds {}",
+        "`{}` is fixed by `{}` through bond{} {}",
         graph.node(n).name,
         graph.node(stroke.origin).name,
+        if path.len() == 1 { "" } else { "s" },
         path.join(" → ")
     )
 }

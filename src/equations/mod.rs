@@ -235,7 +235,7 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
                         }
                     }
                     (ElementKind::R, [p]) => {
-                        let sigma = Expr::Num(p.inward());
+                        let sigma = || Expr::Num(p.inward());
                         if causality.receives_effort(p) {
                             // Conductance causality: the flow from the effort.
                             let flow = match law.form {
@@ -244,19 +244,27 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
                                 _ => invert(&law.value, own(OwnVar::F), e(p)),
                             };
                             match flow {
-                                Some(x) => define(flow_of(p), Rule::Value(sigma * x)),
-                                None => errors.push(inverse_needed(model, n, "f", "e")),
+                                Some(x) => define(flow_of(p), Rule::Value(sigma() * x)),
+                                // Not invertible: kept implicit, 0 = φ(f) − e, for IDA.
+                                None => define(
+                                    flow_of(p),
+                                    Rule::Implicit(with_own(OwnVar::F, sigma() * f(p)) - e(p)),
+                                ),
                             }
                         } else {
                             // Resistance causality: the effort from the flow.
                             let effort = match law.form {
-                                LawForm::Modulus => Some(m() * sigma * f(p)),
-                                LawForm::Effort => Some(with_own(OwnVar::F, sigma * f(p))),
-                                _ => invert(&law.value, own(OwnVar::E), sigma * f(p)),
+                                LawForm::Modulus => Some(m() * sigma() * f(p)),
+                                LawForm::Effort => Some(with_own(OwnVar::F, sigma() * f(p))),
+                                _ => invert(&law.value, own(OwnVar::E), sigma() * f(p)),
                             };
                             match effort {
                                 Some(x) => define(effort_of(p), Rule::Value(x)),
-                                None => errors.push(inverse_needed(model, n, "e", "f")),
+                                // Not invertible: kept implicit, 0 = ψ(e) − f, for IDA.
+                                None => define(
+                                    effort_of(p),
+                                    Rule::Implicit(with_own(OwnVar::E, e(p)) - sigma() * f(p)),
+                                ),
                             }
                         }
                     }
@@ -369,33 +377,6 @@ fn dependent_law(model: &Model, causality: &Causality, n: NodeIndex) -> Diagnost
     Diagnostic::error(code::INVERSE_LAW, format!("{} `{}` is in derivative causality, and its law cannot be solved for its state", node.kind_name(), node.name))
         .primary(span, "not linear in the state")
         .secondary(node.name_span, crate::causality::derivative_cause(&model.graph, causality, n))
-        .note("implicit laws (solved by IDA) are not supported yet")
+        .note("a storage element in derivative causality needs its state from the imposed variable; bgl solves only laws linear in the state for it")
         .help("give a linear law (`I = …` or `C = …`), or put a compliance or resistance between it and what fixes it")
-}
-
-fn inverse_needed(model: &Model, n: NodeIndex, given: &str, wanted: &str) -> Diagnostic {
-    let node = model.graph.node(n);
-    let span = node.law().map_or(node.name_span, |l| l.span);
-    Diagnostic::error(
-        code::INVERSE_LAW,
-        format!(
-            "the law of R `{}` is needed in the inverse form, `{given} = …` in {wanted}",
-            node.name
-        ),
-    )
-    .primary(
-        span,
-        "not linear in the variable it would have to be solved for",
-    )
-    .secondary(
-        node.name_span,
-        format!(
-            "causality gives `{}` its {wanted} and asks for its {given}",
-            node.name
-        ),
-    )
-    .note("implicit laws (solved by IDA) are not supported yet")
-    .help(format!(
-        "write the law as `{given} = …`, the form this causality needs"
-    ))
 }

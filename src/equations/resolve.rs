@@ -18,6 +18,8 @@ pub enum Rule {
     /// The time derivative of another symbol's value (a storage element in derivative
     /// causality): d/dt of its value, through the state rates.
     Rate(Sym),
+    /// `0 = residual`, an implicit law in the symbol itself: solved with its loop.
+    Implicit(Expr),
 }
 
 #[derive(Clone, Debug)]
@@ -89,7 +91,7 @@ pub fn resolve(
             }
         };
         match &definitions[&s].rule {
-            Rule::Value(e) => e.for_each_sym(&mut edge),
+            Rule::Value(e) | Rule::Implicit(e) => e.for_each_sym(&mut edge),
             Rule::Rate(of) => {
                 // Its value depends on every state's rate (known once `of` is resolved;
                 // conservatively all of them).
@@ -136,14 +138,10 @@ pub fn resolve(
             {
                 // Every unknown of the loop becomes an algebraic variable.
                 for &u in &syms {
-                    let residual = simplify(
-                        &(Expr::Sym(u)
-                            - evaluate(&definitions[&u].rule, &r.full, &syms, states, rates)),
-                    );
-                    let residual_kept = simplify(
-                        &(Expr::Sym(u)
-                            - evaluate(&definitions[&u].rule, &r.kept, &syms, states, rates)),
-                    );
+                    let residual =
+                        residual_of(u, &definitions[&u].rule, &r.full, &syms, states, rates);
+                    let residual_kept =
+                        residual_of(u, &definitions[&u].rule, &r.kept, &syms, states, rates);
                     r.algebraic.push(Algebraic {
                         sym: u,
                         residual,
@@ -183,6 +181,22 @@ fn differentiates_unknown(syms: &[Sym], definitions: &HashMap<Sym, Definition>) 
         .any(|u| matches!(definitions[u].rule, Rule::Rate(of) if syms.contains(&of)))
 }
 
+/// The equation `0 = residual` that a rule gives for its symbol `u`.
+fn residual_of(
+    u: Sym,
+    rule: &Rule,
+    resolved: &Resolved,
+    unknowns: &[Sym],
+    states: &[Sym],
+    rates: &[Sym],
+) -> Expr {
+    let value = evaluate(rule, resolved, unknowns, states, rates);
+    match rule {
+        Rule::Implicit(_) => value,
+        _ => simplify(&(Expr::Sym(u) - value)),
+    }
+}
+
 /// A rule's value with what is resolved substituted; `unknowns` stay symbols.
 fn evaluate(
     rule: &Rule,
@@ -199,7 +213,7 @@ fn evaluate(
         }
     };
     match rule {
-        Rule::Value(e) => simplify(&e.substitute(&lookup)),
+        Rule::Value(e) | Rule::Implicit(e) => simplify(&e.substitute(&lookup)),
         Rule::Rate(of) => {
             let value = resolved.get(of).cloned().unwrap_or(Expr::Sym(*of));
             let mut terms = Vec::new();
@@ -235,7 +249,7 @@ fn solve_loop(
     }
     let equations: Vec<Expr> = unknowns
         .iter()
-        .map(|u| Expr::Sym(*u) - evaluate(&definitions[u].rule, resolved, &unknowns, states, rates))
+        .map(|u| residual_of(*u, &definitions[u].rule, resolved, &unknowns, states, rates))
         .collect();
     let values = solve_linear_system(&unknowns, &equations)?;
     Ok(unknowns.into_iter().zip(values).collect())

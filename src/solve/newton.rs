@@ -1,5 +1,5 @@
 //! Consistent algebraic variables: Newton's method with backtracking on `g(t, x, z) = 0`,
-//! before IDA starts and after every event.
+//! before IDA starts, after every event and at every output time.
 
 use crate::compile::Program;
 use nalgebra::{DMatrix, DVector};
@@ -17,28 +17,30 @@ fn norm(g: &[f64]) -> f64 {
     g.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
+fn worst(g: &[f64]) -> Unsettled {
+    let (variable, residual) = g
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+        .map_or((0, 0.0), |(k, v)| (k, *v));
+    Unsettled { variable, residual }
+}
+
 /// Solves for the algebraic part of `y` (after the `n` states), starting from its value.
 pub fn settle(program: &mut Program, t: f64, y: &mut [f64]) -> Result<(), Unsettled> {
     let (n, m) = (program.n, program.m);
     let mut g = vec![0.0; m];
-    let worst = |g: &[f64]| {
-        let (k, v) = g
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
-            .map_or((0, 0.0), |(k, v)| (k, *v));
-        Unsettled {
-            variable: k,
-            residual: v,
-        }
-    };
+    // Converged when the residuals vanish in the variables' own scale, or when a Newton
+    // step no longer moves the variables (a residual in other units, such as a pressure
+    // in an implicit flow law, stays at rounding size).
+    let mut still = false;
     for _ in 0..MAX_ITERATIONS {
         program.residuals(t, y, &mut g);
-        let converged = g
+        let small = g
             .iter()
             .zip(&y[n..])
             .all(|(r, z)| r.abs() <= 1e-12 * (1.0 + z.abs()));
-        if converged {
+        if small || still {
             return Ok(());
         }
         if g.iter().any(|v| !v.is_finite()) {
@@ -51,7 +53,11 @@ pub fn settle(program: &mut Program, t: f64, y: &mut [f64]) -> Result<(), Unsett
             }
         });
         let Some(step) = jacobian.lu().solve(&-DVector::from_column_slice(&g)) else {
-            return Err(worst(&g));
+            // A singular Jacobian (f*abs(f) at f = 0): nudge the guess off the point.
+            for z in &mut y[n..] {
+                *z += 1e-6 * (1.0 + z.abs());
+            }
+            continue;
         };
         // Halve the step until the residual falls (exponential laws overshoot wildly).
         let start = y[n..].to_vec();
@@ -68,6 +74,10 @@ pub fn settle(program: &mut Program, t: f64, y: &mut [f64]) -> Result<(), Unsett
             }
             lambda *= 0.5;
         }
+        still = step
+            .iter()
+            .zip(&start)
+            .all(|(d, z)| d.abs() <= 1e-13 * (1.0 + z.abs()));
     }
     program.residuals(t, y, &mut g);
     Err(worst(&g))
