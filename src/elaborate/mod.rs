@@ -20,7 +20,7 @@ use scope::{builtins, Context, Lowering, Named, Scope};
 use std::collections::HashMap;
 use std::rc::Rc;
 
-pub use scope::article;
+pub use scope::{article, binary};
 pub use suggest::closest;
 
 /// Elaborates the one model of a parsed file.

@@ -114,25 +114,7 @@ impl Lowering<'_> {
             ExprKind::If(c, a, b) => {
                 Expr::if_then_else(go(c, errors), go(a, errors), go(b, errors))
             }
-            ExprKind::Binary(op, a, b) => {
-                let (a, b) = (go(a, errors), go(b, errors));
-                let cmp = |op| Expr::cmp(op, a.clone(), b.clone());
-                match op {
-                    BinOp::Add => a + b,
-                    BinOp::Sub => a - b,
-                    BinOp::Mul => a * b,
-                    BinOp::Div => a / b,
-                    BinOp::Pow => Expr::pow(a, b),
-                    BinOp::Lt => cmp(CmpOp::Lt),
-                    BinOp::Le => cmp(CmpOp::Le),
-                    BinOp::Gt => cmp(CmpOp::Gt),
-                    BinOp::Ge => cmp(CmpOp::Ge),
-                    BinOp::Eq => cmp(CmpOp::Eq),
-                    BinOp::Ne => cmp(CmpOp::Ne),
-                    BinOp::And => Expr::And(vec![a, b]),
-                    BinOp::Or => Expr::Or(vec![a, b]),
-                }
-            }
+            ExprKind::Binary(op, a, b) => binary(*op, go(a, errors), go(b, errors)),
             ExprKind::Call(f, args) if f.name == "interp" => self.interp(e, args, context, errors),
             ExprKind::Call(f, args) => {
                 let lowered: Vec<Expr> = args.iter().map(|a| go(a, errors)).collect();
@@ -405,6 +387,26 @@ impl Lowering<'_> {
         };
         let x = self.lower(&args[1], context, errors);
         Expr::Table(self.tables[i].clone(), Box::new(x))
+    }
+}
+
+/// The symbolic form of a binary operator applied to two operands.
+pub fn binary(op: BinOp, a: Expr, b: Expr) -> Expr {
+    let cmp = |op| Expr::cmp(op, a.clone(), b.clone());
+    match op {
+        BinOp::Add => a + b,
+        BinOp::Sub => a - b,
+        BinOp::Mul => a * b,
+        BinOp::Div => a / b,
+        BinOp::Pow => Expr::pow(a, b),
+        BinOp::Lt => cmp(CmpOp::Lt),
+        BinOp::Le => cmp(CmpOp::Le),
+        BinOp::Gt => cmp(CmpOp::Gt),
+        BinOp::Ge => cmp(CmpOp::Ge),
+        BinOp::Eq => cmp(CmpOp::Eq),
+        BinOp::Ne => cmp(CmpOp::Ne),
+        BinOp::And => Expr::And(vec![a, b]),
+        BinOp::Or => Expr::Or(vec![a, b]),
     }
 }
 

@@ -3,7 +3,8 @@
 
 use super::driver::{Step, Stepper};
 use super::sundials::{
-    flag_name, guarded, largest_weighted, setup_failure, slice, Context, Vector,
+    self, flag_name, guarded, largest_weighted, setup_failure, slice, zeroed_columns, Context,
+    DenseSolver, Vector,
 };
 use super::{Failure, Method, Settings, Stats};
 use crate::compile::Program;
@@ -21,8 +22,7 @@ pub struct Cvode<'a> {
     /// Boxed so that the pointer CVODE keeps stays valid.
     data: Box<UserData<'a>>,
     y: Vector,
-    matrix: sun::SUNMatrix,
-    linear: sun::SUNLinearSolver,
+    dense: Option<DenseSolver>,
     mem: *mut c_void,
     max_steps: i64,
     ctx: Context,
@@ -30,19 +30,10 @@ pub struct Cvode<'a> {
 
 impl Drop for Cvode<'_> {
     fn drop(&mut self) {
-        // SAFETY: each pointer was created by its SUNDIALS constructor in `new`, is freed
-        // exactly once here, and null pointers are skipped; the vector and the context
-        // are dropped after this, in that order.
-        unsafe {
-            if !self.mem.is_null() {
-                sun::CVodeFree(&mut self.mem);
-            }
-            if !self.linear.is_null() {
-                sun::SUNLinSolFree(self.linear);
-            }
-            if !self.matrix.is_null() {
-                sun::SUNMatDestroy(self.matrix);
-            }
+        if !self.mem.is_null() {
+            // SAFETY: created by the solver's constructor in `new` and freed once, before
+            // the dense solver, the vectors and the context it uses (dropped after this).
+            unsafe { sun::CVodeFree(&mut self.mem) };
         }
     }
 }
@@ -52,11 +43,7 @@ fn name(flag: c_int) -> String {
 }
 
 fn check(what: &str, flag: c_int) -> Result<(), Failure> {
-    if flag < 0 {
-        Err(setup_failure(what, flag, Some(name(flag))))
-    } else {
-        Ok(())
-    }
+    sundials::check(what, flag, sun::CVodeGetReturnFlagName)
 }
 
 fn cause(flag: c_int, max_steps: i64) -> String {
@@ -131,12 +118,7 @@ extern "C" fn jacobian_callback(
             let data = &mut *data.cast::<UserData>();
             let n = data.program.n;
             let y = &*slice(y, n);
-            let columns: Vec<*mut f64> = (0..n)
-                .map(|j| sun::SUNDenseMatrix_Column(jac, j as i64))
-                .collect();
-            for &c in &columns {
-                std::slice::from_raw_parts_mut(c, n).fill(0.0);
-            }
+            let columns = zeroed_columns(jac, n);
             let mut finite = true;
             data.program.jacobian(t, y, |i, j, v| {
                 finite &= v.is_finite();
@@ -157,7 +139,6 @@ impl<'a> Cvode<'a> {
         y0: &[f64],
         settings: &Settings,
     ) -> Result<Cvode<'a>, Failure> {
-        let n = program.n;
         let ctx = Context::new()?;
         let y = ctx.vector(y0)?;
         let mut s = Cvode {
@@ -166,8 +147,7 @@ impl<'a> Cvode<'a> {
                 non_finite: None,
             }),
             y,
-            matrix: std::ptr::null_mut(),
-            linear: std::ptr::null_mut(),
+            dense: None,
             mem: std::ptr::null_mut(),
             max_steps: settings.max_steps,
             ctx,
@@ -192,17 +172,10 @@ impl<'a> Cvode<'a> {
                 "the tolerances",
                 sun::CVodeSStolerances(s.mem, settings.rtol, settings.atol),
             )?;
-            s.matrix = sun::SUNDenseMatrix(n as i64, n as i64, s.ctx.0);
-            if s.matrix.is_null() {
-                return Err(setup_failure("the dense matrix", -1, None));
-            }
-            s.linear = sun::SUNLinSol_Dense(s.y.0, s.matrix, s.ctx.0);
-            if s.linear.is_null() {
-                return Err(setup_failure("the dense linear solver", -1, None));
-            }
+            let dense = s.dense.insert(s.ctx.dense_solver(&s.y)?);
             check(
                 "the linear solver",
-                sun::CVodeSetLinearSolver(s.mem, s.linear, s.matrix),
+                sun::CVodeSetLinearSolver(s.mem, dense.linear, dense.matrix),
             )?;
             check(
                 "the Jacobian",

@@ -4,7 +4,8 @@
 use super::driver::{Step, Stepper};
 use super::newton::settle;
 use super::sundials::{
-    flag_name, guarded, largest_weighted, setup_failure, slice, Context, Vector,
+    self, flag_name, guarded, largest_weighted, setup_failure, slice, zeroed_columns, Context,
+    DenseSolver, Vector,
 };
 use super::{Failure, Settings, Stats};
 use crate::compile::Program;
@@ -22,8 +23,7 @@ pub struct Ida<'a> {
     y: Vector,
     yp: Vector,
     id: Vector,
-    matrix: sun::SUNMatrix,
-    linear: sun::SUNLinearSolver,
+    dense: Option<DenseSolver>,
     mem: *mut c_void,
     max_steps: i64,
     ctx: Context,
@@ -31,19 +31,10 @@ pub struct Ida<'a> {
 
 impl Drop for Ida<'_> {
     fn drop(&mut self) {
-        // SAFETY: each pointer was created by its SUNDIALS constructor in `new`, is freed
-        // exactly once here, and null pointers are skipped; the vectors and the context
-        // are dropped after this.
-        unsafe {
-            if !self.mem.is_null() {
-                sun::IDAFree(&mut self.mem);
-            }
-            if !self.linear.is_null() {
-                sun::SUNLinSolFree(self.linear);
-            }
-            if !self.matrix.is_null() {
-                sun::SUNMatDestroy(self.matrix);
-            }
+        if !self.mem.is_null() {
+            // SAFETY: created by the solver's constructor in `new` and freed once, before
+            // the dense solver, the vectors and the context it uses (dropped after this).
+            unsafe { sun::IDAFree(&mut self.mem) };
         }
     }
 }
@@ -53,11 +44,7 @@ fn name(flag: c_int) -> String {
 }
 
 fn check(what: &str, flag: c_int) -> Result<(), Failure> {
-    if flag < 0 {
-        Err(setup_failure(what, flag, Some(name(flag))))
-    } else {
-        Ok(())
-    }
+    sundials::check(what, flag, sun::IDAGetReturnFlagName)
 }
 
 fn cause(flag: c_int, max_steps: i64) -> String {
@@ -145,12 +132,7 @@ extern "C" fn jacobian_callback(
             let data = &mut *data.cast::<UserData>();
             let (n, w) = (data.program.n, data.program.width());
             let y = &*slice(y, w);
-            let columns: Vec<*mut f64> = (0..w)
-                .map(|j| sun::SUNDenseMatrix_Column(jac, j as i64))
-                .collect();
-            for &c in &columns {
-                std::slice::from_raw_parts_mut(c, w).fill(0.0);
-            }
+            let columns = zeroed_columns(jac, w);
             // dF/dy + cj dF/dy' for F = y' - f (rows 0..n) and F = g (rows n..).
             for (i, &c) in columns.iter().enumerate().take(n) {
                 *c.add(i) = cj;
@@ -199,8 +181,7 @@ impl<'a> Ida<'a> {
             y,
             yp,
             id,
-            matrix: std::ptr::null_mut(),
-            linear: std::ptr::null_mut(),
+            dense: None,
             mem: std::ptr::null_mut(),
             max_steps: settings.max_steps,
             ctx,
@@ -234,17 +215,10 @@ impl<'a> Ida<'a> {
             // The algebraic variables are functions of the states: their accuracy follows
             // from the states', and an error test on them only shrinks the steps.
             check("the error test", sun::IDASetSuppressAlg(s.mem, 1))?;
-            s.matrix = sun::SUNDenseMatrix(w as i64, w as i64, s.ctx.0);
-            if s.matrix.is_null() {
-                return Err(setup_failure("the dense matrix", -1, None));
-            }
-            s.linear = sun::SUNLinSol_Dense(s.y.0, s.matrix, s.ctx.0);
-            if s.linear.is_null() {
-                return Err(setup_failure("the dense linear solver", -1, None));
-            }
+            let dense = s.dense.insert(s.ctx.dense_solver(&s.y)?);
             check(
                 "the linear solver",
-                sun::IDASetLinearSolver(s.mem, s.linear, s.matrix),
+                sun::IDASetLinearSolver(s.mem, dense.linear, dense.matrix),
             )?;
             check(
                 "the Jacobian",

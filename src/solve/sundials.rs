@@ -43,6 +43,74 @@ impl Drop for Context {
     }
 }
 
+/// A dense matrix and the dense direct solver over it, freed on drop.
+pub struct DenseSolver {
+    pub matrix: sun::SUNMatrix,
+    pub linear: sun::SUNLinearSolver,
+}
+
+impl Context {
+    /// A dense `n`×`n` matrix and its solver, for the vectors like `y`.
+    pub fn dense_solver(&self, y: &Vector) -> Result<DenseSolver, Failure> {
+        let n = y.1 as i64;
+        // SAFETY: a new matrix in a valid context; checked for null before use.
+        let matrix = unsafe { sun::SUNDenseMatrix(n, n, self.0) };
+        if matrix.is_null() {
+            return Err(setup_failure("the dense matrix", -1, None));
+        }
+        // SAFETY: a solver for a valid vector and matrix of matching size.
+        let linear = unsafe { sun::SUNLinSol_Dense(y.0, matrix, self.0) };
+        let solver = DenseSolver { matrix, linear };
+        if linear.is_null() {
+            return Err(setup_failure("the dense linear solver", -1, None));
+        }
+        Ok(solver)
+    }
+}
+
+impl Drop for DenseSolver {
+    fn drop(&mut self) {
+        // SAFETY: created in `dense_solver`, freed once, the solver before its matrix;
+        // null pointers are skipped.
+        unsafe {
+            if !self.linear.is_null() {
+                sun::SUNLinSolFree(self.linear);
+            }
+            sun::SUNMatDestroy(self.matrix);
+        }
+    }
+}
+
+/// The columns of an `n`×`n` dense matrix, zeroed.
+///
+/// # Safety
+/// `jac` must be a valid dense SUNMatrix with `n` columns of `n` reals.
+pub unsafe fn zeroed_columns(jac: sun::SUNMatrix, n: usize) -> Vec<*mut f64> {
+    (0..n)
+        .map(|j| {
+            // SAFETY: guaranteed by the caller.
+            unsafe {
+                let c = sun::SUNDenseMatrix_Column(jac, j as i64);
+                std::slice::from_raw_parts_mut(c, n).fill(0.0);
+                c
+            }
+        })
+        .collect()
+}
+
+/// Turns a negative set-up flag into a failure, named by the solver's flag names.
+pub fn check(
+    what: &str,
+    flag: c_int,
+    name_of: unsafe extern "C" fn(c_long) -> *mut std::ffi::c_char,
+) -> Result<(), Failure> {
+    if flag < 0 {
+        Err(setup_failure(what, flag, Some(flag_name(flag, name_of))))
+    } else {
+        Ok(())
+    }
+}
+
 /// A serial N_Vector and its length, freed on drop.
 pub struct Vector(pub sun::N_Vector, pub usize);
 

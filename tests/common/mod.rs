@@ -4,7 +4,7 @@
 use bgl::pipeline::{self, Analysis, SimulationOptions, Trajectory};
 use bgl::source::Sources;
 use bgl::symbolic::{simplify, Expr, Func, Sym};
-use bgl::syntax::ast::{BinOp, ExprKind};
+use bgl::syntax::ast::ExprKind;
 use std::collections::HashMap;
 use std::path::PathBuf;
 
@@ -59,14 +59,7 @@ impl Names {
             ExprKind::Neg(x) => -self.lower(x),
             ExprKind::Binary(op, a, b) => {
                 let (a, b) = (self.lower(a), self.lower(b));
-                match op {
-                    BinOp::Add => a + b,
-                    BinOp::Sub => a - b,
-                    BinOp::Mul => a * b,
-                    BinOp::Div => a / b,
-                    BinOp::Pow => Expr::pow(a, b),
-                    other => panic!("`{other:?}` is not needed in test expressions"),
-                }
+                bgl::elaborate::binary(*op, a, b)
             }
             ExprKind::Call(f, args) => Expr::call(
                 Func::from_name(&f.name).unwrap_or_else(|| panic!("unknown function {}", f.name)),
