@@ -46,6 +46,10 @@ pub mod code {
     pub const NON_FINITE: &str = "E0502";
     pub const STOP_NEVER: &str = "W0503";
 
+    pub const NO_STEADY_STATE: &str = "E0701";
+    pub const UNKNOWN_SIGNAL: &str = "E0702";
+    pub const NOT_DIFFERENTIABLE: &str = "E0703";
+
     pub const USAGE: &str = "E0601";
     pub const IO: &str = "E0602";
 }

@@ -3,8 +3,10 @@
 //! The pipeline, one module a stage: [`syntax`] (text → syntax tree), [`elaborate`]
 //! (→ [`model::Model`] with its [`graph::BondGraph`]), [`causality`] (SCAP),
 //! [`equations`] (state equations), [`compile`] (numeric programs), [`solve`] (CVODE),
-//! [`report`] (CSV, JSON, plots). [`pipeline`] strings them together.
+//! [`report`] (CSV, JSON, plots), [`analysis`] (linear analysis). [`pipeline`] strings
+//! them together.
 
+pub mod analysis;
 pub mod causality;
 pub mod cli;
 pub mod compile;

@@ -373,3 +373,105 @@ fn an_algebraic_loop_without_a_solution_says_where_and_how_far_off() {
     );
     assert!(!csv.exists());
 }
+
+#[test]
+fn linear_analysis_commands() {
+    let o = bgl(&[
+        "linear",
+        "examples/mass_spring_damper.bgl",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
+    assert_eq!(v["A"][0][1], -200.0);
+    assert_eq!(v["inputs"][0], "force.e");
+    let o = bgl(&[
+        "linear",
+        "examples/mass_spring_damper.bgl",
+        "--symbolic",
+        "--format",
+        "json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
+    assert_eq!(v["A"][0][1], "-k");
+    let o = bgl(&["linear", "examples/landing_gear.bgl", "--format", "matlab"]);
+    assert!(
+        stdout(&o).contains("A = [") && stdout(&o).contains("states = {'C2.q'"),
+        "{}",
+        stdout(&o)
+    );
+    let o = bgl(&[
+        "tf",
+        "examples/mass_spring_damper.bgl",
+        "--input",
+        "force.e",
+        "--output",
+        "spring.q",
+    ]);
+    assert!(stdout(&o).contains("static gain: 0.005"), "{}", stdout(&o));
+    let o = bgl(&["modes", "examples/landing_gear.bgl"]);
+    assert_eq!(stdout(&o).lines().count(), 5, "{}", stdout(&o));
+    // The unit step settles at 1/k.
+    let o = bgl(&[
+        "step",
+        "examples/mass_spring_damper.bgl",
+        "--input",
+        "force.e",
+        "--output",
+        "spring.q",
+        "--stop",
+        "20",
+    ]);
+    let last: f64 = stdout(&o)
+        .lines()
+        .last()
+        .and_then(|l| l.split(',').nth(1))
+        .and_then(|v| v.parse().ok())
+        .expect("a value");
+    assert!((last - 0.005).abs() < 1e-8, "{last}");
+}
+
+#[test]
+fn bode_writes_csv_and_plot_and_rejects_unknown_signals() {
+    let dir = scratch("bode");
+    let (csv, svg) = (dir.join("bode.csv"), dir.join("bode.svg"));
+    let o = bgl(&[
+        "bode",
+        "examples/parallel_rlc.bgl",
+        "--input",
+        "source.f",
+        "--output",
+        "capacitor.q",
+        "-o",
+        path(&csv),
+        "--plot",
+        path(&svg),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&csv).expect("csv");
+    assert_eq!(text.lines().next(), Some("omega,magnitude_db,phase_deg"));
+    assert_eq!(text.lines().count(), 201);
+    assert!(std::fs::read_to_string(&svg)
+        .expect("svg")
+        .starts_with("<svg"));
+    let o = bgl(&[
+        "bode",
+        "examples/parallel_rlc.bgl",
+        "--input",
+        "nothing",
+        "--output",
+        "capacitor.q",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("`nothing` is not an input"),
+        "{}",
+        stderr(&o)
+    );
+    let o = bgl(&["linear", "examples/bouncing_rope.bgl"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("[E0703]"), "{}", stderr(&o));
+    let o = bgl(&["linear", "examples/lever.bgl", "--at", "yesterday"]);
+    assert_eq!(o.status.code(), Some(2));
+}

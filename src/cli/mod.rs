@@ -1,5 +1,6 @@
 //! The `bgl` command line: a thin front door over [`crate::pipeline`].
 
+use crate::analysis::OperatingPoint;
 use crate::diagnostics::{self, code, Diagnostic};
 use crate::equations::Style;
 use crate::pipeline::{self, Analysis, SimulationOptions, Trajectory};
@@ -18,6 +19,9 @@ Examples:
   bgl equations examples/landing_gear.bgl --style campg
   bgl equations examples/landing_gear.bgl --format json
   bgl causality examples/resistive_bridge.bgl
+  bgl linear examples/landing_gear.bgl --symbolic --style campg
+  bgl tf examples/mass_spring_damper.bgl --input force.e --output spring.q --symbolic
+  bgl bode examples/parallel_rlc.bgl --input source.f --output capacitor.q --plot bode.svg
   bgl simulate examples/arresting_gear.bgl --set v0=250 --summary
   bgl simulate examples/landing_gear.bgl -o out/landing_gear.csv --plot out/landing_gear.svg
   bgl simulate examples/landing_gear.bgl --stop 2 --set m1=300 --rtol 1e-8
@@ -59,6 +63,98 @@ enum Command {
     },
     /// Simulate with CVODE and write CSV (time, every state, every output)
     Simulate(SimulateArgs),
+    /// State-space matrices A, B, C, D (symbolic, or at an operating point)
+    Linear {
+        #[command(flatten)]
+        point: PointArgs,
+        /// Keep parameter names instead of numbers
+        #[arg(long)]
+        symbolic: bool,
+        #[arg(long, value_enum, default_value_t = StyleArg::Element)]
+        style: StyleArg,
+        #[arg(long, value_enum, default_value_t = MatrixFormat::Text)]
+        format: MatrixFormat,
+    },
+    /// Transfer function from one input to one output, with poles, zeros and gain
+    Tf {
+        #[command(flatten)]
+        point: PointArgs,
+        #[command(flatten)]
+        channel: ChannelArgs,
+        /// Also give the coefficients in the parameters' names
+        #[arg(long)]
+        symbolic: bool,
+        #[arg(long, value_enum, default_value_t = StyleArg::Element)]
+        style: StyleArg,
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+    },
+    /// Eigenvalues, natural frequencies, damping ratios and the states in each mode
+    Modes {
+        #[command(flatten)]
+        point: PointArgs,
+    },
+    /// Frequency response: magnitude [dB] and unwrapped phase [deg] on a log grid
+    Bode {
+        #[command(flatten)]
+        point: PointArgs,
+        #[command(flatten)]
+        channel: ChannelArgs,
+        /// Lowest frequency [rad/s] [default: a decade below the slowest pole]
+        #[arg(long)]
+        from: Option<f64>,
+        /// Highest frequency [rad/s] [default: a decade above the fastest pole]
+        #[arg(long)]
+        to: Option<f64>,
+        #[arg(long, default_value_t = 200)]
+        points: usize,
+        /// Write the CSV here instead of standard output
+        #[arg(short, long, value_name = "OUT.csv")]
+        output_file: Option<PathBuf>,
+        #[arg(long, value_name = "OUT.svg")]
+        plot: Option<PathBuf>,
+    },
+    /// Step response of the linear model (a unit step in the input, from rest)
+    Step {
+        #[command(flatten)]
+        point: PointArgs,
+        #[command(flatten)]
+        channel: ChannelArgs,
+        #[arg(long, default_value_t = 10.0)]
+        stop: f64,
+        #[arg(long)]
+        interval: Option<f64>,
+        #[arg(short, long, value_name = "OUT.csv")]
+        output_file: Option<PathBuf>,
+    },
+}
+
+#[derive(clap::Args, Debug)]
+struct PointArgs {
+    file: PathBuf,
+    /// Operating point: start (the start values), steady (Newton's method), or t=T
+    #[arg(long, default_value = "start")]
+    at: String,
+    /// Override a parameter: NAME=VALUE (repeatable)
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    set: Vec<String>,
+}
+
+#[derive(clap::Args, Debug)]
+struct ChannelArgs {
+    /// The input: a source, as `bgl linear` names it
+    #[arg(long)]
+    input: String,
+    /// The output: an `output`, or a state when the model has none
+    #[arg(long)]
+    output: String,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum MatrixFormat {
+    Text,
+    Json,
+    Matlab,
 }
 
 #[derive(clap::Args, Debug)]
@@ -267,6 +363,42 @@ fn run(cli: Cli) -> Outcome {
         } => equations(&file, style, format, &set),
         Command::Causality { file, format } => causality(&file, format),
         Command::Simulate(args) => simulate(args),
+        Command::Linear {
+            point,
+            symbolic,
+            style,
+            format,
+        } => linear(&point, symbolic, style.into(), format),
+        Command::Tf {
+            point,
+            channel,
+            symbolic,
+            style,
+            format,
+        } => tf(&point, &channel, symbolic, style.into(), format),
+        Command::Modes { point } => modes(&point),
+        Command::Bode {
+            point,
+            channel,
+            from,
+            to,
+            points,
+            output_file,
+            plot,
+        } => bode(
+            &point,
+            &channel,
+            (from, to, points),
+            output_file.as_deref(),
+            plot.as_deref(),
+        ),
+        Command::Step {
+            point,
+            channel,
+            stop,
+            interval,
+            output_file,
+        } => step(&point, &channel, stop, interval, output_file.as_deref()),
     }
 }
 
@@ -459,6 +591,259 @@ fn run_report(a: &Analysis, t: &Trajectory) -> String {
         ));
     }
     out
+}
+
+impl From<StyleArg> for Style {
+    fn from(s: StyleArg) -> Style {
+        match s {
+            StyleArg::Element => Style::Element,
+            StyleArg::Campg => Style::Campg,
+        }
+    }
+}
+
+/// A model linearised, with its matrices at the operating point.
+struct Linearised {
+    a: Analysis,
+    lin: crate::analysis::Linear,
+    num: crate::analysis::Numeric,
+    sources: Sources,
+}
+
+fn linearised(point: &PointArgs, style: Style) -> Result<Linearised, Outcome> {
+    let mut sources = Sources::new();
+    let a = load(&point.file, &mut sources)?;
+    let overrides = overrides(&a, &point.set)?;
+    let at = match point.at.as_str() {
+        "start" => OperatingPoint::Start,
+        "steady" => OperatingPoint::Steady,
+        t => match t.strip_prefix("t=").and_then(|v| v.parse::<f64>().ok()) {
+            Some(t) if t.is_finite() => OperatingPoint::Time(t),
+            _ => {
+                return Err(usage(
+                    Diagnostic::error(code::USAGE, format!("`--at {t}` is not an operating point"))
+                        .help("write `--at start`, `--at steady` or `--at t=2.5`"),
+                ))
+            }
+        },
+    };
+    let fail = |diags: Vec<Diagnostic>, sources: &Sources| {
+        print_diagnostics(&diags, sources);
+        if diags.iter().all(|d| d.code == code::USAGE) {
+            Outcome::UsageError
+        } else {
+            Outcome::ModelError
+        }
+    };
+    let lin = crate::analysis::linearize(&a, style).map_err(|d| fail(d, &sources))?;
+    let values =
+        crate::analysis::operating_point(&a, &overrides, &at).map_err(|d| fail(d, &sources))?;
+    let num = lin.numeric(&values);
+    for (name, m) in [("A", &num.a), ("B", &num.b), ("C", &num.c), ("D", &num.d)] {
+        if let Some((i, j)) = (0..m.nrows())
+            .flat_map(|i| (0..m.ncols()).map(move |j| (i, j)))
+            .find(|&(i, j)| !m[(i, j)].is_finite())
+        {
+            let d = Diagnostic::error(
+                code::NOT_DIFFERENTIABLE,
+                format!(
+                    "the model is not differentiable at the operating point: {name}[{}, {}] is {}",
+                    i + 1,
+                    j + 1,
+                    m[(i, j)]
+                ),
+            )
+            .primary(a.model.name_span, "linearised here")
+            .help("a law has a kink or a singularity at this point: choose another with `--at`");
+            return Err(fail(vec![d], &sources));
+        }
+    }
+    Ok(Linearised {
+        a,
+        lin,
+        num,
+        sources,
+    })
+}
+
+/// The input and output indices of a channel; unknown names are usage errors.
+fn channel(l: &Linearised, c: &ChannelArgs) -> Result<(usize, usize), Outcome> {
+    let unknown = |what: &str, name: &str, known: &[String]| {
+        let hint = match crate::elaborate::closest(name, known.iter().map(String::as_str)) {
+            Some(n) => format!("did you mean `{n}`?"),
+            None => format!("the {what}s are {}", known.join(", ")),
+        };
+        print_diagnostics(
+            &[Diagnostic::error(
+                code::UNKNOWN_SIGNAL,
+                format!("`{name}` is not an {what} of model `{}`", l.a.model.name),
+            )
+            .help(hint)],
+            &l.sources,
+        );
+        Outcome::UsageError
+    };
+    let i = l
+        .lin
+        .input(&c.input)
+        .ok_or_else(|| unknown("input", &c.input, &l.lin.inputs))?;
+    let o = l
+        .lin
+        .output(&c.output)
+        .ok_or_else(|| unknown("output", &c.output, &l.lin.outputs))?;
+    Ok((i, o))
+}
+
+fn linear(point: &PointArgs, symbolic: bool, style: Style, format: MatrixFormat) -> Outcome {
+    let l = match linearised(point, style) {
+        Ok(l) => l,
+        Err(o) => return o,
+    };
+    let num = (!symbolic).then_some(&l.num);
+    match format {
+        MatrixFormat::Text => write_output(None, &report::linear_text(&l.a, &l.lin, num, style)),
+        MatrixFormat::Json => write_output(
+            None,
+            &format!("{}\n", report::linear_json(&l.a, &l.lin, num, style)),
+        ),
+        MatrixFormat::Matlab => {
+            write_output(None, &report::linear_matlab(&l.a, &l.lin, num, style))
+        }
+    }
+}
+
+fn tf(point: &PointArgs, c: &ChannelArgs, symbolic: bool, style: Style, format: Format) -> Outcome {
+    let l = match linearised(point, style) {
+        Ok(l) => l,
+        Err(o) => return o,
+    };
+    let (i, o) = match channel(&l, c) {
+        Ok(x) => x,
+        Err(o) => return o,
+    };
+    let tf = crate::analysis::transfer_function(&l.lin, &l.num, i, o, symbolic);
+    match format {
+        Format::Text => write_output(None, &report::transfer_text(&l.a, &tf, style)),
+        Format::Json => write_output(
+            None,
+            &format!("{}\n", report::transfer_json(&l.a, &tf, style)),
+        ),
+    }
+}
+
+fn modes(point: &PointArgs) -> Outcome {
+    match linearised(point, Style::Element) {
+        Ok(l) => write_output(
+            None,
+            &report::modes_text(&l.lin, &crate::analysis::modes(&l.num.a)),
+        ),
+        Err(o) => o,
+    }
+}
+
+fn bode(
+    point: &PointArgs,
+    c: &ChannelArgs,
+    (from, to, points): (Option<f64>, Option<f64>, usize),
+    out: Option<&Path>,
+    plot: Option<&Path>,
+) -> Outcome {
+    let l = match linearised(point, Style::Element) {
+        Ok(l) => l,
+        Err(o) => return o,
+    };
+    let (i, o) = match channel(&l, c) {
+        Ok(x) => x,
+        Err(o) => return o,
+    };
+    // By default a decade beyond the slowest and fastest poles.
+    let speeds: Vec<f64> = crate::analysis::modes(&l.num.a)
+        .iter()
+        .map(|m| m.natural_frequency)
+        .filter(|w| *w > 0.0)
+        .collect();
+    let slow = speeds.iter().copied().fold(f64::INFINITY, f64::min);
+    let fast = speeds.iter().copied().fold(0.0, f64::max);
+    let from = from.unwrap_or(if slow.is_finite() { slow / 10.0 } else { 0.1 });
+    let to = to.unwrap_or(if fast > 0.0 { fast * 10.0 } else { 100.0 });
+    if !(from > 0.0 && to > from) {
+        return usage(
+            Diagnostic::error(
+                code::USAGE,
+                format!("the range {from} … {to} rad/s is not a frequency range"),
+            )
+            .help("give 0 < --from < --to"),
+        );
+    }
+    let points = crate::analysis::bode(&l.num, i, o, from, to, points);
+    if let Some(p) = plot {
+        let title = format!("{}: {} → {}", l.a.model.name, c.input, c.output);
+        match report::bode_svg(&points, &title) {
+            Ok(svg) => {
+                if let Outcome::UsageError = write_output(Some(p), &svg) {
+                    return Outcome::UsageError;
+                }
+            }
+            Err(e) => {
+                return usage(
+                    Diagnostic::error(code::IO, format!("cannot draw the plot: {e}"))
+                        .help("report this as a bug"),
+                )
+            }
+        }
+    }
+    write_output(out, &report::bode_csv(&points))
+}
+
+fn step(
+    point: &PointArgs,
+    c: &ChannelArgs,
+    stop: f64,
+    interval: Option<f64>,
+    out: Option<&Path>,
+) -> Outcome {
+    let l = match linearised(point, Style::Element) {
+        Ok(l) => l,
+        Err(o) => return o,
+    };
+    let (i, o) = match channel(&l, c) {
+        Ok(x) => x,
+        Err(o) => return o,
+    };
+    let interval = interval.unwrap_or(stop / 500.0);
+    if !(stop > 0.0 && interval > 0.0) {
+        return usage(
+            Diagnostic::error(
+                code::USAGE,
+                "the step response needs --stop and --interval above zero",
+            )
+            .help("for example `--stop 5 --interval 0.01`"),
+        );
+    }
+    match crate::analysis::step_response(&l.num, i, o, stop, interval) {
+        Ok(rows) => {
+            let mut csv = format!("time,{}\n", c.output);
+            for (t, y) in rows {
+                csv.push_str(&format!(
+                    "{},{}\n",
+                    report::format_value(t),
+                    report::format_value(y)
+                ));
+            }
+            write_output(out, &csv)
+        }
+        Err(f) => {
+            print_diagnostics(
+                &[Diagnostic::error(
+                    code::SOLVER_FAILURE,
+                    format!("the step response failed at t = {} ({})", f.time, f.flag),
+                )
+                .help(f.cause)],
+                &l.sources,
+            );
+            Outcome::ModelError
+        }
+    }
 }
 
 /// `LandingGear: 8 elements, 5 junctions, 12 bonds, 4 states (C2.q, I5.p, …)`.

@@ -49,6 +49,8 @@ pub struct Equations {
     pub starts: Vec<Expr>,
     /// Outputs in order, fully substituted.
     pub outputs: Vec<Expr>,
+    /// Outputs with the law symbols kept (CAMP-G form).
+    pub outputs_kept: Vec<Expr>,
     /// `stop when` conditions, fully substituted.
     pub stops: Vec<Expr>,
     /// The value of every kept modulus and source symbol, fully substituted.
@@ -345,6 +347,7 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
         rhs: rates.iter().map(|r| kept[r].clone()).collect(),
         rhs_full: rates.iter().map(|r| full[r].clone()).collect(),
         outputs: model.outputs.iter().map(|o| full[&o.sym].clone()).collect(),
+        outputs_kept: model.outputs.iter().map(|o| kept[&o.sym].clone()).collect(),
         stops: model.stops.iter().map(|s| in_full(&s.condition)).collect(),
         starts,
         dependent: dependent

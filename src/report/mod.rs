@@ -3,13 +3,17 @@
 mod causality;
 mod csv;
 pub(crate) mod equations;
+mod linear;
 mod plot;
 mod summary;
 
 pub use causality::{causality_json, causality_text};
 pub use csv::{format_value, trajectory_csv};
 pub use equations::{equations_json, equations_text};
-pub use plot::trajectory_svg;
+pub use linear::{
+    bode_csv, linear_json, linear_matlab, linear_text, modes_text, transfer_json, transfer_text,
+};
+pub use plot::{bode_svg, trajectory_svg};
 pub use summary::{summarise, summary_json, summary_text, ColumnSummary};
 
 use std::io;

@@ -57,3 +57,63 @@ pub fn trajectory_svg(t: &Trajectory, title: &str) -> Result<String, String> {
     }
     Ok(svg)
 }
+
+/// Which value of a Bode point a panel shows.
+type Series = fn(&crate::analysis::BodePoint) -> f64;
+
+/// Magnitude and phase against log frequency, as SVG.
+pub fn bode_svg(points: &[crate::analysis::BodePoint], title: &str) -> Result<String, String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 640)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let root = root
+            .titled(title, ("sans-serif", 22))
+            .map_err(|e| e.to_string())?;
+        let (w0, w1) = (
+            points.first().map_or(0.1, |p| p.omega),
+            points.last().map_or(10.0, |p| p.omega),
+        );
+        let panels: [(&str, Series); 2] = [
+            ("magnitude [dB]", |p| p.magnitude_db),
+            ("phase [deg]", |p| p.phase_deg),
+        ];
+        for (i, (area, (label, get))) in root.split_evenly((2, 1)).iter().zip(panels).enumerate() {
+            let ys: Vec<f64> = points.iter().map(get).filter(|v| v.is_finite()).collect();
+            let (lo, hi) = ys
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+                    (a.min(*y), b.max(*y))
+                });
+            let (lo, hi) = if lo.is_finite() && hi > lo {
+                (lo, hi)
+            } else {
+                (lo.min(0.0) - 1.0, hi.max(0.0) + 1.0)
+            };
+            let mut chart = ChartBuilder::on(area)
+                .margin(8)
+                .margin_right(24)
+                .x_label_area_size(30)
+                .y_label_area_size(70)
+                .caption(label, ("sans-serif", 16))
+                .build_cartesian_2d((w0..w1).log_scale(), lo..hi)
+                .map_err(|e| e.to_string())?;
+            chart
+                .configure_mesh()
+                .x_desc("omega [rad/s]")
+                .draw()
+                .map_err(|e| e.to_string())?;
+            chart
+                .draw_series(LineSeries::new(
+                    points
+                        .iter()
+                        .map(|p| (p.omega, get(p)))
+                        .filter(|(_, y)| y.is_finite()),
+                    &Palette99::pick(i),
+                ))
+                .map_err(|e| e.to_string())?;
+        }
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(svg)
+}

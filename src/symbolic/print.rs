@@ -52,6 +52,10 @@ impl<'a> Printer<'a> {
                 let args: Vec<String> = args.iter().map(|a| self.print(a)).collect();
                 (format!("{}({})", f.name(), args.join(", ")), ATOM)
             }
+            // A lone reciprocal reads as a quotient: `1/C2`, not `C2^(-1)`.
+            Expr::Pow(_, x) if matches!(**x, Expr::Num(v) if v < 0.0) => {
+                self.product(std::slice::from_ref(e))
+            }
             Expr::Pow(b, x) => {
                 let base = self.wrapped(b, ATOM);
                 let exp = self.wrapped(x, ATOM);
@@ -201,7 +205,7 @@ mod tests {
         let p = Expr::pow(s(0) + s(1), Expr::Num(-2.0));
         assert_eq!(show(&(s(2) * p)), "z/(x + y)^2");
         let n = Expr::pow(s(0), Expr::Num(-0.5));
-        assert_eq!(show(&n), "x^(-0.5)");
+        assert_eq!(show(&n), "1/x^0.5");
         let c = Expr::call(Func::Atan2, vec![s(0), -s(1)]);
         assert_eq!(show(&c), "atan2(x, -y)");
     }

@@ -1,0 +1,53 @@
+//! Frequency response: H(jω) = C (jωI − A)⁻¹ B + D on a logarithmic grid.
+
+use super::linear::Numeric;
+use nalgebra::{Complex, DMatrix};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodePoint {
+    /// rad/s
+    pub omega: f64,
+    pub magnitude_db: f64,
+    /// Degrees, unwrapped along the grid.
+    pub phase_deg: f64,
+}
+
+pub fn bode(
+    num: &Numeric,
+    input: usize,
+    output: usize,
+    from: f64,
+    to: f64,
+    points: usize,
+) -> Vec<BodePoint> {
+    let n = num.a.nrows();
+    let a: DMatrix<Complex<f64>> = num.a.map(|v| Complex::new(v, 0.0));
+    let b = num.b.column(input).map(|v| Complex::new(v, 0.0));
+    let c = num.c.row(output).map(|v| Complex::new(v, 0.0));
+    let d = num.d[(output, input)];
+    let mut out: Vec<BodePoint> = Vec::with_capacity(points);
+    let steps = points.max(2) - 1;
+    for k in 0..points.max(2) {
+        let omega = from * (to / from).powf(k as f64 / steps as f64);
+        let jw = DMatrix::<Complex<f64>>::identity(n, n) * Complex::new(0.0, omega) - &a;
+        let h = match jw.lu().solve(&b) {
+            Some(x) => (c.clone() * x)[(0, 0)] + d,
+            None => Complex::new(f64::INFINITY, 0.0),
+        };
+        let mut phase = h.arg().to_degrees();
+        if let Some(prev) = out.last() {
+            while phase - prev.phase_deg > 180.0 {
+                phase -= 360.0;
+            }
+            while phase - prev.phase_deg < -180.0 {
+                phase += 360.0;
+            }
+        }
+        out.push(BodePoint {
+            omega,
+            magnitude_db: 20.0 * h.norm().log10(),
+            phase_deg: phase,
+        });
+    }
+    out
+}

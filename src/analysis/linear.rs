@@ -1,0 +1,285 @@
+//! `x' = A x + B u`, `y = C x + D u`: the Jacobians of the state equations, symbolic in
+//! the model's names and numeric at an operating point.
+
+use crate::diagnostics::{code, Diagnostic, Result};
+use crate::equations::{naming_of, Style};
+use crate::model::SymKind;
+use crate::pipeline::{self, Analysis, SimulationOptions};
+use crate::symbolic::{diff, simplify, Expr, Sym};
+use nalgebra::{DMatrix, DVector};
+
+/// The state-space form, with named rows and columns.
+#[derive(Clone, Debug)]
+pub struct Linear {
+    pub states: Vec<String>,
+    pub inputs: Vec<String>,
+    pub outputs: Vec<String>,
+    pub state_syms: Vec<Sym>,
+    pub input_syms: Vec<Sym>,
+    pub a: Vec<Vec<Expr>>,
+    pub b: Vec<Vec<Expr>>,
+    pub c: Vec<Vec<Expr>>,
+    pub d: Vec<Vec<Expr>>,
+    /// Whether A, B, C, D depend on the states, time or modes (a nonlinear model).
+    pub nonlinear: bool,
+}
+
+/// A, B, C, D at a point.
+#[derive(Clone, Debug)]
+pub struct Numeric {
+    pub a: DMatrix<f64>,
+    pub b: DMatrix<f64>,
+    pub c: DMatrix<f64>,
+    pub d: DMatrix<f64>,
+}
+
+/// Where a model is linearised.
+#[derive(Clone, Debug, PartialEq)]
+pub enum OperatingPoint {
+    /// The start values.
+    Start,
+    /// The simulated state at a time.
+    Time(f64),
+    /// A steady state found by Newton's method from the start values.
+    Steady,
+}
+
+fn jacobian(rows: &[Expr], by: &[Sym]) -> Vec<Vec<Expr>> {
+    rows.iter()
+        .map(|r| by.iter().map(|s| diff(r, *s)).collect())
+        .collect()
+}
+
+/// The symbolic state-space form. The inputs are the sources whose value does not depend
+/// on the states; the outputs are the model's outputs, or the states when there are none.
+/// In `Style::Element` the moduli are replaced by their laws; in `Style::Campg` they stay.
+pub fn linearize(a: &Analysis, style: Style) -> Result<Linear> {
+    let eqs = &a.equations;
+    if !eqs.algebraic.is_empty() {
+        return Err(vec![Diagnostic::error(
+            code::USAGE,
+            "this model is a DAE; linear analysis needs an explicit ODE",
+        )
+        .primary(a.model.name_span, "it has nonlinear algebraic loops")
+        .help("linearise a model without nonlinear loops")]);
+    }
+    let state_syms: Vec<Sym> = eqs.states.iter().map(|s| s.sym).collect();
+    let depends_on_state = |e: &Expr| {
+        e.symbols().iter().any(|s| {
+            state_syms.contains(s)
+                || matches!(
+                    eqs.symbols.kind(*s),
+                    SymKind::Output(_) | SymKind::AuxState(_)
+                )
+        })
+    };
+    let mut input_syms: Vec<Sym> = eqs
+        .laws
+        .keys()
+        .copied()
+        .filter(|s| matches!(eqs.symbols.kind(*s), SymKind::Source(_)))
+        .filter(|s| !depends_on_state(&eqs.laws[s]))
+        .collect();
+    input_syms.sort();
+    // The moduli (and state-dependent sources) become their laws in element style.
+    let keep = |s: Sym| match eqs.symbols.kind(s) {
+        SymKind::Source(_) if input_syms.contains(&s) => false,
+        SymKind::Modulus(_) => style == Style::Element,
+        SymKind::Source(_) => true,
+        _ => false,
+    };
+    let substitute = |e: &Expr| {
+        let mut e = e.clone();
+        // Laws may refer to other laws: substitute until none is left.
+        for _ in 0..8 {
+            let next = simplify(&e.substitute(&|s| {
+                if keep(s) {
+                    eqs.laws.get(&s).cloned()
+                } else {
+                    None
+                }
+            }));
+            if next == e {
+                break;
+            }
+            e = next;
+        }
+        e
+    };
+    let rhs: Vec<Expr> = eqs.rhs.iter().map(substitute).collect();
+    let name = |s: Sym| naming_of(&a.model, &eqs.symbols, style, s);
+    let (outputs, output_exprs): (Vec<String>, Vec<Expr>) = if a.model.outputs.is_empty() {
+        state_syms.iter().map(|s| (name(*s), Expr::Sym(*s))).unzip()
+    } else {
+        a.model
+            .outputs
+            .iter()
+            .zip(&eqs.outputs_kept)
+            .map(|(o, e)| (o.name.clone(), substitute(e)))
+            .unzip()
+    };
+    let matrices = [
+        jacobian(&rhs, &state_syms),
+        jacobian(&rhs, &input_syms),
+        jacobian(&output_exprs, &state_syms),
+        jacobian(&output_exprs, &input_syms),
+    ];
+    let time = a.model.time;
+    let nonlinear = matrices.iter().flatten().flatten().any(|e| {
+        e.symbols()
+            .iter()
+            .any(|s| state_syms.contains(s) || *s == time)
+            || has_relation(e)
+    });
+    let [am, bm, cm, dm] = matrices;
+    Ok(Linear {
+        states: state_syms.iter().map(|s| name(*s)).collect(),
+        inputs: input_syms.iter().map(|s| name(*s)).collect(),
+        outputs,
+        state_syms,
+        input_syms,
+        a: am,
+        b: bm,
+        c: cm,
+        d: dm,
+        nonlinear,
+    })
+}
+
+fn has_relation(e: &Expr) -> bool {
+    let mut found = false;
+    e.for_each_node(&mut |x| {
+        found |= matches!(
+            x,
+            Expr::Cmp(..) | Expr::Call(crate::symbolic::Func::Sign, _)
+        )
+    });
+    found
+}
+
+impl Linear {
+    /// The matrices at a point: `values` gives every symbol (parameters, states, time,
+    /// inputs, moduli) its value.
+    pub fn numeric(&self, values: &[f64]) -> Numeric {
+        let m = |rows: &Vec<Vec<Expr>>, cols: usize| {
+            DMatrix::from_fn(rows.len(), cols, |i, j| rows[i][j].eval(values))
+        };
+        Numeric {
+            a: m(&self.a, self.states.len()),
+            b: m(&self.b, self.inputs.len()),
+            c: m(&self.c, self.states.len()),
+            d: m(&self.d, self.inputs.len()),
+        }
+    }
+
+    pub fn input(&self, name: &str) -> Option<usize> {
+        self.inputs.iter().position(|n| n == name)
+    }
+
+    pub fn output(&self, name: &str) -> Option<usize> {
+        self.outputs.iter().position(|n| n == name)
+    }
+}
+
+/// The value of every symbol at an operating point: parameters, states, time, and the
+/// laws of sources and moduli.
+pub fn operating_point(
+    a: &Analysis,
+    overrides: &[(usize, f64)],
+    at: &OperatingPoint,
+) -> Result<Vec<f64>> {
+    let eqs = &a.equations;
+    let mut values = a.model.constant_values(overrides).map_err(|d| vec![d])?;
+    values.resize(eqs.symbols.len(), f64::NAN);
+    let start = a
+        .model
+        .experiment
+        .start
+        .as_ref()
+        .map_or(0.0, |s| s.value.eval(&values));
+    let starts: Vec<f64> = eqs.starts.iter().map(|s| s.eval(&values)).collect();
+    let (time, states) = match at {
+        OperatingPoint::Start => (start, starts),
+        OperatingPoint::Time(t) => {
+            let options = SimulationOptions {
+                stop: Some(*t),
+                overrides: overrides.to_vec(),
+                ..SimulationOptions::default()
+            };
+            let run = pipeline::simulate(a, &options)?;
+            let last = run.rows.last().cloned().unwrap_or_default();
+            (*t, last[..eqs.states.len()].to_vec())
+        }
+        OperatingPoint::Steady => (start, steady_state(a, &values, start, starts)?),
+    };
+    fill(a, &mut values, time, &states);
+    differentiable(a, &values)?;
+    Ok(values)
+}
+
+/// A relation exactly on its edge at the point (a slack cable at zero stretch) makes the
+/// model not differentiable there.
+fn differentiable(a: &Analysis, values: &[f64]) -> Result<()> {
+    let mut edge = None;
+    for r in &a.equations.rhs_full {
+        r.for_each_node(&mut |x| {
+            if let Expr::Cmp(_, l, r) = x {
+                if edge.is_none() && l.eval(values) == r.eval(values) {
+                    edge = Some(x.clone());
+                }
+            }
+        });
+    }
+    match edge {
+        None => Ok(()),
+        Some(relation) => {
+            let name = |s: Sym| a.equations.symbols.name(s).to_string();
+            let text = crate::symbolic::Printer::new(&name).print(&relation);
+            Err(vec![Diagnostic::error(code::NOT_DIFFERENTIABLE, format!("the model is not differentiable at the operating point: `{text}` is on its edge"))
+                .primary(a.model.name_span, "linearised here")
+                .help("a piecewise law switches exactly here; linearise at another point with `--at t=…` or other start values")])
+        }
+    }
+}
+
+/// Writes time, the states and every law's value into `values`.
+fn fill(a: &Analysis, values: &mut [f64], time: f64, states: &[f64]) {
+    let eqs = &a.equations;
+    values[a.model.time.0 as usize] = time;
+    for (s, v) in eqs.states.iter().zip(states) {
+        values[s.sym.0 as usize] = *v;
+    }
+    let mut laws: Vec<(&Sym, &Expr)> = eqs.laws.iter().collect();
+    laws.sort_by_key(|(s, _)| **s);
+    for (s, e) in laws {
+        values[s.0 as usize] = e.eval(values);
+    }
+}
+
+/// Newton's method on `f(x) = 0` with the analytic Jacobian.
+fn steady_state(a: &Analysis, constants: &[f64], time: f64, start: Vec<f64>) -> Result<Vec<f64>> {
+    let eqs = &a.equations;
+    let syms: Vec<Sym> = eqs.states.iter().map(|s| s.sym).collect();
+    let jac = jacobian(&eqs.rhs_full, &syms);
+    let mut x = start;
+    let mut values = constants.to_vec();
+    for _ in 0..100 {
+        fill(a, &mut values, time, &x);
+        let f = DVector::from_iterator(x.len(), eqs.rhs_full.iter().map(|r| r.eval(&values)));
+        let scale = 1.0 + x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        if f.amax() <= 1e-10 * scale {
+            return Ok(x);
+        }
+        let j = DMatrix::from_fn(x.len(), x.len(), |i, k| jac[i][k].eval(&values));
+        let Some(step) = j.lu().solve(&-f) else { break };
+        for (xi, d) in x.iter_mut().zip(step.iter()) {
+            *xi += d;
+        }
+        if x.iter().any(|v| !v.is_finite()) {
+            break;
+        }
+    }
+    Err(vec![Diagnostic::error(code::NO_STEADY_STATE, "no steady state found")
+        .primary(a.model.name_span, "Newton's method from the start values did not converge")
+        .help("the model may have no equilibrium (a constant force on a free mass), or none near the start values: give start values near one, or linearise at a time with `--at t=…`")])
+}

@@ -1,0 +1,12 @@
+//! Linear analysis of a model's state equations: state-space matrices (symbolic and at an
+//! operating point), transfer functions, poles and zeros, modes and frequency response.
+
+mod frequency;
+mod linear;
+mod step;
+mod transfer;
+
+pub use frequency::{bode, BodePoint};
+pub use linear::{linearize, operating_point, Linear, Numeric, OperatingPoint};
+pub use step::step_response;
+pub use transfer::{modes, transfer_function, Mode, TransferFunction};

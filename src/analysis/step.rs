@@ -1,0 +1,62 @@
+//! The step response of the linear model, integrated by the same solver as a simulation.
+
+use super::linear::Numeric;
+use crate::compile::{Program, Source};
+use crate::solve::{self, Failure, Method, Settings, Solver};
+use crate::symbolic::{Expr, Sym};
+
+/// `(t, y(t))` for a unit step in `input` at t = 0, from rest.
+pub fn step_response(
+    num: &Numeric,
+    input: usize,
+    output: usize,
+    stop: f64,
+    interval: f64,
+) -> Result<Vec<(f64, f64)>, Failure> {
+    let n = num.a.nrows();
+    let x = |j: usize| Expr::Sym(Sym(j as u32));
+    let rhs: Vec<Expr> = (0..n)
+        .map(|i| {
+            Expr::Add(
+                (0..n)
+                    .map(|j| Expr::Num(num.a[(i, j)]) * x(j))
+                    .chain([Expr::Num(num.b[(i, input)])])
+                    .collect(),
+            )
+        })
+        .collect();
+    let y = Expr::Add(
+        (0..n)
+            .map(|j| Expr::Num(num.c[(output, j)]) * x(j))
+            .chain([Expr::Num(num.d[(output, input)])])
+            .collect(),
+    );
+    let states: Vec<Sym> = (0..n).map(|j| Sym(j as u32)).collect();
+    let names: Vec<String> = (0..n).map(|j| format!("x{j}")).collect();
+    let mut program = Program::new(&Source {
+        rhs: &rhs,
+        algebraic: &[],
+        residuals: &[],
+        outputs: std::slice::from_ref(&y),
+        stops: &[],
+        values: &[],
+        states: &states,
+        state_names: &names,
+        time: Sym(n as u32),
+    });
+    let settings = Settings {
+        method: Method::Bdf,
+        solver: Solver::Auto,
+        start: 0.0,
+        stop,
+        interval,
+        rtol: 1e-8,
+        atol: 1e-10,
+        max_steps: 100_000,
+    };
+    let mut out = Vec::new();
+    solve::run(&mut program, &vec![0.0; n], &settings, |t, row| {
+        out.push((t, row[n]))
+    })?;
+    Ok(out)
+}

@@ -1,0 +1,200 @@
+//! Linear analysis: the seed's matrix (17), transfer functions against hand-derived ones,
+//! poles against eigenvalues, Bode data against the analytic response, linearised
+//! pendulums.
+
+mod common;
+
+use bgl::analysis::{bode, linearize, modes, operating_point, transfer_function, OperatingPoint};
+use bgl::equations::Style;
+use bgl::symbolic::{Printer, Sym};
+use common::{analyse, assert_identical, assert_same_function};
+use nalgebra::Complex;
+
+/// The seed's matrix (17), rows and columns q2, q9, p12, p5.
+const SEED_17: [[&str; 4]; 4] = [
+    ["0", "0", "0", "-1/I5"],
+    ["0", "0", "-1/I12", "1/I5"],
+    ["0", "1/C9", "-R8/I12", "R8/I5"],
+    ["1/C2", "-1/C9", "R8/I12", "-R8/I5"],
+];
+const SEED_ORDER: [&str; 4] = ["Q2", "Q9", "P12", "P5"];
+
+#[test]
+fn landing_gear_a_is_the_seeds_matrix_17() {
+    let a = analyse("examples/landing_gear.bgl");
+    let lin = linearize(&a, Style::Campg).expect("linear");
+    let name = |s: Sym| bgl::equations::naming_of(&a.model, &a.equations.symbols, Style::Campg, s);
+    let printer = Printer::new(&name);
+    for (i, row) in SEED_ORDER.iter().enumerate() {
+        for (j, col) in SEED_ORDER.iter().enumerate() {
+            let r = lin.states.iter().position(|s| s == row).expect("row");
+            let c = lin.states.iter().position(|s| s == col).expect("column");
+            assert_identical(&printer.print(&lin.a[r][c]), SEED_17[i][j]);
+        }
+    }
+    assert!(!lin.nonlinear);
+}
+
+#[test]
+fn mass_spring_damper_transfer_function_is_hand_derived() {
+    // m x'' + b x' + k x = F  =>  X/F = 1/(m s² + b s + k) = (1/m)/(s² + (b/m) s + k/m)
+    let a = analyse("examples/mass_spring_damper.bgl");
+    let lin = linearize(&a, Style::Element).expect("linear");
+    let values = operating_point(&a, &[], &OperatingPoint::Start).expect("point");
+    let num = lin.numeric(&values);
+    let (u, y) = (
+        lin.input("force.e").expect("input"),
+        lin.output("spring.q").expect("output"),
+    );
+    let tf = transfer_function(&lin, &num, u, y, true);
+    let (m, b, k) = (2.0, 4.0, 200.0);
+    let close = |x: &[f64], e: &[f64]| {
+        x.len() >= e.len()
+            && x.iter()
+                .zip(e)
+                .all(|(a, b)| (a - b).abs() < 1e-12 * b.abs().max(1.0))
+    };
+    assert!(
+        close(&tf.denominator, &[k / m, b / m, 1.0]),
+        "{:?}",
+        tf.denominator
+    );
+    assert!(
+        close(&tf.numerator, &[1.0 / m, 0.0, 0.0]),
+        "{:?}",
+        tf.numerator
+    );
+    assert!((tf.gain - 1.0 / k).abs() < 1e-15);
+    let name =
+        |s: Sym| bgl::equations::naming_of(&a.model, &a.equations.symbols, Style::Element, s);
+    let printer = Printer::new(&name);
+    let (sn, sd) = tf.symbolic.expect("symbolic");
+    assert_same_function(&printer.print(&sd[0]), "k/m");
+    assert_same_function(&printer.print(&sd[1]), "b/m");
+    assert_same_function(&printer.print(&sn[0]), "1/m");
+}
+
+#[test]
+fn parallel_rlc_transfer_function_is_hand_derived() {
+    // q/I = C v/I = s / (s² + s/(R C) + 1/(L C))
+    let a = analyse("examples/parallel_rlc.bgl");
+    let lin = linearize(&a, Style::Element).expect("linear");
+    let num = lin.numeric(&operating_point(&a, &[], &OperatingPoint::Start).expect("point"));
+    let tf = transfer_function(
+        &lin,
+        &num,
+        lin.input("source.f").expect("u"),
+        lin.output("capacitor.q").expect("y"),
+        false,
+    );
+    let (r, l, c) = (500.0, 0.1, 1e-6);
+    let expected_den = [1.0 / (l * c), 1.0 / (r * c), 1.0];
+    for (got, want) in tf.denominator.iter().zip(expected_den) {
+        assert!((got - want).abs() < 1e-9 * want, "{got} vs {want}");
+    }
+    assert!(
+        tf.numerator[0].abs() < 1e-12 && (tf.numerator[1] - 1.0).abs() < 1e-12,
+        "{:?}",
+        tf.numerator
+    );
+}
+
+#[test]
+fn landing_gear_transfer_function_has_the_poles_of_a() {
+    let a = analyse("examples/landing_gear.bgl");
+    let lin = linearize(&a, Style::Element).expect("linear");
+    let num = lin.numeric(&operating_point(&a, &[], &OperatingPoint::Start).expect("point"));
+    let tf = transfer_function(
+        &lin,
+        &num,
+        lin.input("SF1.f").expect("road velocity"),
+        lin.output("I12.p").expect("body"),
+        false,
+    );
+    let mut eig: Vec<Complex<f64>> = num.a.complex_eigenvalues().iter().copied().collect();
+    let mut poles = tf.poles.clone();
+    let key = |z: &Complex<f64>| (z.re, z.im);
+    eig.sort_by(|x, y| key(x).partial_cmp(&key(y)).expect("finite"));
+    poles.sort_by(|x, y| key(x).partial_cmp(&key(y)).expect("finite"));
+    assert_eq!(eig.len(), poles.len());
+    for (p, e) in poles.iter().zip(&eig) {
+        assert!(
+            (p - e).norm() < 1e-8 * e.norm().max(1.0),
+            "pole {p} vs eigenvalue {e}"
+        );
+    }
+}
+
+#[test]
+fn bode_of_a_second_order_system_is_analytic() {
+    let a = analyse("examples/mass_spring_damper.bgl");
+    let lin = linearize(&a, Style::Element).expect("linear");
+    let num = lin.numeric(&operating_point(&a, &[], &OperatingPoint::Start).expect("point"));
+    let points = bode(&num, 0, lin.output("spring.q").expect("y"), 0.1, 1000.0, 81);
+    let (m, b, k) = (2.0_f64, 4.0_f64, 200.0_f64);
+    for p in points {
+        // H(jω) = 1/(k − m ω² + j b ω)
+        let h = Complex::new(1.0, 0.0) / Complex::new(k - m * p.omega * p.omega, b * p.omega);
+        assert!(
+            (p.magnitude_db - 20.0 * h.norm().log10()).abs() < 1e-9,
+            "{p:?}"
+        );
+        // Unwrapped: the phase falls from 0 towards −180°.
+        let phase = h.arg().to_degrees();
+        let phase = if phase > 0.0 { phase - 360.0 } else { phase };
+        assert!((p.phase_deg - phase).abs() < 1e-9, "{p:?} vs {phase}");
+    }
+}
+
+#[test]
+fn pendulum_linearises_to_g_over_l_at_the_bottom_and_is_unstable_at_the_top() {
+    let a = analyse("examples/pendulum.bgl");
+    let theta0 = a.model.parameter("theta0").expect("theta0");
+    let lin = linearize(&a, Style::Element).expect("linear");
+    assert!(lin.nonlinear, "the Jacobian depends on the angle");
+    let at = |angle: f64| {
+        lin.numeric(
+            &operating_point(&a, &[(theta0, angle)], &OperatingPoint::Start).expect("point"),
+        )
+    };
+    let bottom = modes(&at(0.0).a);
+    let g_over_l = 9.81;
+    for m in &bottom {
+        assert!(
+            m.eigenvalue.re.abs() < 1e-9 && (m.eigenvalue.im.powi(2) - g_over_l).abs() < 1e-9,
+            "{:?}",
+            m.eigenvalue
+        );
+    }
+    let top = modes(&at(std::f64::consts::PI).a);
+    let unstable: Vec<_> = top.iter().filter(|m| m.eigenvalue.re > 1e-6).collect();
+    assert_eq!(
+        unstable.len(),
+        1,
+        "{:?}",
+        top.iter().map(|m| m.eigenvalue).collect::<Vec<_>>()
+    );
+    assert!((unstable[0].eigenvalue.re.powi(2) - g_over_l).abs() < 1e-9);
+}
+
+#[test]
+fn steady_state_and_its_absence() {
+    // The mass-spring-damper settles where the spring carries the force: q = F/k.
+    let a = analyse("examples/mass_spring_damper.bgl");
+    let values = operating_point(&a, &[], &OperatingPoint::Steady).expect("a steady state");
+    let q = a
+        .equations
+        .states
+        .iter()
+        .find(|s| a.equations.symbols.name(s.sym) == "spring.q")
+        .expect("q")
+        .sym;
+    assert!((values[q.0 as usize] - 10.0 / 200.0).abs() < 1e-12);
+    // A constant force on a free mass has no equilibrium.
+    let free = common::analyse_text(
+        "free.bgl",
+        "model Free Se f(e = 1); I m(I = 1); bond f -> m; end Free;",
+    );
+    let err = operating_point(&free, &[], &OperatingPoint::Steady).expect_err("no steady state");
+    assert_eq!(err[0].code, "E0701");
+}
