@@ -85,8 +85,14 @@ fn parallel_rlc_transfer_function_is_hand_derived() {
         &num,
         lin.input("source.f").expect("u"),
         lin.output("capacitor.q").expect("y"),
-        false,
+        true,
     );
+    let name = |s: Sym| bgl::equations::naming_of(&a.model, &a.equations.symbols, Style::Element, s);
+    let printer = Printer::new(&name);
+    let (sn, sd) = tf.symbolic.clone().expect("symbolic");
+    assert_same_function(&printer.print(&sd[0]), "1/(L*C)");
+    assert_same_function(&printer.print(&sd[1]), "1/(R*C)");
+    assert_same_function(&printer.print(&sn[1]), "1");
     let (r, l, c) = (500.0, 0.1, 1e-6);
     let expected_den = [1.0 / (l * c), 1.0 / (r * c), 1.0];
     for (got, want) in tf.denominator.iter().zip(expected_den) {
