@@ -87,7 +87,8 @@ fn parallel_rlc_transfer_function_is_hand_derived() {
         lin.output("capacitor.q").expect("y"),
         true,
     );
-    let name = |s: Sym| bgl::equations::naming_of(&a.model, &a.equations.symbols, Style::Element, s);
+    let name =
+        |s: Sym| bgl::equations::naming_of(&a.model, &a.equations.symbols, Style::Element, s);
     let printer = Printer::new(&name);
     let (sn, sd) = tf.symbolic.clone().expect("symbolic");
     assert_same_function(&printer.print(&sd[0]), "1/(L*C)");

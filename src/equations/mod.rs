@@ -12,7 +12,7 @@ use crate::model::{Model, OwnVar, SymKind, Symbols};
 use crate::symbolic::{simplify, solve_linear, Expr, Sym};
 use petgraph::stable_graph::NodeIndex;
 use resolve::{resolve, Definition, Rule};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 pub use resolve::{Algebraic, LoopSolution, SolvedLoop};
 
@@ -66,7 +66,8 @@ pub struct Equations {
 pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
     let graph = &model.graph;
     let mut symbols = model.symbols.clone();
-    let own = |v: OwnVar| symbols_own(&model.symbols, v);
+    let own_syms = OwnVar::ALL.map(|v| symbols_own(&model.symbols, v));
+    let own = |v: OwnVar| own_syms[v as usize];
     let mut definitions: HashMap<Sym, Definition> = HashMap::new();
     let mut errors = Vec::new();
     let value = |x: Expr, node: Option<NodeIndex>, kept: bool| Definition {
@@ -96,12 +97,13 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
         law_sym.insert(n, s);
         definitions.insert(s, value(law.value.clone(), Some(n), true));
     }
-    let integral = |n: NodeIndex| {
-        causality
-            .storage
-            .iter()
-            .any(|&(m, c)| m == n && c == StorageCausality::Integral)
-    };
+    let integral_set: HashSet<NodeIndex> = causality
+        .storage
+        .iter()
+        .filter(|(_, c)| *c == StorageCausality::Integral)
+        .map(|(n, _)| *n)
+        .collect();
+    let integral = |n: NodeIndex| integral_set.contains(&n);
 
     // The states: storage in integral causality, then declared states; each has a rate.
     let mut states: Vec<State> = Vec::new();

@@ -213,6 +213,8 @@ fn evaluate(
         }
     };
     match rule {
+        // A plain copy (a junction's common variable) is resolved already.
+        Rule::Value(Expr::Sym(s)) => lookup(*s).unwrap_or(Expr::Sym(*s)),
         Rule::Value(e) | Rule::Implicit(e) => simplify(&e.substitute(&lookup)),
         Rule::Rate(of) => {
             let value = resolved.get(of).cloned().unwrap_or(Expr::Sym(*of));
