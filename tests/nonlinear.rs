@@ -179,3 +179,72 @@ fn adams_and_bdf_agree_on_a_smooth_model() {
     );
     assert!(common::relative_to_range(&y, &x) < 1e-7);
 }
+
+#[test]
+fn modulated_source_and_gyrator_and_bond_variables() {
+    // A velocity feedback through a modulated source: der(p) = -Kp*p/m, so p decays as
+    // p0*exp(-Kp*t/m). The same mass drives an MGY whose modulus is a constant written as
+    // an expression of time, into a resistor: it must act as the plain GY it equals.
+    let text = "model Feedback
+        parameter Real m = 2, Kp = 3, r = 0.5, R = 4;
+        I mass(I = m, p0 = 1);
+        Se control(e = -Kp*mass.f);
+        MGY g(r = r + 0*time);
+        R load(R = R);
+        1 v, w;
+        bond control -> v; bond v -> mass; bond v -> g; bond g -> w; bond w -> load;
+        output Real drive = bond[1].e;
+        experiment(stop = 2, interval = 0.01);
+      end Feedback;";
+    let a = analyse_text("feedback.bgl", text);
+    let t = common::simulate(
+        &a,
+        &SimulationOptions {
+            rtol: Some(1e-10),
+            atol: Some(1e-12),
+            ..SimulationOptions::default()
+        },
+    );
+    // The gyrator loads the mass like a damper r²/R: der(p) = -(Kp + r²/R) p/m.
+    let rate = (3.0 + 0.25 / 4.0) / 2.0;
+    let p = t.column("mass.p").expect("p");
+    let drive = t.column("drive").expect("drive");
+    for ((time, p), d) in t.times.iter().zip(&p).zip(&drive) {
+        let exact = (-rate * time).exp();
+        assert!((p - exact).abs() < 1e-8, "p({time}) = {p}, exact {exact}");
+        assert!(
+            (d + 3.0 * p / 2.0).abs() < 1e-12,
+            "bond[1].e is the control effort"
+        );
+    }
+}
+
+#[test]
+fn logic_in_conditions_gives_events_at_each_edge() {
+    // A unit force on between t = 1 and t = 2 (and never before 0.5): the momentum ends
+    // at exactly 1, and each edge is an event.
+    let a = analyse_text(
+        "pulse.bgl",
+        "model Pulse Se push(e = if (time > 1 and time < 2) or not time > -1 then 1 else 0);
+         I m(I = 1); bond push -> m; experiment(stop = 3, interval = 0.5); end Pulse;",
+    );
+    let t = common::simulate(
+        &a,
+        &SimulationOptions {
+            rtol: Some(1e-10),
+            atol: Some(1e-12),
+            ..SimulationOptions::default()
+        },
+    );
+    let p = t.column("m.p").expect("p");
+    assert!(
+        (p.last().copied().unwrap_or(0.0) - 1.0).abs() < 1e-9,
+        "{p:?}"
+    );
+    let times: Vec<f64> = t.events.iter().map(|e| e.time).collect();
+    assert!(
+        times.iter().any(|x| (x - 1.0).abs() < 1e-9)
+            && times.iter().any(|x| (x - 2.0).abs() < 1e-9),
+        "{times:?}"
+    );
+}

@@ -61,7 +61,7 @@ enum Command {
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
     },
-    /// Simulate with CVODE and write CSV (time, every state, every output)
+    /// Simulate (CVODE, or IDA for a DAE) and write CSV: time, every state, every output
     Simulate(SimulateArgs),
     /// State-space matrices A, B, C, D (symbolic, or at an operating point)
     Linear {

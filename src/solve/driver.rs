@@ -96,7 +96,9 @@ pub fn drive(
             if changed {
                 stepper.restart(t)?;
             }
-            if !step.root && t >= tout {
+            // An event on the output time itself leaves nothing to integrate to it.
+            let at_tout = (tout - t).abs() <= 1e-12 * tout.abs().max(1.0);
+            if (!step.root && t >= tout) || at_tout {
                 emit(stepper, tout, record);
                 break;
             }
