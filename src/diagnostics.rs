@@ -28,6 +28,8 @@ pub mod code {
     pub const BAD_EXPERIMENT: &str = "E0211";
     pub const MODEL_COUNT: &str = "E0212";
     pub const BAD_TABLE: &str = "E0213";
+    pub const RECURSIVE_COMPONENT: &str = "E0214";
+    pub const PORT: &str = "E0308";
 
     pub const UNKNOWN_BOND_END: &str = "E0301";
     pub const BOND_TO_PARAMETER: &str = "E0302";

@@ -14,6 +14,7 @@ pub mod diagnostics;
 pub mod elaborate;
 pub mod equations;
 pub mod graph;
+pub mod library;
 pub mod model;
 pub mod pipeline;
 pub mod report;

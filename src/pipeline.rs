@@ -4,8 +4,9 @@
 use crate::causality::{self, Causality};
 use crate::compile::{Program, Source};
 use crate::diagnostics::{code, Diagnostic, Result};
-use crate::elaborate::elaborate;
+use crate::elaborate::{elaborate, Library};
 use crate::equations::{self, Equations};
+use crate::library;
 use crate::model::{Model, Setting};
 use crate::solve::{self, Method, Settings, Solver, Stats};
 use crate::source::{FileId, Sources, Span};
@@ -21,10 +22,20 @@ pub struct Analysis {
     pub equations: Equations,
 }
 
-/// Adds `text` to `sources` and analyses it.
+/// Adds `text` to `sources` and analyses it, with the standard library.
 pub fn analyse(sources: &mut Sources, name: &str, text: &str) -> Result<Analysis> {
+    analyse_with(sources, name, text, &[])
+}
+
+/// The same, with the component libraries in `lib` (and `BGL_PATH`) too.
+pub fn analyse_with(
+    sources: &mut Sources,
+    name: &str,
+    text: &str,
+    lib: &[std::path::PathBuf],
+) -> Result<Analysis> {
     let file = sources.add(name, text);
-    stages(sources, file).map_err(|mut diags| {
+    stages(sources, file, lib).map_err(|mut diags| {
         // In the order of the file, whichever stage found them.
         diags.sort_by_key(|d| {
             d.labels
@@ -36,9 +47,20 @@ pub fn analyse(sources: &mut Sources, name: &str, text: &str) -> Result<Analysis
     })
 }
 
-fn stages(sources: &Sources, file: FileId) -> Result<Analysis> {
+fn stages(sources: &mut Sources, file: FileId, lib: &[std::path::PathBuf]) -> Result<Analysis> {
     let ast = parse_file(sources, file)?;
-    let model = elaborate(&ast, file)?;
+    let libraries = library::load(sources, &library::folders(lib))?;
+    let mut components = Library::default();
+    for (_, f) in &libraries {
+        for (name, c) in &f.components {
+            components.add(name, c);
+        }
+    }
+    // The model's own file may define components too.
+    for (name, c) in &ast.components {
+        components.add(name, c);
+    }
+    let model = elaborate(&ast, file, &components)?;
     let causality = causality::assign(&model.graph)?;
     let equations = equations::derive(&model, &causality)?;
     Ok(Analysis {

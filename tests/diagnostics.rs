@@ -47,6 +47,8 @@ snapshot!(
     nonlinear_laws,
     tables,
     inverse_law,
+    components,
+    recursive,
 );
 
 #[test]
@@ -66,6 +68,8 @@ fn every_error_file_has_a_snapshot_test() {
         "nonlinear_laws",
         "tables",
         "inverse_law",
+        "components",
+        "recursive",
     ];
     for entry in std::fs::read_dir(common::root().join("tests/data/errors")).expect("folder") {
         let path = entry.expect("entry").path();

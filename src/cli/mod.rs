@@ -23,6 +23,7 @@ Examples:
   bgl tf examples/mass_spring_damper.bgl --input force.e --output spring.q --symbolic
   bgl bode examples/parallel_rlc.bgl --input source.f --output capacitor.q --plot bode.svg
   bgl simulate examples/arresting_gear.bgl --set v0=250 --summary
+  bgl check my_model.bgl --lib my_components/
   bgl simulate examples/landing_gear.bgl -o out/landing_gear.csv --plot out/landing_gear.svg
   bgl simulate examples/landing_gear.bgl --stop 2 --set m1=300 --rtol 1e-8
 
@@ -31,6 +32,9 @@ Exit codes: 0 success, 1 the model has errors (or the solver failed), 2 usage er
 #[derive(Parser, Debug)]
 #[command(name = "bgl", version, about = "Bond-graph modelling and simulation", after_help = EXAMPLES)]
 pub struct Cli {
+    /// A folder of .bgl component libraries (repeatable; BGL_PATH adds more)
+    #[arg(long, global = true, value_name = "DIR")]
+    lib: Vec<PathBuf>,
     #[command(subcommand)]
     command: Command,
 }
@@ -225,6 +229,11 @@ enum StyleArg {
 
 const STACK_BYTES: usize = 512 << 20;
 
+thread_local! {
+    /// The `--lib` folders of this run, for every command's loading.
+    static LIBRARIES: std::cell::RefCell<Vec<PathBuf>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// How a command ended.
 enum Outcome {
     Ok,
@@ -288,7 +297,8 @@ fn load(path: &Path, sources: &mut Sources) -> Result<Analysis, Outcome> {
             .help("give the path of a .bgl model file"),
         )
     })?;
-    pipeline::analyse(sources, &path.display().to_string(), &text).map_err(|diags| {
+    let lib = LIBRARIES.with(|l| l.borrow().clone());
+    pipeline::analyse_with(sources, &path.display().to_string(), &text, &lib).map_err(|diags| {
         print_diagnostics(&diags, sources);
         Outcome::ModelError
     })
@@ -353,6 +363,7 @@ fn write_output(path: Option<&Path>, contents: &str) -> Outcome {
 }
 
 fn run(cli: Cli) -> Outcome {
+    LIBRARIES.with(|l| *l.borrow_mut() = cli.lib.clone());
     match cli.command {
         Command::Check { file, format } => check(&file, format),
         Command::Equations {
@@ -408,9 +419,10 @@ fn check(file: &Path, format: Format) -> Outcome {
         Ok(t) => t,
         Err(e) => return usage(unreadable(file, &e)),
     };
+    let lib = LIBRARIES.with(|l| l.borrow().clone());
     match (
         format,
-        pipeline::analyse(&mut sources, &file.display().to_string(), &text),
+        pipeline::analyse_with(&mut sources, &file.display().to_string(), &text, &lib),
     ) {
         (Format::Text, Ok(a)) => {
             println!("{}", summary(&a));

@@ -1,6 +1,7 @@
 //! Syntax tree to model: names resolved, parameters ordered, elements and junctions made
 //! nodes of the bond graph, bonds numbered and checked, laws and signals lowered.
 
+mod flatten;
 mod scope;
 mod structure;
 mod suggest;
@@ -20,11 +21,12 @@ use scope::{builtins, Context, Lowering, Named, Scope};
 use std::collections::HashMap;
 use std::rc::Rc;
 
+pub use flatten::Library;
 pub use scope::{article, binary};
 pub use suggest::closest;
 
-/// Elaborates the one model of a parsed file.
-pub fn elaborate(file: &ast::File, file_id: FileId) -> Result<Model> {
+/// Elaborates the one model of a parsed file, with its components from `library`.
+pub fn elaborate(file: &ast::File, file_id: FileId, library: &Library) -> Result<Model> {
     let model = match file.models.as_slice() {
         [m] => m,
         [] => {
@@ -49,7 +51,13 @@ pub fn elaborate(file: &ast::File, file_id: FileId) -> Result<Model> {
             .help("put each model in a file of its own")])
         }
     };
-    Elaborator::default().model(model)
+    let (flat, errors) = flatten::flatten(model, library);
+    let e = Elaborator {
+        components: library.names().map(str::to_string).collect(),
+        errors,
+        ..Elaborator::default()
+    };
+    e.model_of(&flat)
 }
 
 #[derive(Default)]
@@ -57,6 +65,8 @@ struct Elaborator {
     errors: Vec<Diagnostic>,
     symbols: Symbols,
     scope: Scope,
+    /// The components known, for suggestions.
+    components: Vec<String>,
 }
 
 /// The declarations of one model, gathered before anything is lowered.
@@ -75,7 +85,7 @@ struct Declarations<'a> {
 }
 
 impl Elaborator {
-    fn model(mut self, m: &ast::Model) -> Result<Model> {
+    fn model_of(mut self, m: &ast::Model) -> Result<Model> {
         if m.end_name.name != m.name.name {
             self.errors.push(
                 Diagnostic::error(
@@ -126,10 +136,20 @@ impl Elaborator {
         let parameters: Vec<Parameter> = d
             .parameters
             .iter()
-            .map(|(p, sym)| Parameter {
+                        .map(|(p, sym)| Parameter {
                 name: p.name.name.clone(),
                 sym: *sym,
-                binding: lowering.lower(&p.value, Context::Constant, errors),
+                binding: match &p.value {
+                    Some(v) => lowering.lower(v, Context::Constant, errors),
+                    None => {
+                        errors.push(
+                            Diagnostic::error(code::MISSING_ARGUMENT, format!("parameter `{}` has no value", p.name.name))
+                                .primary(p.name.span, "declared without `= …`")
+                                .help("only a component's parameters may be left for its instances to give"),
+                        );
+                        Expr::zero()
+                    }
+                },
                 doc: p.doc.as_ref().map(|d| d.text.clone()),
                 span: p.name.span,
             })
@@ -224,6 +244,7 @@ impl Elaborator {
                         kind: NodeKind::Element(kind, placeholder),
                         span: e.span,
                         name_span: e.name.span,
+                        port: false,
                     });
                     self.declare_name(&e.name, Named::Node(node));
                     d.elements.push((e, node, kind));
@@ -235,6 +256,7 @@ impl Elaborator {
                             kind: NodeKind::Junction(j.kind),
                             span: j.span,
                             name_span: name.span,
+                            port: j.port,
                         });
                         self.declare_name(name, Named::Node(node));
                     }
@@ -266,7 +288,19 @@ impl Elaborator {
                 Statement::Bond(b) => d.bonds.push(b),
                 Statement::Der(x) => d.ders.push(x),
                 Statement::StopWhen(s) => d.stops.push(s),
-                Statement::Experiment(_) | Statement::Invalid(_) => {}
+                Statement::Ports(_, span) => self.errors.push(
+                    Diagnostic::error(code::PORT, "a model has no ports")
+                        .primary(*span, "ports belong to components")
+                        .help(
+                            "write `component Name … end Name;` to make a reusable part with ports",
+                        ),
+                ),
+                Statement::Placeholder(names) => {
+                    for n in names {
+                        self.declare_name(n, Named::Broken);
+                    }
+                }
+                Statement::Experiment(_) | Statement::Invalid(_) | Statement::Import(_) => {}
             }
         }
         d
@@ -282,12 +316,24 @@ impl Elaborator {
         let names = ElementKind::ALL.iter().map(|k| k.name());
         let mut d = Diagnostic::error(
             code::UNKNOWN_TYPE,
-            format!("unknown element type `{type_name}`"),
+            format!("unknown element or component `{type_name}`"),
         )
-        .primary(ast::path_span(&e.type_name), "not a bond-graph element");
-        d = match closest(type_name, names) {
+        .primary(
+            ast::path_span(&e.type_name),
+            "not a bond-graph element or a known component",
+        );
+        let components = self.components.iter().map(String::as_str);
+        let short: Vec<&str> = self
+            .components
+            .iter()
+            .filter_map(|c| c.rsplit('.').next())
+            .collect();
+        d = match closest(type_name, names.chain(components)) {
             Some(s) => d.help(format!("did you mean `{s}`?")),
-            None => d.help("the elements are Se, Sf, I, C, R, TF, GY, MTF and MGY; junctions are declared `0 name;` and `1 name;`"),
+            None => match closest(type_name, short.iter().copied()).and_then(|s| self.components.iter().find(|c| c.ends_with(&format!(".{s}")))) {
+                Some(q) => d.help(format!("did you mean `{q}`? (or `import` its package)")),
+                None => d.help("the elements are Se, Sf, I, C, R, TF, GY, MTF and MGY; junctions are declared `0 name;` and `1 name;`; components come from packages such as `Mechanical`"),
+            },
         };
         self.errors.push(d);
         // Declare the name anyway, so that its bonds and uses add no errors of their own.

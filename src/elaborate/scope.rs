@@ -191,8 +191,14 @@ impl Lowering<'_> {
                     }
                 }
             }
-            ExprKind::Name(path) if path.len() == 2 => {
-                self.element_variable(e.span, &path[0], &path[1], context, errors)
+            // `wheel.mass.p`: a variable of the element or junction the path leads to.
+            ExprKind::Name(path) if path.len() >= 2 => {
+                let (var, owner) = path.split_last().expect("two or more parts");
+                let owner = ast::Ident {
+                    name: ast::dotted(owner),
+                    span: ast::path_span(owner),
+                };
+                self.element_variable(e.span, path, &owner, var, context, errors)
             }
             ExprKind::Name(path) => self.name(e.span, path, context, errors),
         }
@@ -280,9 +286,11 @@ impl Lowering<'_> {
     }
 
     /// `x.e`, `x.f`, `x.p`, `x.q` of an element or junction.
+    #[allow(clippy::too_many_arguments)]
     fn element_variable(
         &self,
         span: Span,
+        path: &[ast::Ident],
         owner: &ast::Ident,
         var: &ast::Ident,
         context: Context,
@@ -292,7 +300,7 @@ impl Lowering<'_> {
         let node = match self.scope.get(&owner.name) {
             Some(Named::Node(n)) => n,
             Some(Named::Broken) => return Expr::zero(),
-            _ => return self.name(span, &[owner.clone(), var.clone()], context, errors),
+            _ => return self.name(span, path, context, errors),
         };
         if !self.varying(context, span, errors) {
             return Expr::zero();

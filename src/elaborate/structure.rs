@@ -101,7 +101,7 @@ fn resolve_end(
             )
             .primary(span, "no element or junction of this name");
             d = if path.len() > 1 {
-                d.help("ports of components (`inst.port`) are not supported yet; bond to an element or junction")
+                d.help("a bond ends at an element, a junction, or an instance's port such as `wheel.a`")
             } else {
                 d.help(format!(
                     "declare it, for example `1 {name};` or `C {name}(C = …);`"
@@ -183,6 +183,31 @@ pub fn check(graph: &BondGraph, errors: &mut Vec<Diagnostic>) {
                 }
             }
             Some(_) => {}
+            None if node.port && ports.len() != 2 => {
+                let outside = ports.len().saturating_sub(1);
+                let mut d = if outside == 0 {
+                    Diagnostic::error(code::PORT, format!("port `{}` is not connected", node.name))
+                        .primary(node.name_span, "this instance's port has no bond outside")
+                        .help(format!(
+                            "bond it: `bond x -> {};` or `bond {} -> x;`",
+                            node.name, node.name
+                        ))
+                } else {
+                    Diagnostic::error(
+                        code::PORT,
+                        format!("port `{}` is bonded {outside} times", node.name),
+                    )
+                    .primary(node.name_span, "a port takes one bond outside")
+                    .help("join the bonds at a junction and bond the junction to the port")
+                };
+                for p in &ports {
+                    d = d.secondary(
+                        graph.bond(p.bond).span,
+                        format!("bond {}", graph.bond(p.bond).number),
+                    );
+                }
+                errors.push(d);
+            }
             None if ports.len() < 2 => {
                 let mut d = Diagnostic::error(
                     code::LONELY_JUNCTION,

@@ -160,6 +160,8 @@ pub struct Node {
     /// The whole declaration.
     pub span: Span,
     pub name_span: Span,
+    /// A component's port: a junction of one bond inside and one outside.
+    pub port: bool,
 }
 
 impl Node {

@@ -18,6 +18,55 @@ pub struct Doc {
 #[derive(Clone, Debug, PartialEq)]
 pub struct File {
     pub models: Vec<Model>,
+    /// Components by qualified name (`Mechanical.Mass`), packages unfolded.
+    pub components: Vec<(String, Model)>,
+}
+
+/// What a file holds at its top level.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Item {
+    Model(Model),
+    Component(Model),
+    Package(Package),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Package {
+    pub name: Ident,
+    pub doc: Option<Doc>,
+    pub items: Vec<Item>,
+    pub end_name: Ident,
+    pub span: Span,
+}
+
+impl File {
+    pub fn from_items(items: Vec<Item>) -> File {
+        let mut file = File {
+            models: Vec::new(),
+            components: Vec::new(),
+        };
+        fn unfold(items: Vec<Item>, prefix: &str, file: &mut File) {
+            for item in items {
+                match item {
+                    Item::Model(m) => file.models.push(m),
+                    Item::Component(c) => file
+                        .components
+                        .push((format!("{prefix}{}", c.name.name), c)),
+                    Item::Package(p) => unfold(p.items, &format!("{prefix}{}.", p.name.name), file),
+                }
+            }
+        }
+        unfold(items, "", &mut file);
+        file
+    }
+}
+
+/// `import Mechanical.*;` or `import Mechanical.Mass;`
+#[derive(Clone, Debug, PartialEq)]
+pub struct Import {
+    pub path: Vec<Ident>,
+    pub all: bool,
+    pub span: Span,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -51,6 +100,13 @@ pub enum Statement {
     Der(DerDecl),
     /// `stop when plane.f < 0.1;`
     StopWhen(StopDecl),
+    /// `port a, b;` in a component: each is one bond to the outside.
+    Ports(Vec<Ident>, Span),
+    /// `import Mechanical.*;`
+    Import(Import),
+    /// Names of a part that could not be built (its error is reported): uses of them
+    /// add no errors of their own.
+    Placeholder(Vec<Ident>),
     /// A statement that did not parse; its diagnostic is already reported.
     Invalid(Span),
 }
@@ -58,7 +114,8 @@ pub enum Statement {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParameterDecl {
     pub name: Ident,
-    pub value: Expr,
+    /// None for a component's required parameter.
+    pub value: Option<Expr>,
     pub doc: Option<Doc>,
 }
 
@@ -91,6 +148,8 @@ pub struct JunctionDecl {
     pub kind: JunctionKind,
     pub names: Vec<Ident>,
     pub span: Span,
+    /// A component's port, flattened into a junction of its one inside and one outside bond.
+    pub port: bool,
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -20,6 +20,14 @@ pub enum Token<'s> {
     Bond,
     #[token("experiment")]
     Experiment,
+    #[token("component")]
+    Component,
+    #[token("package")]
+    Package,
+    #[token("port")]
+    Port,
+    #[token("import")]
+    Import,
     #[token("table")]
     Table,
     #[token("output")]
@@ -120,6 +128,10 @@ fn token_text(t: &Token) -> &'static str {
         Token::Real => "Real",
         Token::Bond => "bond",
         Token::Experiment => "experiment",
+        Token::Component => "component",
+        Token::Package => "package",
+        Token::Port => "port",
+        Token::Import => "import",
         Token::Table => "table",
         Token::Output => "output",
         Token::State => "state",

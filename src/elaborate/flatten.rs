@@ -1,0 +1,393 @@
+//! Components to a flat model: every instance of a component is replaced by the
+//! component's statements, its names prefixed with the instance's (`wheel.mass`), its
+//! parameters replaced by the instance's arguments (or their defaults), its ports made
+//! junctions. Arguments may vary in time (`VelocitySource road(v = sin(time))`), so
+//! they are substituted rather than made parameters of their own.
+
+use super::suggest::closest;
+use crate::diagnostics::{code, Diagnostic};
+use crate::graph::ElementKind;
+use crate::source::Span;
+use crate::syntax::ast::{
+    self, Expr, ExprKind, Ident, Import, JunctionDecl, JunctionKind, Model, Statement,
+};
+use std::collections::{HashMap, HashSet};
+
+/// Every component a model may use, by qualified name.
+#[derive(Default)]
+pub struct Library<'a> {
+    components: HashMap<String, &'a Model>,
+}
+
+impl<'a> Library<'a> {
+    pub fn add(&mut self, qualified: &str, component: &'a Model) {
+        self.components.insert(qualified.to_string(), component);
+    }
+
+    /// The component a type name means, through the imports in force.
+    fn resolve(&self, name: &str, imports: &[&Import]) -> Option<(String, &'a Model)> {
+        let mut candidates = vec![name.to_string()];
+        for i in imports {
+            let path = ast::dotted(&i.path);
+            if i.all {
+                candidates.push(format!("{path}.{name}"));
+            } else if path.rsplit('.').next() == Some(name) {
+                candidates.push(path);
+            }
+        }
+        candidates
+            .into_iter()
+            .find_map(|c| self.components.get(&c).map(|m| (c, *m)))
+    }
+
+    /// Every component's qualified name, for suggestions.
+    pub fn names(&self) -> impl Iterator<Item = &str> {
+        self.components.keys().map(String::as_str)
+    }
+}
+
+/// The model with every component instance expanded, and what was wrong on the way
+/// (the rest of the model is still worth checking).
+pub fn flatten(model: &Model, library: &Library) -> (Model, Vec<Diagnostic>) {
+    let mut errors = Vec::new();
+    let statements = expand(&model.statements, library, &mut Vec::new(), &mut errors);
+    (
+        Model {
+            statements,
+            ..model.clone()
+        },
+        errors,
+    )
+}
+
+fn imports(statements: &[Statement]) -> Vec<&Import> {
+    statements
+        .iter()
+        .filter_map(|s| match s {
+            Statement::Import(i) => Some(i),
+            _ => None,
+        })
+        .collect()
+}
+
+/// `statements` with each instance replaced by its component's expanded statements.
+fn expand(
+    statements: &[Statement],
+    library: &Library,
+    stack: &mut Vec<(String, Span)>,
+    errors: &mut Vec<Diagnostic>,
+) -> Vec<Statement> {
+    let imports = imports(statements);
+    let mut out = Vec::new();
+    for st in statements {
+        let Statement::Element(e) = st else {
+            if !matches!(st, Statement::Import(_)) {
+                out.push(st.clone());
+            }
+            continue;
+        };
+        let type_name = ast::dotted(&e.type_name);
+        if ElementKind::from_name(&type_name).is_some() {
+            out.push(st.clone());
+            continue;
+        }
+        let Some((qualified, component)) = library.resolve(&type_name, &imports) else {
+            // Not a component either: elaboration reports the unknown type.
+            out.push(st.clone());
+            continue;
+        };
+        if let Some(at) = stack.iter().position(|(q, _)| *q == qualified) {
+            let chain: Vec<&str> = stack[at..]
+                .iter()
+                .map(|(q, _)| q.as_str())
+                .chain([qualified.as_str()])
+                .collect();
+            errors.push(
+                Diagnostic::error(
+                    code::RECURSIVE_COMPONENT,
+                    format!("component `{qualified}` contains itself"),
+                )
+                .primary(e.span, "instantiated again inside itself")
+                .note(format!("chain: {}", chain.join(" → ")))
+                .help(
+                    "a component cannot contain an instance of itself, directly or through others",
+                ),
+            );
+            out.push(placeholder(e, component));
+            continue;
+        }
+        stack.push((qualified.clone(), e.span));
+        let inner = expand(&component.statements, library, stack, errors);
+        stack.pop();
+        out.extend(instantiate(e, &qualified, component, inner, errors));
+    }
+    out
+}
+
+/// The instance's ports, standing in for an instance that could not be built.
+fn placeholder(e: &ast::ElementDecl, component: &Model) -> Statement {
+    let ports = component.statements.iter().filter_map(|s| match s {
+        Statement::Ports(names, _) => Some(names.iter()),
+        _ => None,
+    });
+    Statement::Placeholder(
+        ports
+            .flatten()
+            .map(|p| Ident {
+                name: format!("{}.{}", e.name.name, p.name),
+                span: e.name.span,
+            })
+            .collect(),
+    )
+}
+
+/// The names a flattened body declares.
+fn declared(statements: &[Statement]) -> HashSet<String> {
+    let mut names = HashSet::new();
+    for st in statements {
+        match st {
+            Statement::Parameters(ps) => names.extend(ps.iter().map(|p| p.name.name.clone())),
+            Statement::Element(e) => {
+                names.insert(e.name.name.clone());
+            }
+            Statement::Junctions(j) => names.extend(j.names.iter().map(|n| n.name.clone())),
+            Statement::Ports(ps, _) => names.extend(ps.iter().map(|n| n.name.clone())),
+            Statement::Table(t) => {
+                names.insert(t.name.name.clone());
+            }
+            Statement::Output(o) => {
+                names.insert(o.name.name.clone());
+            }
+            Statement::State(s) => {
+                names.insert(s.name.name.clone());
+            }
+            _ => {}
+        }
+    }
+    names
+}
+
+/// One instance: the component's body, renamed and bound.
+fn instantiate(
+    e: &ast::ElementDecl,
+    qualified: &str,
+    component: &Model,
+    inner: Vec<Statement>,
+    errors: &mut Vec<Diagnostic>,
+) -> Vec<Statement> {
+    let prefix = format!("{}.", e.name.name);
+    let mut renamer = Renamer {
+        locals: declared(&inner),
+        prefix: &prefix,
+        substitutions: HashMap::new(),
+    };
+    // The component's own parameters and what the instance gives them.
+    let own: Vec<&ast::ParameterDecl> = component
+        .statements
+        .iter()
+        .filter_map(|s| match s {
+            Statement::Parameters(ps) => Some(ps.iter()),
+            _ => None,
+        })
+        .flatten()
+        .collect();
+    let mut given: HashMap<&str, &Expr> = HashMap::new();
+    for arg in &e.args {
+        if own.iter().any(|p| p.name.name == arg.name.name) {
+            given.insert(arg.name.name.as_str(), &arg.value);
+        } else {
+            let names: Vec<&str> = own.iter().map(|p| p.name.name.as_str()).collect();
+            let hint = match closest(&arg.name.name, names.iter().copied()) {
+                Some(n) => format!("did you mean `{n}`?"),
+                None if names.is_empty() => format!("`{qualified}` has no parameters"),
+                None => format!("the parameters of `{qualified}` are {}", names.join(", ")),
+            };
+            errors.push(
+                Diagnostic::error(
+                    code::UNKNOWN_ARGUMENT,
+                    format!("`{qualified}` has no parameter `{}`", arg.name.name),
+                )
+                .primary(arg.name.span, "unknown parameter")
+                .help(hint),
+            );
+        }
+    }
+    for p in &own {
+        if p.value.is_none() && !given.contains_key(p.name.name.as_str()) {
+            errors.push(
+                Diagnostic::error(
+                    code::MISSING_ARGUMENT,
+                    format!("`{}` needs its parameter `{}`", e.name.name, p.name.name),
+                )
+                .primary(e.span, format!("`{}` is not given", p.name.name))
+                .secondary(p.name.span, "declared here without a default")
+                .help(format!(
+                    "write `{} {}({} = …);`",
+                    ast::dotted(&e.type_name),
+                    e.name.name,
+                    p.name.name
+                )),
+            );
+        }
+    }
+    // Each own parameter stands for its argument (in the outer scope) or its default (in
+    // the component's, so renamed), in declaration order.
+    for p in &own {
+        let value = match (given.get(p.name.name.as_str()), &p.value) {
+            (Some(arg), _) => (*arg).clone(),
+            (None, Some(default)) => renamer.expr(default),
+            // Reported above; a stand-in keeps its uses from adding errors.
+            (None, None) => Expr {
+                kind: ExprKind::Number(0.0),
+                span: p.name.span,
+            },
+        };
+        renamer.locals.remove(&p.name.name);
+        renamer.substitutions.insert(p.name.name.clone(), value);
+    }
+    inner
+        .into_iter()
+        .filter(|st| !matches!(st, Statement::Parameters(ps) if ps.iter().all(|p| own.iter().any(|o| o.name == p.name))))
+        .map(|st| match st {
+            Statement::Parameters(ps) => Statement::Parameters(
+                ps.into_iter()
+                    .filter(|p| !own.iter().any(|o| o.name == p.name))
+                    .map(|p| ast::ParameterDecl {
+                        name: renamer.ident(&p.name),
+                        value: p.value.map(|v| renamer.expr(&v)),
+                        doc: p.doc,
+                    })
+                    .collect(),
+            ),
+            // A port becomes a junction named after the instance, so that its errors
+            // point at the instance.
+            Statement::Ports(names, span) => Statement::Junctions(JunctionDecl {
+                kind: JunctionKind::Zero,
+                names: names
+                    .iter()
+                    .map(|n| Ident {
+                        name: format!("{prefix}{}", n.name),
+                        span: e.name.span,
+                    })
+                    .collect(),
+                span,
+                port: true,
+            }),
+            other => renamer.statement(other),
+        })
+        .collect()
+}
+
+/// Prefixes every use of a component's local names and replaces its parameters.
+struct Renamer<'a> {
+    locals: HashSet<String>,
+    prefix: &'a str,
+    substitutions: HashMap<String, Expr>,
+}
+
+impl Renamer<'_> {
+    fn ident(&self, i: &Ident) -> Ident {
+        if self.locals.contains(&i.name) {
+            Ident {
+                name: format!("{}{}", self.prefix, i.name),
+                span: i.span,
+            }
+        } else {
+            i.clone()
+        }
+    }
+
+    /// The longest leading part of a path that is a local name becomes one prefixed name.
+    fn path(&self, path: &[Ident]) -> Vec<Ident> {
+        for k in (1..=path.len()).rev() {
+            let head = ast::dotted(&path[..k]);
+            if self.locals.contains(&head) {
+                let span = path[0].span.to(path[k - 1].span);
+                let mut out = vec![Ident {
+                    name: format!("{}{head}", self.prefix),
+                    span,
+                }];
+                out.extend(path[k..].iter().cloned());
+                return out;
+            }
+        }
+        path.to_vec()
+    }
+
+    fn expr(&self, e: &Expr) -> Expr {
+        let go = |x: &Expr| Box::new(self.expr(x));
+        if let ExprKind::Name(p) = &e.kind {
+            if let (1, Some(value)) = (p.len(), self.substitutions.get(&p[0].name)) {
+                return value.clone();
+            }
+        }
+        let kind = match &e.kind {
+            ExprKind::Number(_) | ExprKind::BondVar(..) => e.kind.clone(),
+            ExprKind::Name(p) => ExprKind::Name(self.path(p)),
+            ExprKind::Neg(x) => ExprKind::Neg(go(x)),
+            ExprKind::Not(x) => ExprKind::Not(go(x)),
+            ExprKind::Binary(op, a, b) => ExprKind::Binary(*op, go(a), go(b)),
+            ExprKind::If(c, a, b) => ExprKind::If(go(c), go(a), go(b)),
+            ExprKind::Call(f, args) => {
+                ExprKind::Call(f.clone(), args.iter().map(|a| self.expr(a)).collect())
+            }
+        };
+        Expr { kind, span: e.span }
+    }
+
+    fn args(&self, args: &[ast::Argument]) -> Vec<ast::Argument> {
+        args.iter()
+            .map(|a| ast::Argument {
+                name: a.name.clone(),
+                value: self.expr(&a.value),
+            })
+            .collect()
+    }
+
+    fn statement(&self, st: Statement) -> Statement {
+        match st {
+            Statement::Element(e) => Statement::Element(ast::ElementDecl {
+                name: self.ident(&e.name),
+                args: self.args(&e.args),
+                ..e
+            }),
+            Statement::Junctions(j) => Statement::Junctions(JunctionDecl {
+                names: j.names.iter().map(|n| self.ident(n)).collect(),
+                ..j
+            }),
+            // Bond numbers belong to the model; inside a component they are counted on.
+            Statement::Bond(b) => Statement::Bond(ast::BondDecl {
+                number: None,
+                from: self.path(&b.from),
+                to: self.path(&b.to),
+                ..b
+            }),
+            Statement::Table(t) => Statement::Table(ast::TableDecl {
+                name: self.ident(&t.name),
+                ..t
+            }),
+            Statement::Output(o) => Statement::Output(ast::OutputDecl {
+                name: self.ident(&o.name),
+                value: self.expr(&o.value),
+                doc: o.doc,
+            }),
+            Statement::State(s) => Statement::State(ast::StateDecl {
+                name: self.ident(&s.name),
+                args: self.args(&s.args),
+                doc: s.doc,
+            }),
+            Statement::Der(d) => Statement::Der(ast::DerDecl {
+                name: self.ident(&d.name),
+                value: self.expr(&d.value),
+                span: d.span,
+            }),
+            Statement::StopWhen(s) => Statement::StopWhen(ast::StopDecl {
+                condition: self.expr(&s.condition),
+                span: s.span,
+            }),
+            // A component's experiment is not the model's.
+            Statement::Experiment(x) => Statement::Invalid(x.span),
+            other => other,
+        }
+    }
+}

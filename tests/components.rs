@@ -1,0 +1,116 @@
+//! Components, packages and the standard library: flattening keeps the bond graph's
+//! equations, parameters reach the parts, libraries load from folders.
+
+mod common;
+
+use bgl::equations::Style;
+use bgl::pipeline::{self, SimulationOptions};
+use bgl::source::Sources;
+use common::{analyse, analyse_text, assert_identical};
+
+#[test]
+fn landing_gear_from_components_has_the_plain_models_equations() {
+    let plain = analyse("examples/landing_gear.bgl");
+    let parts = analyse("examples/landing_gear_components.bgl");
+    let rename = [
+        ("C2.q", "tyre.spring.q"),
+        ("I5.p", "wheel.mass.p"),
+        ("C9.q", "suspension.spring.q"),
+        ("I12.p", "body.mass.p"),
+    ];
+    let text = |a: &bgl::pipeline::Analysis| bgl::report::equations_text(a, Style::Element);
+    let lines = |t: String| -> Vec<(String, String)> {
+        t.lines()
+            .filter(|l| l.starts_with("der("))
+            .map(|l| {
+                let (a, b) = l.split_once(" = ").expect("lhs = rhs");
+                (a.to_string(), b.to_string())
+            })
+            .collect()
+    };
+    let (plain_eqs, part_eqs) = (lines(text(&plain)), lines(text(&parts)));
+    assert_eq!(plain_eqs.len(), part_eqs.len());
+    for ((lhs, rhs), (plhs, prhs)) in plain_eqs.iter().zip(&part_eqs) {
+        let mut lhs = lhs.clone();
+        let mut rhs = rhs.clone();
+        for (from, to) in rename {
+            lhs = lhs.replace(from, to);
+            rhs = rhs.replace(from, to);
+        }
+        assert_eq!(&lhs, plhs);
+        assert_identical(prhs, &rhs);
+    }
+    // And the same trajectory.
+    let (tp, tc) = (
+        common::simulate(&plain, &SimulationOptions::default()),
+        common::simulate(&parts, &SimulationOptions::default()),
+    );
+    for (from, to) in rename {
+        let (x, y) = (
+            tp.column(from).expect("plain"),
+            tc.column(to).expect("parts"),
+        );
+        assert!(common::relative_to_range(&y, &x) < 1e-12, "{from} vs {to}");
+    }
+}
+
+#[test]
+fn electrical_rc_from_components_charges_exponentially() {
+    // A series RC from 5 V: v_C = 5 (1 - exp(-t/(R C))).
+    let a = analyse_text(
+        "rc.bgl",
+        "model RC import Electrical.*; parameter Real R0 = 1e3, C0 = 1e-6;
+         VoltageSource supply(V = 5); Resistor r(R = R0); Capacitor c(C = C0); Ground gnd;
+         bond supply.a -> r.a; bond r.b -> c.a; bond c.b -> gnd.a;
+         output Real v = c.capacitor.e;
+         experiment(stop = 5e-3, interval = 1e-4); end RC;",
+    );
+    let t = common::simulate(
+        &a,
+        &SimulationOptions {
+            rtol: Some(1e-10),
+            atol: Some(1e-14),
+            ..SimulationOptions::default()
+        },
+    );
+    let v = t.column("v").expect("v");
+    for (time, v) in t.times.iter().zip(&v) {
+        let exact = 5.0 * (1.0 - (-time / 1e-3).exp());
+        assert!(
+            (v - exact).abs() < 1e-7 * 5.0,
+            "v({time}) = {v}, exact {exact}"
+        );
+    }
+}
+
+#[test]
+fn a_library_folder_adds_components() {
+    let dir = std::env::temp_dir().join(format!("bgl-lib-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("folder");
+    std::fs::write(
+        dir.join("mine.bgl"),
+        "package Mine component Weight \"a constant force\" parameter Real F; port a; Se f(e = F); bond f -> a; end Weight; end Mine;",
+    )
+    .expect("write");
+    let text = "model UsesLib Mine.Weight w(F = 2); I m(I = 1); bond w.a -> m; end UsesLib;";
+    let mut sources = Sources::new();
+    let a = pipeline::analyse_with(&mut sources, "uses.bgl", text, std::slice::from_ref(&dir))
+        .expect("analyses with the folder");
+    let t = common::simulate(
+        &a,
+        &SimulationOptions {
+            stop: Some(1.0),
+            ..SimulationOptions::default()
+        },
+    );
+    let p = t.column("m.p").expect("p");
+    assert!(
+        (p.last().copied().unwrap_or(0.0) - 2.0).abs() < 1e-9,
+        "p(1) = F t = 2"
+    );
+    let mut sources = Sources::new();
+    assert!(
+        pipeline::analyse(&mut sources, "uses.bgl", text).is_err(),
+        "without the folder the component is unknown"
+    );
+}
