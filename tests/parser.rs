@@ -228,13 +228,38 @@ fn tables_outputs_states_derivatives_and_stops() {
 }
 
 #[test]
+fn components_packages_ports_imports_and_required_parameters() {
+    let mut sources = Sources::new();
+    let text = "package Parts component Pin \"doc\" parameter Real k; port a, b; 0 j; bond a -> j; bond j -> b; end Pin;
+                package Deep component Leaf end Leaf; end Deep; end Parts;
+                model Uses import Parts.*; import Parts.Deep.Leaf; Pin p(k = 2); end Uses;";
+    let file = sources.add("c.bgl", text);
+    let f = parse_file(&sources, file).unwrap_or_else(|d| panic!("{d:?}"));
+    let names: Vec<&str> = f.components.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["Parts.Pin", "Parts.Deep.Leaf"]);
+    let pin = &f.components[0].1;
+    let Statement::Parameters(ps) = &pin.statements[0] else {
+        panic!()
+    };
+    assert!(ps[0].value.is_none(), "a required parameter");
+    assert!(matches!(&pin.statements[1], Statement::Ports(names, _) if names.len() == 2));
+    let model = &f.models[0];
+    assert!(
+        matches!(&model.statements[0], Statement::Import(i) if i.all && ast::dotted(&i.path) == "Parts")
+    );
+    assert!(
+        matches!(&model.statements[1], Statement::Import(i) if !i.all && ast::dotted(&i.path) == "Parts.Deep.Leaf")
+    );
+}
+
+#[test]
 fn spans_cover_their_text() {
     let text = "model A parameter Real k = 2*m; end A;";
     let m = parse(text);
     let Statement::Parameters(ps) = &m.statements[0] else {
         panic!()
     };
-    let span = ps[0].value.span;
+    let span = ps[0].value.as_ref().expect("a value").span;
     assert_eq!(&text[span.start as usize..span.end as usize], "2*m");
 }
 
