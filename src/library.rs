@@ -7,15 +7,24 @@ use crate::syntax::{ast, parse_file};
 use std::path::{Path, PathBuf};
 
 /// The standard library's files, by the name diagnostics show.
-pub const STANDARD: [(&str, &str); 2] = [
+pub const STANDARD: [(&str, &str); 5] = [
     (
         "stdlib/mechanical.bgl",
         include_str!("../stdlib/mechanical.bgl"),
     ),
     (
+        "stdlib/rotational.bgl",
+        include_str!("../stdlib/rotational.bgl"),
+    ),
+    (
         "stdlib/electrical.bgl",
         include_str!("../stdlib/electrical.bgl"),
     ),
+    (
+        "stdlib/hydraulic.bgl",
+        include_str!("../stdlib/hydraulic.bgl"),
+    ),
+    ("stdlib/thermal.bgl", include_str!("../stdlib/thermal.bgl")),
 ];
 
 /// The folders named by `BGL_PATH` (separated by `:`), then `extra`.
