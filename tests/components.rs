@@ -115,19 +115,11 @@ fn a_library_folder_adds_components() {
     );
 }
 
-fn tight() -> SimulationOptions {
-    SimulationOptions {
-        rtol: Some(1e-10),
-        atol: Some(1e-12),
-        ..SimulationOptions::default()
-    }
-}
-
 #[test]
 fn motor_and_gear_reach_the_back_emf_speed() {
     // Without friction the motor stops accelerating when K*w_motor = V; the gear halves it.
     let a = analyse("examples/motor_gear.bgl");
-    let t = common::simulate(&a, &tight());
+    let t = common::simulate(&a, &common::tight());
     let speed = t.column("load.speed").expect("speed");
     let (v, k, n) = (12.0, 0.1, 0.5);
     let last = speed.last().copied().unwrap_or(0.0);
@@ -141,7 +133,7 @@ fn motor_and_gear_reach_the_back_emf_speed() {
 fn hydraulic_cylinder_is_a_first_order_lag() {
     // m v' = P A - (R A² + c) v  =>  v = v_inf (1 - exp(-t/tau))
     let a = analyse("examples/hydraulic_cylinder.bgl");
-    let t = common::simulate(&a, &tight());
+    let t = common::simulate(&a, &common::tight());
     let (p, r, area, m, c) = (1e6_f64, 1e9_f64, 1e-3_f64, 10.0_f64, 500.0_f64);
     let drag = r * area * area + c;
     let (v_inf, tau) = (p * area / drag, m / drag);
@@ -158,7 +150,7 @@ fn hydraulic_cylinder_is_a_first_order_lag() {
 #[test]
 fn thermal_rc_warms_towards_ambient_plus_q_r() {
     let a = analyse("examples/thermal_rc.bgl");
-    let t = common::simulate(&a, &tight());
+    let t = common::simulate(&a, &common::tight());
     let (q, cth, rth, tamb) = (100.0_f64, 5e3_f64, 0.2_f64, 293.15_f64);
     let temperature = t.column("body.T").expect("T");
     for (time, temp) in t.times.iter().zip(&temperature) {

@@ -7,14 +7,6 @@ use bgl::equations::Style;
 use bgl::pipeline::SimulationOptions;
 use common::{analyse, assert_same_function};
 
-fn tight() -> SimulationOptions {
-    SimulationOptions {
-        rtol: Some(1e-10),
-        atol: Some(1e-12),
-        ..SimulationOptions::default()
-    }
-}
-
 #[test]
 fn geared_inertias_behave_as_the_single_equivalent_inertia() {
     let a = analyse("examples/geared_inertias.bgl");
@@ -24,7 +16,7 @@ fn geared_inertias_behave_as_the_single_equivalent_inertia() {
         "the load's momentum is eliminated"
     );
     assert_eq!(a.equations.dependent.len(), 1);
-    let t = common::simulate(&a, &tight());
+    let t = common::simulate(&a, &common::tight());
     let (tau, j1, j2, b1, b2, n) = (2.0_f64, 0.01_f64, 0.5_f64, 1e-3_f64, 0.05_f64, 0.2_f64);
     // Referred to the motor shaft: J = J1 + n² J2, b = b1 + n² b2.
     let (j, b) = (j1 + n * n * j2, b1 + n * n * b2);
@@ -54,7 +46,7 @@ fn resistive_bridge_is_its_hand_solved_ode() {
         .expect("an equation");
     let g = "(1/R1 + 1/R2 + 1/R3)";
     assert_same_function(&rhs, &format!("((U/R1 + c.q/Cap/R3)/{g} - c.q/Cap)/R3"));
-    let t = common::simulate(&a, &tight());
+    let t = common::simulate(&a, &common::tight());
     let (u, r1, r2, r3, cap) = (10.0_f64, 100.0_f64, 200.0_f64, 300.0_f64, 1e-4_f64);
     let gsum = 1.0 / r1 + 1.0 / r2 + 1.0 / r3;
     // dq/dt = k0 - k1 q: q = k0/k1 (1 - exp(-k1 t)).
@@ -102,7 +94,7 @@ fn cartesian_pendulum_follows_the_angle_equation() {
         1,
         "one mass in derivative causality"
     );
-    let t = common::simulate(&a, &tight());
+    let t = common::simulate(&a, &common::tight());
     let theta = t.column("theta").expect("theta");
     let reference = pendulum_reference(0.5, 9.81, &t.times);
     // RK4 at h = 1e-4 is accurate to ~1e-12 over 5 s; CVODE at rtol 1e-10 to ~1e-8.
@@ -133,7 +125,7 @@ fn diode_loop_is_solved_by_ida_at_every_instant() {
         !a.equations.algebraic.is_empty(),
         "a nonlinear loop becomes algebraic equations"
     );
-    let t = common::simulate(&a, &tight());
+    let t = common::simulate(&a, &common::tight());
     let current = t.column("current").expect("current");
     let (amplitude, fr, r, is, vt) = (5.0_f64, 50.0_f64, 1e3_f64, 1e-12_f64, 0.025_f64);
     let peak = diode_current(amplitude, r, is, vt);
@@ -159,7 +151,15 @@ fn cvode_refuses_a_dae_and_ida_integrates_an_ode() {
     assert_eq!(err[0].code, "E0601");
     // IDA on a plain ODE gives CVODE's answer.
     let ode = analyse("examples/mass_spring_damper.bgl");
-    let by = |solver| common::simulate(&ode, &SimulationOptions { solver, ..tight() });
+    let by = |solver| {
+        common::simulate(
+            &ode,
+            &SimulationOptions {
+                solver,
+                ..common::tight()
+            },
+        )
+    };
     let (c, i) = (by(bgl::solve::Solver::Cvode), by(bgl::solve::Solver::Ida));
     let (x, y) = (
         c.column("spring.q").expect("q"),

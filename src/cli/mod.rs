@@ -706,6 +706,17 @@ fn channel(l: &Linearised, c: &ChannelArgs) -> Result<(usize, usize), Outcome> {
     Ok((i, o))
 }
 
+/// A linearised model and the channel asked for.
+fn linearised_channel(
+    point: &PointArgs,
+    c: &ChannelArgs,
+    style: Style,
+) -> Result<(Linearised, usize, usize), Outcome> {
+    let l = linearised(point, style)?;
+    let (i, o) = channel(&l, c)?;
+    Ok((l, i, o))
+}
+
 fn linear(point: &PointArgs, symbolic: bool, style: Style, format: MatrixFormat) -> Outcome {
     let l = match linearised(point, style) {
         Ok(l) => l,
@@ -725,11 +736,7 @@ fn linear(point: &PointArgs, symbolic: bool, style: Style, format: MatrixFormat)
 }
 
 fn tf(point: &PointArgs, c: &ChannelArgs, symbolic: bool, style: Style, format: Format) -> Outcome {
-    let l = match linearised(point, style) {
-        Ok(l) => l,
-        Err(o) => return o,
-    };
-    let (i, o) = match channel(&l, c) {
+    let (l, i, o) = match linearised_channel(point, c, style) {
         Ok(x) => x,
         Err(o) => return o,
     };
@@ -760,11 +767,7 @@ fn bode(
     out: Option<&Path>,
     plot: Option<&Path>,
 ) -> Outcome {
-    let l = match linearised(point, Style::Element) {
-        Ok(l) => l,
-        Err(o) => return o,
-    };
-    let (i, o) = match channel(&l, c) {
+    let (l, i, o) = match linearised_channel(point, c, Style::Element) {
         Ok(x) => x,
         Err(o) => return o,
     };
@@ -814,11 +817,7 @@ fn step(
     interval: Option<f64>,
     out: Option<&Path>,
 ) -> Outcome {
-    let l = match linearised(point, Style::Element) {
-        Ok(l) => l,
-        Err(o) => return o,
-    };
-    let (i, o) = match channel(&l, c) {
+    let (l, i, o) = match linearised_channel(point, c, Style::Element) {
         Ok(x) => x,
         Err(o) => return o,
     };

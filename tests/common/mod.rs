@@ -29,6 +29,15 @@ pub fn analyse_text(name: &str, text: &str) -> Analysis {
     }
 }
 
+/// Tight tolerances for comparisons with analytic solutions.
+pub fn tight() -> SimulationOptions {
+    SimulationOptions {
+        rtol: Some(1e-10),
+        atol: Some(1e-12),
+        ..SimulationOptions::default()
+    }
+}
+
 pub fn simulate(a: &Analysis, options: &SimulationOptions) -> Trajectory {
     pipeline::simulate(a, options).unwrap_or_else(|d| panic!("{d:?}"))
 }
