@@ -13,6 +13,7 @@ pub mod compile;
 pub mod diagnostics;
 pub mod elaborate;
 pub mod equations;
+pub mod generate;
 pub mod graph;
 pub mod library;
 pub mod model;

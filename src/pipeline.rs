@@ -2,16 +2,18 @@
 //! and (later) the REPL all go through here.
 
 use crate::causality::{self, Causality};
-use crate::compile::{Program, Source};
+use crate::compile::{reverse_cuthill_mckee, Program, Source};
 use crate::diagnostics::{code, Diagnostic, Result};
 use crate::elaborate::{elaborate, Library};
 use crate::equations::{self, Equations};
 use crate::library;
 use crate::model::{Model, Setting};
-use crate::solve::{self, Method, Settings, Solver, Stats};
+use crate::solve::{self, LinearSolver, Method, Settings, Solver, Stats};
 use crate::source::{FileId, Sources, Span};
 use crate::symbolic::format_number;
+use crate::symbolic::{Expr, Sym};
 use crate::syntax::parse_file;
+use std::collections::HashMap;
 
 /// A model taken through every stage up to its state equations.
 #[derive(Clone, Debug)]
@@ -82,6 +84,7 @@ pub struct SimulationOptions {
     pub overrides: Vec<(usize, f64)>,
     pub method: Method,
     pub solver: Solver,
+    pub linear: LinearSolver,
 }
 
 /// A relation that changed at an event, in the model's names.
@@ -145,23 +148,38 @@ pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Traj
     }
     let algebraic: Vec<_> = eqs.algebraic.iter().map(|a| a.sym).collect();
     let residuals: Vec<_> = eqs.algebraic.iter().map(|a| a.residual.clone()).collect();
+    // The solver sees the states in an order that keeps the Jacobian banded; the results
+    // come back in the model's order.
+    let order = band_order(&states, &eqs.rhs_full);
+    let solver_states: Vec<Sym> = order.iter().map(|&k| states[k]).collect();
+    let solver_rhs: Vec<Expr> = order.iter().map(|&k| eqs.rhs_full[k].clone()).collect();
+    let solver_names: Vec<String> = order.iter().map(|&k| state_names[k].clone()).collect();
     let mut program = Program::new(&Source {
-        rhs: &eqs.rhs_full,
+        rhs: &solver_rhs,
         algebraic: &algebraic,
         residuals: &residuals,
         outputs: &eqs.outputs,
         stops: &eqs.stops,
         values: &values,
-        states: &states,
-        state_names: &state_names,
+        states: &solver_states,
+        state_names: &solver_names,
         time: model.time,
     });
     let y0 = start_values(analysis, &values)?;
     let mut times = Vec::new();
     let mut rows = Vec::new();
-    let result = solve::run(&mut program, &y0, &settings, |t, row| {
+    let solver_y0: Vec<f64> = order.iter().map(|&k| y0[k]).collect();
+    let result = solve::run(&mut program, &solver_y0, &settings, |t, row| {
         times.push(t);
-        rows.push(row.to_vec());
+        let mut original = row.to_vec();
+        for (k, &old) in order.iter().enumerate() {
+            original[old] = row[k];
+        }
+        rows.push(original);
+    });
+    let result = result.map_err(|mut f| {
+        f.state = f.state.map(|k| order[k]);
+        f
     });
     let mut names = state_names.clone();
     names.extend(model.outputs.iter().map(|o| o.name.clone()));
@@ -255,6 +273,21 @@ fn loop_residual(analysis: &Analysis, k: usize, value: f64) -> String {
         eqs.symbols.name(sym),
         format_number(value)
     )
+}
+
+/// Reverse Cuthill–McKee on which derivative depends on which state.
+fn band_order(states: &[Sym], rhs: &[Expr]) -> Vec<usize> {
+    let index: HashMap<Sym, usize> = states.iter().enumerate().map(|(i, s)| (*s, i)).collect();
+    let depends: Vec<Vec<usize>> = rhs
+        .iter()
+        .map(|r| {
+            r.symbols()
+                .iter()
+                .filter_map(|s| index.get(s).copied())
+                .collect()
+        })
+        .collect();
+    reverse_cuthill_mckee(&depends)
 }
 
 /// The first element of the loop an algebraic variable belongs to.
@@ -388,6 +421,7 @@ fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> Resul
     Ok(Settings {
         method: options.method,
         solver: options.solver,
+        linear: options.linear,
         start,
         stop,
         interval,

@@ -183,3 +183,34 @@ fn an_implicit_law_is_kept_for_ida() {
         assert!((f - exact).abs() < 1e-10 * exact, "flow {f}, exact {exact}");
     }
 }
+
+#[test]
+fn band_and_dense_linear_solvers_agree_on_a_long_chain() {
+    // 60 masses: 120 states, above the size where the band solver takes over.
+    let a = common::analyse_text("chain.bgl", &bgl::generate::chain(60));
+    let by = |linear| {
+        common::simulate(
+            &a,
+            &SimulationOptions {
+                stop: Some(2.0),
+                linear,
+                ..SimulationOptions::default()
+            },
+        )
+    };
+    let (dense, band) = (
+        by(bgl::solve::LinearSolver::Dense),
+        by(bgl::solve::LinearSolver::Band),
+    );
+    for name in ["m1.p", "m30.p", "s59.q", "ground.q"] {
+        let (x, y) = (
+            dense.column(name).expect("dense"),
+            band.column(name).expect("band"),
+        );
+        assert!(common::relative_to_range(&y, &x) < 1e-9, "{name} differs");
+    }
+    assert_eq!(
+        dense.stats.steps, band.stats.steps,
+        "the same Newton iterations, another linear solver"
+    );
+}

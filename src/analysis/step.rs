@@ -2,7 +2,7 @@
 
 use super::linear::Numeric;
 use crate::compile::{Program, Source};
-use crate::solve::{self, Failure, Method, Settings, Solver};
+use crate::solve::{self, Failure, LinearSolver, Method, Settings, Solver};
 use crate::symbolic::{Expr, Sym};
 
 /// `(t, y(t))` for a unit step in `input` at t = 0, from rest.
@@ -47,6 +47,7 @@ pub fn step_response(
     let settings = Settings {
         method: Method::Bdf,
         solver: Solver::Auto,
+        linear: LinearSolver::Auto,
         start: 0.0,
         stop,
         interval,

@@ -5,7 +5,7 @@ use crate::diagnostics::{self, code, Diagnostic};
 use crate::equations::Style;
 use crate::pipeline::{self, Analysis, SimulationOptions, Trajectory};
 use crate::report;
-use crate::solve::{Method, Solver};
+use crate::solve::{LinearSolver, Method, Solver};
 use crate::source::Sources;
 use crate::symbolic::format_number;
 use clap::{Parser, Subcommand, ValueEnum};
@@ -200,6 +200,16 @@ struct SimulateArgs {
     /// The solver: auto takes CVODE for an ODE and IDA for a DAE
     #[arg(long, value_enum, default_value_t = SolverArg::Auto)]
     solver: SolverArg,
+    /// CVODE's linear solver: auto takes band for large models with a narrow Jacobian
+    #[arg(long, value_enum, default_value_t = LinearArg::Auto)]
+    linear_solver: LinearArg,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum LinearArg {
+    Auto,
+    Dense,
+    Band,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -523,6 +533,11 @@ fn simulate(args: SimulateArgs) -> Outcome {
             SolverArg::Auto => Solver::Auto,
             SolverArg::Cvode => Solver::Cvode,
             SolverArg::Ida => Solver::Ida,
+        },
+        linear: match args.linear_solver {
+            LinearArg::Auto => LinearSolver::Auto,
+            LinearArg::Dense => LinearSolver::Dense,
+            LinearArg::Band => LinearSolver::Band,
         },
     };
     let trajectory = match pipeline::simulate(&a, &options) {

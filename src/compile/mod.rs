@@ -4,7 +4,12 @@
 //! one slot, and each relation (`q > 0`) from a mode slot that holds still between
 //! events, so the solver integrates smooth pieces.
 
+mod ordering;
+
+pub use ordering::{bandwidths, reverse_cuthill_mckee};
+
 use crate::symbolic::{diff, simplify, CmpOp, Expr, Printer, Sym};
+use std::collections::HashMap;
 
 /// A relation whose truth is frozen between events.
 #[derive(Clone, Debug)]
@@ -57,13 +62,11 @@ pub struct Source<'a> {
 fn jacobian_of(rows: &[Expr], width: usize) -> Vec<(usize, usize, Expr)> {
     let mut out = Vec::new();
     for (i, r) in rows.iter().enumerate() {
-        for j in 0..width {
-            let s = Sym(j as u32);
-            if r.depends_on(s) {
-                let d = diff(r, s);
-                if !d.is_zero() {
-                    out.push((i, j, d));
-                }
+        // Only the variables the row uses: the pattern comes from the expressions.
+        for s in r.symbols().into_iter().filter(|s| (s.0 as usize) < width) {
+            let d = diff(r, s);
+            if !d.is_zero() {
+                out.push((i, s.0 as usize, d));
             }
         }
     }
@@ -75,15 +78,20 @@ impl Program {
         let n = src.states.len();
         let m = src.algebraic.len();
         let width = n + m;
+        // States first, then algebraic variables: their slots in `y`.
+        let slots: HashMap<Sym, usize> = src
+            .states
+            .iter()
+            .chain(src.algebraic)
+            .enumerate()
+            .map(|(i, s)| (*s, i))
+            .collect();
         let slot_of = |s: Sym| -> Option<Expr> {
             if s == src.time {
                 return Some(Expr::Sym(Sym(width as u32)));
             }
-            if let Some(i) = src.states.iter().position(|x| *x == s) {
+            if let Some(&i) = slots.get(&s) {
                 return Some(Expr::Sym(Sym(i as u32)));
-            }
-            if let Some(k) = src.algebraic.iter().position(|x| *x == s) {
-                return Some(Expr::Sym(Sym((n + k) as u32)));
             }
             src.values
                 .get(s.0 as usize)
@@ -119,6 +127,16 @@ impl Program {
             relations,
             slots,
         }
+    }
+
+    /// The (upper, lower) bandwidths of `∂f/∂x`.
+    pub fn bandwidths(&self) -> (usize, usize) {
+        bandwidths(
+            self.jacobian
+                .iter()
+                .filter(|(_, j, _)| *j < self.n)
+                .map(|(i, j, _)| (*i, *j)),
+        )
     }
 
     pub fn output_count(&self) -> usize {

@@ -3,7 +3,7 @@
 
 use super::driver::{Step, Stepper};
 use super::sundials::{
-    self, flag_name, guarded, largest_weighted, setup_failure, slice, zeroed_columns, Context,
+    self, flag_name, guarded, largest_weighted, setup_failure, slice, write_jacobian, Context,
     DenseSolver, Vector,
 };
 use super::{Failure, Method, Settings, Stats};
@@ -16,6 +16,8 @@ struct UserData<'a> {
     program: &'a mut Program,
     /// The first state whose derivative was not finite, and when.
     non_finite: Option<(f64, usize)>,
+    /// The Jacobian is banded.
+    band: bool,
 }
 
 pub struct Cvode<'a> {
@@ -118,11 +120,13 @@ extern "C" fn jacobian_callback(
             let data = &mut *data.cast::<UserData>();
             let n = data.program.n;
             let y = &*slice(y, n);
-            let columns = zeroed_columns(jac, n);
             let mut finite = true;
-            data.program.jacobian(t, y, |i, j, v| {
-                finite &= v.is_finite();
-                *columns[j].add(i) = v;
+            let program = &mut data.program;
+            write_jacobian(jac, n, data.band, |set| {
+                program.jacobian(t, y, |i, j, v| {
+                    finite &= v.is_finite();
+                    set(i, j, v);
+                })
             });
             if finite {
                 0
@@ -134,10 +138,12 @@ extern "C" fn jacobian_callback(
 }
 
 impl<'a> Cvode<'a> {
+    /// With `band` = (upper, lower) bandwidths the linear solver is banded, else dense.
     pub fn new(
         program: &'a mut Program,
         y0: &[f64],
         settings: &Settings,
+        band: Option<(usize, usize)>,
     ) -> Result<Cvode<'a>, Failure> {
         let ctx = Context::new()?;
         let y = ctx.vector(y0)?;
@@ -145,6 +151,7 @@ impl<'a> Cvode<'a> {
             data: Box::new(UserData {
                 program,
                 non_finite: None,
+                band: band.is_some(),
             }),
             y,
             dense: None,
@@ -172,7 +179,7 @@ impl<'a> Cvode<'a> {
                 "the tolerances",
                 sun::CVodeSStolerances(s.mem, settings.rtol, settings.atol),
             )?;
-            let dense = s.dense.insert(s.ctx.dense_solver(&s.y)?);
+            let dense = s.dense.insert(s.ctx.dense_solver(&s.y, band)?);
             check(
                 "the linear solver",
                 sun::CVodeSetLinearSolver(s.mem, dense.linear, dense.matrix),

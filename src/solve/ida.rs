@@ -215,7 +215,7 @@ impl<'a> Ida<'a> {
             // The algebraic variables are functions of the states: their accuracy follows
             // from the states', and an error test on them only shrinks the steps.
             check("the error test", sun::IDASetSuppressAlg(s.mem, 1))?;
-            let dense = s.dense.insert(s.ctx.dense_solver(&s.y)?);
+            let dense = s.dense.insert(s.ctx.dense_solver(&s.y, None)?);
             check(
                 "the linear solver",
                 sun::IDASetLinearSolver(s.mem, dense.linear, dense.matrix),

@@ -29,11 +29,26 @@ pub enum Solver {
     Ida,
 }
 
+/// CVODE's linear solver for the Newton iteration.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LinearSolver {
+    /// Banded when the state order makes the Jacobian narrow and the model is large,
+    /// dense otherwise.
+    #[default]
+    Auto,
+    Dense,
+    Band,
+}
+
+/// Models with fewer states than this stay dense: LAPACK-free dense LU is fastest there.
+const BAND_FROM: usize = 64;
+
 /// How to integrate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
     pub method: Method,
     pub solver: Solver,
+    pub linear: LinearSolver,
     pub start: f64,
     pub stop: f64,
     pub interval: f64,
@@ -125,10 +140,18 @@ pub fn run(
     y.resize(program.width(), 0.0);
     program.init_modes(settings.start, &y, 1e-9 * (settings.stop - settings.start));
     let dae = program.m > 0 || settings.solver == Solver::Ida;
+    let (mu, ml) = program.bandwidths();
+    let band = match settings.linear {
+        LinearSolver::Band => Some((mu, ml)),
+        LinearSolver::Auto if program.n >= BAND_FROM && 4 * (mu + ml + 1) <= program.n => {
+            Some((mu, ml))
+        }
+        _ => None,
+    };
     let mut stepper: Box<dyn driver::Stepper + '_> = if dae {
         Box::new(ida::Ida::new(program, &y, settings)?)
     } else {
-        Box::new(cvode::Cvode::new(program, &y, settings)?)
+        Box::new(cvode::Cvode::new(program, &y, settings, band)?)
     };
     driver::drive(stepper.as_mut(), settings, &mut record)
 }

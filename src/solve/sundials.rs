@@ -50,16 +50,31 @@ pub struct DenseSolver {
 }
 
 impl Context {
-    /// A dense `n`×`n` matrix and its solver, for the vectors like `y`.
-    pub fn dense_solver(&self, y: &Vector) -> Result<DenseSolver, Failure> {
+    /// A direct solver for the vectors like `y`: dense, or banded with the (upper, lower)
+    /// bandwidths given.
+    pub fn dense_solver(
+        &self,
+        y: &Vector,
+        band: Option<(usize, usize)>,
+    ) -> Result<DenseSolver, Failure> {
         let n = y.1 as i64;
         // SAFETY: a new matrix in a valid context; checked for null before use.
-        let matrix = unsafe { sun::SUNDenseMatrix(n, n, self.0) };
+        let matrix = unsafe {
+            match band {
+                None => sun::SUNDenseMatrix(n, n, self.0),
+                Some((mu, ml)) => sun::SUNBandMatrix(n, mu as i64, ml as i64, self.0),
+            }
+        };
         if matrix.is_null() {
-            return Err(setup_failure("the dense matrix", -1, None));
+            return Err(setup_failure("the matrix", -1, None));
         }
         // SAFETY: a solver for a valid vector and matrix of matching size.
-        let linear = unsafe { sun::SUNLinSol_Dense(y.0, matrix, self.0) };
+        let linear = unsafe {
+            match band {
+                None => sun::SUNLinSol_Dense(y.0, matrix, self.0),
+                Some(_) => sun::SUNLinSol_Band(y.0, matrix, self.0),
+            }
+        };
         let solver = DenseSolver { matrix, linear };
         if linear.is_null() {
             return Err(setup_failure("the dense linear solver", -1, None));
@@ -96,6 +111,34 @@ pub unsafe fn zeroed_columns(jac: sun::SUNMatrix, n: usize) -> Vec<*mut f64> {
             }
         })
         .collect()
+}
+
+/// Writes a Jacobian into a dense or banded matrix: zeroed, then `fill(set)` calls
+/// `set(row, column, value)` for its entries.
+///
+/// # Safety
+/// `jac` must be a valid `n`×`n` matrix: dense when `band` is false, banded (with every
+/// entry `fill` sets inside its bands) when true.
+pub unsafe fn write_jacobian(
+    jac: sun::SUNMatrix,
+    n: usize,
+    band: bool,
+    fill: impl FnOnce(&mut dyn FnMut(usize, usize, f64)),
+) {
+    if band {
+        // SAFETY: guaranteed by the caller; a band column pointer addresses the diagonal.
+        unsafe {
+            sun::SUNMatZero(jac);
+            fill(&mut |i, j, v| {
+                *sun::SUNBandMatrix_Column(jac, j as i64).offset(i as isize - j as isize) = v
+            });
+        }
+    } else {
+        // SAFETY: guaranteed by the caller.
+        let columns = unsafe { zeroed_columns(jac, n) };
+        // SAFETY: every (i, j) is inside the n×n matrix.
+        fill(&mut |i, j, v| unsafe { *columns[j].add(i) = v });
+    }
 }
 
 /// Turns a negative set-up flag into a failure, named by the solver's flag names.
