@@ -3,8 +3,8 @@
 
 use std::collections::VecDeque;
 
-/// `depends[i]` lists the states that derivative i depends on. Returns the new order
-/// (`order[k]` is the old index of the k-th state) and the lower and upper bandwidths.
+/// `depends[i]` lists the states that derivative i depends on. Returns the new order:
+/// `order[k]` is the old index of the k-th state.
 pub fn reverse_cuthill_mckee(depends: &[Vec<usize>]) -> Vec<usize> {
     let n = depends.len();
     let mut adjacent: Vec<Vec<usize>> = vec![Vec::new(); n];
@@ -70,7 +70,7 @@ mod tests {
             depends[label[k + 1]].push(label[k]);
         }
         let order = reverse_cuthill_mckee(&depends);
-        let mut position = vec![0; 10];
+        let mut position = [0; 10];
         for (k, &old) in order.iter().enumerate() {
             position[old] = k;
         }
