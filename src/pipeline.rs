@@ -125,7 +125,21 @@ pub const DEFAULT_POINTS: f64 = 500.0;
 pub const DEFAULT_TOLERANCE: f64 = 1e-6;
 const MAX_STEPS: i64 = 100_000;
 
-pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Trajectory> {
+/// A model ready for the solver: its program with the states in solver order.
+pub struct Prepared {
+    pub program: Program,
+    /// Start values, in solver order.
+    pub y0: Vec<f64>,
+    pub settings: Settings,
+    /// `order[k]` is the model's index of the solver's k-th state.
+    pub order: Vec<usize>,
+    /// The states' names, in the model's order.
+    pub state_names: Vec<String>,
+}
+
+/// Everything up to the solver: parameter values, settings, start values and the numeric
+/// program, with the states reordered to keep the Jacobian banded.
+pub fn prepare(analysis: &Analysis, options: &SimulationOptions) -> Result<Prepared> {
     let model = &analysis.model;
     let eqs = &analysis.equations;
     let values = model
@@ -148,13 +162,11 @@ pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Traj
     }
     let algebraic: Vec<_> = eqs.algebraic.iter().map(|a| a.sym).collect();
     let residuals: Vec<_> = eqs.algebraic.iter().map(|a| a.residual.clone()).collect();
-    // The solver sees the states in an order that keeps the Jacobian banded; the results
-    // come back in the model's order.
     let order = band_order(&states, &eqs.rhs_full);
     let solver_states: Vec<Sym> = order.iter().map(|&k| states[k]).collect();
     let solver_rhs: Vec<Expr> = order.iter().map(|&k| eqs.rhs_full[k].clone()).collect();
     let solver_names: Vec<String> = order.iter().map(|&k| state_names[k].clone()).collect();
-    let mut program = Program::new(&Source {
+    let program = Program::new(&Source {
         rhs: &solver_rhs,
         algebraic: &algebraic,
         residuals: &residuals,
@@ -166,10 +178,28 @@ pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Traj
         time: model.time,
     });
     let y0 = start_values(analysis, &values)?;
+    Ok(Prepared {
+        program,
+        y0: order.iter().map(|&k| y0[k]).collect(),
+        settings,
+        order,
+        state_names,
+    })
+}
+
+pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Trajectory> {
+    let model = &analysis.model;
+    let eqs = &analysis.equations;
+    let Prepared {
+        mut program,
+        y0,
+        settings,
+        order,
+        state_names,
+    } = prepare(analysis, options)?;
     let mut times = Vec::new();
     let mut rows = Vec::new();
-    let solver_y0: Vec<f64> = order.iter().map(|&k| y0[k]).collect();
-    let result = solve::run(&mut program, &solver_y0, &settings, |t, row| {
+    let result = solve::run(&mut program, &y0, &settings, |t, row| {
         times.push(t);
         let mut original = row.to_vec();
         for (k, &old) in order.iter().enumerate() {

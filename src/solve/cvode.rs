@@ -6,23 +6,23 @@ use super::sundials::{
     self, flag_name, guarded, largest_weighted, setup_failure, slice, write_jacobian, Context,
     DenseSolver, Vector,
 };
-use super::{Failure, Method, Settings, Stats};
+use super::{Failure, Method, OdeSystem, Settings, Stats};
 use crate::compile::Program;
 use std::ffi::{c_int, c_void};
 use sundials_sys as sun;
 
 /// What the callbacks see through CVODE's user-data pointer.
-struct UserData<'a> {
-    program: &'a mut Program,
+struct UserData<'a, S: OdeSystem> {
+    program: &'a mut S,
     /// The first state whose derivative was not finite, and when.
     non_finite: Option<(f64, usize)>,
     /// The Jacobian is banded.
     band: bool,
 }
 
-pub struct Cvode<'a> {
+pub struct Cvode<'a, S: OdeSystem = Program> {
     /// Boxed so that the pointer CVODE keeps stays valid.
-    data: Box<UserData<'a>>,
+    data: Box<UserData<'a, S>>,
     y: Vector,
     dense: Option<DenseSolver>,
     mem: *mut c_void,
@@ -30,7 +30,7 @@ pub struct Cvode<'a> {
     ctx: Context,
 }
 
-impl Drop for Cvode<'_> {
+impl<S: OdeSystem> Drop for Cvode<'_, S> {
     fn drop(&mut self) {
         if !self.mem.is_null() {
             // SAFETY: created by the solver's constructor in `new` and freed once, before
@@ -64,7 +64,7 @@ fn cause(flag: c_int, max_steps: i64) -> String {
     }
 }
 
-extern "C" fn rhs_callback(
+extern "C" fn rhs_callback<S: OdeSystem>(
     t: f64,
     y: sun::N_Vector,
     ydot: sun::N_Vector,
@@ -74,8 +74,8 @@ extern "C" fn rhs_callback(
         // SAFETY: `data` is the boxed `UserData` that `Cvode` registered and keeps alive;
         // CVODE passes valid vectors of the problem's length.
         let (data, y, ydot) = unsafe {
-            let data = &mut *data.cast::<UserData>();
-            let n = data.program.n;
+            let data = &mut *data.cast::<UserData<S>>();
+            let n = data.program.n();
             (data, &*slice(y, n), slice(ydot, n))
         };
         match data.program.rhs(t, y, ydot) {
@@ -88,14 +88,19 @@ extern "C" fn rhs_callback(
     })
 }
 
-extern "C" fn root_callback(t: f64, y: sun::N_Vector, gout: *mut f64, data: *mut c_void) -> c_int {
+extern "C" fn root_callback<S: OdeSystem>(
+    t: f64,
+    y: sun::N_Vector,
+    gout: *mut f64,
+    data: *mut c_void,
+) -> c_int {
     guarded(|| {
         // SAFETY: as in `rhs_callback`; `gout` has room for the number of event functions
         // given to CVodeRootInit.
         unsafe {
-            let data = &mut *data.cast::<UserData>();
+            let data = &mut *data.cast::<UserData<S>>();
             let out = std::slice::from_raw_parts_mut(gout, data.program.event_count());
-            let n = data.program.n;
+            let n = data.program.n();
             data.program.gaps(t, &*slice(y, n), out);
         }
         0
@@ -103,7 +108,7 @@ extern "C" fn root_callback(t: f64, y: sun::N_Vector, gout: *mut f64, data: *mut
 }
 
 #[allow(clippy::too_many_arguments)]
-extern "C" fn jacobian_callback(
+extern "C" fn jacobian_callback<S: OdeSystem>(
     t: f64,
     y: sun::N_Vector,
     _fy: sun::N_Vector,
@@ -117,13 +122,13 @@ extern "C" fn jacobian_callback(
         // SAFETY: as in `rhs_callback`; `jac` is the n×n dense matrix attached in `new`,
         // whose columns are contiguous arrays of n reals.
         unsafe {
-            let data = &mut *data.cast::<UserData>();
-            let n = data.program.n;
+            let data = &mut *data.cast::<UserData<S>>();
+            let n = data.program.n();
             let y = &*slice(y, n);
             let mut finite = true;
             let program = &mut data.program;
             write_jacobian(jac, n, data.band, |set| {
-                program.jacobian(t, y, |i, j, v| {
+                program.jacobian(t, y, &mut |i, j, v| {
                     finite &= v.is_finite();
                     set(i, j, v);
                 })
@@ -137,14 +142,14 @@ extern "C" fn jacobian_callback(
     })
 }
 
-impl<'a> Cvode<'a> {
+impl<'a, S: OdeSystem> Cvode<'a, S> {
     /// With `band` = (upper, lower) bandwidths the linear solver is banded, else dense.
     pub fn new(
-        program: &'a mut Program,
+        program: &'a mut S,
         y0: &[f64],
         settings: &Settings,
         band: Option<(usize, usize)>,
-    ) -> Result<Cvode<'a>, Failure> {
+    ) -> Result<Cvode<'a, S>, Failure> {
         let ctx = Context::new()?;
         let y = ctx.vector(y0)?;
         let mut s = Cvode {
@@ -173,7 +178,7 @@ impl<'a> Cvode<'a> {
             }
             check(
                 "the initial state",
-                sun::CVodeInit(s.mem, Some(rhs_callback), settings.start, s.y.0),
+                sun::CVodeInit(s.mem, Some(rhs_callback::<S>), settings.start, s.y.0),
             )?;
             check(
                 "the tolerances",
@@ -186,9 +191,9 @@ impl<'a> Cvode<'a> {
             )?;
             check(
                 "the Jacobian",
-                sun::CVodeSetJacFn(s.mem, Some(jacobian_callback)),
+                sun::CVodeSetJacFn(s.mem, Some(jacobian_callback::<S>)),
             )?;
-            let data: *mut UserData = &mut *s.data;
+            let data: *mut UserData<S> = &mut *s.data;
             check("the user data", sun::CVodeSetUserData(s.mem, data.cast()))?;
             check(
                 "the step limit",
@@ -201,7 +206,7 @@ impl<'a> Cvode<'a> {
             if events > 0 {
                 check(
                     "the event functions",
-                    sun::CVodeRootInit(s.mem, events as c_int, Some(root_callback)),
+                    sun::CVodeRootInit(s.mem, events as c_int, Some(root_callback::<S>)),
                 )?;
                 // Relations on their edge at the start are watched by the driver.
                 check("the event warnings", sun::CVodeSetNoInactiveRootWarn(s.mem))?;
@@ -212,7 +217,7 @@ impl<'a> Cvode<'a> {
 
     /// Explains a failed `CVode` call: when, which state and why.
     fn failure(&mut self, flag: c_int) -> Failure {
-        let n = self.data.program.n;
+        let n = self.data.program.n();
         let (mut time, mut step) = (0.0, 0.0);
         let mut state = None;
         let mut weights = vec![1.0; n];
@@ -254,16 +259,12 @@ impl<'a> Cvode<'a> {
     }
 }
 
-impl Stepper for Cvode<'_> {
-    fn program(&mut self) -> &mut Program {
-        self.data.program
-    }
-
-    fn y(&self) -> &[f64] {
+impl<S: OdeSystem> Cvode<'_, S> {
+    pub fn y(&self) -> &[f64] {
         self.y.slice()
     }
 
-    fn advance(&mut self, tout: f64, one_step: bool) -> Result<Step, Failure> {
+    pub fn advance(&mut self, tout: f64, one_step: bool) -> Result<Step, Failure> {
         let mut t = tout;
         let task = if one_step {
             sun::CV_ONE_STEP
@@ -281,26 +282,26 @@ impl Stepper for Cvode<'_> {
         })
     }
 
-    fn roots(&mut self, found: &mut [i32]) {
+    pub fn roots(&mut self, found: &mut [i32]) {
         // SAFETY: `found` has one slot per event function.
         unsafe { sun::CVodeGetRootInfo(self.mem, found.as_mut_ptr()) };
     }
 
-    fn restart(&mut self, t: f64) -> Result<(), Failure> {
+    pub fn restart(&mut self, t: f64) -> Result<(), Failure> {
         // SAFETY: valid memory and vector; a restart after a discontinuity.
         check("the restart after an event", unsafe {
             sun::CVodeReInit(self.mem, t, self.y.0)
         })
     }
 
-    fn set_stop_time(&mut self, t: f64) -> Result<(), Failure> {
+    pub fn set_stop_time(&mut self, t: f64) -> Result<(), Failure> {
         // SAFETY: valid CVODE memory.
         check("the stop time", unsafe {
             sun::CVodeSetStopTime(self.mem, t)
         })
     }
 
-    fn stats(&self) -> Stats {
+    pub fn stats(&self) -> Stats {
         let mut s = Stats::default();
         // SAFETY: counters of a valid CVODE memory, written into locals.
         unsafe {
@@ -309,5 +310,35 @@ impl Stepper for Cvode<'_> {
             sun::CVodeGetNumJacEvals(self.mem, &mut s.jacobian_evals);
         }
         s
+    }
+}
+
+impl Stepper for Cvode<'_, Program> {
+    fn program(&mut self) -> &mut Program {
+        self.data.program
+    }
+
+    fn y(&self) -> &[f64] {
+        Cvode::y(self)
+    }
+
+    fn advance(&mut self, tout: f64, one_step: bool) -> Result<Step, Failure> {
+        Cvode::advance(self, tout, one_step)
+    }
+
+    fn roots(&mut self, found: &mut [i32]) {
+        Cvode::roots(self, found)
+    }
+
+    fn restart(&mut self, t: f64) -> Result<(), Failure> {
+        Cvode::restart(self, t)
+    }
+
+    fn set_stop_time(&mut self, t: f64) -> Result<(), Failure> {
+        Cvode::set_stop_time(self, t)
+    }
+
+    fn stats(&self) -> Stats {
+        Cvode::stats(self)
     }
 }

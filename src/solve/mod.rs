@@ -119,6 +119,80 @@ pub struct Failure {
     pub residual: Option<(usize, f64)>,
 }
 
+/// The band solver's (upper, lower) bandwidths, or `None` for dense: banded when asked,
+/// or (auto) for large systems whose band is narrow.
+pub fn band_for(
+    n: usize,
+    (mu, ml): (usize, usize),
+    choice: LinearSolver,
+) -> Option<(usize, usize)> {
+    match choice {
+        LinearSolver::Band => Some((mu, ml)),
+        LinearSolver::Auto if n >= BAND_FROM && 4 * (mu + ml + 1) <= n => Some((mu, ml)),
+        _ => None,
+    }
+}
+
+/// The (upper, lower) bandwidths of a system's Jacobian, read off one evaluation at rest.
+pub fn compile_bandwidths<S: OdeSystem>(system: &mut S) -> (usize, usize) {
+    let n = system.n();
+    let mut entries = Vec::new();
+    system.jacobian(0.0, &vec![0.0; n], &mut |i, j, _| entries.push((i, j)));
+    crate::compile::bandwidths(entries)
+}
+
+/// What CVODE integrates: `der(y) = f(t, y)`, its Jacobian and its event functions. A
+/// model's [`Program`] is one; a benchmark's hand-written equations are another.
+pub trait OdeSystem {
+    fn n(&self) -> usize;
+    /// Writes `f(t, y)`; returns the first component that is not finite.
+    fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize>;
+    /// Calls `set(row, column, value)` for the non-zero entries of `∂f/∂y`.
+    fn jacobian(&mut self, t: f64, y: &[f64], set: &mut dyn FnMut(usize, usize, f64));
+    fn event_count(&self) -> usize {
+        0
+    }
+    fn gaps(&mut self, _t: f64, _y: &[f64], _out: &mut [f64]) {}
+}
+
+impl OdeSystem for Program {
+    fn n(&self) -> usize {
+        self.n
+    }
+
+    fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize> {
+        Program::rhs(self, t, y, out)
+    }
+
+    fn jacobian(&mut self, t: f64, y: &[f64], set: &mut dyn FnMut(usize, usize, f64)) {
+        Program::jacobian(self, t, y, |i, j, v| set(i, j, v))
+    }
+
+    fn event_count(&self) -> usize {
+        Program::event_count(self)
+    }
+
+    fn gaps(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        Program::gaps(self, t, y, out)
+    }
+}
+
+/// Integrates a system without events to the stop time on CVODE, with a dense or (given
+/// bandwidths) banded linear solver: the same path for a model and for hand-written
+/// equations, so that benchmarks compare like with like. Returns the final state.
+pub fn integrate<S: OdeSystem>(
+    system: &mut S,
+    y0: &[f64],
+    settings: &Settings,
+    band: Option<(usize, usize)>,
+) -> Result<(Vec<f64>, Stats), Failure> {
+    let mut cvode = cvode::Cvode::new(system, y0, settings, band)?;
+    for tout in settings.output_times().into_iter().skip(1) {
+        cvode.advance(tout, false)?;
+    }
+    Ok((cvode.y().to_vec(), cvode.stats()))
+}
+
 /// Integrates `program` from the states `y0`, calling `record(t, row)` at every output
 /// time and at a stop, with the states and then the outputs in `row`.
 pub fn run(
@@ -140,14 +214,7 @@ pub fn run(
     y.resize(program.width(), 0.0);
     program.init_modes(settings.start, &y, 1e-9 * (settings.stop - settings.start));
     let dae = program.m > 0 || settings.solver == Solver::Ida;
-    let (mu, ml) = program.bandwidths();
-    let band = match settings.linear {
-        LinearSolver::Band => Some((mu, ml)),
-        LinearSolver::Auto if program.n >= BAND_FROM && 4 * (mu + ml + 1) <= program.n => {
-            Some((mu, ml))
-        }
-        _ => None,
-    };
+    let band = band_for(program.n, program.bandwidths(), settings.linear);
     let mut stepper: Box<dyn driver::Stepper + '_> = if dae {
         Box::new(ida::Ida::new(program, &y, settings)?)
     } else {

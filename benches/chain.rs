@@ -1,0 +1,141 @@
+//! The N-mass chain on CVODE: bgl's compiled equations against the same equations written
+//! by hand in Rust, on the same solver path, settings and linear solver.
+//!
+//! `cargo bench --bench chain` prints both times per N; their ratio is bgl's overhead.
+
+use bgl::pipeline::{self, SimulationOptions};
+use bgl::solve::{self, band_for, compile_bandwidths, LinearSolver, OdeSystem, Settings};
+use bgl::source::Sources;
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+
+/// The chain's equations by hand, states interleaved [p1, q1, p2, q2, …] (m = 1, k = 1e4,
+/// b = 1): q_i is the spring after mass i, q_N ties the last mass to the ground.
+struct Chain {
+    n: usize,
+}
+
+const K: f64 = 1e4;
+const B: f64 = 1.0;
+
+impl OdeSystem for Chain {
+    fn n(&self) -> usize {
+        2 * self.n
+    }
+
+    fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize> {
+        let n = self.n;
+        let v = |i: usize| y[2 * i];
+        let q = |i: usize| y[2 * i + 1];
+        for i in 0..n {
+            let mut force = if i == 0 {
+                t.sin()
+            } else {
+                K * q(i - 1) + B * (v(i - 1) - v(i))
+            };
+            force -= K * q(i);
+            if i + 1 < n {
+                force -= B * (v(i) - v(i + 1));
+                out[2 * i + 1] = v(i) - v(i + 1);
+            } else {
+                out[2 * i + 1] = v(i);
+            }
+            out[2 * i] = force;
+        }
+        None
+    }
+
+    fn jacobian(&mut self, _t: f64, _y: &[f64], set: &mut dyn FnMut(usize, usize, f64)) {
+        let n = self.n;
+        for i in 0..n {
+            let (p, q) = (2 * i, 2 * i + 1);
+            let mut diagonal = 0.0;
+            if i > 0 {
+                set(p, 2 * (i - 1) + 1, K);
+                set(p, 2 * (i - 1), B);
+                diagonal -= B;
+            }
+            set(p, q, -K);
+            if i + 1 < n {
+                set(p, 2 * (i + 1), B);
+                diagonal -= B;
+                set(q, p, 1.0);
+                set(q, 2 * (i + 1), -1.0);
+            } else {
+                set(q, p, 1.0);
+            }
+            if diagonal != 0.0 {
+                set(p, p, diagonal);
+            }
+        }
+    }
+}
+
+fn settings(prepared: &Settings) -> Settings {
+    prepared.clone()
+}
+
+fn bench(c: &mut Criterion) {
+    let mut group = c.benchmark_group("chain");
+    group.sample_size(10);
+    for n in [10, 100, 1000] {
+        let mut sources = Sources::new();
+        let analysis = pipeline::analyse(&mut sources, "chain.bgl", &bgl::generate::chain(n))
+            .expect("the chain analyses");
+        let options = SimulationOptions {
+            rtol: Some(1e-6),
+            atol: Some(1e-8),
+            ..SimulationOptions::default()
+        };
+        let mut prepared = pipeline::prepare(&analysis, &options).expect("prepares");
+        let settings = settings(&prepared.settings);
+        let band = band_for(
+            prepared.program.n,
+            prepared.program.bandwidths(),
+            LinearSolver::Auto,
+        );
+        let mut chain = Chain { n };
+        let hand_band = band.map(|_| compile_bandwidths(&mut chain));
+        // Both must give the same answer, or the comparison means nothing.
+        let (ours, our_stats) =
+            solve::integrate(&mut prepared.program, &prepared.y0, &settings, band)
+                .expect("bgl integrates");
+        let (theirs, their_stats) =
+            solve::integrate(&mut chain, &vec![0.0; 2 * n], &settings, hand_band)
+                .expect("hand-written integrates");
+        let p1 = prepared
+            .order
+            .iter()
+            .position(|&k| prepared.state_names[k] == "m1.p")
+            .expect("m1.p");
+        assert!(
+            (ours[p1] - theirs[0]).abs() <= 1e-4 * theirs[0].abs().max(1e-3),
+            "m1.p: bgl {} vs hand {}",
+            ours[p1],
+            theirs[0]
+        );
+        eprintln!(
+            "N = {n}: bgl {} steps, {} Jacobians; hand-written {} steps, {} Jacobians; band {:?}",
+            our_stats.steps,
+            our_stats.jacobian_evals,
+            their_stats.steps,
+            their_stats.jacobian_evals,
+            band
+        );
+        group.bench_with_input(BenchmarkId::new("bgl", n), &n, |b, _| {
+            b.iter(|| {
+                solve::integrate(&mut prepared.program, &prepared.y0, &settings, band)
+                    .expect("integrates")
+            })
+        });
+        group.bench_with_input(BenchmarkId::new("hand-written", n), &n, |b, _| {
+            b.iter(|| {
+                solve::integrate(&mut chain, &vec![0.0; 2 * n], &settings, hand_band)
+                    .expect("integrates")
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
