@@ -165,7 +165,7 @@ impl OdeSystem for Program {
     }
 
     fn jacobian(&mut self, t: f64, y: &[f64], set: &mut dyn FnMut(usize, usize, f64)) {
-        Program::jacobian(self, t, y, |i, j, v| set(i, j, v))
+        Program::jacobian(self, t, y, set)
     }
 
     fn event_count(&self) -> usize {
