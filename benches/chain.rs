@@ -4,7 +4,7 @@
 //! `cargo bench --bench chain` prints both times per N; their ratio is bgl's overhead.
 
 use bgl::pipeline::{self, SimulationOptions};
-use bgl::solve::{self, band_for, compile_bandwidths, LinearSolver, OdeSystem, Settings};
+use bgl::solve::{self, band_for, jacobian_bandwidths, LinearSolver, OdeSystem};
 use bgl::source::Sources;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 
@@ -70,10 +70,6 @@ impl OdeSystem for Chain {
     }
 }
 
-fn settings(prepared: &Settings) -> Settings {
-    prepared.clone()
-}
-
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("chain");
     group.sample_size(10);
@@ -87,14 +83,14 @@ fn bench(c: &mut Criterion) {
             ..SimulationOptions::default()
         };
         let mut prepared = pipeline::prepare(&analysis, &options).expect("prepares");
-        let settings = settings(&prepared.settings);
+        let settings = prepared.settings.clone();
         let band = band_for(
             prepared.program.n,
             prepared.program.bandwidths(),
             LinearSolver::Auto,
         );
         let mut chain = Chain { n };
-        let hand_band = band.map(|_| compile_bandwidths(&mut chain));
+        let hand_band = band.map(|_| jacobian_bandwidths(&mut chain));
         // Both must give the same answer, or the comparison means nothing.
         let (ours, our_stats) =
             solve::integrate(&mut prepared.program, &prepared.y0, &settings, band)

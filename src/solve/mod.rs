@@ -134,7 +134,7 @@ pub fn band_for(
 }
 
 /// The (upper, lower) bandwidths of a system's Jacobian, read off one evaluation at rest.
-pub fn compile_bandwidths<S: OdeSystem>(system: &mut S) -> (usize, usize) {
+pub fn jacobian_bandwidths<S: OdeSystem>(system: &mut S) -> (usize, usize) {
     let n = system.n();
     let mut entries = Vec::new();
     system.jacobian(0.0, &vec![0.0; n], &mut |i, j, _| entries.push((i, j)));
