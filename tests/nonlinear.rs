@@ -145,14 +145,7 @@ fn a_charged_capacitor_discharges_from_its_start_value() {
         "model RC parameter Real R = 2, Cap = 0.5; C c(C = Cap, q0 = 3); R r(R = R); 0 n; bond n -> c; bond n -> r;
          output Real voltage = c.e; experiment(stop = 2, interval = 0.01); end RC;",
     );
-    let t = common::simulate(
-        &a,
-        &SimulationOptions {
-            rtol: Some(1e-10),
-            atol: Some(1e-12),
-            ..SimulationOptions::default()
-        },
-    );
+    let t = common::simulate(&a, &common::tight());
     let q = t.column("c.q").expect("c.q");
     let v = t.column("voltage").expect("voltage");
     for ((time, q), v) in t.times.iter().zip(&q).zip(&v) {
@@ -197,14 +190,7 @@ fn modulated_source_and_gyrator_and_bond_variables() {
         experiment(stop = 2, interval = 0.01);
       end Feedback;";
     let a = analyse_text("feedback.bgl", text);
-    let t = common::simulate(
-        &a,
-        &SimulationOptions {
-            rtol: Some(1e-10),
-            atol: Some(1e-12),
-            ..SimulationOptions::default()
-        },
-    );
+    let t = common::simulate(&a, &common::tight());
     // The gyrator loads the mass like a damper r²/R: der(p) = -(Kp + r²/R) p/m.
     let rate = (3.0 + 0.25 / 4.0) / 2.0;
     let p = t.column("mass.p").expect("p");
@@ -228,14 +214,7 @@ fn logic_in_conditions_gives_events_at_each_edge() {
         "model Pulse Se push(e = if (time > 1 and time < 2) or not time > -1 then 1 else 0);
          I m(I = 1); bond push -> m; experiment(stop = 3, interval = 0.5); end Pulse;",
     );
-    let t = common::simulate(
-        &a,
-        &SimulationOptions {
-            rtol: Some(1e-10),
-            atol: Some(1e-12),
-            ..SimulationOptions::default()
-        },
-    );
+    let t = common::simulate(&a, &common::tight());
     let p = t.column("m.p").expect("p");
     assert!(
         (p.last().copied().unwrap_or(0.0) - 1.0).abs() < 1e-9,
