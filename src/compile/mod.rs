@@ -175,43 +175,25 @@ impl Program {
     /// Writes `g(t, y)` into `out` (length m); returns the first that is not finite.
     pub fn residuals(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize> {
         self.load(t, y);
-        let mut bad = None;
-        for (i, (o, r)) in out.iter_mut().zip(&self.residuals).enumerate() {
-            *o = r.eval(&self.slots);
-            if !o.is_finite() && bad.is_none() {
-                bad = Some(i);
-            }
-        }
-        bad
+        eval_rows(&self.residuals, &self.slots, out)
     }
 
     /// Calls `set(row, column, value)` for every non-zero entry of `∂g/∂y`.
-    pub fn residual_jacobian(&mut self, t: f64, y: &[f64], mut set: impl FnMut(usize, usize, f64)) {
+    pub fn residual_jacobian(&mut self, t: f64, y: &[f64], set: impl FnMut(usize, usize, f64)) {
         self.load(t, y);
-        for (i, j, e) in &self.residual_jacobian {
-            set(*i, *j, e.eval(&self.slots));
-        }
+        eval_entries(&self.residual_jacobian, &self.slots, set);
     }
 
     /// Writes `f(t, y)` into `out` (length n); returns the first component that is not finite.
     pub fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize> {
         self.load(t, y);
-        let mut bad = None;
-        for (i, (o, r)) in out.iter_mut().zip(&self.rhs).enumerate() {
-            *o = r.eval(&self.slots);
-            if !o.is_finite() && bad.is_none() {
-                bad = Some(i);
-            }
-        }
-        bad
+        eval_rows(&self.rhs, &self.slots, out)
     }
 
     /// Calls `set(row, column, value)` for every non-zero entry of `∂f/∂y`.
-    pub fn jacobian(&mut self, t: f64, y: &[f64], mut set: impl FnMut(usize, usize, f64)) {
+    pub fn jacobian(&mut self, t: f64, y: &[f64], set: impl FnMut(usize, usize, f64)) {
         self.load(t, y);
-        for (i, j, e) in &self.jacobian {
-            set(*i, *j, e.eval(&self.slots));
-        }
+        eval_entries(&self.jacobian, &self.slots, set);
     }
 
     /// The event functions: each relation's `a - b`.
@@ -289,6 +271,29 @@ impl Program {
         self.relations
             .iter()
             .any(|r| r.gap.eval(&self.slots) == 0.0)
+    }
+}
+
+/// Evaluates each row into `out`; returns the first that is not finite.
+fn eval_rows(rows: &[Expr], slots: &[f64], out: &mut [f64]) -> Option<usize> {
+    let mut bad = None;
+    for (i, (o, r)) in out.iter_mut().zip(rows).enumerate() {
+        *o = r.eval(slots);
+        if !o.is_finite() && bad.is_none() {
+            bad = Some(i);
+        }
+    }
+    bad
+}
+
+/// Evaluates sparse matrix entries, handing each to `set(row, column, value)`.
+fn eval_entries(
+    entries: &[(usize, usize, Expr)],
+    slots: &[f64],
+    mut set: impl FnMut(usize, usize, f64),
+) {
+    for (i, j, e) in entries {
+        set(*i, *j, e.eval(slots));
     }
 }
 
