@@ -7,7 +7,7 @@ use crate::syntax::{ast, parse_file};
 use std::path::{Path, PathBuf};
 
 /// The standard library's files, by the name diagnostics show.
-pub const STANDARD: [(&str, &str); 5] = [
+pub const STANDARD: [(&str, &str); 6] = [
     (
         "stdlib/mechanical.bgl",
         include_str!("../stdlib/mechanical.bgl"),
@@ -25,6 +25,10 @@ pub const STANDARD: [(&str, &str); 5] = [
         include_str!("../stdlib/hydraulic.bgl"),
     ),
     ("stdlib/thermal.bgl", include_str!("../stdlib/thermal.bgl")),
+    (
+        "stdlib/multibody.bgl",
+        include_str!("../stdlib/multibody.bgl"),
+    ),
 ];
 
 /// The folders named by `BGL_PATH` (separated by `:`), then `extra`.

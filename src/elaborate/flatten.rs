@@ -24,9 +24,20 @@ impl<'a> Library<'a> {
         self.components.insert(qualified.to_string(), component);
     }
 
-    /// The component a type name means, through the imports in force.
-    fn resolve(&self, name: &str, imports: &[&Import]) -> Option<(String, &'a Model)> {
+    /// The component a type name means: as written, then in the packages around the
+    /// component being expanded (`package`, innermost first), then through the imports.
+    fn resolve(
+        &self,
+        name: &str,
+        package: &str,
+        imports: &[&Import],
+    ) -> Option<(String, &'a Model)> {
         let mut candidates = vec![name.to_string()];
+        let mut enclosing = package;
+        while !enclosing.is_empty() {
+            candidates.insert(candidates.len() - 1, format!("{enclosing}.{name}"));
+            enclosing = enclosing.rsplit_once('.').map_or("", |(outer, _)| outer);
+        }
         for i in imports {
             let path = ast::dotted(&i.path);
             if i.all {
@@ -50,7 +61,7 @@ impl<'a> Library<'a> {
 /// (the rest of the model is still worth checking).
 pub fn flatten(model: &Model, library: &Library) -> (Model, Vec<Diagnostic>) {
     let mut errors = Vec::new();
-    let statements = expand(&model.statements, library, &mut Vec::new(), &mut errors);
+    let statements = expand(&model.statements, library, "", &mut Vec::new(), &mut errors);
     (
         Model {
             statements,
@@ -70,10 +81,12 @@ fn imports(statements: &[Statement]) -> Vec<&Import> {
         .collect()
 }
 
-/// `statements` with each instance replaced by its component's expanded statements.
+/// `statements` (of a component in `package`, or of the model when that is empty) with
+/// each instance replaced by its component's expanded statements.
 fn expand(
     statements: &[Statement],
     library: &Library,
+    package: &str,
     stack: &mut Vec<(String, Span)>,
     errors: &mut Vec<Diagnostic>,
 ) -> Vec<Statement> {
@@ -91,7 +104,7 @@ fn expand(
             out.push(st.clone());
             continue;
         }
-        let Some((qualified, component)) = library.resolve(&type_name, &imports) else {
+        let Some((qualified, component)) = library.resolve(&type_name, package, &imports) else {
             // Not a component either: elaboration reports the unknown type.
             out.push(st.clone());
             continue;
@@ -117,7 +130,8 @@ fn expand(
             continue;
         }
         stack.push((qualified.clone(), e.span));
-        let inner = expand(&component.statements, library, stack, errors);
+        let inside = qualified.rsplit_once('.').map_or("", |(p, _)| p);
+        let inner = expand(&component.statements, library, inside, stack, errors);
         stack.pop();
         out.extend(instantiate(e, &qualified, component, inner, errors));
     }

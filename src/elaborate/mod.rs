@@ -18,7 +18,7 @@ use petgraph::algo::toposort;
 use petgraph::graph::DiGraph;
 use petgraph::stable_graph::NodeIndex;
 use scope::{builtins, Context, Lowering, Named, Scope};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::rc::Rc;
 
 pub use flatten::Library;
@@ -101,9 +101,15 @@ impl Elaborator {
         let mut graph = BondGraph::default();
         let d = self.declare(m, &mut graph);
 
-        let bond_numbers =
-            structure::add_bonds(&mut graph, &d.bonds, &self.scope, &mut self.errors);
-        structure::check(&graph, &mut self.errors);
+        let mut incomplete = HashSet::new();
+        let bond_numbers = structure::add_bonds(
+            &mut graph,
+            &d.bonds,
+            &self.scope,
+            &mut self.errors,
+            &mut incomplete,
+        );
+        structure::check(&graph, &incomplete, &mut self.errors);
         let mut storage = HashMap::new();
         for &(e, n, kind) in &d.elements {
             if matches!(kind, ElementKind::I | ElementKind::C) {

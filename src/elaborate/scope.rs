@@ -61,8 +61,14 @@ impl Scope {
         self.names.insert(name.to_string(), (what, Span::default()));
     }
 
+    /// What a name means; a part of an instance that is in error (`bad.port`) is broken too.
     pub fn get(&self, name: &str) -> Option<Named> {
-        self.names.get(name).map(|(n, _)| *n)
+        self.names.get(name).map(|(n, _)| *n).or_else(|| {
+            let broken = name
+                .match_indices('.')
+                .any(|(i, _)| matches!(self.names.get(&name[..i]), Some((Named::Broken, _))));
+            broken.then_some(Named::Broken)
+        })
     }
 
     fn value_names(&self) -> impl Iterator<Item = &str> {

@@ -6,14 +6,17 @@ use crate::graph::{Bond, BondGraph, End};
 use crate::source::Span;
 use crate::syntax::ast;
 use petgraph::stable_graph::{EdgeIndex, NodeIndex};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 /// Adds the declared bonds, by number; an implicit number is one more than the bond before.
+/// `incomplete` gets the nodes that lost a bond to an end that is in error, so that
+/// their bond counts add no errors of their own.
 pub fn add_bonds(
     graph: &mut BondGraph,
     bonds: &[&ast::BondDecl],
     scope: &Scope,
     errors: &mut Vec<Diagnostic>,
+    incomplete: &mut HashSet<NodeIndex>,
 ) -> HashMap<u32, EdgeIndex> {
     let mut by_number = HashMap::new();
     let mut numbers: HashMap<u32, Span> = HashMap::new();
@@ -45,6 +48,7 @@ pub fn add_bonds(
         let from = resolve_end(&b.from, scope, errors);
         let to = resolve_end(&b.to, scope, errors);
         let (Some(from), Some(to)) = (from, to) else {
+            incomplete.extend(from.into_iter().chain(to));
             continue;
         };
         if from == to {
@@ -115,8 +119,8 @@ fn resolve_end(
 
 /// Every element has its number of bonds, every junction at least two, and every two-port
 /// one bond in and one out.
-pub fn check(graph: &BondGraph, errors: &mut Vec<Diagnostic>) {
-    for n in graph.nodes() {
+pub fn check(graph: &BondGraph, incomplete: &HashSet<NodeIndex>, errors: &mut Vec<Diagnostic>) {
+    for n in graph.nodes().filter(|n| !incomplete.contains(n)) {
         let node = graph.node(n);
         let ports = graph.ports(n);
         let bond_list = || {
