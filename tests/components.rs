@@ -161,3 +161,43 @@ fn thermal_rc_warms_towards_ambient_plus_q_r() {
         );
     }
 }
+
+#[test]
+fn sma_actuator_heats_contracts_and_pumps_as_the_analytic_balances_say() {
+    let a = analyse("examples/sma_actuator.bgl");
+    let t = common::simulate(&a, &SimulationOptions::default());
+    let at = |name: &str, time: f64| {
+        let i = t
+            .times
+            .iter()
+            .position(|s| (s - time).abs() < 1e-9)
+            .expect("output time");
+        t.column(name).expect(name)[i]
+    };
+    // Thermal: the mechanics do not feed back into the wire's heat, so with the supply on
+    // its temperature is the first-order rise Tamb + P*Rth*(1 - exp(-t/(Rth*Cth))),
+    // P = V^2/R = 2 W, Rth*Cth = 6 s. The run's rtol is 1e-8.
+    for time in [2.0, 5.0, 8.0] {
+        let analytic = 293.15 + 2.0 * 60.0 * (1.0 - f64::exp(-time / 6.0));
+        let got = at("T", time);
+        assert!(
+            (got - analytic).abs() < 1e-5,
+            "T({time}) = {got}, analytic {analytic}"
+        );
+    }
+    // Mechanical-hydraulic: at 8 s the piston has settled, so the wire's tension
+    // k*(x + strain*f) balances the accumulator's pressure on the piston, -A^2*x/Ch:
+    // x = -k*strain*f / (k + A^2/Ch), f the austenite fraction there.
+    let f = at("wire.austenite", 8.0);
+    let (k, strain, area, ch) = (2e4, 4e-3, 1e-4, 5e-13);
+    let x = -k * strain * f / (k + area * area / ch);
+    let got = at("x", 8.0);
+    assert!(
+        (got - x).abs() < 1e-3 * x.abs(),
+        "x(8) = {got}, balance {x}"
+    );
+    assert!((at("p", 8.0) - (-area * x / ch)).abs() < 1e-3 * (-area * x / ch));
+    // Cooled again, the alloy is martensite and the accumulator has pushed the rod back.
+    assert!(at("wire.austenite", 20.0) < 0.01);
+    assert!(at("x", 20.0).abs() < 0.01 * x.abs());
+}
