@@ -84,6 +84,10 @@ impl Symbols {
         &self.table[s.0 as usize]
     }
 
+    pub fn set_kind(&mut self, s: Sym, kind: SymKind) {
+        self.table[s.0 as usize].kind = kind;
+    }
+
     pub fn kind(&self, s: Sym) -> SymKind {
         self.info(s).kind
     }
@@ -179,6 +183,8 @@ pub struct Model {
     pub aux_states: Vec<AuxState>,
     pub stops: Vec<StopWhen>,
     pub experiment: Experiment,
+    /// How many junctions simplification took out (graph::simplify).
+    pub simplified: usize,
 }
 
 impl Model {

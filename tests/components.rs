@@ -201,3 +201,52 @@ fn sma_actuator_heats_contracts_and_pumps_as_the_analytic_balances_say() {
     assert!(at("wire.austenite", 20.0) < 0.01);
     assert!(at("x", 20.0).abs() < 0.01 * x.abs());
 }
+
+#[test]
+fn idle_junctions_are_simplified_away_without_changing_the_equations() {
+    // The mass-spring-damper of examples/, with junctions that do nothing: a chain of
+    // three 1-junctions for the one velocity, a pass-through 0-junction before the force.
+    let padded = analyse_text(
+        "padded.bgl",
+        "model Padded
+           parameter Real m = 2, k = 200, b = 4;
+           Se force(e = sin(time)); I mass(I = m); C spring(C = 1/k); R damper(R = b);
+           1 v1, v2, v3;  0 relay;
+           bond force -> relay;  bond relay -> v1;  bond v1 -> v2;  bond v2 -> v3;
+           bond v1 -> mass;  bond v2 -> spring;  bond v3 -> damper;
+           output Real through = bond[3].f;
+         end Padded;",
+    );
+    let plain = analyse_text(
+        "plain.bgl",
+        "model Plain
+           parameter Real m = 2, k = 200, b = 4;
+           Se force(e = sin(time)); I mass(I = m); C spring(C = 1/k); R damper(R = b);
+           1 v;
+           bond force -> v;  bond v -> mass;  bond v -> spring;  bond v -> damper;
+           output Real through = v.f;
+         end Plain;",
+    );
+    // v2 and v3 merge into v1 except that bond 3 (v1 -> v2) is read by an output and
+    // stays; relay passes power through and goes.
+    assert_eq!(padded.model.simplified, 2);
+    let text = |a: &bgl::pipeline::Analysis| bgl::report::equations_text(a, Style::Element);
+    let (padded, plain) = (text(&padded), text(&plain));
+    assert_eq!(padded.lines().count(), plain.lines().count());
+    for (got, expected) in padded.lines().zip(plain.lines()) {
+        let (lhs, rhs) = got.split_once(" = ").expect("lhs = rhs");
+        let (plhs, prhs) = expected.split_once(" = ").expect("lhs = rhs");
+        assert_eq!(lhs, plhs);
+        assert_identical(rhs, prhs);
+    }
+    // A junction of two bonds that both point in turns a sign and stays.
+    let inverter = analyse_text(
+        "inverter.bgl",
+        "model Inverter
+           Sf push(f = 1); C spring(C = 1);
+           0 node;
+           bond push -> node;  bond spring -> node;
+         end Inverter;",
+    );
+    assert_eq!(inverter.model.simplified, 0);
+}

@@ -872,7 +872,8 @@ fn step(
     }
 }
 
-/// `LandingGear: 8 elements, 5 junctions, 12 bonds, 4 states (C2.q, I5.p, …)`.
+/// `LandingGear: 8 elements, 5 junctions, 12 bonds, 4 states (C2.q, I5.p, …)`, and how
+/// many junctions simplification took out when it took any.
 pub fn summary(a: &Analysis) -> String {
     let g = &a.model.graph;
     let states: Vec<&str> = a
@@ -882,8 +883,12 @@ pub fn summary(a: &Analysis) -> String {
         .map(|s| a.equations.symbols.name(s.sym))
         .collect();
     let count = |n: usize, what: &str| format!("{n} {what}{}", if n == 1 { "" } else { "s" });
+    let simplified = match a.model.simplified {
+        0 => String::new(),
+        n => format!("; {} simplified away", count(n, "junction")),
+    };
     format!(
-        "{}: {}, {}, {}, {} ({})",
+        "{}: {}, {}, {}, {} ({}){simplified}",
         a.model.name,
         count(g.element_count(), "element"),
         count(g.graph.node_count() - g.element_count(), "junction"),

@@ -7,6 +7,7 @@ mod structure;
 mod suggest;
 
 use crate::diagnostics::{code, Diagnostic, Result};
+use crate::graph::simplify::{self, Change};
 use crate::graph::{BondGraph, ElementKind, Law, LawForm, Node, NodeKind};
 use crate::model::{
     AuxState, Experiment, Model, Output, Parameter, Setting, StopWhen, SymKind, Symbols,
@@ -16,7 +17,7 @@ use crate::symbolic::{Expr, Sym, Table};
 use crate::syntax::ast::{self, Statement};
 use petgraph::algo::toposort;
 use petgraph::graph::DiGraph;
-use petgraph::stable_graph::NodeIndex;
+use petgraph::stable_graph::{EdgeIndex, NodeIndex};
 use scope::{builtins, Context, Lowering, Named, Scope};
 use std::collections::{HashMap, HashSet};
 use std::rc::Rc;
@@ -200,7 +201,7 @@ impl Elaborator {
         if !self.errors.is_empty() {
             return Err(self.errors);
         }
-        Ok(Model {
+        let mut model = Model {
             name: m.name.name.clone(),
             name_span: m.name.span,
             doc: m.doc.as_ref().map(|d| d.text.clone()),
@@ -215,7 +216,10 @@ impl Elaborator {
             aux_states,
             stops,
             experiment,
-        })
+            simplified: 0,
+        };
+        simplify_junctions(&mut model);
+        Ok(model)
     }
 
     /// Declares every name first, so that declarations may come in any order.
@@ -674,4 +678,51 @@ fn experiment(lowering: &Lowering, m: &ast::Model, errors: &mut Vec<Diagnostic>)
         }
     }
     experiment
+}
+
+/// Takes out the junctions that change no equation (graph::simplify), keeping every bond
+/// the model's expressions read and moving its variables with it.
+fn simplify_junctions(model: &mut Model) {
+    let mut read_syms = HashSet::new();
+    let mut visit = |e: &Expr| {
+        e.for_each_sym(&mut |s| {
+            read_syms.insert(s);
+        })
+    };
+    for n in model.graph.nodes() {
+        if let Some(law) = model.graph.node(n).law() {
+            visit(&law.value);
+            law.start.iter().for_each(&mut visit);
+        }
+    }
+    model.outputs.iter().for_each(|o| visit(&o.value));
+    for s in &model.aux_states {
+        visit(&s.start);
+        visit(&s.derivative);
+    }
+    model.stops.iter().for_each(|s| visit(&s.condition));
+    let read: HashSet<EdgeIndex> = model
+        .bond_vars
+        .iter()
+        .filter(|(_, (e, f))| read_syms.contains(e) || read_syms.contains(f))
+        .map(|(b, _)| *b)
+        .collect();
+    let done = simplify::simplify(&mut model.graph, &read);
+    for change in done.changes {
+        match change {
+            Change::Removed(b) => {
+                model.bond_vars.remove(&b);
+            }
+            Change::Moved(old, new) => {
+                let (e, f) = model
+                    .bond_vars
+                    .remove(&old)
+                    .expect("every bond has variables");
+                model.symbols.set_kind(e, SymKind::Effort(new));
+                model.symbols.set_kind(f, SymKind::Flow(new));
+                model.bond_vars.insert(new, (e, f));
+            }
+        }
+    }
+    model.simplified = done.junctions;
 }

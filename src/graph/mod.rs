@@ -10,6 +10,8 @@ use petgraph::Direction;
 
 pub use crate::syntax::ast::JunctionKind;
 
+pub mod simplify;
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ElementKind {
     Se,
