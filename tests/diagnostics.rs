@@ -49,6 +49,7 @@ snapshot!(
     inverse_law,
     components,
     recursive,
+    port_direction,
 );
 
 #[test]
@@ -70,6 +71,7 @@ fn every_error_file_has_a_snapshot_test() {
         "inverse_law",
         "components",
         "recursive",
+        "port_direction",
     ];
     for entry in std::fs::read_dir(common::root().join("tests/data/errors")).expect("folder") {
         let path = entry.expect("entry").path();

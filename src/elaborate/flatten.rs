@@ -91,6 +91,7 @@ fn expand(
     errors: &mut Vec<Diagnostic>,
 ) -> Vec<Statement> {
     let imports = imports(statements);
+    let ends = bond_ends(statements);
     let mut out = Vec::new();
     for st in statements {
         let Statement::Element(e) = st else {
@@ -129,6 +130,7 @@ fn expand(
             out.push(placeholder(e, component));
             continue;
         }
+        check_directions(e, &qualified, component, &ends, errors);
         stack.push((qualified.clone(), e.span));
         let inside = qualified.rsplit_once('.').map_or("", |(p, _)| p);
         let inner = expand(&component.statements, library, inside, stack, errors);
@@ -138,10 +140,87 @@ fn expand(
     out
 }
 
+/// The bonds at each end (`j`, `inst.port`), with whether the bond points into it.
+fn bond_ends(statements: &[Statement]) -> HashMap<String, Vec<(&ast::BondDecl, bool)>> {
+    let mut ends: HashMap<String, Vec<(&ast::BondDecl, bool)>> = HashMap::new();
+    for st in statements {
+        if let Statement::Bond(b) = st {
+            for (path, into) in [(&b.from, false), (&b.to, true)] {
+                ends.entry(ast::dotted(path)).or_default().push((b, into));
+            }
+        }
+    }
+    ends
+}
+
+/// A port declared `in` (`out`) takes power into (out of) the component: its bond outside
+/// must point at it (away from it), and its bond inside away from it (at it).
+fn check_directions(
+    e: &ast::ElementDecl,
+    qualified: &str,
+    component: &Model,
+    outside: &HashMap<String, Vec<(&ast::BondDecl, bool)>>,
+    errors: &mut Vec<Diagnostic>,
+) {
+    let inside = bond_ends(&component.statements);
+    for st in &component.statements {
+        let Statement::Ports(decl) = st else { continue };
+        let Some(direction) = &decl.direction else {
+            continue;
+        };
+        let into = match direction.name.as_str() {
+            "in" => true,
+            "out" => false,
+            other => {
+                errors.push(
+                    Diagnostic::error(code::PORT, format!("`{other}` is not a power direction"))
+                        .primary(direction.span, "expected `in` or `out`")
+                        .help("write `port in a;` (power into the component) or `port out b;` (power out), or `port a;` for either"),
+                );
+                continue;
+            }
+        };
+        for port in &decl.names {
+            let name = format!("{}.{}", e.name.name, port.name);
+            for (b, points_in) in outside.get(&name).into_iter().flatten() {
+                if *points_in != into {
+                    let (way, write) = if into {
+                        ("into", format!("bond x -> {name};"))
+                    } else {
+                        ("out of", format!("bond {name} -> x;"))
+                    };
+                    errors.push(
+                        Diagnostic::error(
+                            code::PORT,
+                            format!("port `{name}` takes power {way} `{qualified}`, but its bond points the other way"),
+                        )
+                        .primary(b.span, "this bond's half-arrow")
+                        .secondary(port.span, format!("declared `port {} {}` here", direction.name, port.name))
+                        .help(format!("turn the bond around: `{write}`")),
+                    );
+                }
+            }
+            for (b, points_in) in inside.get(&port.name).into_iter().flatten() {
+                if *points_in == into {
+                    errors.push(
+                        Diagnostic::error(
+                            code::PORT,
+                            format!("inside `{qualified}`, the bond at port `{}` points against its direction `{}`", port.name, direction.name),
+                        )
+                        .primary(b.span, "this bond's half-arrow")
+                        .secondary(port.span, "the port is declared here")
+                        .help("power that enters at a port leaves it inside: `port in a;` goes with `bond a -> x;`"),
+                    );
+                }
+            }
+        }
+    }
+}
+
 /// The instance's ports, standing in for an instance that could not be built.
 fn placeholder(e: &ast::ElementDecl, component: &Model) -> Statement {
     let ports = component.statements.iter().filter_map(|s| match s {
-        Statement::Ports(names, _) => Some(names.iter()),
+        Statement::Ports(p) => Some(p.names.iter()),
         _ => None,
     });
     Statement::Placeholder(
@@ -165,7 +244,7 @@ fn declared(statements: &[Statement]) -> HashSet<String> {
                 names.insert(e.name.name.clone());
             }
             Statement::Junctions(j) => names.extend(j.names.iter().map(|n| n.name.clone())),
-            Statement::Ports(ps, _) => names.extend(ps.iter().map(|n| n.name.clone())),
+            Statement::Ports(p) => names.extend(p.names.iter().map(|n| n.name.clone())),
             Statement::Table(t) => {
                 names.insert(t.name.name.clone());
             }
@@ -275,7 +354,7 @@ fn instantiate(
             ),
             // A port becomes a junction named after the instance, so that its errors
             // point at the instance.
-            Statement::Ports(names, span) => Statement::Junctions(JunctionDecl {
+            Statement::Ports(ast::PortDecl { names, span, .. }) => Statement::Junctions(JunctionDecl {
                 kind: JunctionKind::Zero,
                 names: names
                     .iter()

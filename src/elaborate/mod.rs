@@ -298,9 +298,9 @@ impl Elaborator {
                 Statement::Bond(b) => d.bonds.push(b),
                 Statement::Der(x) => d.ders.push(x),
                 Statement::StopWhen(s) => d.stops.push(s),
-                Statement::Ports(_, span) => self.errors.push(
+                Statement::Ports(p) => self.errors.push(
                     Diagnostic::error(code::PORT, "a model has no ports")
-                        .primary(*span, "ports belong to components")
+                        .primary(p.span, "ports belong to components")
                         .help(
                             "write `component Name … end Name;` to make a reusable part with ports",
                         ),

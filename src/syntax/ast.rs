@@ -101,7 +101,7 @@ pub enum Statement {
     /// `stop when plane.f < 0.1;`
     StopWhen(StopDecl),
     /// `port a, b;` in a component: each is one bond to the outside.
-    Ports(Vec<Ident>, Span),
+    Ports(PortDecl),
     /// `import Mechanical.*;`
     Import(Import),
     /// Names of a part that could not be built (its error is reported): uses of them
@@ -150,6 +150,15 @@ pub struct JunctionDecl {
     pub span: Span,
     /// A component's port, flattened into a junction of its one inside and one outside bond.
     pub port: bool,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct PortDecl {
+    /// `in` or `out` in `port in a;`: the way power must pass the port, into the component
+    /// or out of it.
+    pub direction: Option<Ident>,
+    pub names: Vec<Ident>,
+    pub span: Span,
 }
 
 #[derive(Clone, Debug, PartialEq)]
