@@ -242,7 +242,9 @@ fn components_packages_ports_imports_and_required_parameters() {
         panic!()
     };
     assert!(ps[0].value.is_none(), "a required parameter");
-    assert!(matches!(&pin.statements[1], Statement::Ports(names, _) if names.len() == 2));
+    assert!(
+        matches!(&pin.statements[1], Statement::Ports(p) if p.names.len() == 2 && p.direction.is_none())
+    );
     let model = &f.models[0];
     assert!(
         matches!(&model.statements[0], Statement::Import(i) if i.all && ast::dotted(&i.path) == "Parts")
@@ -277,4 +279,38 @@ fn the_design_example_parses() {
         .filter(|s| matches!(s, Statement::Bond(_)))
         .count();
     assert_eq!(bonds, 12);
+}
+
+#[test]
+fn port_declarations_take_an_optional_power_direction() {
+    let mut sources = Sources::new();
+    let text = "component P port in a, b; port out c; port d; end P; model M end M;";
+    let file = sources.add("p.bgl", text);
+    let f = parse_file(&sources, file).unwrap_or_else(|d| panic!("{d:?}"));
+    let ports: Vec<(Option<String>, Vec<String>)> = f.components[0]
+        .1
+        .statements
+        .iter()
+        .filter_map(|s| match s {
+            Statement::Ports(p) => Some((
+                p.direction.as_ref().map(|d| d.name.clone()),
+                p.names.iter().map(|n| n.name.clone()).collect(),
+            )),
+            _ => None,
+        })
+        .collect();
+    let owned = |d: Option<&str>, n: &[&str]| {
+        (
+            d.map(String::from),
+            n.iter().map(|s| s.to_string()).collect(),
+        )
+    };
+    assert_eq!(
+        ports,
+        [
+            owned(Some("in"), &["a", "b"]),
+            owned(Some("out"), &["c"]),
+            owned(None, &["d"])
+        ]
+    );
 }

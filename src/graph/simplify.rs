@@ -29,22 +29,20 @@ pub struct Simplified {
 pub fn simplify(graph: &mut BondGraph, read: &HashSet<EdgeIndex>) -> Simplified {
     let mut read = read.clone();
     let mut done = Simplified::default();
-    loop {
-        let before = done.junctions;
-        let junctions: Vec<NodeIndex> = graph
+    let junctions = |graph: &BondGraph| -> Vec<NodeIndex> {
+        graph
             .nodes()
             .filter(|&n| graph.node(n).junction().is_some())
-            .collect();
-        for j in junctions {
+            .collect()
+    };
+    loop {
+        let before = done.junctions;
+        for j in junctions(graph) {
             if graph.graph.contains_node(j) {
                 pass_through(graph, j, &mut read, &mut done);
             }
         }
-        let junctions: Vec<NodeIndex> = graph
-            .nodes()
-            .filter(|&n| graph.node(n).junction().is_some())
-            .collect();
-        for j in junctions {
+        for j in junctions(graph) {
             if graph.graph.contains_node(j) {
                 merge_neighbours(graph, j, &mut read, &mut done);
             }
