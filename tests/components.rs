@@ -250,3 +250,37 @@ fn idle_junctions_are_simplified_away_without_changing_the_equations() {
     );
     assert_eq!(inverter.model.simplified, 0);
 }
+
+#[test]
+fn a_pump_driven_at_constant_speed_builds_the_pipes_pressure() {
+    // A shaft held at w drives a displacement pump into a pipe of resistance R open to
+    // zero pressure, past an accumulator: the pressure rises as a first-order lag to
+    // R*D*w with time constant R*C, and the shaft then carries the torque D*p.
+    let a = analyse_text(
+        "pump.bgl",
+        "model PumpLine
+           parameter Real w = 100, D = 1e-6, R = 1e9, C = 1e-10;
+           Rotational.SpeedSource motor(w = w);
+           Hydraulic.Pump pump(D = D);
+           Hydraulic.Accumulator tank(C = C);
+           Hydraulic.Pipe pipe(R = R);
+           Hydraulic.PressureSource drain(P = 0);
+           0 line;
+           bond motor.a -> pump.a;  bond pump.b -> line;
+           bond line -> tank.a;  bond line -> pipe.a;  bond pipe.b -> drain.a;
+           output Real p = tank.volume.e;
+           output Real torque = motor.source.e;
+           experiment(stop = 0.5, interval = 0.01);
+         end PumpLine;",
+    );
+    let t = common::simulate(&a, &common::tight());
+    let (p, torque) = (
+        t.column("p").expect("p"),
+        t.column("torque").expect("torque"),
+    );
+    for (i, time) in t.times.iter().enumerate() {
+        let analytic = 1e9 * 1e-6 * 100.0 * (1.0 - f64::exp(-time / 0.1));
+        assert!((p[i] - analytic).abs() < 1e-6 * 1e5, "p({time}) = {}", p[i]);
+        assert!((torque[i] - 1e-6 * p[i]).abs() < 1e-9, "torque at {time}");
+    }
+}
