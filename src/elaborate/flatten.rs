@@ -24,20 +24,21 @@ impl<'a> Library<'a> {
         self.components.insert(qualified.to_string(), component);
     }
 
-    /// The component a type name means: as written, then in the packages around the
-    /// component being expanded (`package`, innermost first), then through the imports.
+    /// The component a type name means: in the packages around the component being
+    /// expanded (`package`, innermost first), then as written, then through the imports.
     fn resolve(
         &self,
         name: &str,
         package: &str,
         imports: &[&Import],
     ) -> Option<(String, &'a Model)> {
-        let mut candidates = vec![name.to_string()];
+        let mut candidates = Vec::new();
         let mut enclosing = package;
         while !enclosing.is_empty() {
-            candidates.insert(candidates.len() - 1, format!("{enclosing}.{name}"));
+            candidates.push(format!("{enclosing}.{name}"));
             enclosing = enclosing.rsplit_once('.').map_or("", |(outer, _)| outer);
         }
+        candidates.push(name.to_string());
         for i in imports {
             let path = ast::dotted(&i.path);
             if i.all {
@@ -60,14 +61,19 @@ impl<'a> Library<'a> {
 /// The model with every component instance expanded, and what was wrong on the way
 /// (the rest of the model is still worth checking).
 pub fn flatten(model: &Model, library: &Library) -> (Model, Vec<Diagnostic>) {
-    let mut errors = Vec::new();
-    let statements = expand(&model.statements, library, "", &mut Vec::new(), &mut errors);
+    let mut expander = Expander {
+        library,
+        stack: Vec::new(),
+        checked: HashSet::new(),
+        errors: Vec::new(),
+    };
+    let statements = expander.expand(&model.statements, "");
     (
         Model {
             statements,
             ..model.clone()
         },
-        errors,
+        expander.errors,
     )
 }
 
@@ -81,63 +87,78 @@ fn imports(statements: &[Statement]) -> Vec<&Import> {
         .collect()
 }
 
-/// `statements` (of a component in `package`, or of the model when that is empty) with
-/// each instance replaced by its component's expanded statements.
-fn expand(
-    statements: &[Statement],
-    library: &Library,
-    package: &str,
-    stack: &mut Vec<(String, Span)>,
-    errors: &mut Vec<Diagnostic>,
-) -> Vec<Statement> {
-    let imports = imports(statements);
-    let ends = bond_ends(statements);
-    let mut out = Vec::new();
-    for st in statements {
-        let Statement::Element(e) = st else {
-            if !matches!(st, Statement::Import(_)) {
+struct Expander<'l, 'a> {
+    library: &'l Library<'a>,
+    /// The components being expanded, outermost first, with their instances' spans.
+    stack: Vec<(String, Span)>,
+    /// Components whose own ports have been checked.
+    checked: HashSet<String>,
+    errors: Vec<Diagnostic>,
+}
+
+impl Expander<'_, '_> {
+    /// `statements` (of a component in `package`, or of the model when that is empty)
+    /// with each instance replaced by its component's expanded statements.
+    fn expand(&mut self, statements: &[Statement], package: &str) -> Vec<Statement> {
+        let imports = imports(statements);
+        let ends = bond_ends(statements);
+        let mut out = Vec::new();
+        for st in statements {
+            let Statement::Element(e) = st else {
+                if !matches!(st, Statement::Import(_)) {
+                    out.push(st.clone());
+                }
+                continue;
+            };
+            let type_name = ast::dotted(&e.type_name);
+            if ElementKind::from_name(&type_name).is_some() {
                 out.push(st.clone());
+                continue;
             }
-            continue;
-        };
-        let type_name = ast::dotted(&e.type_name);
-        if ElementKind::from_name(&type_name).is_some() {
-            out.push(st.clone());
-            continue;
+            let Some((qualified, component)) = self.library.resolve(&type_name, package, &imports)
+            else {
+                // Not a component either: elaboration reports the unknown type.
+                out.push(st.clone());
+                continue;
+            };
+            if let Some(at) = self.stack.iter().position(|(q, _)| *q == qualified) {
+                let chain: Vec<&str> = self.stack[at..]
+                    .iter()
+                    .map(|(q, _)| q.as_str())
+                    .chain([qualified.as_str()])
+                    .collect();
+                self.errors.push(
+                    Diagnostic::error(
+                        code::RECURSIVE_COMPONENT,
+                        format!("component `{qualified}` contains itself"),
+                    )
+                    .primary(e.span, "instantiated again inside itself")
+                    .note(format!("chain: {}", chain.join(" → ")))
+                    .help(
+                        "a component cannot contain an instance of itself, directly or through others",
+                    ),
+                );
+                out.push(placeholder(e, component));
+                continue;
+            }
+            if self.checked.insert(qualified.clone()) {
+                check_inside(&qualified, component, &mut self.errors);
+            }
+            check_outside(e, &qualified, component, &ends, &mut self.errors);
+            self.stack.push((qualified.clone(), e.span));
+            let inside = qualified.rsplit_once('.').map_or("", |(p, _)| p);
+            let inner = self.expand(&component.statements, inside);
+            self.stack.pop();
+            out.extend(instantiate(
+                e,
+                &qualified,
+                component,
+                inner,
+                &mut self.errors,
+            ));
         }
-        let Some((qualified, component)) = library.resolve(&type_name, package, &imports) else {
-            // Not a component either: elaboration reports the unknown type.
-            out.push(st.clone());
-            continue;
-        };
-        if let Some(at) = stack.iter().position(|(q, _)| *q == qualified) {
-            let chain: Vec<&str> = stack[at..]
-                .iter()
-                .map(|(q, _)| q.as_str())
-                .chain([qualified.as_str()])
-                .collect();
-            errors.push(
-                Diagnostic::error(
-                    code::RECURSIVE_COMPONENT,
-                    format!("component `{qualified}` contains itself"),
-                )
-                .primary(e.span, "instantiated again inside itself")
-                .note(format!("chain: {}", chain.join(" → ")))
-                .help(
-                    "a component cannot contain an instance of itself, directly or through others",
-                ),
-            );
-            out.push(placeholder(e, component));
-            continue;
-        }
-        check_directions(e, &qualified, component, &ends, errors);
-        stack.push((qualified.clone(), e.span));
-        let inside = qualified.rsplit_once('.').map_or("", |(p, _)| p);
-        let inner = expand(&component.statements, library, inside, stack, errors);
-        stack.pop();
-        out.extend(instantiate(e, &qualified, component, inner, errors));
+        out
     }
-    out
 }
 
 /// The bonds at each end (`j`, `inst.port`), with whether the bond points into it.
@@ -153,65 +174,90 @@ fn bond_ends(statements: &[Statement]) -> HashMap<String, Vec<(&ast::BondDecl, b
     ends
 }
 
-/// A port declared `in` (`out`) takes power into (out of) the component: its bond outside
-/// must point at it (away from it), and its bond inside away from it (at it).
-fn check_directions(
+/// A component's ports with a power direction: `true` for `in`, with the declaration.
+fn directed_ports(component: &Model) -> impl Iterator<Item = (bool, &Ident, &Ident)> {
+    component.statements.iter().flat_map(|st| {
+        let (direction, names) = match st {
+            Statement::Ports(ast::PortDecl {
+                direction: Some(d),
+                names,
+                ..
+            }) => (Some(d), &names[..]),
+            _ => (None, &[][..]),
+        };
+        let into = direction.and_then(|d| match d.name.as_str() {
+            "in" => Some(true),
+            "out" => Some(false),
+            _ => None,
+        });
+        names
+            .iter()
+            .filter_map(move |n| Some((into?, direction?, n)))
+    })
+}
+
+/// Inside a component, a port declared `in` (`out`) passes power on: its bond points
+/// away from it (at it). Checked once per component.
+fn check_inside(qualified: &str, component: &Model, errors: &mut Vec<Diagnostic>) {
+    for st in &component.statements {
+        if let Statement::Ports(ast::PortDecl {
+            direction: Some(d), ..
+        }) = st
+        {
+            if d.name != "in" && d.name != "out" {
+                errors.push(
+                    Diagnostic::error(code::PORT, format!("`{}` is not a power direction", d.name))
+                        .primary(d.span, "expected `in` or `out`")
+                        .help("write `port in a;` (power into the component) or `port out b;` (power out), or `port a;` for either"),
+                );
+            }
+        }
+    }
+    let inside = bond_ends(&component.statements);
+    for (into, direction, port) in directed_ports(component) {
+        for (b, points_in) in inside.get(&port.name).into_iter().flatten() {
+            if *points_in == into {
+                errors.push(
+                    Diagnostic::error(
+                        code::PORT,
+                        format!("inside `{qualified}`, the bond at port `{}` points against its direction `{}`", port.name, direction.name),
+                    )
+                    .primary(b.span, "this bond's half-arrow")
+                    .secondary(port.span, "the port is declared here")
+                    .help("power that enters at a port leaves it inside: `port in a;` goes with `bond a -> x;`"),
+                );
+            }
+        }
+    }
+}
+
+/// A port declared `in` (`out`) takes power into (out of) the component: the instance's
+/// bond outside must point at it (away from it).
+fn check_outside(
     e: &ast::ElementDecl,
     qualified: &str,
     component: &Model,
     outside: &HashMap<String, Vec<(&ast::BondDecl, bool)>>,
     errors: &mut Vec<Diagnostic>,
 ) {
-    let inside = bond_ends(&component.statements);
-    for st in &component.statements {
-        let Statement::Ports(decl) = st else { continue };
-        let Some(direction) = &decl.direction else {
-            continue;
-        };
-        let into = match direction.name.as_str() {
-            "in" => true,
-            "out" => false,
-            other => {
+    for (into, direction, port) in directed_ports(component) {
+        let name = format!("{}.{}", e.name.name, port.name);
+        for (b, points_in) in outside.get(&name).into_iter().flatten() {
+            if *points_in != into {
+                let (way, write) = if into {
+                    ("into", format!("bond x -> {name};"))
+                } else {
+                    ("out of", format!("bond {name} -> x;"))
+                };
                 errors.push(
-                    Diagnostic::error(code::PORT, format!("`{other}` is not a power direction"))
-                        .primary(direction.span, "expected `in` or `out`")
-                        .help("write `port in a;` (power into the component) or `port out b;` (power out), or `port a;` for either"),
+                    Diagnostic::error(
+                        code::PORT,
+                        format!("port `{name}` takes power {way} `{qualified}`, but its bond points the other way"),
+                    )
+                    .primary(b.span, "this bond's half-arrow")
+                    .secondary(port.span, format!("declared `port {} {}` here", direction.name, port.name))
+                    .help(format!("turn the bond around: `{write}`")),
                 );
-                continue;
-            }
-        };
-        for port in &decl.names {
-            let name = format!("{}.{}", e.name.name, port.name);
-            for (b, points_in) in outside.get(&name).into_iter().flatten() {
-                if *points_in != into {
-                    let (way, write) = if into {
-                        ("into", format!("bond x -> {name};"))
-                    } else {
-                        ("out of", format!("bond {name} -> x;"))
-                    };
-                    errors.push(
-                        Diagnostic::error(
-                            code::PORT,
-                            format!("port `{name}` takes power {way} `{qualified}`, but its bond points the other way"),
-                        )
-                        .primary(b.span, "this bond's half-arrow")
-                        .secondary(port.span, format!("declared `port {} {}` here", direction.name, port.name))
-                        .help(format!("turn the bond around: `{write}`")),
-                    );
-                }
-            }
-            for (b, points_in) in inside.get(&port.name).into_iter().flatten() {
-                if *points_in == into {
-                    errors.push(
-                        Diagnostic::error(
-                            code::PORT,
-                            format!("inside `{qualified}`, the bond at port `{}` points against its direction `{}`", port.name, direction.name),
-                        )
-                        .primary(b.span, "this bond's half-arrow")
-                        .secondary(port.span, "the port is declared here")
-                        .help("power that enters at a port leaves it inside: `port in a;` goes with `bond a -> x;`"),
-                    );
-                }
             }
         }
     }

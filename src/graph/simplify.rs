@@ -89,44 +89,48 @@ fn pass_through(
     done.junctions += 1;
 }
 
-/// A bond from `j` to a junction of the same kind: the other junction's bonds move to
-/// `j`, and it and the bond go.
+/// Bonds from `j` to junctions of the same kind: each such neighbour's bonds move to the
+/// junction that stays, and it and the bond go, until no such neighbour is left (so a
+/// whole chain merges at once).
 fn merge_neighbours(
     graph: &mut BondGraph,
-    j: NodeIndex,
+    mut j: NodeIndex,
     read: &mut HashSet<EdgeIndex>,
     done: &mut Simplified,
 ) {
     let kind = graph.node(j).junction();
-    let ports = graph.ports(j);
-    let Some(link) = ports.iter().find(|p| {
-        p.other != j
-            && graph.node(p.other).junction() == kind
-            && !read.contains(&p.bond)
-            && ports.iter().filter(|q| q.other == p.other).count() == 1
-    }) else {
-        return;
-    };
-    let other = link.other;
-    // The junction the model named keeps its name: a port gives way to the other.
-    let (stay, go) = if graph.node(j).port && !graph.node(other).port {
-        (other, j)
-    } else {
-        (j, other)
-    };
-    graph.graph.remove_edge(link.bond);
-    done.changes.push(Change::Removed(link.bond));
-    for p in graph.ports(go) {
-        let bond = graph.graph[p.bond].clone();
-        graph.graph.remove_edge(p.bond);
-        let new = match p.end {
-            End::Head => graph.add_bond(p.other, stay, bond),
-            End::Tail => graph.add_bond(stay, p.other, bond),
+    loop {
+        let ports = graph.ports(j);
+        let Some(link) = ports.iter().find(|p| {
+            p.other != j
+                && graph.node(p.other).junction() == kind
+                && !read.contains(&p.bond)
+                && ports.iter().filter(|q| q.other == p.other).count() == 1
+        }) else {
+            return;
         };
-        moved(p.bond, new, read, done);
+        let other = link.other;
+        // The junction the model named keeps its name: a port gives way to the other.
+        let (stay, go) = if graph.node(j).port && !graph.node(other).port {
+            (other, j)
+        } else {
+            (j, other)
+        };
+        graph.graph.remove_edge(link.bond);
+        done.changes.push(Change::Removed(link.bond));
+        for p in graph.ports(go) {
+            let bond = graph.graph[p.bond].clone();
+            graph.graph.remove_edge(p.bond);
+            let new = match p.end {
+                End::Head => graph.add_bond(p.other, stay, bond),
+                End::Tail => graph.add_bond(stay, p.other, bond),
+            };
+            moved(p.bond, new, read, done);
+        }
+        graph.graph.remove_node(go);
+        done.junctions += 1;
+        j = stay;
     }
-    graph.graph.remove_node(go);
-    done.junctions += 1;
 }
 
 fn moved(old: EdgeIndex, new: EdgeIndex, read: &mut HashSet<EdgeIndex>, done: &mut Simplified) {
