@@ -5,8 +5,10 @@
 //! events, so the solver integrates smooth pieces.
 
 mod ordering;
+mod tape;
 
 pub use ordering::{bandwidths, reverse_cuthill_mckee};
+pub use tape::Tape;
 
 use crate::symbolic::{diff, simplify, CmpOp, Expr, Printer, Sym};
 use std::collections::HashMap;
@@ -15,29 +17,37 @@ use std::collections::HashMap;
 #[derive(Clone, Debug)]
 struct Relation {
     op: CmpOp,
-    /// `a - b` of `a op b`: the event function.
-    gap: Expr,
-    /// The relation itself, for checking the mode against the state.
-    live: Expr,
     label: String,
 }
 
+/// Non-zero entries of a sparse matrix: their (row, column) positions and a tape of
+/// their values, in the same order.
+#[derive(Clone, Debug)]
+struct Entries {
+    positions: Vec<(usize, usize)>,
+    values: Tape,
+}
+
 /// `der(x) = f(t, x, z)`, `0 = g(t, x, z)`, their Jacobians in `y = [x, z]`, outputs,
-/// events and stop conditions, ready to evaluate.
+/// events and stop conditions, compiled to tapes.
 #[derive(Clone, Debug)]
 pub struct Program {
     /// Differential variables (states).
     pub n: usize,
     /// Algebraic variables.
     pub m: usize,
-    rhs: Vec<Expr>,
-    residuals: Vec<Expr>,
-    /// Non-zero Jacobian entries (row, column, expression) of `f`, then of `g`.
-    jacobian: Vec<(usize, usize, Expr)>,
-    residual_jacobian: Vec<(usize, usize, Expr)>,
-    outputs: Vec<Expr>,
-    stops: Vec<Expr>,
+    rhs: Tape,
+    residuals: Tape,
+    /// `∂f/∂y` and `∂g/∂y`.
+    jacobian: Entries,
+    residual_jacobian: Entries,
+    outputs: Tape,
+    stops: Tape,
     relations: Vec<Relation>,
+    /// Each relation's `a - b` of `a op b`: the event functions.
+    gaps: Tape,
+    /// Each relation itself, for checking the mode against the state.
+    live: Tape,
     /// `[x…, z…, t, mode…]`, reused between calls.
     slots: Vec<f64>,
 }
@@ -58,19 +68,24 @@ pub struct Source<'a> {
     pub time: Sym,
 }
 
-/// Non-zero partial derivatives of `rows` in slots `0..width`.
-fn jacobian_of(rows: &[Expr], width: usize) -> Vec<(usize, usize, Expr)> {
-    let mut out = Vec::new();
+/// Non-zero partial derivatives of `rows` in slots `0..width`, compiled.
+fn jacobian_of(rows: &[Expr], width: usize, inputs: usize) -> Entries {
+    let mut positions = Vec::new();
+    let mut values = Vec::new();
     for (i, r) in rows.iter().enumerate() {
         // Only the variables the row uses: the pattern comes from the expressions.
         for s in r.symbols().into_iter().filter(|s| (s.0 as usize) < width) {
             let d = diff(r, s);
             if !d.is_zero() {
-                out.push((i, s.0 as usize, d));
+                positions.push((i, s.0 as usize));
+                values.push(d);
             }
         }
     }
-    out
+    Entries {
+        positions,
+        values: Tape::new(&values, inputs),
+    }
 }
 
 impl Program {
@@ -99,7 +114,7 @@ impl Program {
                 .map(|v| Expr::Num(*v))
         };
         let fold = |x: &Expr| simplify(&x.substitute(&slot_of));
-        let mut relations: Vec<Relation> = Vec::new();
+        let mut relations: Vec<Frozen> = Vec::new();
         let name = |s: Sym| match s.0 as usize {
             i if i < n => src.state_names[i].clone(),
             i if i < width => format!("z{}", i - n),
@@ -112,20 +127,30 @@ impl Program {
         let residuals: Vec<Expr> = src.residuals.iter().map(&mut freeze).collect();
         let outputs: Vec<Expr> = src.outputs.iter().map(&mut freeze).collect();
         let stops: Vec<Expr> = src.stops.iter().map(&mut freeze).collect();
-        let jacobian = jacobian_of(&rhs, width);
-        let residual_jacobian = jacobian_of(&residuals, width);
-        let slots = vec![0.0; width + 1 + relations.len()];
+        let inputs = width + 1 + relations.len();
+        let jacobian = jacobian_of(&rhs, width, inputs);
+        let residual_jacobian = jacobian_of(&residuals, width, inputs);
+        let gaps: Vec<Expr> = relations.iter().map(|r| r.gap.clone()).collect();
+        let live: Vec<Expr> = relations.iter().map(|r| r.live.clone()).collect();
         Program {
             n,
             m,
-            rhs,
-            residuals,
+            rhs: Tape::new(&rhs, inputs),
+            residuals: Tape::new(&residuals, inputs),
             jacobian,
             residual_jacobian,
-            outputs,
-            stops,
-            relations,
-            slots,
+            outputs: Tape::new(&outputs, inputs),
+            stops: Tape::new(&stops, inputs),
+            relations: relations
+                .into_iter()
+                .map(|r| Relation {
+                    op: r.op,
+                    label: r.label,
+                })
+                .collect(),
+            gaps: Tape::new(&gaps, inputs),
+            live: Tape::new(&live, inputs),
+            slots: vec![0.0; inputs],
         }
     }
 
@@ -133,9 +158,10 @@ impl Program {
     pub fn bandwidths(&self) -> (usize, usize) {
         bandwidths(
             self.jacobian
+                .positions
                 .iter()
-                .filter(|(_, j, _)| *j < self.n)
-                .map(|(i, j, _)| (*i, *j)),
+                .copied()
+                .filter(|(_, j)| *j < self.n),
         )
     }
 
@@ -175,45 +201,47 @@ impl Program {
     /// Writes `g(t, y)` into `out` (length m); returns the first that is not finite.
     pub fn residuals(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize> {
         self.load(t, y);
-        eval_rows(&self.residuals, &self.slots, out)
+        self.residuals.run_into(&self.slots, out)
     }
 
     /// Calls `set(row, column, value)` for every non-zero entry of `∂g/∂y`.
     pub fn residual_jacobian(&mut self, t: f64, y: &[f64], set: impl FnMut(usize, usize, f64)) {
         self.load(t, y);
-        eval_entries(&self.residual_jacobian, &self.slots, set);
+        self.residual_jacobian.run(&self.slots, set);
     }
 
     /// Writes `f(t, y)` into `out` (length n); returns the first component that is not finite.
     pub fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize> {
         self.load(t, y);
-        eval_rows(&self.rhs, &self.slots, out)
+        self.rhs.run_into(&self.slots, out)
     }
 
     /// Calls `set(row, column, value)` for every non-zero entry of `∂f/∂y`.
     pub fn jacobian(&mut self, t: f64, y: &[f64], set: impl FnMut(usize, usize, f64)) {
         self.load(t, y);
-        eval_entries(&self.jacobian, &self.slots, set);
+        self.jacobian.run(&self.slots, set);
+    }
+
+    /// Where `∂f/∂y` (row, column) may be non-zero.
+    pub fn jacobian_pattern(&self) -> &[(usize, usize)] {
+        &self.jacobian.positions
     }
 
     /// The event functions: each relation's `a - b`.
     pub fn gaps(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
         self.load(t, y);
-        for (o, r) in out.iter_mut().zip(&self.relations) {
-            *o = r.gap.eval(&self.slots);
-        }
+        self.gaps.run_into(&self.slots, out);
     }
 
     pub fn outputs(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
         self.load(t, y);
-        for (o, e) in out.iter_mut().zip(&self.outputs) {
-            *o = e.eval(&self.slots);
-        }
+        self.outputs.run_into(&self.slots, out);
     }
 
     pub fn stopped(&mut self, t: f64, y: &[f64]) -> bool {
         self.load(t, y);
-        self.stops.iter().any(|s| s.eval(&self.slots) != 0.0)
+        self.stops.run(&self.slots);
+        (0..self.stops.len()).any(|k| self.stops.result(k) != 0.0)
     }
 
     /// Relation `k` crossed zero in `direction` (±1): its new mode.
@@ -234,13 +262,20 @@ impl Program {
                 .zip(&derivative)
                 .map(|(y, d)| y + horizon * d)
                 .collect();
-            for k in 0..self.relations.len() {
-                self.load(t, y);
-                let on_edge = self.relations[k].gap.eval(&self.slots) == 0.0;
-                if on_edge {
-                    self.load(t + horizon, &ahead);
-                }
-                let value = self.relations[k].live.eval(&self.slots) != 0.0;
+            self.load(t, y);
+            self.gaps.run(&self.slots);
+            self.live.run(&self.slots);
+            let now: Vec<(bool, bool)> = (0..self.relations.len())
+                .map(|k| (self.gaps.result(k) == 0.0, self.live.result(k) != 0.0))
+                .collect();
+            self.load(t + horizon, &ahead);
+            self.live.run(&self.slots);
+            for (k, (on_edge, value)) in now.into_iter().enumerate() {
+                let value = if on_edge {
+                    self.live.result(k) != 0.0
+                } else {
+                    value
+                };
                 self.set_mode(k, value);
             }
         }
@@ -250,13 +285,14 @@ impl Program {
     /// returns those that changed, with their new value.
     pub fn resync_modes(&mut self, t: f64, y: &[f64]) -> Vec<(usize, bool)> {
         self.load(t, y);
+        self.gaps.run(&self.slots);
+        self.live.run(&self.slots);
         let mut changed = Vec::new();
         for k in 0..self.relations.len() {
-            let r = &self.relations[k];
-            if r.gap.eval(&self.slots) == 0.0 {
+            if self.gaps.result(k) == 0.0 {
                 continue;
             }
-            let value = r.live.eval(&self.slots) != 0.0;
+            let value = self.live.result(k) != 0.0;
             if value != self.mode(k) {
                 self.set_mode(k, value);
                 changed.push((k, value));
@@ -268,40 +304,34 @@ impl Program {
     /// Whether some relation sits exactly on its edge.
     pub fn on_edge(&mut self, t: f64, y: &[f64]) -> bool {
         self.load(t, y);
-        self.relations
-            .iter()
-            .any(|r| r.gap.eval(&self.slots) == 0.0)
+        self.gaps.run(&self.slots);
+        (0..self.gaps.len()).any(|k| self.gaps.result(k) == 0.0)
     }
 }
 
-/// Evaluates each row into `out`; returns the first that is not finite.
-fn eval_rows(rows: &[Expr], slots: &[f64], out: &mut [f64]) -> Option<usize> {
-    let mut bad = None;
-    for (i, (o, r)) in out.iter_mut().zip(rows).enumerate() {
-        *o = r.eval(slots);
-        if !o.is_finite() && bad.is_none() {
-            bad = Some(i);
+impl Entries {
+    /// Hands each entry to `set(row, column, value)`.
+    fn run(&mut self, inputs: &[f64], mut set: impl FnMut(usize, usize, f64)) {
+        self.values.run(inputs);
+        for (k, &(i, j)) in self.positions.iter().enumerate() {
+            set(i, j, self.values.result(k));
         }
     }
-    bad
 }
 
-/// Evaluates sparse matrix entries, handing each to `set(row, column, value)`.
-fn eval_entries(
-    entries: &[(usize, usize, Expr)],
-    slots: &[f64],
-    mut set: impl FnMut(usize, usize, f64),
-) {
-    for (i, j, e) in entries {
-        set(*i, *j, e.eval(slots));
-    }
+/// A relation while compiling.
+struct Frozen {
+    op: CmpOp,
+    gap: Expr,
+    live: Expr,
+    label: String,
 }
 
 /// Replaces every relation by a mode slot (inner ones first), collecting them.
 fn freeze_relations(
     e: &Expr,
     width: usize,
-    relations: &mut Vec<Relation>,
+    relations: &mut Vec<Frozen>,
     printer: &Printer,
 ) -> Expr {
     let inner = e.map_children(&mut |x| freeze_relations(x, width, relations, printer));
@@ -311,7 +341,7 @@ fn freeze_relations(
     let k = match relations.iter().position(|r| r.live == inner) {
         Some(k) => k,
         None => {
-            relations.push(Relation {
+            relations.push(Frozen {
                 op: *op,
                 gap: simplify(&((**a).clone() - (**b).clone())),
                 live: inner.clone(),

@@ -13,4 +13,5 @@ pub use expr::{CmpOp, Expr, Func, Sym};
 pub use linear::{solve_linear_system, Unsolvable};
 pub use print::{format_number, Printer};
 pub use simplify::simplify;
+pub(crate) use expr::pow_value;
 pub use table::{Interpolation, Table};

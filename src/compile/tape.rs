@@ -1,0 +1,517 @@
+//! A straight-line register program compiled from expressions: every distinct
+//! subexpression is computed once (shared across all the expressions of one tape),
+//! constants are folded, and evaluation writes into registers allocated at compile time,
+//! so a solver callback allocates nothing.
+
+use crate::symbolic::{pow_value, CmpOp, Expr, Func, Table};
+use std::collections::HashMap;
+use std::rc::Rc;
+
+/// A register index.
+type Reg = u32;
+
+/// One instruction; it writes the register after the previous instruction's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Op {
+    Add(Reg, Reg),
+    Sub(Reg, Reg),
+    Mul(Reg, Reg),
+    Div(Reg, Reg),
+    Neg(Reg),
+    Powi(Reg, i32),
+    Powf(Reg, Reg),
+    Call1(Func, Reg),
+    Call2(Func, Reg, Reg),
+    Cmp(CmpOp, Reg, Reg),
+    And(Reg, Reg),
+    Or(Reg, Reg),
+    Not(Reg),
+    /// `if c then a else b`: both sides are computed, one is taken.
+    Select(Reg, Reg, Reg),
+    /// Interpolation in table `.0` of the tape.
+    Table(u32, Reg),
+}
+
+/// A compiled list of expressions over input slots `0..inputs`.
+#[derive(Clone, Debug)]
+pub struct Tape {
+    /// `[inputs | constants | one per instruction]`.
+    registers: Vec<f64>,
+    inputs: usize,
+    code: Vec<Op>,
+    tables: Vec<Rc<Table>>,
+    /// The register holding each expression's value.
+    results: Vec<Reg>,
+}
+
+impl Tape {
+    /// Compiles `exprs`, whose symbols `Sym(i)` are input slot `i` (`i < inputs`).
+    pub fn new(exprs: &[Expr], inputs: usize) -> Tape {
+        let mut b = Builder {
+            inputs,
+            constants: Vec::new(),
+            constant_of: HashMap::new(),
+            code: Vec::new(),
+            op_of: HashMap::new(),
+            tables: Vec::new(),
+        };
+        let results: Vec<Value> = exprs.iter().map(|e| b.expr(e)).collect();
+        // Registers: inputs, then constants, then instructions; renumber to that layout.
+        let first_constant = inputs as Reg;
+        let first_temp = first_constant + b.constants.len() as Reg;
+        let reg = |v: Value| match v {
+            Value::Input(i) => i,
+            Value::Const(k) => first_constant + k,
+            Value::Temp(k) => first_temp + k,
+        };
+        let code: Vec<Op> = b.code.iter().map(|op| op.map(&reg)).collect();
+        let mut registers = vec![0.0; inputs];
+        registers.extend(&b.constants);
+        registers.resize(first_temp as usize + code.len(), 0.0);
+        Tape {
+            registers,
+            inputs,
+            code,
+            tables: b.tables,
+            results: results.into_iter().map(reg).collect(),
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.results.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.results.is_empty()
+    }
+
+    /// Instructions executed per evaluation.
+    pub fn instructions(&self) -> usize {
+        self.code.len()
+    }
+
+    /// Runs the program on `inputs`; read the results with [`Tape::result`].
+    pub fn run(&mut self, inputs: &[f64]) {
+        self.registers[..self.inputs].copy_from_slice(&inputs[..self.inputs]);
+        let first = self.registers.len() - self.code.len();
+        let r = &mut self.registers;
+        for (k, op) in self.code.iter().enumerate() {
+            let x = |i: Reg| r[i as usize];
+            let truth = |b: bool| if b { 1.0 } else { 0.0 };
+            let v = match *op {
+                Op::Add(a, b) => x(a) + x(b),
+                Op::Sub(a, b) => x(a) - x(b),
+                Op::Mul(a, b) => x(a) * x(b),
+                Op::Div(a, b) => x(a) / x(b),
+                Op::Neg(a) => -x(a),
+                Op::Powi(a, e) => x(a).powi(e),
+                Op::Powf(a, b) => x(a).powf(x(b)),
+                Op::Call1(f, a) => f.apply(&[x(a)]),
+                Op::Call2(f, a, b) => f.apply(&[x(a), x(b)]),
+                Op::Cmp(c, a, b) => truth(c.holds(x(a), x(b))),
+                Op::And(a, b) => truth(x(a) != 0.0 && x(b) != 0.0),
+                Op::Or(a, b) => truth(x(a) != 0.0 || x(b) != 0.0),
+                Op::Not(a) => truth(x(a) == 0.0),
+                Op::Select(c, a, b) => {
+                    if x(c) != 0.0 {
+                        x(a)
+                    } else {
+                        x(b)
+                    }
+                }
+                Op::Table(t, a) => self.tables[t as usize].at(x(a)),
+            };
+            r[first + k] = v;
+        }
+    }
+
+    /// Expression `k`'s value from the last [`Tape::run`].
+    pub fn result(&self, k: usize) -> f64 {
+        self.registers[self.results[k] as usize]
+    }
+
+    /// Runs the program and writes every result into `out`; returns the first that is
+    /// not finite.
+    pub fn run_into(&mut self, inputs: &[f64], out: &mut [f64]) -> Option<usize> {
+        self.run(inputs);
+        let mut bad = None;
+        for (k, o) in out.iter_mut().enumerate().take(self.results.len()) {
+            *o = self.result(k);
+            if !o.is_finite() && bad.is_none() {
+                bad = Some(k);
+            }
+        }
+        bad
+    }
+}
+
+impl Op {
+    fn map(self, f: &impl Fn(Value) -> Reg) -> Op {
+        // During building, registers hold encoded `Value`s.
+        let g = |r: Reg| f(Value::decode(r));
+        match self {
+            Op::Add(a, b) => Op::Add(g(a), g(b)),
+            Op::Sub(a, b) => Op::Sub(g(a), g(b)),
+            Op::Mul(a, b) => Op::Mul(g(a), g(b)),
+            Op::Div(a, b) => Op::Div(g(a), g(b)),
+            Op::Neg(a) => Op::Neg(g(a)),
+            Op::Powi(a, e) => Op::Powi(g(a), e),
+            Op::Powf(a, b) => Op::Powf(g(a), g(b)),
+            Op::Call1(func, a) => Op::Call1(func, g(a)),
+            Op::Call2(func, a, b) => Op::Call2(func, g(a), g(b)),
+            Op::Cmp(c, a, b) => Op::Cmp(c, g(a), g(b)),
+            Op::And(a, b) => Op::And(g(a), g(b)),
+            Op::Or(a, b) => Op::Or(g(a), g(b)),
+            Op::Not(a) => Op::Not(g(a)),
+            Op::Select(c, a, b) => Op::Select(g(c), g(a), g(b)),
+            Op::Table(t, a) => Op::Table(t, g(a)),
+        }
+    }
+}
+
+/// A value while building: an input slot, a constant or an instruction's result.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Value {
+    Input(u32),
+    Const(u32),
+    Temp(u32),
+}
+
+impl Value {
+    /// Two tag bits above a 30-bit index, so that operands hash as plain integers.
+    fn encode(self) -> Reg {
+        match self {
+            Value::Input(i) => i,
+            Value::Const(k) => (1 << 30) | k,
+            Value::Temp(k) => (2 << 30) | k,
+        }
+    }
+
+    fn decode(r: Reg) -> Value {
+        let k = r & ((1 << 30) - 1);
+        match r >> 30 {
+            0 => Value::Input(k),
+            1 => Value::Const(k),
+            _ => Value::Temp(k),
+        }
+    }
+}
+
+struct Builder {
+    inputs: usize,
+    constants: Vec<f64>,
+    constant_of: HashMap<u64, u32>,
+    code: Vec<Op>,
+    /// Hash-consing: an instruction already emitted gives its value again.
+    op_of: HashMap<Op, u32>,
+    tables: Vec<Rc<Table>>,
+}
+
+impl Builder {
+    fn constant(&mut self, v: f64) -> Value {
+        let next = self.constants.len() as u32;
+        let k = *self.constant_of.entry(v.to_bits()).or_insert(next);
+        if k == next {
+            self.constants.push(v);
+        }
+        Value::Const(k)
+    }
+
+    fn value_of_constant(&self, v: Value) -> Option<f64> {
+        match v {
+            Value::Const(k) => Some(self.constants[k as usize]),
+            _ => None,
+        }
+    }
+
+    /// Emits `op` over `args` unless it is already there or all its operands are constant.
+    fn emit(&mut self, op: Op, args: &[Value]) -> Value {
+        let known: Option<Vec<f64>> = args.iter().map(|a| self.value_of_constant(*a)).collect();
+        if let Some(values) = known {
+            if let Some(v) = fold(op, &values, &self.tables) {
+                return self.constant(v);
+            }
+        }
+        let next = self.code.len() as u32;
+        let k = *self.op_of.entry(op).or_insert(next);
+        if k == next {
+            self.code.push(op);
+        }
+        Value::Temp(k)
+    }
+
+    fn binary(&mut self, make: fn(Reg, Reg) -> Op, a: Value, b: Value, commutes: bool) -> Value {
+        let (a, b) = if commutes && b.encode() < a.encode() {
+            (b, a)
+        } else {
+            (a, b)
+        };
+        self.emit(make(a.encode(), b.encode()), &[a, b])
+    }
+
+    fn expr(&mut self, e: &Expr) -> Value {
+        match e {
+            Expr::Num(v) => self.constant(*v),
+            Expr::Sym(s) if (s.0 as usize) < self.inputs => Value::Input(s.0),
+            // A symbol without a slot is a bug upstream; NaN reports it through the solver.
+            Expr::Sym(_) => self.constant(f64::NAN),
+            Expr::Add(terms) => self.sum(terms),
+            Expr::Mul(factors) => self.product(factors),
+            Expr::Pow(b, x) => {
+                let base = self.expr(b);
+                match x.as_num() {
+                    Some(p) => self.power(base, p),
+                    None => {
+                        let x = self.expr(x);
+                        self.binary(Op::Powf, base, x, false)
+                    }
+                }
+            }
+            Expr::Call(f, args) => {
+                let a: Vec<Value> = args.iter().map(|x| self.expr(x)).collect();
+                match a[..] {
+                    [x] => self.emit(Op::Call1(*f, x.encode()), &a),
+                    [x, y] => self.emit(Op::Call2(*f, x.encode(), y.encode()), &a),
+                    _ => self.constant(f64::NAN),
+                }
+            }
+            Expr::Cmp(op, a, b) => {
+                let (a, b) = (self.expr(a), self.expr(b));
+                self.emit(Op::Cmp(*op, a.encode(), b.encode()), &[a, b])
+            }
+            Expr::And(xs) => self.chain(xs, Op::And, 1.0),
+            Expr::Or(xs) => self.chain(xs, Op::Or, 0.0),
+            Expr::Not(x) => {
+                let x = self.expr(x);
+                self.emit(Op::Not(x.encode()), &[x])
+            }
+            Expr::If(c, a, b) => {
+                let c = self.expr(c);
+                if let Some(cv) = self.value_of_constant(c) {
+                    return self.expr(if cv != 0.0 { a } else { b });
+                }
+                let (a, b) = (self.expr(a), self.expr(b));
+                if a == b {
+                    return a;
+                }
+                self.emit(Op::Select(c.encode(), a.encode(), b.encode()), &[c, a, b])
+            }
+            Expr::Table(t, x) => {
+                let x = self.expr(x);
+                let k = match self.tables.iter().position(|u| Rc::ptr_eq(u, t)) {
+                    Some(k) => k,
+                    None => {
+                        self.tables.push(t.clone());
+                        self.tables.len() - 1
+                    }
+                };
+                self.emit(Op::Table(k as u32, x.encode()), &[x])
+            }
+        }
+    }
+
+    /// A left fold of a logical connective; `unit` is its value for no operands.
+    fn chain(&mut self, xs: &[Expr], make: fn(Reg, Reg) -> Op, unit: f64) -> Value {
+        let vs: Vec<Value> = xs.iter().map(|x| self.expr(x)).collect();
+        let mut acc = match vs.first() {
+            Some(v) => {
+                // A single operand still becomes 0 or 1.
+                let unit = self.constant(unit);
+                self.binary(make, *v, unit, false)
+            }
+            None => return self.constant(unit),
+        };
+        for v in &vs[1..] {
+            acc = self.binary(make, acc, *v, false);
+        }
+        acc
+    }
+
+    /// A sum, with negated terms subtracted.
+    fn sum(&mut self, terms: &[Expr]) -> Value {
+        let mut acc: Option<(Value, bool)> = None;
+        for t in terms {
+            let (v, negative) = self.signed(t);
+            acc = Some(match acc {
+                None => (v, negative),
+                Some((a, false)) if negative => (self.binary(Op::Sub, a, v, false), false),
+                Some((a, false)) => (self.binary(Op::Add, a, v, true), false),
+                // −a − v = −(a + v); −a + v = v − a.
+                Some((a, true)) if negative => (self.binary(Op::Add, a, v, true), true),
+                Some((a, true)) => (self.binary(Op::Sub, v, a, false), false),
+            });
+        }
+        match acc {
+            None => self.constant(0.0),
+            Some((v, false)) => v,
+            Some((v, true)) => self.emit(Op::Neg(v.encode()), &[v]),
+        }
+    }
+
+    /// A term's magnitude and whether it is negated: `-2·x` gives (`2·x`, true).
+    fn signed(&mut self, t: &Expr) -> (Value, bool) {
+        match t {
+            Expr::Mul(fs) => match fs.first().and_then(Expr::as_num) {
+                Some(c) if c < 0.0 => {
+                    let rest = &fs[1..];
+                    let v = if c == -1.0 {
+                        self.product(rest)
+                    } else {
+                        let m = self.constant(-c);
+                        let r = self.product(rest);
+                        self.binary(Op::Mul, m, r, true)
+                    };
+                    (v, true)
+                }
+                _ => (self.expr(t), false),
+            },
+            _ => (self.expr(t), false),
+        }
+    }
+
+    /// A product, with negative powers divided out: `a·b·c^-1·d^-2` is `(a·b)/(c·d²)`.
+    fn product(&mut self, factors: &[Expr]) -> Value {
+        let mut num: Option<Value> = None;
+        let mut den: Option<Value> = None;
+        for f in factors {
+            let (slot, v) = match f {
+                Expr::Pow(b, x) if x.as_num().is_some_and(|p| p < 0.0) => {
+                    let base = self.expr(b);
+                    let p = x.as_num().unwrap_or(-1.0);
+                    (&mut den, self.power(base, -p))
+                }
+                _ => (&mut num, self.expr(f)),
+            };
+            let acc = *slot;
+            *slot = Some(match acc {
+                None => v,
+                Some(a) => self.binary(Op::Mul, a, v, true),
+            });
+        }
+        match (num, den) {
+            (None, None) => self.constant(1.0),
+            (Some(n), None) => n,
+            (n, Some(d)) => {
+                let n = n.unwrap_or_else(|| self.constant(1.0));
+                self.binary(Op::Div, n, d, false)
+            }
+        }
+    }
+
+    /// `base^p` for a constant `p`, by multiplication where exact.
+    fn power(&mut self, base: Value, p: f64) -> Value {
+        if p == 1.0 {
+            base
+        } else if p == 2.0 {
+            self.binary(Op::Mul, base, base, true)
+        } else if p == -1.0 {
+            let one = self.constant(1.0);
+            self.binary(Op::Div, one, base, false)
+        } else if p.fract() == 0.0 && p.abs() < 64.0 {
+            self.emit(Op::Powi(base.encode(), p as i32), &[base])
+        } else if p == 0.5 {
+            self.emit(Op::Call1(Func::Sqrt, base.encode()), &[base])
+        } else {
+            let x = self.constant(p);
+            self.binary(Op::Powf, base, x, false)
+        }
+    }
+}
+
+/// The value of `op` on constant operands, unless folding would hide a NaN the solver
+/// should report at run time.
+fn fold(op: Op, a: &[f64], tables: &[Rc<Table>]) -> Option<f64> {
+    let truth = |b: bool| if b { 1.0 } else { 0.0 };
+    let v = match op {
+        Op::Add(..) => a[0] + a[1],
+        Op::Sub(..) => a[0] - a[1],
+        Op::Mul(..) => a[0] * a[1],
+        Op::Div(..) => a[0] / a[1],
+        Op::Neg(_) => -a[0],
+        Op::Powi(_, e) => pow_value(a[0], e as f64),
+        Op::Powf(..) => a[0].powf(a[1]),
+        Op::Call1(f, _) | Op::Call2(f, ..) => f.apply(a),
+        Op::Cmp(c, ..) => truth(c.holds(a[0], a[1])),
+        Op::And(..) => truth(a[0] != 0.0 && a[1] != 0.0),
+        Op::Or(..) => truth(a[0] != 0.0 || a[1] != 0.0),
+        Op::Not(_) => truth(a[0] == 0.0),
+        Op::Select(..) => {
+            if a[0] != 0.0 {
+                a[1]
+            } else {
+                a[2]
+            }
+        }
+        Op::Table(t, _) => tables[t as usize].at(a[0]),
+    };
+    v.is_finite().then_some(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::symbolic::Sym;
+
+    fn s(i: u32) -> Expr {
+        Expr::Sym(Sym(i))
+    }
+
+    /// Tape and tree agree on a mix of every kind of node.
+    #[test]
+    fn agrees_with_tree_evaluation() {
+        let table = Rc::new(Table::linear("t", vec![0.0, 1.0, 2.0], vec![0.0, 2.0, 1.0]));
+        let exprs = vec![
+            s(0) - Expr::Num(3.0) * s(1) + Expr::Num(-1.0) * s(2),
+            Expr::Num(-1.0) * s(0) * s(1) / (s(2) * s(2)),
+            Expr::pow(s(0), Expr::Num(-3.0)) + Expr::pow(s(1), Expr::Num(0.5)),
+            Expr::pow(s(0), s(1)) + Expr::call(Func::Atan2, vec![s(1), s(2)]),
+            Expr::if_then_else(
+                Expr::And(vec![
+                    Expr::cmp(CmpOp::Gt, s(0), Expr::Num(0.0)),
+                    Expr::Not(Box::new(Expr::cmp(CmpOp::Lt, s(1), s(2)))),
+                ]),
+                Expr::Table(table.clone(), Box::new(s(1))),
+                Expr::Or(vec![s(2)]),
+            ),
+            Expr::Add(vec![Expr::Num(-1.0) * s(0), Expr::Num(-2.0) * s(1)]),
+        ];
+        let mut tape = Tape::new(&exprs, 3);
+        for point in [[0.7, 1.3, -0.4], [2.0, 0.25, 0.5], [-1.5, 3.0, 2.0]] {
+            tape.run(&point);
+            for (k, e) in exprs.iter().enumerate() {
+                let (want, got) = (e.eval(&point), tape.result(k));
+                assert!(
+                    (want - got).abs() <= 1e-14 * want.abs().max(1.0) || (want.is_nan() && got.is_nan()),
+                    "expression {k} at {point:?}: tree {want}, tape {got}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn shared_subexpressions_are_computed_once() {
+        let common = s(0) * s(1);
+        let exprs = vec![
+            common.clone() + s(2),
+            Expr::call(Func::Sin, vec![common.clone()]),
+            s(1) * s(0),
+        ];
+        let tape = Tape::new(&exprs, 3);
+        // x0·x1 (once, either order), + x2, sin.
+        assert_eq!(tape.instructions(), 3);
+    }
+
+    #[test]
+    fn constants_fold_but_a_nan_is_left_to_run_time() {
+        let exprs = vec![
+            Expr::Num(2.0) * Expr::call(Func::Exp, vec![Expr::Num(0.0)]) + s(0),
+            Expr::call(Func::Log, vec![Expr::Num(-1.0)]),
+        ];
+        let mut tape = Tape::new(&exprs, 1);
+        // 2·exp(0) folds to 2; log(−1) stays an instruction.
+        assert_eq!(tape.instructions(), 2);
+        let mut out = [0.0; 2];
+        assert_eq!(tape.run_into(&[1.0], &mut out), Some(1));
+        assert_eq!(out[0], 3.0);
+    }
+}
