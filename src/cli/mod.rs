@@ -10,6 +10,7 @@ use crate::source::Sources;
 use crate::symbolic::format_number;
 use clap::{Parser, Subcommand, ValueEnum};
 use std::io::{IsTerminal, Write};
+use std::mem::ManuallyDrop;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -297,7 +298,10 @@ fn unreadable(path: &Path, e: &std::io::Error) -> Diagnostic {
 }
 
 /// Reads and analyses a file; prints diagnostics on failure.
-fn load(path: &Path, sources: &mut Sources) -> Result<Analysis, Outcome> {
+/// The model, analysed. It is left to the process's exit to free: a large model is
+/// millions of small expression nodes, and dropping them one by one takes longer than
+/// the command's own work on them.
+fn load(path: &Path, sources: &mut Sources) -> Result<ManuallyDrop<Analysis>, Outcome> {
     let text = std::fs::read_to_string(path).map_err(|e| {
         usage(
             Diagnostic::error(
@@ -308,10 +312,12 @@ fn load(path: &Path, sources: &mut Sources) -> Result<Analysis, Outcome> {
         )
     })?;
     let lib = LIBRARIES.with(|l| l.borrow().clone());
-    pipeline::analyse_with(sources, &path.display().to_string(), &text, &lib).map_err(|diags| {
-        print_diagnostics(&diags, sources);
-        Outcome::ModelError
-    })
+    pipeline::analyse_with(sources, &path.display().to_string(), &text, &lib)
+        .map(ManuallyDrop::new)
+        .map_err(|diags| {
+            print_diagnostics(&diags, sources);
+            Outcome::ModelError
+        })
 }
 
 /// `NAME=VALUE` pairs to parameter overrides; unknown names are usage errors.
@@ -631,7 +637,7 @@ impl From<StyleArg> for Style {
 
 /// A model linearised, with its matrices at the operating point.
 struct Linearised {
-    a: Analysis,
+    a: ManuallyDrop<Analysis>,
     lin: crate::analysis::Linear,
     num: crate::analysis::Numeric,
     sources: Sources,
@@ -873,15 +879,20 @@ fn step(
 }
 
 /// `LandingGear: 8 elements, 5 junctions, 12 bonds, 4 states (C2.q, I5.p, …)`, and how
-/// many junctions simplification took out when it took any.
+/// many junctions simplification took out when it took any. A long list of states is
+/// cut short.
 pub fn summary(a: &Analysis) -> String {
+    const SHOWN: usize = 12;
     let g = &a.model.graph;
-    let states: Vec<&str> = a
-        .equations
-        .states
+    let all = &a.equations.states;
+    let mut states: Vec<&str> = all
         .iter()
+        .take(SHOWN)
         .map(|s| a.equations.symbols.name(s.sym))
         .collect();
+    if all.len() > SHOWN {
+        states.push("…");
+    }
     let count = |n: usize, what: &str| format!("{n} {what}{}", if n == 1 { "" } else { "s" });
     let simplified = match a.model.simplified {
         0 => String::new(),
@@ -893,7 +904,7 @@ pub fn summary(a: &Analysis) -> String {
         count(g.element_count(), "element"),
         count(g.graph.node_count() - g.element_count(), "junction"),
         count(g.bond_count(), "bond"),
-        count(states.len(), "state"),
+        count(all.len(), "state"),
         states.join(", ")
     )
 }

@@ -10,8 +10,8 @@ mod tape;
 pub use ordering::{bandwidths, reverse_cuthill_mckee};
 pub use tape::Tape;
 
-use crate::symbolic::{diff, simplify, CmpOp, Expr, Printer, Sym};
-use std::collections::HashMap;
+use crate::symbolic::{diff, simplify, simplify_substituted, CmpOp, Expr, Printer, Sym};
+use rustc_hash::FxHashMap as HashMap;
 
 /// A relation whose truth is frozen between events.
 #[derive(Clone, Debug)]
@@ -113,7 +113,7 @@ impl Program {
                 .filter(|v| !v.is_nan())
                 .map(|v| Expr::Num(*v))
         };
-        let fold = |x: &Expr| simplify(&x.substitute(&slot_of));
+        let fold = |x: &Expr| simplify_substituted(x, &slot_of);
         let mut relations: Vec<Frozen> = Vec::new();
         let name = |s: Sym| match s.0 as usize {
             i if i < n => src.state_names[i].clone(),

@@ -4,7 +4,7 @@
 //! so a solver callback allocates nothing.
 
 use crate::symbolic::{pow_value, CmpOp, Expr, Func, Table};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 use std::rc::Rc;
 
 /// A register index.
@@ -50,9 +50,9 @@ impl Tape {
         let mut b = Builder {
             inputs,
             constants: Vec::new(),
-            constant_of: HashMap::new(),
+            constant_of: HashMap::default(),
             code: Vec::new(),
-            op_of: HashMap::new(),
+            op_of: HashMap::default(),
             tables: Vec::new(),
         };
         let results: Vec<Value> = exprs.iter().map(|e| b.expr(e)).collect();
@@ -466,14 +466,17 @@ mod tests {
             Expr::pow(s(0), Expr::Num(-3.0)) + Expr::pow(s(1), Expr::Num(0.5)),
             Expr::pow(s(0), s(1)) + Expr::call(Func::Atan2, vec![s(1), s(2)]),
             Expr::if_then_else(
-                Expr::And(vec![
-                    Expr::cmp(CmpOp::Gt, s(0), Expr::Num(0.0)),
-                    Expr::Not(Box::new(Expr::cmp(CmpOp::Lt, s(1), s(2)))),
-                ]),
-                Expr::Table(table.clone(), Box::new(s(1))),
-                Expr::Or(vec![s(2)]),
+                Expr::And(
+                    vec![
+                        Expr::cmp(CmpOp::Gt, s(0), Expr::Num(0.0)),
+                        Expr::negation(Expr::cmp(CmpOp::Lt, s(1), s(2))),
+                    ]
+                    .into(),
+                ),
+                Expr::table(table.clone(), s(1)),
+                Expr::Or(vec![s(2)].into()),
             ),
-            Expr::Add(vec![Expr::Num(-1.0) * s(0), Expr::Num(-2.0) * s(1)]),
+            Expr::add(vec![Expr::Num(-1.0) * s(0), Expr::Num(-2.0) * s(1)]),
         ];
         let mut tape = Tape::new(&exprs, 3);
         for point in [[0.7, 1.3, -0.4], [2.0, 0.25, 0.5], [-1.5, 3.0, 2.0]] {
@@ -481,7 +484,8 @@ mod tests {
             for (k, e) in exprs.iter().enumerate() {
                 let (want, got) = (e.eval(&point), tape.result(k));
                 assert!(
-                    (want - got).abs() <= 1e-14 * want.abs().max(1.0) || (want.is_nan() && got.is_nan()),
+                    (want - got).abs() <= 1e-14 * want.abs().max(1.0)
+                        || (want.is_nan() && got.is_nan()),
                     "expression {k} at {point:?}: tree {want}, tape {got}"
                 );
             }

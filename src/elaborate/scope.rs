@@ -116,7 +116,7 @@ impl Lowering<'_> {
         match &e.kind {
             ExprKind::Number(v) => Expr::Num(*v),
             ExprKind::Neg(x) => -go(x, errors),
-            ExprKind::Not(x) => Expr::Not(Box::new(go(x, errors))),
+            ExprKind::Not(x) => Expr::negation(go(x, errors)),
             ExprKind::If(c, a, b) => {
                 Expr::if_then_else(go(c, errors), go(a, errors), go(b, errors))
             }
@@ -400,7 +400,7 @@ impl Lowering<'_> {
             return Expr::zero();
         };
         let x = self.lower(&args[1], context, errors);
-        Expr::Table(self.tables[i].clone(), Box::new(x))
+        Expr::table(self.tables[i].clone(), x)
     }
 }
 
@@ -419,8 +419,8 @@ pub fn binary(op: BinOp, a: Expr, b: Expr) -> Expr {
         BinOp::Ge => cmp(CmpOp::Ge),
         BinOp::Eq => cmp(CmpOp::Eq),
         BinOp::Ne => cmp(CmpOp::Ne),
-        BinOp::And => Expr::And(vec![a, b]),
-        BinOp::Or => Expr::Or(vec![a, b]),
+        BinOp::And => Expr::And(vec![a, b].into()),
+        BinOp::Or => Expr::Or(vec![a, b].into()),
     }
 }
 

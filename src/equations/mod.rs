@@ -9,10 +9,10 @@ use crate::causality::{Causality, StorageCausality};
 use crate::diagnostics::{code, Diagnostic, Result};
 use crate::graph::{ElementKind, JunctionKind, LawForm, NodeKind, Port};
 use crate::model::{Model, OwnVar, SymKind, Symbols};
-use crate::symbolic::{simplify, solve_linear, Expr, Sym};
+use crate::symbolic::{simplify_substituted, solve_linear, Expr, Sym};
 use petgraph::stable_graph::NodeIndex;
 use resolve::{resolve, Definition, Rule};
-use std::collections::{HashMap, HashSet};
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 pub use resolve::{Algebraic, LoopSolution, SolvedLoop};
 
@@ -68,7 +68,7 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
     let mut symbols = model.symbols.clone();
     let own_syms = OwnVar::ALL.map(|v| symbols_own(&model.symbols, v));
     let own = |v: OwnVar| own_syms[v as usize];
-    let mut definitions: HashMap<Sym, Definition> = HashMap::new();
+    let mut definitions: HashMap<Sym, Definition> = HashMap::default();
     let mut errors = Vec::new();
     let value = |x: Expr, node: Option<NodeIndex>, kept: bool| Definition {
         rule: Rule::Value(x),
@@ -77,7 +77,7 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
     };
 
     // Linear moduli and source values get a symbol of their own.
-    let mut law_sym: HashMap<NodeIndex, Sym> = HashMap::new();
+    let mut law_sym: HashMap<NodeIndex, Sym> = HashMap::default();
     for n in graph.nodes() {
         let node = graph.node(n);
         let (Some(kind), Some(law)) = (node.element(), node.law()) else {
@@ -330,7 +330,7 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
                     define(common(p), Rule::Value(Expr::Sym(common(s))));
                     sum.push(Expr::Num(-s.inward() * p.inward()) * Expr::Sym(balance(p)));
                 }
-                define(balance(s), Rule::Value(Expr::Add(sum)));
+                define(balance(s), Rule::Value(Expr::add(sum)));
             }
         }
     }
@@ -343,7 +343,7 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
 
     let resolution = resolve(model, &symbols, &definitions, &state_syms, &rates)?;
     let (kept, full) = (&resolution.kept, &resolution.full);
-    let in_full = |x: &Expr| simplify(&x.substitute(&|s| full.get(&s).cloned()));
+    let in_full = |x: &Expr| simplify_substituted(x, &|s| full.get(&s).cloned());
     let laws = law_sym.values().map(|s| (*s, full[s].clone())).collect();
     Ok(Equations {
         rhs: rates.iter().map(|r| kept[r].clone()).collect(),

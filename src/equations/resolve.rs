@@ -5,11 +5,13 @@
 use crate::diagnostics::{code, Diagnostic, Result};
 use crate::model::{Model, SymKind, Symbols};
 use crate::source::Span;
-use crate::symbolic::{diff, simplify, solve_linear_system, Expr, Sym, Unsolvable};
+use crate::symbolic::{
+    diff, simplify, simplify_substituted, solve_linear_system, Expr, Sym, Unsolvable,
+};
 use petgraph::algo::tarjan_scc;
 use petgraph::graph::DiGraph;
 use petgraph::stable_graph::NodeIndex;
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// How a symbol is defined.
 #[derive(Clone, Debug)]
@@ -78,7 +80,7 @@ pub fn resolve(
     rates: &[Sym],
 ) -> Result<Resolution> {
     let mut deps = DiGraph::<Sym, ()>::new();
-    let mut index = HashMap::new();
+    let mut index = HashMap::default();
     let mut keys: Vec<Sym> = definitions.keys().copied().collect();
     keys.sort();
     for &s in &keys {
@@ -101,8 +103,8 @@ pub fn resolve(
         }
     }
     let mut r = Resolution {
-        kept: HashMap::new(),
-        full: HashMap::new(),
+        kept: HashMap::default(),
+        full: HashMap::default(),
         loops: Vec::new(),
         algebraic: Vec::new(),
     };
@@ -215,7 +217,7 @@ fn evaluate(
     match rule {
         // A plain copy (a junction's common variable) is resolved already.
         Rule::Value(Expr::Sym(s)) => lookup(*s).unwrap_or(Expr::Sym(*s)),
-        Rule::Value(e) | Rule::Implicit(e) => simplify(&e.substitute(&lookup)),
+        Rule::Value(e) | Rule::Implicit(e) => simplify_substituted(e, &lookup),
         Rule::Rate(of) => {
             let value = resolved.get(of).cloned().unwrap_or(Expr::Sym(*of));
             let mut terms = Vec::new();
@@ -225,7 +227,7 @@ fn evaluate(
                     terms.push(diff(&value, *x) * rate_value);
                 }
             }
-            simplify(&Expr::Add(terms))
+            simplify(&Expr::add(terms))
         }
     }
 }

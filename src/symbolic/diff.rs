@@ -1,7 +1,7 @@
 //! Symbolic differentiation. The result is simplified.
 
 use super::expr::{Expr, Func, Sym};
-use super::simplify::simplify;
+use super::simplify::{simplify, simplify_substituted};
 use super::table::Interpolation;
 use std::rc::Rc;
 
@@ -16,7 +16,7 @@ pub fn solve_linear(e: &Expr, s: Sym) -> Option<(Expr, Expr)> {
     if a.is_zero() || a.depends_on(s) {
         return None;
     }
-    let c = simplify(&e.substitute(&|t| (t == s).then(Expr::zero)));
+    let c = simplify_substituted(e, &|t| (t == s).then(Expr::zero));
     Some((a, c))
 }
 
@@ -37,13 +37,13 @@ fn d(e: &Expr, s: Sym) -> Expr {
             (0..fs.len())
                 .filter(|&i| fs[i].depends_on(s))
                 .map(|i| {
-                    let mut term: Vec<Expr> = fs.clone();
+                    let mut term: Vec<Expr> = fs.to_vec();
                     term[i] = d(&fs[i], s);
-                    Expr::Mul(term)
+                    Expr::mul(term)
                 })
                 .collect(),
         ),
-        Expr::Pow(b, x) if !x.depends_on(s) => Expr::Mul(vec![
+        Expr::Pow(b, x) if !x.depends_on(s) => Expr::mul(vec![
             (**x).clone(),
             Expr::pow((**b).clone(), (**x).clone() - Expr::one()),
             d(b, s),
@@ -53,7 +53,7 @@ fn d(e: &Expr, s: Sym) -> Expr {
             let ln_b = Expr::call(Func::Log, vec![(**b).clone()]);
             e.clone()
                 * (d(x, s) * ln_b
-                    + Expr::Mul(vec![(**x).clone(), d(b, s), Expr::recip((**b).clone())]))
+                    + Expr::mul(vec![(**x).clone(), d(b, s), Expr::recip((**b).clone())]))
         }
         Expr::Cmp(..) | Expr::And(_) | Expr::Or(_) | Expr::Not(_) => Expr::zero(),
         Expr::If(c, a, b) => Expr::if_then_else((**c).clone(), d(a, s), d(b, s)),
@@ -67,12 +67,12 @@ fn d(e: &Expr, s: Sym) -> Expr {
             let sq = |x: Expr| Expr::pow(x, Expr::Num(2.0));
             match f {
                 Func::Sin => Expr::call(Func::Cos, vec![a]) * da,
-                Func::Cos => Expr::Mul(vec![Expr::Num(-1.0), Expr::call(Func::Sin, vec![a]), da]),
+                Func::Cos => Expr::mul(vec![Expr::Num(-1.0), Expr::call(Func::Sin, vec![a]), da]),
                 Func::Tan => da * Expr::recip(sq(Expr::call(Func::Cos, vec![a]))),
                 Func::Asin | Func::Acos => {
                     let sign = if *f == Func::Asin { 1.0 } else { -1.0 };
                     let root = Expr::call(Func::Sqrt, vec![Expr::one() - sq(a)]);
-                    Expr::Mul(vec![Expr::Num(sign), da, Expr::recip(root)])
+                    Expr::mul(vec![Expr::Num(sign), da, Expr::recip(root)])
                 }
                 Func::Atan => da * Expr::recip(Expr::one() + sq(a)),
                 Func::Atan2 => {
@@ -83,7 +83,7 @@ fn d(e: &Expr, s: Sym) -> Expr {
                 }
                 Func::Exp => e.clone() * da,
                 Func::Log => da * Expr::recip(a),
-                Func::Sqrt => Expr::Mul(vec![Expr::Num(0.5), da, Expr::recip(e.clone())]),
+                Func::Sqrt => Expr::mul(vec![Expr::Num(0.5), da, Expr::recip(e.clone())]),
                 Func::Abs => Expr::call(Func::Sign, vec![a]) * da,
                 Func::Min | Func::Max => {
                     let b = args[1].clone();

@@ -148,23 +148,29 @@ impl CmpOp {
     }
 }
 
-/// An expression tree. `a - b` is `a + (-1)·b` and `a / b` is `a·b^(-1)`; truth values
-/// are 1 and 0.
+/// A shared child.
+pub type Node = Rc<Expr>;
+/// Shared operands.
+pub type Nodes = Rc<[Expr]>;
+
+/// An expression tree whose subtrees are shared: cloning is a reference count, so
+/// substituting a resolved definition into many places copies nothing. `a - b` is
+/// `a + (-1)·b` and `a / b` is `a·b^(-1)`; truth values are 1 and 0.
 #[derive(Clone, Debug)]
 pub enum Expr {
     Num(f64),
     Sym(Sym),
-    Add(Vec<Expr>),
-    Mul(Vec<Expr>),
-    Pow(Box<Expr>, Box<Expr>),
-    Call(Func, Vec<Expr>),
-    Cmp(CmpOp, Box<Expr>, Box<Expr>),
-    And(Vec<Expr>),
-    Or(Vec<Expr>),
-    Not(Box<Expr>),
-    If(Box<Expr>, Box<Expr>, Box<Expr>),
+    Add(Nodes),
+    Mul(Nodes),
+    Pow(Node, Node),
+    Call(Func, Nodes),
+    Cmp(CmpOp, Node, Node),
+    And(Nodes),
+    Or(Nodes),
+    Not(Node),
+    If(Node, Node, Node),
     /// Interpolation in a table at the argument.
-    Table(Rc<Table>, Box<Expr>),
+    Table(Rc<Table>, Node),
 }
 
 impl Expr {
@@ -185,19 +191,35 @@ impl Expr {
     }
 
     pub fn pow(a: Expr, b: Expr) -> Expr {
-        Expr::Pow(Box::new(a), Box::new(b))
+        Expr::Pow(Rc::new(a), Rc::new(b))
+    }
+
+    pub fn add(terms: Vec<Expr>) -> Expr {
+        Expr::Add(terms.into())
+    }
+
+    pub fn mul(factors: Vec<Expr>) -> Expr {
+        Expr::Mul(factors.into())
     }
 
     pub fn call(f: Func, args: Vec<Expr>) -> Expr {
-        Expr::Call(f, args)
+        Expr::Call(f, args.into())
     }
 
     pub fn cmp(op: CmpOp, a: Expr, b: Expr) -> Expr {
-        Expr::Cmp(op, Box::new(a), Box::new(b))
+        Expr::Cmp(op, Rc::new(a), Rc::new(b))
+    }
+
+    pub fn negation(a: Expr) -> Expr {
+        Expr::Not(Rc::new(a))
     }
 
     pub fn if_then_else(c: Expr, a: Expr, b: Expr) -> Expr {
-        Expr::If(Box::new(c), Box::new(a), Box::new(b))
+        Expr::If(Rc::new(c), Rc::new(a), Rc::new(b))
+    }
+
+    pub fn table(t: Rc<Table>, x: Expr) -> Expr {
+        Expr::Table(t, Rc::new(x))
     }
 
     pub fn as_num(&self) -> Option<f64> {
@@ -233,19 +255,19 @@ impl Expr {
 
     /// The same node with every direct child replaced by `f(child)`.
     pub fn map_children(&self, f: &mut dyn FnMut(&Expr) -> Expr) -> Expr {
-        let mut b = |x: &Expr| Box::new(f(x));
+        let mut all = |xs: &[Expr]| -> Nodes { xs.iter().map(&mut *f).collect() };
         match self {
             Expr::Num(_) | Expr::Sym(_) => self.clone(),
-            Expr::Add(xs) => Expr::Add(xs.iter().map(|x| *b(x)).collect()),
-            Expr::Mul(xs) => Expr::Mul(xs.iter().map(|x| *b(x)).collect()),
-            Expr::And(xs) => Expr::And(xs.iter().map(|x| *b(x)).collect()),
-            Expr::Or(xs) => Expr::Or(xs.iter().map(|x| *b(x)).collect()),
-            Expr::Call(func, xs) => Expr::Call(*func, xs.iter().map(|x| *b(x)).collect()),
-            Expr::Pow(x, y) => Expr::Pow(b(x), b(y)),
-            Expr::Cmp(op, x, y) => Expr::Cmp(*op, b(x), b(y)),
-            Expr::Not(x) => Expr::Not(b(x)),
-            Expr::Table(t, x) => Expr::Table(t.clone(), b(x)),
-            Expr::If(c, x, y) => Expr::If(b(c), b(x), b(y)),
+            Expr::Add(xs) => Expr::Add(all(xs)),
+            Expr::Mul(xs) => Expr::Mul(all(xs)),
+            Expr::And(xs) => Expr::And(all(xs)),
+            Expr::Or(xs) => Expr::Or(all(xs)),
+            Expr::Call(func, xs) => Expr::Call(*func, all(xs)),
+            Expr::Pow(x, y) => Expr::Pow(Rc::new(f(x)), Rc::new(f(y))),
+            Expr::Cmp(op, x, y) => Expr::Cmp(*op, Rc::new(f(x)), Rc::new(f(y))),
+            Expr::Not(x) => Expr::Not(Rc::new(f(x))),
+            Expr::Table(t, x) => Expr::Table(t.clone(), Rc::new(f(x))),
+            Expr::If(c, x, y) => Expr::If(Rc::new(f(c)), Rc::new(f(x)), Rc::new(f(y))),
         }
     }
 
@@ -261,7 +283,7 @@ impl Expr {
             Expr::Pow(b, e) => pow_value(b.eval(values), e.eval(values)),
             Expr::Call(f, args) => {
                 let mut a = [0.0; 2];
-                for (slot, arg) in a.iter_mut().zip(args) {
+                for (slot, arg) in a.iter_mut().zip(args.iter()) {
                     *slot = arg.eval(values);
                 }
                 f.apply(&a[..args.len()])
@@ -338,35 +360,35 @@ impl Expr {
 impl std::ops::Add for Expr {
     type Output = Expr;
     fn add(self, b: Expr) -> Expr {
-        Expr::Add(vec![self, b])
+        Expr::add(vec![self, b])
     }
 }
 
 impl std::ops::Sub for Expr {
     type Output = Expr;
     fn sub(self, b: Expr) -> Expr {
-        Expr::Add(vec![self, -b])
+        Expr::add(vec![self, -b])
     }
 }
 
 impl std::ops::Mul for Expr {
     type Output = Expr;
     fn mul(self, b: Expr) -> Expr {
-        Expr::Mul(vec![self, b])
+        Expr::mul(vec![self, b])
     }
 }
 
 impl std::ops::Div for Expr {
     type Output = Expr;
     fn div(self, b: Expr) -> Expr {
-        Expr::Mul(vec![self, Expr::recip(b)])
+        Expr::mul(vec![self, Expr::recip(b)])
     }
 }
 
 impl std::ops::Neg for Expr {
     type Output = Expr;
     fn neg(self) -> Expr {
-        Expr::Mul(vec![Expr::Num(-1.0), self])
+        Expr::mul(vec![Expr::Num(-1.0), self])
     }
 }
 

@@ -2,7 +2,7 @@
 
 use super::diff::diff;
 use super::expr::{Expr, Sym};
-use super::simplify::simplify;
+use super::simplify::{simplify, simplify_substituted};
 
 /// Why a system could not be solved.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -20,7 +20,7 @@ pub fn solve_linear_system(unknowns: &[Sym], equations: &[Expr]) -> Result<Vec<E
     if equations.len() != k {
         return Err(Unsolvable::Singular);
     }
-    let zero_all = |e: &Expr| simplify(&e.substitute(&|s| unknowns.contains(&s).then(Expr::zero)));
+    let zero_all = |e: &Expr| simplify_substituted(e, &|s| unknowns.contains(&s).then(Expr::zero));
     // Rows [a_0 … a_{k-1} | b] of a·u = b.
     let mut rows: Vec<Vec<Expr>> = Vec::with_capacity(k);
     for eq in equations {

@@ -9,9 +9,9 @@ mod simplify;
 mod table;
 
 pub use diff::{diff, solve_linear};
-pub use expr::{CmpOp, Expr, Func, Sym};
+pub(crate) use expr::pow_value;
+pub use expr::{CmpOp, Expr, Func, Node, Nodes, Sym};
 pub use linear::{solve_linear_system, Unsolvable};
 pub use print::{format_number, Printer};
-pub use simplify::simplify;
-pub(crate) use expr::pow_value;
+pub use simplify::{simplify, simplify_substituted};
 pub use table::{Interpolation, Table};

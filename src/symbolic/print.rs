@@ -166,7 +166,7 @@ fn negated(e: &Expr) -> Option<Expr> {
         Expr::Num(v) if *v < 0.0 => Some(Expr::Num(-v)),
         Expr::Mul(fs) => match fs.first() {
             Some(Expr::Num(c)) if *c < 0.0 => {
-                let mut fs = fs.clone();
+                let mut fs = fs.to_vec();
                 if *c == -1.0 {
                     fs.remove(0);
                 } else {
@@ -175,7 +175,7 @@ fn negated(e: &Expr) -> Option<Expr> {
                 Some(if fs.len() == 1 {
                     fs.remove(0)
                 } else {
-                    Expr::Mul(fs)
+                    Expr::mul(fs)
                 })
             }
             _ => None,

@@ -2,34 +2,43 @@
 //! products distributed over sums. Two expressions that are equal as rational functions
 //! of their symbols (and share their function calls) simplify to the same tree.
 
-use super::expr::{pow_value, Expr, Func};
-use std::collections::BTreeMap;
+use super::expr::{pow_value, Expr, Func, Sym};
+use std::rc::Rc;
 
 /// Products with more terms than this after distribution are left factored.
 const MAX_EXPANDED_TERMS: usize = 256;
 
 pub fn simplify(e: &Expr) -> Expr {
+    simplify_substituted(e, &|_| None)
+}
+
+/// The canonical form of `e` with `value(s)` put in for each symbol it answers for. The
+/// values must be canonical already: they are taken as they are, not simplified again,
+/// which is what makes substituting resolved definitions cheap.
+pub fn simplify_substituted(e: &Expr, value: &dyn Fn(Sym) -> Option<Expr>) -> Expr {
+    let go = |x: &Expr| simplify_substituted(x, value);
     match e {
-        Expr::Num(_) | Expr::Sym(_) => e.clone(),
-        Expr::Add(ts) => sum(ts.iter().map(simplify).collect()),
-        Expr::Mul(fs) => product(fs.iter().map(simplify).collect()),
-        Expr::Pow(b, x) => power(simplify(b), simplify(x)),
-        Expr::Call(f, args) => call(*f, args.iter().map(simplify).collect()),
-        Expr::Cmp(op, a, b) => match (simplify(a), simplify(b)) {
+        Expr::Num(_) => e.clone(),
+        Expr::Sym(s) => value(*s).unwrap_or_else(|| e.clone()),
+        Expr::Add(ts) => sum(ts.iter().map(go).collect()),
+        Expr::Mul(fs) => product(fs.iter().map(go).collect()),
+        Expr::Pow(b, x) => power(go(b), go(x)),
+        Expr::Call(f, args) => call(*f, args.iter().map(go).collect()),
+        Expr::Cmp(op, a, b) => match (go(a), go(b)) {
             (Expr::Num(x), Expr::Num(y)) => truth(op.holds(x, y)),
             (a, b) => Expr::cmp(*op, a, b),
         },
-        Expr::And(xs) => logic(xs, false),
-        Expr::Or(xs) => logic(xs, true),
-        Expr::Not(x) => match simplify(x) {
+        Expr::And(xs) => logic(xs.iter().map(go), false),
+        Expr::Or(xs) => logic(xs.iter().map(go), true),
+        Expr::Not(x) => match go(x) {
             Expr::Num(v) => truth(v == 0.0),
-            x => Expr::Not(Box::new(x)),
+            x => Expr::negation(x),
         },
-        Expr::If(c, a, b) => match simplify(c) {
-            Expr::Num(v) if v != 0.0 => simplify(a),
-            Expr::Num(_) => simplify(b),
+        Expr::If(c, a, b) => match go(c) {
+            Expr::Num(v) if v != 0.0 => go(a),
+            Expr::Num(_) => go(b),
             c => {
-                let (a, b) = (simplify(a), simplify(b));
+                let (a, b) = (go(a), go(b));
                 if a == b {
                     a
                 } else {
@@ -37,9 +46,9 @@ pub fn simplify(e: &Expr) -> Expr {
                 }
             }
         },
-        Expr::Table(t, x) => match simplify(x) {
+        Expr::Table(t, x) => match go(x) {
             Expr::Num(v) => Expr::Num(t.at(v)),
-            x => Expr::Table(t.clone(), Box::new(x)),
+            x => Expr::table(t.clone(), x),
         },
     }
 }
@@ -49,9 +58,9 @@ fn truth(b: bool) -> Expr {
 }
 
 /// `and` (decisive value false) or `or` (decisive value true) of simplified operands.
-fn logic(xs: &[Expr], decisive: bool) -> Expr {
+fn logic(xs: impl Iterator<Item = Expr>, decisive: bool) -> Expr {
     let mut out = Vec::new();
-    for x in xs.iter().map(simplify) {
+    for x in xs {
         match x {
             Expr::Num(v) if (v != 0.0) == decisive => return truth(decisive),
             Expr::Num(_) => {}
@@ -61,8 +70,8 @@ fn logic(xs: &[Expr], decisive: bool) -> Expr {
     match out.len() {
         0 => truth(!decisive),
         1 => out.remove(0),
-        _ if decisive => Expr::Or(out),
-        _ => Expr::And(out),
+        _ if decisive => Expr::Or(out.into()),
+        _ => Expr::And(out.into()),
     }
 }
 
@@ -70,19 +79,15 @@ fn logic(xs: &[Expr], decisive: bool) -> Expr {
 fn split_coefficient(t: Expr) -> (f64, Expr) {
     match t {
         Expr::Num(v) => (v, Expr::one()),
-        Expr::Mul(mut fs) => match fs.first() {
-            Some(Expr::Num(c)) => {
-                let c = *c;
-                fs.remove(0);
-                (
-                    c,
-                    if fs.len() == 1 {
-                        fs.remove(0)
-                    } else {
-                        Expr::Mul(fs)
-                    },
-                )
-            }
+        Expr::Mul(fs) => match fs.first() {
+            Some(Expr::Num(c)) => (
+                *c,
+                if fs.len() == 2 {
+                    fs[1].clone()
+                } else {
+                    Expr::Mul(fs[1..].into())
+                },
+            ),
             _ => (1.0, Expr::Mul(fs)),
         },
         other => (1.0, other),
@@ -95,41 +100,52 @@ fn scaled(c: f64, t: Expr) -> Expr {
     }
     match t {
         Expr::Num(v) => Expr::Num(c * v),
-        Expr::Mul(mut fs) => {
-            fs.insert(0, Expr::Num(c));
-            Expr::Mul(fs)
+        Expr::Mul(fs) => {
+            let mut with = Vec::with_capacity(fs.len() + 1);
+            with.push(Expr::Num(c));
+            with.extend(fs.iter().cloned());
+            Expr::mul(with)
         }
-        other => Expr::Mul(vec![Expr::Num(c), other]),
+        other => Expr::mul(vec![Expr::Num(c), other]),
     }
 }
 
 /// Sum of simplified terms.
 fn sum(terms: Vec<Expr>) -> Expr {
     let mut constant = 0.0;
-    let mut collected: BTreeMap<Expr, f64> = BTreeMap::new();
+    // Each term without its coefficient, the coefficient, and the term as given.
+    let mut split: Vec<(Expr, f64, Expr)> = Vec::with_capacity(terms.len());
     let mut stack = terms;
     while let Some(t) = stack.pop() {
         match t {
-            Expr::Add(inner) => stack.extend(inner),
+            Expr::Add(inner) => stack.extend(inner.iter().cloned()),
             Expr::Num(v) => constant += v,
             t => {
-                let (c, rest) = split_coefficient(t);
-                *collected.entry(rest).or_insert(0.0) += c;
+                let (c, rest) = split_coefficient(t.clone());
+                split.push((rest, c, t));
             }
         }
     }
-    let mut out: Vec<Expr> = collected
-        .into_iter()
-        .filter(|(_, c)| *c != 0.0)
-        .map(|(t, c)| scaled(c, t))
-        .collect();
-    if constant != 0.0 || out.is_empty() {
-        out.insert(0, Expr::Num(constant));
+    // Like terms side by side; a term without a like one is kept as it is.
+    split.sort_by(|a, b| a.0.cmp(&b.0));
+    let mut out = Vec::with_capacity(split.len() + 1);
+    if constant != 0.0 {
+        out.push(Expr::Num(constant));
     }
-    if out.len() == 1 {
-        out.remove(0)
-    } else {
-        Expr::Add(out)
+    for run in split.chunk_by(|a, b| a.0 == b.0) {
+        if let [(_, _, t)] = run {
+            out.push(t.clone());
+            continue;
+        }
+        let c = run.iter().fold(0.0, |c, r| c + r.1);
+        if c != 0.0 {
+            out.push(scaled(c, run[0].0.clone()));
+        }
+    }
+    match out.len() {
+        0 => Expr::Num(constant),
+        1 => out.remove(0),
+        _ => Expr::add(out),
     }
 }
 
@@ -140,7 +156,7 @@ fn product(factors: Vec<Expr>) -> Expr {
     let mut stack = factors;
     while let Some(f) = stack.pop() {
         match f {
-            Expr::Mul(inner) => stack.extend(inner),
+            Expr::Mul(inner) => stack.extend(inner.iter().cloned()),
             Expr::Num(v) => coefficient *= v,
             f => flat.push(f),
         }
@@ -163,36 +179,42 @@ fn product(factors: Vec<Expr>) -> Expr {
             };
             let rest = flat;
             return sum(terms
-                .into_iter()
+                .iter()
                 .map(|t| {
                     let mut fs = rest.clone();
-                    fs.push(t);
+                    fs.push(t.clone());
                     fs.push(Expr::Num(coefficient));
                     product(fs)
                 })
                 .collect());
         }
     }
-    // Collect powers of the same base.
-    let mut powers: BTreeMap<Expr, Vec<Expr>> = BTreeMap::new();
-    for f in flat {
-        let (base, exponent) = match f {
-            Expr::Pow(b, x) => (*b, *x),
-            other => (other, Expr::one()),
+    // Powers of the same base side by side; a base that appears once keeps its factor.
+    let mut powers: Vec<(Expr, Expr, Expr)> = flat
+        .into_iter()
+        .map(|f| match &f {
+            Expr::Pow(b, x) => ((**b).clone(), (**x).clone(), f),
+            other => (other.clone(), Expr::one(), f),
+        })
+        .collect();
+    powers.sort_by(|a, b| a.0.cmp(&b.0));
+    let mut out = Vec::with_capacity(powers.len() + 1);
+    for run in powers.chunk_by(|a, b| a.0 == b.0) {
+        let combined = match run {
+            [(_, _, f)] => f.clone(),
+            _ => power(
+                run[0].0.clone(),
+                sum(run.iter().map(|r| r.1.clone()).collect()),
+            ),
         };
-        powers.entry(base).or_default().push(exponent);
-    }
-    let mut out = Vec::new();
-    for (base, exponents) in powers {
-        let exponent = sum(exponents);
-        match power(base, exponent) {
+        match combined {
             Expr::Num(v) => coefficient *= v,
             Expr::Mul(inner) => {
                 // (a·b)^n came apart: fold any number it produced.
-                for f in inner {
+                for f in inner.iter() {
                     match f {
                         Expr::Num(v) => coefficient *= v,
-                        f => out.push(f),
+                        f => out.push(f.clone()),
                     }
                 }
             }
@@ -209,7 +231,7 @@ fn product(factors: Vec<Expr>) -> Expr {
     if out.len() == 1 {
         out.remove(0)
     } else {
-        Expr::Mul(out)
+        Expr::mul(out)
     }
 }
 
@@ -235,13 +257,16 @@ fn power(b: Expr, x: Expr) -> Expr {
             let Expr::Pow(inner, y) = b else {
                 unreachable!("matched a Pow")
             };
-            power(*inner, product(vec![*y, x]))
+            power(
+                Rc::unwrap_or_clone(inner),
+                product(vec![Rc::unwrap_or_clone(y), x]),
+            )
         }
         (Expr::Mul(_), _) if is_integer(&x) => {
             let Expr::Mul(fs) = b else {
                 unreachable!("matched a Mul")
             };
-            product(fs.into_iter().map(|f| power(f, x.clone())).collect())
+            product(fs.iter().map(|f| power(f.clone(), x.clone())).collect())
         }
         _ => Expr::pow(b, x),
     }
@@ -255,7 +280,7 @@ fn call(f: Func, args: Vec<Expr>) -> Expr {
             return Expr::Num(v);
         }
     }
-    Expr::Call(f, args)
+    Expr::call(f, args)
 }
 
 #[cfg(test)]
