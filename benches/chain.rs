@@ -4,7 +4,7 @@
 //! `cargo bench --bench chain` prints both times per N; their ratio is bgl's overhead.
 
 use bgl::pipeline::{self, SimulationOptions};
-use bgl::solve::{self, band_for, jacobian_bandwidths, LinearSolver, OdeSystem};
+use bgl::solve::{self, jacobian_pattern, matrix_for, LinearSolver, Matrix, OdeSystem};
 use bgl::source::Sources;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 
@@ -84,19 +84,25 @@ fn bench(c: &mut Criterion) {
         };
         let mut prepared = pipeline::prepare(&analysis, &options).expect("prepares");
         let settings = prepared.settings.clone();
-        let band = band_for(
+        let matrix = matrix_for(
             prepared.program.n,
-            prepared.program.bandwidths(),
+            prepared.program.jacobian_pattern(),
             LinearSolver::Auto,
         );
         let mut chain = Chain { n };
-        let hand_band = band.map(|_| jacobian_bandwidths(&mut chain));
+        // The same kind of matrix for the hand-written equations, on their own pattern.
+        let hand_choice = match matrix {
+            Matrix::Dense => LinearSolver::Dense,
+            Matrix::Band(..) => LinearSolver::Band,
+            Matrix::Sparse(_) => LinearSolver::Sparse,
+        };
+        let hand_matrix = matrix_for(2 * n, &jacobian_pattern(&mut chain), hand_choice);
         // Both must give the same answer, or the comparison means nothing.
         let (ours, our_stats) =
-            solve::integrate(&mut prepared.program, &prepared.y0, &settings, band)
+            solve::integrate(&mut prepared.program, &prepared.y0, &settings, &matrix)
                 .expect("bgl integrates");
         let (theirs, their_stats) =
-            solve::integrate(&mut chain, &vec![0.0; 2 * n], &settings, hand_band)
+            solve::integrate(&mut chain, &vec![0.0; 2 * n], &settings, &hand_matrix)
                 .expect("hand-written integrates");
         let p1 = prepared
             .order
@@ -110,22 +116,22 @@ fn bench(c: &mut Criterion) {
             theirs[0]
         );
         eprintln!(
-            "N = {n}: bgl {} steps, {} Jacobians; hand-written {} steps, {} Jacobians; band {:?}",
+            "N = {n}: bgl {} steps, {} Jacobians; hand-written {} steps, {} Jacobians; {}",
             our_stats.steps,
             our_stats.jacobian_evals,
             their_stats.steps,
             their_stats.jacobian_evals,
-            band
+            matrix
         );
         group.bench_with_input(BenchmarkId::new("bgl", n), &n, |b, _| {
             b.iter(|| {
-                solve::integrate(&mut prepared.program, &prepared.y0, &settings, band)
+                solve::integrate(&mut prepared.program, &prepared.y0, &settings, &matrix)
                     .expect("integrates")
             })
         });
         group.bench_with_input(BenchmarkId::new("hand-written", n), &n, |b, _| {
             b.iter(|| {
-                solve::integrate(&mut chain, &vec![0.0; 2 * n], &settings, hand_band)
+                solve::integrate(&mut chain, &vec![0.0; 2 * n], &settings, &hand_matrix)
                     .expect("integrates")
             })
         });

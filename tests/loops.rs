@@ -5,6 +5,7 @@ mod common;
 
 use bgl::equations::Style;
 use bgl::pipeline::SimulationOptions;
+use bgl::solve::LinearSolver;
 use common::{analyse, assert_same_function};
 
 #[test]
@@ -184,13 +185,11 @@ fn an_implicit_law_is_kept_for_ida() {
     }
 }
 
-#[test]
-fn band_and_dense_linear_solvers_agree_on_a_long_chain() {
-    // 60 masses: 120 states, above the size where the band solver takes over.
-    let a = common::analyse_text("chain.bgl", &bgl::generate::chain(60));
+/// The same trajectory from each linear solver over `names`, and the same steps.
+fn linear_solvers_agree(a: &bgl::pipeline::Analysis, names: &[&str], solvers: &[LinearSolver]) {
     let by = |linear| {
         common::simulate(
-            &a,
+            a,
             &SimulationOptions {
                 stop: Some(2.0),
                 linear,
@@ -198,19 +197,64 @@ fn band_and_dense_linear_solvers_agree_on_a_long_chain() {
             },
         )
     };
-    let (dense, band) = (
-        by(bgl::solve::LinearSolver::Dense),
-        by(bgl::solve::LinearSolver::Band),
-    );
-    for name in ["m1.p", "m30.p", "s59.q", "ground.q"] {
-        let (x, y) = (
-            dense.column(name).expect("dense"),
-            band.column(name).expect("band"),
+    let dense = by(LinearSolver::Dense);
+    for &other in solvers {
+        let t = by(other);
+        for name in names {
+            let (x, y) = (
+                dense.column(name).expect("dense"),
+                t.column(name).expect("other"),
+            );
+            // The same Newton iterations on another factorisation: rounding apart.
+            assert!(
+                common::relative_to_range(&y, &x) < 1e-9,
+                "{name} differs, {other:?}"
+            );
+        }
+        assert_eq!(
+            dense.stats.steps, t.stats.steps,
+            "{other:?} takes other steps"
         );
-        assert!(common::relative_to_range(&y, &x) < 1e-9, "{name} differs");
     }
-    assert_eq!(
-        dense.stats.steps, band.stats.steps,
-        "the same Newton iterations, another linear solver"
+}
+
+#[test]
+fn band_sparse_and_dense_linear_solvers_agree_on_a_long_chain() {
+    // 60 masses: 120 states, above the size where the band solver takes over.
+    let a = common::analyse_text("chain.bgl", &bgl::generate::chain(60));
+    linear_solvers_agree(
+        &a,
+        &["m1.p", "m30.p", "s59.q", "ground.q"],
+        &[LinearSolver::Band, LinearSolver::Sparse],
+    );
+}
+
+#[test]
+fn a_hub_and_spokes_model_is_not_banded_and_goes_sparse() {
+    // 40 masses each tied to one hub mass: the hub's row and column are full, so no
+    // order makes the Jacobian banded; auto takes the sparse solver.
+    let n = 40;
+    let mut text = String::from("model Hub\n  Se drive(e = sin(time)); 1 hub; I h(I = 5);\n  bond drive -> hub; bond hub -> h;\n");
+    for i in 1..=n {
+        text += &format!(
+            "  0 f{i}; 1 r{i}; 1 v{i}; C s{i}(C = 1e-3); R d{i}(R = 0.5); I m{i}(I = 1);\n  bond hub -> f{i}; bond f{i} -> v{i}; bond v{i} -> m{i}; bond f{i} -> r{i}; bond r{i} -> s{i}; bond r{i} -> d{i};\n"
+        );
+    }
+    text += "end Hub;\n";
+    let a = common::analyse_text("hub.bgl", &text);
+    let prepared = bgl::pipeline::prepare(&a, &SimulationOptions::default()).expect("prepares");
+    let matrix = bgl::solve::matrix_for(
+        prepared.program.n,
+        prepared.program.jacobian_pattern(),
+        LinearSolver::Auto,
+    );
+    assert!(
+        matches!(matrix, bgl::solve::Matrix::Sparse(_)),
+        "{matrix:?}"
+    );
+    linear_solvers_agree(
+        &a,
+        &["h.p", "m1.p", "m40.p", "s17.q"],
+        &[LinearSolver::Auto, LinearSolver::Band],
     );
 }

@@ -201,7 +201,8 @@ struct SimulateArgs {
     /// The solver: auto takes CVODE for an ODE and IDA for a DAE
     #[arg(long, value_enum, default_value_t = SolverArg::Auto)]
     solver: SolverArg,
-    /// CVODE's linear solver: auto takes band for large models with a narrow Jacobian
+    /// CVODE's linear solver: auto takes dense below 64 states, band for a narrow
+    /// Jacobian, sparse (faer's LU) otherwise
     #[arg(long, value_enum, default_value_t = LinearArg::Auto)]
     linear_solver: LinearArg,
 }
@@ -211,6 +212,7 @@ enum LinearArg {
     Auto,
     Dense,
     Band,
+    Sparse,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -544,6 +546,7 @@ fn simulate(args: SimulateArgs) -> Outcome {
             LinearArg::Auto => LinearSolver::Auto,
             LinearArg::Dense => LinearSolver::Dense,
             LinearArg::Band => LinearSolver::Band,
+            LinearArg::Sparse => LinearSolver::Sparse,
         },
     };
     let trajectory = match pipeline::simulate(&a, &options) {

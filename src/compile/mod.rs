@@ -154,17 +154,6 @@ impl Program {
         }
     }
 
-    /// The (upper, lower) bandwidths of `∂f/∂x`.
-    pub fn bandwidths(&self) -> (usize, usize) {
-        bandwidths(
-            self.jacobian
-                .positions
-                .iter()
-                .copied()
-                .filter(|(_, j)| *j < self.n),
-        )
-    }
-
     pub fn output_count(&self) -> usize {
         self.outputs.len()
     }

@@ -4,9 +4,9 @@
 use super::driver::{Step, Stepper};
 use super::sundials::{
     self, flag_name, guarded, largest_weighted, setup_failure, slice, write_jacobian, Context,
-    DenseSolver, Vector,
+    DirectSolver, Vector,
 };
-use super::{Failure, Method, OdeSystem, Settings, Stats};
+use super::{Failure, Matrix, Method, OdeSystem, Settings, Stats};
 use crate::compile::Program;
 use std::ffi::{c_int, c_void};
 use sundials_sys as sun;
@@ -16,15 +16,15 @@ struct UserData<'a, S: OdeSystem> {
     program: &'a mut S,
     /// The first state whose derivative was not finite, and when.
     non_finite: Option<(f64, usize)>,
-    /// The Jacobian is banded.
-    band: bool,
+    /// The linear solver's matrix.
+    matrix: Matrix,
 }
 
 pub struct Cvode<'a, S: OdeSystem = Program> {
     /// Boxed so that the pointer CVODE keeps stays valid.
     data: Box<UserData<'a, S>>,
     y: Vector,
-    dense: Option<DenseSolver>,
+    direct: Option<DirectSolver>,
     mem: *mut c_void,
     max_steps: i64,
     ctx: Context,
@@ -34,7 +34,7 @@ impl<S: OdeSystem> Drop for Cvode<'_, S> {
     fn drop(&mut self) {
         if !self.mem.is_null() {
             // SAFETY: created by the solver's constructor in `new` and freed once, before
-            // the dense solver, the vectors and the context it uses (dropped after this).
+            // the linear solver, the vectors and the context it uses (dropped after this).
             unsafe { sun::CVodeFree(&mut self.mem) };
         }
     }
@@ -119,15 +119,15 @@ extern "C" fn jacobian_callback<S: OdeSystem>(
     _tmp3: sun::N_Vector,
 ) -> c_int {
     guarded(|| {
-        // SAFETY: as in `rhs_callback`; `jac` is the n×n dense matrix attached in `new`,
-        // whose columns are contiguous arrays of n reals.
+        // SAFETY: as in `rhs_callback`; `jac` is the n×n matrix of `data.matrix`'s kind
+        // attached in `new`, and the entries come from the pattern it was made for.
         unsafe {
             let data = &mut *data.cast::<UserData<S>>();
             let n = data.program.n();
             let y = &*slice(y, n);
             let mut finite = true;
             let program = &mut data.program;
-            write_jacobian(jac, n, data.band, |set| {
+            write_jacobian(jac, n, &data.matrix, |set| {
                 program.jacobian(t, y, &mut |i, j, v| {
                     finite &= v.is_finite();
                     set(i, j, v);
@@ -143,12 +143,12 @@ extern "C" fn jacobian_callback<S: OdeSystem>(
 }
 
 impl<'a, S: OdeSystem> Cvode<'a, S> {
-    /// With `band` = (upper, lower) bandwidths the linear solver is banded, else dense.
+    /// With a direct linear solver over the matrix given.
     pub fn new(
         program: &'a mut S,
         y0: &[f64],
         settings: &Settings,
-        band: Option<(usize, usize)>,
+        matrix: Matrix,
     ) -> Result<Cvode<'a, S>, Failure> {
         let ctx = Context::new()?;
         let y = ctx.vector(y0)?;
@@ -156,10 +156,10 @@ impl<'a, S: OdeSystem> Cvode<'a, S> {
             data: Box::new(UserData {
                 program,
                 non_finite: None,
-                band: band.is_some(),
+                matrix,
             }),
             y,
-            dense: None,
+            direct: None,
             mem: std::ptr::null_mut(),
             max_steps: settings.max_steps,
             ctx,
@@ -184,10 +184,10 @@ impl<'a, S: OdeSystem> Cvode<'a, S> {
                 "the tolerances",
                 sun::CVodeSStolerances(s.mem, settings.rtol, settings.atol),
             )?;
-            let dense = s.dense.insert(s.ctx.dense_solver(&s.y, band)?);
+            let direct = s.direct.insert(s.ctx.direct_solver(&s.y, &s.data.matrix)?);
             check(
                 "the linear solver",
-                sun::CVodeSetLinearSolver(s.mem, dense.linear, dense.matrix),
+                sun::CVodeSetLinearSolver(s.mem, direct.linear, direct.matrix),
             )?;
             check(
                 "the Jacobian",

@@ -5,9 +5,9 @@ use super::driver::{Step, Stepper};
 use super::newton::settle;
 use super::sundials::{
     self, flag_name, guarded, largest_weighted, setup_failure, slice, zeroed_columns, Context,
-    DenseSolver, Vector,
+    DirectSolver, Vector,
 };
-use super::{Failure, Settings, Stats};
+use super::{Failure, Matrix, Settings, Stats};
 use crate::compile::Program;
 use std::ffi::{c_int, c_void};
 use sundials_sys as sun;
@@ -23,7 +23,7 @@ pub struct Ida<'a> {
     y: Vector,
     yp: Vector,
     id: Vector,
-    dense: Option<DenseSolver>,
+    dense: Option<DirectSolver>,
     mem: *mut c_void,
     max_steps: i64,
     ctx: Context,
@@ -215,7 +215,7 @@ impl<'a> Ida<'a> {
             // The algebraic variables are functions of the states: their accuracy follows
             // from the states', and an error test on them only shrinks the steps.
             check("the error test", sun::IDASetSuppressAlg(s.mem, 1))?;
-            let dense = s.dense.insert(s.ctx.dense_solver(&s.y, None)?);
+            let dense = s.dense.insert(s.ctx.direct_solver(&s.y, &Matrix::Dense)?);
             check(
                 "the linear solver",
                 sun::IDASetLinearSolver(s.mem, dense.linear, dense.matrix),

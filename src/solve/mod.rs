@@ -5,9 +5,11 @@ mod cvode;
 mod driver;
 mod ida;
 mod newton;
+mod sparse;
 mod sundials;
 
 use crate::compile::Program;
+pub use sparse::Pattern;
 
 /// CVODE's linear multistep method.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -32,16 +34,37 @@ pub enum Solver {
 /// CVODE's linear solver for the Newton iteration.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum LinearSolver {
-    /// Banded when the state order makes the Jacobian narrow and the model is large,
-    /// dense otherwise.
+    /// Dense for small models; for large ones banded when the state order makes the
+    /// Jacobian narrow, sparse otherwise.
     #[default]
     Auto,
     Dense,
     Band,
+    /// faer's sparse LU on the Jacobian's pattern.
+    Sparse,
+}
+
+/// The matrix of the linear solver, as chosen for a model.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Matrix {
+    Dense,
+    /// Banded, with (upper, lower) bandwidths.
+    Band(usize, usize),
+    Sparse(Pattern),
+}
+
+impl std::fmt::Display for Matrix {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        match self {
+            Matrix::Dense => write!(f, "dense"),
+            Matrix::Band(mu, ml) => write!(f, "band ({mu} above, {ml} below)"),
+            Matrix::Sparse(p) => write!(f, "sparse ({} non-zeros)", p.nnz()),
+        }
+    }
 }
 
 /// Models with fewer states than this stay dense: LAPACK-free dense LU is fastest there.
-const BAND_FROM: usize = 64;
+const SPARSE_FROM: usize = 64;
 
 /// How to integrate.
 #[derive(Clone, Debug, PartialEq)]
@@ -119,26 +142,35 @@ pub struct Failure {
     pub residual: Option<(usize, f64)>,
 }
 
-/// The band solver's (upper, lower) bandwidths, or `None` for dense: banded when asked,
-/// or (auto) for large systems whose band is narrow.
-pub fn band_for(
-    n: usize,
-    (mu, ml): (usize, usize),
-    choice: LinearSolver,
-) -> Option<(usize, usize)> {
+/// The linear solver's matrix for an `n`-state Jacobian with non-zero `entries` (row,
+/// column): as asked, or (auto) dense below a size, banded when the band is narrow, and
+/// sparse otherwise.
+pub fn matrix_for(n: usize, entries: &[(usize, usize)], choice: LinearSolver) -> Matrix {
+    let within = entries.iter().copied().filter(|&(i, j)| i < n && j < n);
+    let band = || {
+        let (mu, ml) = crate::compile::bandwidths(within.clone());
+        Matrix::Band(mu, ml)
+    };
+    let sparse = || Matrix::Sparse(Pattern::new(n, within.clone()));
     match choice {
-        LinearSolver::Band => Some((mu, ml)),
-        LinearSolver::Auto if n >= BAND_FROM && 4 * (mu + ml + 1) <= n => Some((mu, ml)),
-        _ => None,
+        LinearSolver::Dense => Matrix::Dense,
+        LinearSolver::Band => band(),
+        LinearSolver::Sparse => sparse(),
+        LinearSolver::Auto if n < SPARSE_FROM => Matrix::Dense,
+        LinearSolver::Auto => match band() {
+            Matrix::Band(mu, ml) if 4 * (mu + ml + 1) <= n => Matrix::Band(mu, ml),
+            _ => sparse(),
+        },
     }
 }
 
-/// The (upper, lower) bandwidths of a system's Jacobian, read off one evaluation at rest.
-pub fn jacobian_bandwidths<S: OdeSystem>(system: &mut S) -> (usize, usize) {
+/// Where a system's Jacobian may be non-zero, read off one evaluation at rest (every
+/// entry of the pattern is set, zero or not).
+pub fn jacobian_pattern<S: OdeSystem>(system: &mut S) -> Vec<(usize, usize)> {
     let n = system.n();
     let mut entries = Vec::new();
     system.jacobian(0.0, &vec![0.0; n], &mut |i, j, _| entries.push((i, j)));
-    crate::compile::bandwidths(entries)
+    entries
 }
 
 /// What CVODE integrates: `der(y) = f(t, y)`, its Jacobian and its event functions. A
@@ -177,16 +209,16 @@ impl OdeSystem for Program {
     }
 }
 
-/// Integrates a system without events to the stop time on CVODE, with a dense or (given
-/// bandwidths) banded linear solver: the same path for a model and for hand-written
+/// Integrates a system without events to the stop time on CVODE, with a direct linear
+/// solver over the matrix given: the same path for a model and for hand-written
 /// equations, so that benchmarks compare like with like. Returns the final state.
 pub fn integrate<S: OdeSystem>(
     system: &mut S,
     y0: &[f64],
     settings: &Settings,
-    band: Option<(usize, usize)>,
+    matrix: &Matrix,
 ) -> Result<(Vec<f64>, Stats), Failure> {
-    let mut cvode = cvode::Cvode::new(system, y0, settings, band)?;
+    let mut cvode = cvode::Cvode::new(system, y0, settings, matrix.clone())?;
     for tout in settings.output_times().into_iter().skip(1) {
         cvode.advance(tout, false)?;
     }
@@ -214,11 +246,11 @@ pub fn run(
     y.resize(program.width(), 0.0);
     program.init_modes(settings.start, &y, 1e-9 * (settings.stop - settings.start));
     let dae = program.m > 0 || settings.solver == Solver::Ida;
-    let band = band_for(program.n, program.bandwidths(), settings.linear);
     let mut stepper: Box<dyn driver::Stepper + '_> = if dae {
         Box::new(ida::Ida::new(program, &y, settings)?)
     } else {
-        Box::new(cvode::Cvode::new(program, &y, settings, band)?)
+        let matrix = matrix_for(program.n, program.jacobian_pattern(), settings.linear);
+        Box::new(cvode::Cvode::new(program, &y, settings, matrix)?)
     };
     driver::drive(stepper.as_mut(), settings, &mut record)
 }

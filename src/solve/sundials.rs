@@ -1,7 +1,7 @@
 //! What CVODE and IDA share: the context and vectors that own SUNDIALS memory, slices over
 //! vectors, flag names and the choice of the state to blame for a failure.
 
-use super::Failure;
+use super::{sparse, Failure, Matrix};
 use std::ffi::{c_int, c_long, c_void, CStr};
 use sundials_sys as sun;
 
@@ -43,26 +43,22 @@ impl Drop for Context {
     }
 }
 
-/// A dense matrix and the dense direct solver over it, freed on drop.
-pub struct DenseSolver {
+/// A matrix and the direct solver over it (dense, band or sparse), freed on drop.
+pub struct DirectSolver {
     pub matrix: sun::SUNMatrix,
     pub linear: sun::SUNLinearSolver,
 }
 
 impl Context {
-    /// A direct solver for the vectors like `y`: dense, or banded with the (upper, lower)
-    /// bandwidths given.
-    pub fn dense_solver(
-        &self,
-        y: &Vector,
-        band: Option<(usize, usize)>,
-    ) -> Result<DenseSolver, Failure> {
+    /// A direct solver for the vectors like `y`, over the matrix chosen.
+    pub fn direct_solver(&self, y: &Vector, kind: &Matrix) -> Result<DirectSolver, Failure> {
         let n = y.1 as i64;
         // SAFETY: a new matrix in a valid context; checked for null before use.
         let matrix = unsafe {
-            match band {
-                None => sun::SUNDenseMatrix(n, n, self.0),
-                Some((mu, ml)) => sun::SUNBandMatrix(n, mu as i64, ml as i64, self.0),
+            match kind {
+                Matrix::Dense => sun::SUNDenseMatrix(n, n, self.0),
+                Matrix::Band(mu, ml) => sun::SUNBandMatrix(n, *mu as i64, *ml as i64, self.0),
+                Matrix::Sparse(pattern) => sparse::matrix(pattern, self.0),
             }
         };
         if matrix.is_null() {
@@ -70,22 +66,23 @@ impl Context {
         }
         // SAFETY: a solver for a valid vector and matrix of matching size.
         let linear = unsafe {
-            match band {
-                None => sun::SUNLinSol_Dense(y.0, matrix, self.0),
-                Some(_) => sun::SUNLinSol_Band(y.0, matrix, self.0),
+            match kind {
+                Matrix::Dense => sun::SUNLinSol_Dense(y.0, matrix, self.0),
+                Matrix::Band(..) => sun::SUNLinSol_Band(y.0, matrix, self.0),
+                Matrix::Sparse(pattern) => sparse::solver(pattern, self.0),
             }
         };
-        let solver = DenseSolver { matrix, linear };
+        let solver = DirectSolver { matrix, linear };
         if linear.is_null() {
-            return Err(setup_failure("the dense linear solver", -1, None));
+            return Err(setup_failure("the linear solver", -1, None));
         }
         Ok(solver)
     }
 }
 
-impl Drop for DenseSolver {
+impl Drop for DirectSolver {
     fn drop(&mut self) {
-        // SAFETY: created in `dense_solver`, freed once, the solver before its matrix;
+        // SAFETY: created in `direct_solver`, freed once, the solver before its matrix;
         // null pointers are skipped.
         unsafe {
             if !self.linear.is_null() {
@@ -113,31 +110,34 @@ pub unsafe fn zeroed_columns(jac: sun::SUNMatrix, n: usize) -> Vec<*mut f64> {
         .collect()
 }
 
-/// Writes a Jacobian into a dense or banded matrix: zeroed, then `fill(set)` calls
-/// `set(row, column, value)` for its entries.
+/// Writes a Jacobian into a dense, banded or sparse matrix: zeroed, then `fill(set)`
+/// calls `set(row, column, value)` for its entries.
 ///
 /// # Safety
-/// `jac` must be a valid `n`×`n` matrix: dense when `band` is false, banded (with every
-/// entry `fill` sets inside its bands) when true.
+/// `jac` must be a valid `n`×`n` matrix of the kind given, made by
+/// [`Context::direct_solver`]; every entry `fill` sets lies inside a band matrix's bands.
 pub unsafe fn write_jacobian(
     jac: sun::SUNMatrix,
     n: usize,
-    band: bool,
+    kind: &Matrix,
     fill: impl FnOnce(&mut dyn FnMut(usize, usize, f64)),
 ) {
-    if band {
+    match kind {
         // SAFETY: guaranteed by the caller; a band column pointer addresses the diagonal.
-        unsafe {
+        Matrix::Band(..) => unsafe {
             sun::SUNMatZero(jac);
             fill(&mut |i, j, v| {
                 *sun::SUNBandMatrix_Column(jac, j as i64).offset(i as isize - j as isize) = v
             });
-        }
-    } else {
+        },
         // SAFETY: guaranteed by the caller.
-        let columns = unsafe { zeroed_columns(jac, n) };
-        // SAFETY: every (i, j) is inside the n×n matrix.
-        fill(&mut |i, j, v| unsafe { *columns[j].add(i) = v });
+        Matrix::Sparse(pattern) => unsafe { sparse::write(jac, pattern, fill) },
+        Matrix::Dense => {
+            // SAFETY: guaranteed by the caller.
+            let columns = unsafe { zeroed_columns(jac, n) };
+            // SAFETY: every (i, j) is inside the n×n matrix.
+            fill(&mut |i, j, v| unsafe { *columns[j].add(i) = v });
+        }
     }
 }
 
