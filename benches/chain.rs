@@ -73,7 +73,15 @@ impl OdeSystem for Chain {
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("chain");
     group.sample_size(10);
-    for n in [10, 100, 1000] {
+    // The linear solver auto chooses (dense at 10, band above), and sparse at 1000.
+    let cases = [
+        (10, LinearSolver::Auto),
+        (100, LinearSolver::Auto),
+        (1000, LinearSolver::Auto),
+        (1000, LinearSolver::Sparse),
+        (10000, LinearSolver::Auto),
+    ];
+    for (n, choice) in cases {
         let mut sources = Sources::new();
         let analysis = pipeline::analyse(&mut sources, "chain.bgl", &bgl::generate::chain(n))
             .expect("the chain analyses");
@@ -87,7 +95,7 @@ fn bench(c: &mut Criterion) {
         let matrix = matrix_for(
             prepared.program.n,
             prepared.program.jacobian_pattern(),
-            LinearSolver::Auto,
+            choice,
         );
         let mut chain = Chain { n };
         // The same kind of matrix for the hand-written equations, on their own pattern.
@@ -123,13 +131,14 @@ fn bench(c: &mut Criterion) {
             their_stats.jacobian_evals,
             matrix
         );
-        group.bench_with_input(BenchmarkId::new("bgl", n), &n, |b, _| {
+        let case = format!("{n} {}", matrix.to_string().split(' ').next().unwrap_or(""));
+        group.bench_with_input(BenchmarkId::new("bgl", &case), &n, |b, _| {
             b.iter(|| {
                 solve::integrate(&mut prepared.program, &prepared.y0, &settings, &matrix)
                     .expect("integrates")
             })
         });
-        group.bench_with_input(BenchmarkId::new("hand-written", n), &n, |b, _| {
+        group.bench_with_input(BenchmarkId::new("hand-written", &case), &n, |b, _| {
             b.iter(|| {
                 solve::integrate(&mut chain, &vec![0.0; 2 * n], &settings, &hand_matrix)
                     .expect("integrates")

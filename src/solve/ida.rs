@@ -4,7 +4,7 @@
 use super::driver::{Step, Stepper};
 use super::newton::settle;
 use super::sundials::{
-    self, flag_name, guarded, largest_weighted, setup_failure, slice, zeroed_columns, Context,
+    self, flag_name, guarded, largest_weighted, setup_failure, slice, zeroed_dense, Context,
     DirectSolver, Vector,
 };
 use super::{Failure, Matrix, Settings, Stats};
@@ -132,19 +132,19 @@ extern "C" fn jacobian_callback(
             let data = &mut *data.cast::<UserData>();
             let (n, w) = (data.program.n, data.program.width());
             let y = &*slice(y, w);
-            let columns = zeroed_columns(jac, w);
+            let entries = zeroed_dense(jac, w);
             // dF/dy + cj dF/dy' for F = y' - f (rows 0..n) and F = g (rows n..).
-            for (i, &c) in columns.iter().enumerate().take(n) {
-                *c.add(i) = cj;
+            for i in 0..n {
+                entries[i * w + i] = cj;
             }
             let mut finite = true;
             data.program.jacobian(t, y, |i, j, v| {
                 finite &= v.is_finite();
-                *columns[j].add(i) -= v;
+                entries[j * w + i] -= v;
             });
             data.program.residual_jacobian(t, y, |k, j, v| {
                 finite &= v.is_finite();
-                *columns[j].add(n + k) = v;
+                entries[j * w + n + k] = v;
             });
             if finite {
                 0

@@ -93,21 +93,17 @@ impl Drop for DirectSolver {
     }
 }
 
-/// The columns of an `n`×`n` dense matrix, zeroed.
+/// The entries of an `n`×`n` dense matrix, zeroed, column after column: entry (i, j)
+/// is at `j * n + i`. No allocation, so the Jacobian callbacks allocate nothing.
 ///
 /// # Safety
-/// `jac` must be a valid dense SUNMatrix with `n` columns of `n` reals.
-pub unsafe fn zeroed_columns(jac: sun::SUNMatrix, n: usize) -> Vec<*mut f64> {
-    (0..n)
-        .map(|j| {
-            // SAFETY: guaranteed by the caller.
-            unsafe {
-                let c = sun::SUNDenseMatrix_Column(jac, j as i64);
-                std::slice::from_raw_parts_mut(c, n).fill(0.0);
-                c
-            }
-        })
-        .collect()
+/// `jac` must be a valid dense SUNMatrix with `n` columns of `n` reals, not otherwise
+/// borrowed while the slice lives.
+pub unsafe fn zeroed_dense<'a>(jac: sun::SUNMatrix, n: usize) -> &'a mut [f64] {
+    // SAFETY: guaranteed by the caller; a dense matrix keeps its columns contiguous.
+    let data = unsafe { std::slice::from_raw_parts_mut(sun::SUNDenseMatrix_Data(jac), n * n) };
+    data.fill(0.0);
+    data
 }
 
 /// Writes a Jacobian into a dense, banded or sparse matrix: zeroed, then `fill(set)`
@@ -134,9 +130,8 @@ pub unsafe fn write_jacobian(
         Matrix::Sparse(pattern) => unsafe { sparse::write(jac, pattern, fill) },
         Matrix::Dense => {
             // SAFETY: guaranteed by the caller.
-            let columns = unsafe { zeroed_columns(jac, n) };
-            // SAFETY: every (i, j) is inside the n×n matrix.
-            fill(&mut |i, j, v| unsafe { *columns[j].add(i) = v });
+            let data = unsafe { zeroed_dense(jac, n) };
+            fill(&mut |i, j, v| data[j * n + i] = v);
         }
     }
 }
