@@ -218,6 +218,7 @@ pub fn integrate<S: OdeSystem>(
     settings: &Settings,
     matrix: &Matrix,
 ) -> Result<(Vec<f64>, Stats), Failure> {
+    let _flush = sundials::FlushSubnormals::new();
     let mut cvode = cvode::Cvode::new(system, y0, settings, matrix.clone())?;
     for tout in settings.output_times().into_iter().skip(1) {
         cvode.advance(tout, false)?;
@@ -242,6 +243,7 @@ pub fn run(
         }
         return Ok(Run::default());
     }
+    let _flush = sundials::FlushSubnormals::new();
     let mut y = y0.to_vec();
     y.resize(program.width(), 0.0);
     program.init_modes(settings.start, &y, 1e-9 * (settings.stop - settings.start));

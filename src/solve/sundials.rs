@@ -232,3 +232,60 @@ pub fn largest_weighted(errors: &[f64], weights: &[f64]) -> Option<usize> {
 pub fn guarded(body: impl FnOnce() -> c_int) -> c_int {
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(body)).unwrap_or(-1)
 }
+
+/// While alive, the thread's floating point flushes subnormal numbers to zero (x86-64's
+/// FTZ and DAZ); dropped, it restores the previous mode. A long chain whose far end is
+/// still at rest holds states of 1e-320 that would otherwise make every vector operation
+/// on them about a hundred times slower; values that small mean nothing physically.
+pub struct FlushSubnormals {
+    #[cfg(target_arch = "x86_64")]
+    saved: u32,
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(deprecated)] // `_mm_getcsr`/`_mm_setcsr`: std offers no other way short of asm.
+impl FlushSubnormals {
+    const FTZ_DAZ: u32 = 0x8040;
+
+    pub fn new() -> FlushSubnormals {
+        use std::arch::x86_64::{_mm_getcsr, _mm_setcsr};
+        // SAFETY: reads and writes this thread's SSE control register; FTZ and DAZ only
+        // change how subnormal results and operands are treated.
+        let saved = unsafe { _mm_getcsr() };
+        // SAFETY: as above.
+        unsafe { _mm_setcsr(saved | Self::FTZ_DAZ) };
+        FlushSubnormals { saved }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(deprecated)]
+impl Drop for FlushSubnormals {
+    fn drop(&mut self) {
+        // SAFETY: restores the control register read in `new`.
+        unsafe { std::arch::x86_64::_mm_setcsr(self.saved) };
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl FlushSubnormals {
+    pub fn new() -> FlushSubnormals {
+        FlushSubnormals {}
+    }
+}
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::FlushSubnormals;
+    use std::hint::black_box;
+
+    #[test]
+    fn subnormals_flush_while_the_guard_lives_and_not_after() {
+        let tiny = black_box(1e-310_f64);
+        {
+            let _flush = FlushSubnormals::new();
+            assert_eq!(black_box(tiny * 1.0), 0.0);
+        }
+        assert_eq!(black_box(tiny * 1.0), 1e-310);
+    }
+}
