@@ -6,7 +6,7 @@ use crate::graph::BondGraph;
 use crate::source::Span;
 use crate::symbolic::{Expr, Sym};
 use petgraph::stable_graph::{EdgeIndex, NodeIndex};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// What a symbol stands for.
 #[derive(Clone, Copy, Debug, PartialEq)]

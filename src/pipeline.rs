@@ -13,7 +13,7 @@ use crate::source::{FileId, Sources, Span};
 use crate::symbolic::format_number;
 use crate::symbolic::{Expr, Sym};
 use crate::syntax::parse_file;
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// A model taken through every stage up to its state equations.
 #[derive(Clone, Debug)]

@@ -11,7 +11,7 @@ use crate::source::Span;
 use crate::syntax::ast::{
     self, Expr, ExprKind, Ident, Import, JunctionDecl, JunctionKind, Model, Statement,
 };
-use std::collections::{HashMap, HashSet};
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// Every component a model may use, by qualified name.
 #[derive(Default)]
@@ -64,7 +64,7 @@ pub fn flatten(model: &Model, library: &Library) -> (Model, Vec<Diagnostic>) {
     let mut expander = Expander {
         library,
         stack: Vec::new(),
-        checked: HashSet::new(),
+        checked: HashSet::default(),
         errors: Vec::new(),
     };
     let statements = expander.expand(&model.statements, "");
@@ -163,7 +163,7 @@ impl Expander<'_, '_> {
 
 /// The bonds at each end (`j`, `inst.port`), with whether the bond points into it.
 fn bond_ends(statements: &[Statement]) -> HashMap<String, Vec<(&ast::BondDecl, bool)>> {
-    let mut ends: HashMap<String, Vec<(&ast::BondDecl, bool)>> = HashMap::new();
+    let mut ends: HashMap<String, Vec<(&ast::BondDecl, bool)>> = HashMap::default();
     for st in statements {
         if let Statement::Bond(b) = st {
             for (path, into) in [(&b.from, false), (&b.to, true)] {
@@ -282,7 +282,7 @@ fn placeholder(e: &ast::ElementDecl, component: &Model) -> Statement {
 
 /// The names a flattened body declares.
 fn declared(statements: &[Statement]) -> HashSet<String> {
-    let mut names = HashSet::new();
+    let mut names = HashSet::default();
     for st in statements {
         match st {
             Statement::Parameters(ps) => names.extend(ps.iter().map(|p| p.name.name.clone())),
@@ -318,7 +318,7 @@ fn instantiate(
     let mut renamer = Renamer {
         locals: declared(&inner),
         prefix: &prefix,
-        substitutions: HashMap::new(),
+        substitutions: HashMap::default(),
     };
     // The component's own parameters and what the instance gives them.
     let own: Vec<&ast::ParameterDecl> = component
@@ -330,7 +330,7 @@ fn instantiate(
         })
         .flatten()
         .collect();
-    let mut given: HashMap<&str, &Expr> = HashMap::new();
+    let mut given: HashMap<&str, &Expr> = HashMap::default();
     for arg in &e.args {
         if own.iter().any(|p| p.name.name == arg.name.name) {
             given.insert(arg.name.name.as_str(), &arg.value);

@@ -18,8 +18,8 @@ use crate::syntax::ast::{self, Statement};
 use petgraph::algo::toposort;
 use petgraph::graph::DiGraph;
 use petgraph::stable_graph::{EdgeIndex, NodeIndex};
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 use scope::{builtins, Context, Lowering, Named, Scope};
-use std::collections::{HashMap, HashSet};
 use std::rc::Rc;
 
 pub use flatten::Library;
@@ -102,7 +102,7 @@ impl Elaborator {
         let mut graph = BondGraph::default();
         let d = self.declare(m, &mut graph);
 
-        let mut incomplete = HashSet::new();
+        let mut incomplete = HashSet::default();
         let bond_numbers = structure::add_bonds(
             &mut graph,
             &d.bonds,
@@ -111,7 +111,7 @@ impl Elaborator {
             &mut incomplete,
         );
         structure::check(&graph, &incomplete, &mut self.errors);
-        let mut storage = HashMap::new();
+        let mut storage = HashMap::default();
         for &(e, n, kind) in &d.elements {
             if matches!(kind, ElementKind::I | ElementKind::C) {
                 let var = if kind == ElementKind::I { "p" } else { "q" };
@@ -122,7 +122,7 @@ impl Elaborator {
                 );
             }
         }
-        let mut bond_vars = HashMap::new();
+        let mut bond_vars = HashMap::default();
         for b in graph.bonds() {
             let number = graph.bond(b).number;
             let effort = self.symbols.add(format!("e{number}"), SymKind::Effort(b));
@@ -683,7 +683,7 @@ fn experiment(lowering: &Lowering, m: &ast::Model, errors: &mut Vec<Diagnostic>)
 /// Takes out the junctions that change no equation (graph::simplify), keeping every bond
 /// the model's expressions read and moving its variables with it.
 fn simplify_junctions(model: &mut Model) {
-    let mut read_syms = HashSet::new();
+    let mut read_syms = HashSet::default();
     let mut visit = |e: &Expr| {
         e.for_each_sym(&mut |s| {
             read_syms.insert(s);

@@ -8,7 +8,7 @@ use crate::source::Span;
 use crate::symbolic::{CmpOp, Expr, Func, Sym, Table};
 use crate::syntax::ast::{self, BinOp, ExprKind};
 use petgraph::stable_graph::{EdgeIndex, NodeIndex};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 use std::rc::Rc;
 
 /// What a model-level name refers to.

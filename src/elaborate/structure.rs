@@ -6,7 +6,7 @@ use crate::graph::{Bond, BondGraph, End};
 use crate::source::Span;
 use crate::syntax::ast;
 use petgraph::stable_graph::{EdgeIndex, NodeIndex};
-use std::collections::{HashMap, HashSet};
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// Adds the declared bonds, by number; an implicit number is one more than the bond before.
 /// `incomplete` gets the nodes that lost a bond to an end that is in error, so that
@@ -18,8 +18,8 @@ pub fn add_bonds(
     errors: &mut Vec<Diagnostic>,
     incomplete: &mut HashSet<NodeIndex>,
 ) -> HashMap<u32, EdgeIndex> {
-    let mut by_number = HashMap::new();
-    let mut numbers: HashMap<u32, Span> = HashMap::new();
+    let mut by_number = HashMap::default();
+    let mut numbers: HashMap<u32, Span> = HashMap::default();
     let mut previous = 0;
     for b in bonds {
         let number = match b.number {

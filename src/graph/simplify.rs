@@ -7,7 +7,7 @@
 
 use super::{BondGraph, End, Port};
 use petgraph::stable_graph::{EdgeIndex, NodeIndex};
-use std::collections::HashSet;
+use rustc_hash::FxHashSet as HashSet;
 
 /// What happened to a bond, in order (the graph reuses the indices of removed bonds).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -111,7 +111,11 @@ fn scaled(c: f64, t: Expr) -> Expr {
 }
 
 /// Sum of simplified terms.
-fn sum(terms: Vec<Expr>) -> Expr {
+fn sum(mut terms: Vec<Expr>) -> Expr {
+    // A single term that is no sum is its own sum.
+    if terms.len() == 1 && !matches!(terms[0], Expr::Add(_) | Expr::Num(_)) {
+        return terms.remove(0);
+    }
     let mut constant = 0.0;
     // Each term without its coefficient, the coefficient, and the term as given.
     let mut split: Vec<(Expr, f64, Expr)> = Vec::with_capacity(terms.len());
@@ -188,6 +192,10 @@ fn product(factors: Vec<Expr>) -> Expr {
                 })
                 .collect());
         }
+    }
+    // One factor left (the commonest case): nothing to collect.
+    if flat.len() == 1 {
+        return scaled(coefficient, flat.remove(0));
     }
     // Powers of the same base side by side; a base that appears once keeps its factor.
     let mut powers: Vec<(Expr, Expr, Expr)> = flat
