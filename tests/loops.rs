@@ -5,7 +5,7 @@ mod common;
 
 use bgl::equations::Style;
 use bgl::pipeline::SimulationOptions;
-use bgl::solve::LinearSolver;
+use bgl::solve::{LinearSolver, Solver};
 use common::{analyse, assert_same_function};
 
 #[test]
@@ -187,12 +187,23 @@ fn an_implicit_law_is_kept_for_ida() {
 
 /// The same trajectory from each linear solver over `names`, and the same steps.
 fn linear_solvers_agree(a: &bgl::pipeline::Analysis, names: &[&str], solvers: &[LinearSolver]) {
+    solvers_agree_with(a, names, solvers, Solver::Auto);
+}
+
+/// The same, on the integrator given.
+fn solvers_agree_with(
+    a: &bgl::pipeline::Analysis,
+    names: &[&str],
+    solvers: &[LinearSolver],
+    solver: Solver,
+) {
     let by = |linear| {
         common::simulate(
             a,
             &SimulationOptions {
                 stop: Some(2.0),
                 linear,
+                solver,
                 ..SimulationOptions::default()
             },
         )
@@ -252,9 +263,20 @@ fn a_hub_and_spokes_model_is_not_banded_and_goes_sparse() {
         matches!(matrix, bgl::solve::Matrix::Sparse(_)),
         "{matrix:?}"
     );
-    linear_solvers_agree(
+    let names = ["h.p", "m1.p", "m40.p", "s17.q"];
+    let others = [LinearSolver::Auto, LinearSolver::Band, LinearSolver::Sparse];
+    linear_solvers_agree(&a, &names, &others);
+    // IDA on the same ODE: its linear solver is chosen the same way.
+    solvers_agree_with(&a, &names, &others, Solver::Ida);
+}
+
+#[test]
+fn a_dae_gets_the_same_answer_from_every_linear_solver() {
+    let a = analyse("examples/diode.bgl");
+    solvers_agree_with(
         &a,
-        &["h.p", "m1.p", "m40.p", "s17.q"],
-        &[LinearSolver::Auto, LinearSolver::Band],
+        &["current", "v_diode"],
+        &[LinearSolver::Band, LinearSolver::Sparse],
+        Solver::Auto,
     );
 }

@@ -201,8 +201,8 @@ struct SimulateArgs {
     /// The solver: auto takes CVODE for an ODE and IDA for a DAE
     #[arg(long, value_enum, default_value_t = SolverArg::Auto)]
     solver: SolverArg,
-    /// CVODE's linear solver: auto takes dense below 64 states, band for a narrow
-    /// Jacobian, sparse (faer's LU) otherwise
+    /// The Newton iteration's linear solver: auto takes dense below 64 variables, band
+    /// for a narrow Jacobian, sparse (faer's LU) otherwise
     #[arg(long, value_enum, default_value_t = LinearArg::Auto)]
     linear_solver: LinearArg,
 }

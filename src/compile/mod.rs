@@ -216,6 +216,11 @@ impl Program {
         &self.jacobian.positions
     }
 
+    /// Where `∂g/∂y` (residual, column) may be non-zero.
+    pub fn residual_jacobian_pattern(&self) -> &[(usize, usize)] {
+        &self.residual_jacobian.positions
+    }
+
     /// The event functions: each relation's `a - b`.
     pub fn gaps(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
         self.load(t, y);

@@ -4,10 +4,10 @@
 use super::driver::{Step, Stepper};
 use super::newton::settle;
 use super::sundials::{
-    self, flag_name, guarded, largest_weighted, setup_failure, slice, zeroed_dense, Context,
+    self, flag_name, guarded, largest_weighted, setup_failure, slice, write_jacobian, Context,
     DirectSolver, Vector,
 };
-use super::{Failure, Matrix, Settings, Stats};
+use super::{matrix_for, Failure, Matrix, Settings, Stats};
 use crate::compile::Program;
 use std::ffi::{c_int, c_void};
 use sundials_sys as sun;
@@ -15,6 +15,8 @@ use sundials_sys as sun;
 struct UserData<'a> {
     program: &'a mut Program,
     non_finite: Option<(f64, usize)>,
+    /// The linear solver's matrix.
+    matrix: Matrix,
 }
 
 pub struct Ida<'a> {
@@ -23,7 +25,7 @@ pub struct Ida<'a> {
     y: Vector,
     yp: Vector,
     id: Vector,
-    dense: Option<DirectSolver>,
+    direct: Option<DirectSolver>,
     mem: *mut c_void,
     max_steps: i64,
     ctx: Context,
@@ -33,7 +35,7 @@ impl Drop for Ida<'_> {
     fn drop(&mut self) {
         if !self.mem.is_null() {
             // SAFETY: created by the solver's constructor in `new` and freed once, before
-            // the dense solver, the vectors and the context it uses (dropped after this).
+            // the linear solver, the vectors and the context it uses (dropped after this).
             unsafe { sun::IDAFree(&mut self.mem) };
         }
     }
@@ -126,25 +128,27 @@ extern "C" fn jacobian_callback(
     _tmp3: sun::N_Vector,
 ) -> c_int {
     guarded(|| {
-        // SAFETY: as in `residual_callback`; `jac` is the dense matrix attached in `new`,
-        // whose columns are contiguous arrays of `width` reals.
+        // SAFETY: as in `residual_callback`; `jac` is the width×width matrix of
+        // `data.matrix`'s kind attached in `new`, made for this Jacobian's pattern.
         unsafe {
             let data = &mut *data.cast::<UserData>();
             let (n, w) = (data.program.n, data.program.width());
             let y = &*slice(y, w);
-            let entries = zeroed_dense(jac, w);
-            // dF/dy + cj dF/dy' for F = y' - f (rows 0..n) and F = g (rows n..).
-            for i in 0..n {
-                entries[i * w + i] = cj;
-            }
             let mut finite = true;
-            data.program.jacobian(t, y, |i, j, v| {
-                finite &= v.is_finite();
-                entries[j * w + i] -= v;
-            });
-            data.program.residual_jacobian(t, y, |k, j, v| {
-                finite &= v.is_finite();
-                entries[j * w + n + k] = v;
+            let program = &mut data.program;
+            // dF/dy + cj dF/dy' for F = y' - f (rows 0..n) and F = g (rows n..).
+            write_jacobian(jac, w, &data.matrix, |add| {
+                for i in 0..n {
+                    add(i, i, cj);
+                }
+                program.jacobian(t, y, |i, j, v| {
+                    finite &= v.is_finite();
+                    add(i, j, -v);
+                });
+                program.residual_jacobian(t, y, |k, j, v| {
+                    finite &= v.is_finite();
+                    add(n + k, j, v);
+                });
             });
             if finite {
                 0
@@ -163,6 +167,19 @@ impl<'a> Ida<'a> {
         settings: &Settings,
     ) -> Result<Ida<'a>, Failure> {
         let (n, w) = (program.n, program.width());
+        // Rows of F = y' − f, then of the residuals g, over y = [x, z].
+        let entries: Vec<(usize, usize)> = program
+            .jacobian_pattern()
+            .iter()
+            .copied()
+            .chain(
+                program
+                    .residual_jacobian_pattern()
+                    .iter()
+                    .map(|&(k, j)| (n + k, j)),
+            )
+            .collect();
+        let matrix = matrix_for(w, &entries, settings.linear);
         let mut y_start = y0.to_vec();
         y_start.resize(w, 0.0);
         settle(program, settings.start, &mut y_start).map_err(|u| unsettled(settings.start, u))?;
@@ -177,11 +194,12 @@ impl<'a> Ida<'a> {
             data: Box::new(UserData {
                 program,
                 non_finite: None,
+                matrix,
             }),
             y,
             yp,
             id,
-            dense: None,
+            direct: None,
             mem: std::ptr::null_mut(),
             max_steps: settings.max_steps,
             ctx,
@@ -215,10 +233,10 @@ impl<'a> Ida<'a> {
             // The algebraic variables are functions of the states: their accuracy follows
             // from the states', and an error test on them only shrinks the steps.
             check("the error test", sun::IDASetSuppressAlg(s.mem, 1))?;
-            let dense = s.dense.insert(s.ctx.direct_solver(&s.y, &Matrix::Dense)?);
+            let direct = s.direct.insert(s.ctx.direct_solver(&s.y, &s.data.matrix)?);
             check(
                 "the linear solver",
-                sun::IDASetLinearSolver(s.mem, dense.linear, dense.matrix),
+                sun::IDASetLinearSolver(s.mem, direct.linear, direct.matrix),
             )?;
             check(
                 "the Jacobian",

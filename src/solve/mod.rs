@@ -31,7 +31,7 @@ pub enum Solver {
     Ida,
 }
 
-/// CVODE's linear solver for the Newton iteration.
+/// The linear solver of CVODE's or IDA's Newton iteration.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum LinearSolver {
     /// Dense for small models; for large ones banded when the state order makes the

@@ -95,8 +95,8 @@ pub unsafe fn matrix(pattern: &Pattern, ctx: sun::SUNContext) -> sun::SUNMatrix 
 }
 
 /// Writes a Jacobian into a CSC `SUNSparseMatrix`: the pattern, zeros, then
-/// `fill(set)` calls `set(row, column, value)`; entries outside the pattern are dropped
-/// (the pattern comes from the same expressions, so there are none).
+/// `fill(add)` calls `add(row, column, value)`, adding to the entry; entries outside the
+/// pattern are dropped (the pattern comes from the same expressions, so there are none).
 ///
 /// # Safety
 /// `jac` must be a valid CSC sparse matrix made by [`matrix`] for `pattern`.
@@ -124,7 +124,7 @@ pub unsafe fn write(
     values.fill(0.0);
     fill(&mut |i, j, v| {
         if let Some(k) = pattern.slot(i, j) {
-            values[k] = v;
+            values[k] += v;
         }
     });
 }

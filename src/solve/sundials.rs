@@ -106,8 +106,8 @@ pub unsafe fn zeroed_dense<'a>(jac: sun::SUNMatrix, n: usize) -> &'a mut [f64] {
     data
 }
 
-/// Writes a Jacobian into a dense, banded or sparse matrix: zeroed, then `fill(set)`
-/// calls `set(row, column, value)` for its entries.
+/// Writes a Jacobian into a dense, banded or sparse matrix: zeroed, then `fill(add)`
+/// calls `add(row, column, value)`, which adds the value to the entry.
 ///
 /// # Safety
 /// `jac` must be a valid `n`×`n` matrix of the kind given, made by
@@ -123,7 +123,7 @@ pub unsafe fn write_jacobian(
         Matrix::Band(..) => unsafe {
             sun::SUNMatZero(jac);
             fill(&mut |i, j, v| {
-                *sun::SUNBandMatrix_Column(jac, j as i64).offset(i as isize - j as isize) = v
+                *sun::SUNBandMatrix_Column(jac, j as i64).offset(i as isize - j as isize) += v
             });
         },
         // SAFETY: guaranteed by the caller.
@@ -131,7 +131,7 @@ pub unsafe fn write_jacobian(
         Matrix::Dense => {
             // SAFETY: guaranteed by the caller.
             let data = unsafe { zeroed_dense(jac, n) };
-            fill(&mut |i, j, v| data[j * n + i] = v);
+            fill(&mut |i, j, v| data[j * n + i] += v);
         }
     }
 }
