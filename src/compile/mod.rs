@@ -12,6 +12,7 @@ pub use tape::Tape;
 
 use crate::symbolic::{diff, simplify, simplify_substituted, CmpOp, Expr, Printer, Sym};
 use rustc_hash::FxHashMap as HashMap;
+use std::collections::BTreeMap;
 
 /// A relation whose truth is frozen between events.
 #[derive(Clone, Debug)]
@@ -114,7 +115,6 @@ impl Program {
                 .map(|v| Expr::Num(*v))
         };
         let fold = |x: &Expr| simplify_substituted(x, &slot_of);
-        let mut relations: Vec<Frozen> = Vec::new();
         let name = |s: Sym| match s.0 as usize {
             i if i < n => src.state_names[i].clone(),
             i if i < width => format!("z{}", i - n),
@@ -122,11 +122,18 @@ impl Program {
             i => format!("mode{}", i - width - 1),
         };
         let printer = Printer::new(&name);
-        let mut freeze = |x: &Expr| freeze_relations(&fold(x), width, &mut relations, &printer);
+        let mut freezer = Freezer {
+            width,
+            relations: Vec::new(),
+            index: BTreeMap::new(),
+            printer: &printer,
+        };
+        let mut freeze = |x: &Expr| freezer.freeze(&fold(x));
         let rhs: Vec<Expr> = src.rhs.iter().map(&mut freeze).collect();
         let residuals: Vec<Expr> = src.residuals.iter().map(&mut freeze).collect();
         let outputs: Vec<Expr> = src.outputs.iter().map(&mut freeze).collect();
         let stops: Vec<Expr> = src.stops.iter().map(&mut freeze).collect();
+        let relations = freezer.relations;
         let inputs = width + 1 + relations.len();
         let jacobian = jacobian_of(&rhs, width, inputs);
         let residual_jacobian = jacobian_of(&residuals, width, inputs);
@@ -321,28 +328,35 @@ struct Frozen {
     label: String,
 }
 
-/// Replaces every relation by a mode slot (inner ones first), collecting them.
-fn freeze_relations(
-    e: &Expr,
+/// Replaces every relation by a mode slot, collecting them.
+struct Freezer<'a> {
     width: usize,
-    relations: &mut Vec<Frozen>,
-    printer: &Printer,
-) -> Expr {
-    let inner = e.map_children(&mut |x| freeze_relations(x, width, relations, printer));
-    let Expr::Cmp(op, a, b) = &inner else {
-        return inner;
-    };
-    let k = match relations.iter().position(|r| r.live == inner) {
-        Some(k) => k,
-        None => {
-            relations.push(Frozen {
-                op: *op,
-                gap: simplify(&((**a).clone() - (**b).clone())),
-                live: inner.clone(),
-                label: printer.print(&inner),
-            });
-            relations.len() - 1
-        }
-    };
-    Expr::Sym(Sym((width + 1 + k) as u32))
+    relations: Vec<Frozen>,
+    /// Each relation's index, so that a relation met again takes the same slot.
+    index: BTreeMap<Expr, usize>,
+    printer: &'a Printer<'a>,
+}
+
+impl Freezer<'_> {
+    /// `e` with its relations (inner ones first) replaced by their mode slots.
+    fn freeze(&mut self, e: &Expr) -> Expr {
+        let inner = e.map_children(&mut |x| self.freeze(x));
+        let Expr::Cmp(op, a, b) = &inner else {
+            return inner;
+        };
+        let k = match self.index.get(&inner) {
+            Some(&k) => k,
+            None => {
+                self.relations.push(Frozen {
+                    op: *op,
+                    gap: simplify(&((**a).clone() - (**b).clone())),
+                    live: inner.clone(),
+                    label: self.printer.print(&inner),
+                });
+                self.index.insert(inner.clone(), self.relations.len() - 1);
+                self.relations.len() - 1
+            }
+        };
+        Expr::Sym(Sym((self.width + 1 + k) as u32))
+    }
 }
