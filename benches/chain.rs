@@ -81,7 +81,10 @@ fn bench(c: &mut Criterion) {
         (1000, LinearSolver::Sparse),
         (10000, LinearSolver::Auto),
     ];
-    for (n, choice) in cases {
+    // `cargo test --all-targets` runs this once per case, unoptimised, as a check that
+    // it works: there the small cases are enough.
+    let timing = std::env::args().any(|a| a == "--bench");
+    for (n, choice) in cases.into_iter().filter(|&(n, _)| timing || n <= 100) {
         let mut sources = Sources::new();
         let analysis = pipeline::analyse(&mut sources, "chain.bgl", &bgl::generate::chain(n))
             .expect("the chain analyses");
