@@ -103,6 +103,8 @@ pub struct Trajectory {
     /// One row per output time, one column per name.
     pub rows: Vec<Vec<f64>>,
     pub stats: Stats,
+    /// The integrator and its linear solver.
+    pub solver: String,
     pub events: Vec<EventRecord>,
     /// When a `stop when` ended the run.
     pub stopped: Option<f64>,
@@ -242,6 +244,7 @@ pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Traj
                 times,
                 rows,
                 stats: run.stats,
+                solver: run.solver,
                 events,
                 stopped: run.stopped,
                 warnings,

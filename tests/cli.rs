@@ -338,6 +338,19 @@ fn summary_as_text_and_json() {
         "{}",
         stderr(&o)
     );
+    // Two states: dense, on CVODE; a DAE goes to IDA.
+    assert!(stderr(&o).contains("Bdf, CVODE, dense;"), "{}", stderr(&o));
+    let o = bgl(&["simulate", "examples/diode.bgl", "--summary", "-v"]);
+    assert!(stderr(&o).contains("IDA, dense;"), "{}", stderr(&o));
+    let o = bgl(&[
+        "simulate",
+        "examples/diode.bgl",
+        "--summary",
+        "-v",
+        "--linear-solver",
+        "sparse",
+    ]);
+    assert!(stderr(&o).contains("IDA, sparse ("), "{}", stderr(&o));
 }
 
 #[test]

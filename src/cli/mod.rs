@@ -599,7 +599,7 @@ fn simulate(args: SimulateArgs) -> Outcome {
 fn run_report(a: &Analysis, t: &Trajectory) -> String {
     let s = t.stats;
     let mut out = format!(
-        "{}: {} states, t = {} … {}, rtol {}, atol {}, {:?}; {} steps, {} rhs evaluations, {} Jacobians, {} events\n",
+        "{}: {} states, t = {} … {}, rtol {}, atol {}, {:?}, {}; {} steps, {} rhs evaluations, {} Jacobians, {} events\n",
         a.model.name,
         a.equations.states.len(),
         format_number(t.settings.start),
@@ -607,6 +607,7 @@ fn run_report(a: &Analysis, t: &Trajectory) -> String {
         format_number(t.settings.rtol),
         format_number(t.settings.atol),
         t.settings.method,
+        t.solver,
         s.steps,
         s.rhs_evals,
         s.jacobian_evals,

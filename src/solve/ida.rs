@@ -160,6 +160,11 @@ extern "C" fn jacobian_callback(
 }
 
 impl<'a> Ida<'a> {
+    /// The linear solver's matrix.
+    pub fn matrix(&self) -> &Matrix {
+        &self.data.matrix
+    }
+
     /// Sets up IDA from the states in `y0`; the algebraic variables are settled first.
     pub fn new(
         program: &'a mut Program,

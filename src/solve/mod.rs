@@ -120,6 +120,9 @@ pub struct Event {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Run {
     pub stats: Stats,
+    /// The integrator and its linear solver, as `-v` names them ("CVODE, band (2 above,
+    /// 2 below)").
+    pub solver: String,
     pub events: Vec<Event>,
     /// When a `stop when` condition ended the run.
     pub stopped: Option<f64>,
@@ -241,18 +244,29 @@ pub fn run(
             program.outputs(t, &[], &mut row);
             record(t, &row);
         }
-        return Ok(Run::default());
+        return Ok(Run {
+            solver: "nothing to integrate".to_string(),
+            ..Run::default()
+        });
     }
     let _flush = sundials::FlushSubnormals::new();
     let mut y = y0.to_vec();
     y.resize(program.width(), 0.0);
     program.init_modes(settings.start, &y, 1e-9 * (settings.stop - settings.start));
     let dae = program.m > 0 || settings.solver == Solver::Ida;
-    let mut stepper: Box<dyn driver::Stepper + '_> = if dae {
-        Box::new(ida::Ida::new(program, &y, settings)?)
+    let (mut stepper, solver): (Box<dyn driver::Stepper + '_>, String) = if dae {
+        let ida = ida::Ida::new(program, &y, settings)?;
+        let name = format!("IDA, {}", ida.matrix());
+        (Box::new(ida), name)
     } else {
         let matrix = matrix_for(program.n, program.jacobian_pattern(), settings.linear);
-        Box::new(cvode::Cvode::new(program, &y, settings, matrix)?)
+        let name = format!("CVODE, {matrix}");
+        (
+            Box::new(cvode::Cvode::new(program, &y, settings, matrix)?),
+            name,
+        )
     };
-    driver::drive(stepper.as_mut(), settings, &mut record)
+    let mut run = driver::drive(stepper.as_mut(), settings, &mut record)?;
+    run.solver = solver;
+    Ok(run)
 }
