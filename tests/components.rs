@@ -284,3 +284,30 @@ fn a_pump_driven_at_constant_speed_builds_the_pipes_pressure() {
         assert!((torque[i] - 1e-6 * p[i]).abs() < 1e-9, "torque at {time}");
     }
 }
+
+#[test]
+fn instances_declared_in_a_list_are_the_same_as_one_by_one() {
+    let listed = analyse_text(
+        "listed.bgl",
+        "model Two
+           Se drive(e = sin(time)); I m1(I = 1), m2(I = 2) \"the heavier\";
+           C s(C = 0.01); 1 v1, v2; 0 f;
+           bond drive -> v1; bond v1 -> m1; bond v1 -> f; bond f -> v2; bond f -> s; bond v2 -> m2;
+           state Real x(start = 1), y;
+           der(x) = -x; der(y) = x;
+         end Two;",
+    );
+    let single = analyse_text(
+        "single.bgl",
+        "model Two
+           Se drive(e = sin(time)); I m1(I = 1); I m2(I = 2) \"the heavier\";
+           C s(C = 0.01); 1 v1, v2; 0 f;
+           bond drive -> v1; bond v1 -> m1; bond v1 -> f; bond f -> v2; bond f -> s; bond v2 -> m2;
+           state Real x(start = 1); state Real y;
+           der(x) = -x; der(y) = x;
+         end Two;",
+    );
+    let text = |a: &bgl::pipeline::Analysis| bgl::report::equations_text(a, Style::Element);
+    assert_eq!(text(&listed), text(&single));
+    assert_eq!(listed.equations.states.len(), 5);
+}

@@ -100,6 +100,41 @@ fn element_declarations_with_arguments_docs_and_qualified_types() {
 }
 
 #[test]
+fn several_instances_and_states_in_one_declaration() {
+    let text = "model A Mechanical.Mass m1(m = 1) \"left\", m2(m = 2), m3; state Real x(start = 1), y; end A;";
+    let m = parse(text);
+    let els: Vec<&ast::ElementDecl> = m
+        .statements
+        .iter()
+        .filter_map(|s| match s {
+            Statement::Element(e) => Some(e),
+            _ => None,
+        })
+        .collect();
+    let names: Vec<&str> = els.iter().map(|e| e.name.name.as_str()).collect();
+    assert_eq!(names, ["m1", "m2", "m3"]);
+    assert!(els
+        .iter()
+        .all(|e| ast::dotted(&e.type_name) == "Mechanical.Mass"));
+    assert_eq!(els[0].doc.as_ref().map(|d| d.text.as_str()), Some("left"));
+    assert_eq!(els[1].args[0].name.name, "m");
+    assert!(els[2].args.is_empty());
+    // The first's span starts at the type; the others' cover themselves.
+    let text_of = |e: &ast::ElementDecl| &text[e.span.start as usize..e.span.end as usize];
+    assert_eq!(text_of(els[0]), "Mechanical.Mass m1(m = 1) \"left\"");
+    assert_eq!(text_of(els[1]), "m2(m = 2)");
+    let states: Vec<&str> = m
+        .statements
+        .iter()
+        .filter_map(|s| match s {
+            Statement::State(x) => Some(x.name.name.as_str()),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(states, ["x", "y"]);
+}
+
+#[test]
 fn junctions_several_names() {
     let m = parse("model A 0 tyre, susp; 1 wheel; end A;");
     let Statement::Junctions(j) = &m.statements[0] else {
