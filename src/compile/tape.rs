@@ -3,33 +3,34 @@
 //! constants are folded, and evaluation writes into registers allocated at compile time,
 //! so a solver callback allocates nothing.
 
-use crate::symbolic::{pow_value, CmpOp, Expr, Func, Table};
+use crate::symbolic::{CmpOp, Expr, Func, Table};
 use rustc_hash::FxHashMap as HashMap;
 use std::rc::Rc;
 
 /// A register index.
 type Reg = u32;
 
-/// One instruction; it writes the register after the previous instruction's.
+/// One instruction over operands `R`: registers in a tape (it writes the register after
+/// the previous instruction's), values while building, numbers when evaluated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-enum Op {
-    Add(Reg, Reg),
-    Sub(Reg, Reg),
-    Mul(Reg, Reg),
-    Div(Reg, Reg),
-    Neg(Reg),
-    Powi(Reg, i32),
-    Powf(Reg, Reg),
-    Call1(Func, Reg),
-    Call2(Func, Reg, Reg),
-    Cmp(CmpOp, Reg, Reg),
-    And(Reg, Reg),
-    Or(Reg, Reg),
-    Not(Reg),
+enum Op<R> {
+    Add(R, R),
+    Sub(R, R),
+    Mul(R, R),
+    Div(R, R),
+    Neg(R),
+    Powi(R, i32),
+    Powf(R, R),
+    Call1(Func, R),
+    Call2(Func, R, R),
+    Cmp(CmpOp, R, R),
+    And(R, R),
+    Or(R, R),
+    Not(R),
     /// `if c then a else b`: both sides are computed, one is taken.
-    Select(Reg, Reg, Reg),
+    Select(R, R, R),
     /// Interpolation in table `.0` of the tape.
-    Table(u32, Reg),
+    Table(u32, R),
 }
 
 /// A compiled list of expressions over input slots `0..inputs`.
@@ -38,7 +39,7 @@ pub struct Tape {
     /// `[inputs | constants | one per instruction]`.
     registers: Vec<f64>,
     inputs: usize,
-    code: Vec<Op>,
+    code: Vec<Op<Reg>>,
     tables: Vec<Rc<Table>>,
     /// The register holding each expression's value.
     results: Vec<Reg>,
@@ -64,7 +65,7 @@ impl Tape {
             Value::Const(k) => first_constant + k,
             Value::Temp(k) => first_temp + k,
         };
-        let code: Vec<Op> = b.code.iter().map(|op| op.map(&reg)).collect();
+        let code: Vec<Op<Reg>> = b.code.iter().map(|op| op.map(reg)).collect();
         let mut registers = vec![0.0; inputs];
         registers.extend(&b.constants);
         registers.resize(first_temp as usize + code.len(), 0.0);
@@ -96,31 +97,7 @@ impl Tape {
         let first = self.registers.len() - self.code.len();
         let r = &mut self.registers;
         for (k, op) in self.code.iter().enumerate() {
-            let x = |i: Reg| r[i as usize];
-            let truth = |b: bool| if b { 1.0 } else { 0.0 };
-            let v = match *op {
-                Op::Add(a, b) => x(a) + x(b),
-                Op::Sub(a, b) => x(a) - x(b),
-                Op::Mul(a, b) => x(a) * x(b),
-                Op::Div(a, b) => x(a) / x(b),
-                Op::Neg(a) => -x(a),
-                Op::Powi(a, e) => x(a).powi(e),
-                Op::Powf(a, b) => x(a).powf(x(b)),
-                Op::Call1(f, a) => f.apply(&[x(a)]),
-                Op::Call2(f, a, b) => f.apply(&[x(a), x(b)]),
-                Op::Cmp(c, a, b) => truth(c.holds(x(a), x(b))),
-                Op::And(a, b) => truth(x(a) != 0.0 && x(b) != 0.0),
-                Op::Or(a, b) => truth(x(a) != 0.0 || x(b) != 0.0),
-                Op::Not(a) => truth(x(a) == 0.0),
-                Op::Select(c, a, b) => {
-                    if x(c) != 0.0 {
-                        x(a)
-                    } else {
-                        x(b)
-                    }
-                }
-                Op::Table(t, a) => self.tables[t as usize].at(x(a)),
-            };
+            let v = op.eval(|i| r[i as usize], &self.tables);
             r[first + k] = v;
         }
     }
@@ -145,65 +122,76 @@ impl Tape {
     }
 }
 
-impl Op {
-    fn map(self, f: &impl Fn(Value) -> Reg) -> Op {
-        // During building, registers hold encoded `Value`s.
-        let g = |r: Reg| f(Value::decode(r));
+impl<R: Copy> Op<R> {
+    /// The same instruction over `f` of each operand.
+    fn map<S>(self, mut f: impl FnMut(R) -> S) -> Op<S> {
         match self {
-            Op::Add(a, b) => Op::Add(g(a), g(b)),
-            Op::Sub(a, b) => Op::Sub(g(a), g(b)),
-            Op::Mul(a, b) => Op::Mul(g(a), g(b)),
-            Op::Div(a, b) => Op::Div(g(a), g(b)),
-            Op::Neg(a) => Op::Neg(g(a)),
-            Op::Powi(a, e) => Op::Powi(g(a), e),
-            Op::Powf(a, b) => Op::Powf(g(a), g(b)),
-            Op::Call1(func, a) => Op::Call1(func, g(a)),
-            Op::Call2(func, a, b) => Op::Call2(func, g(a), g(b)),
-            Op::Cmp(c, a, b) => Op::Cmp(c, g(a), g(b)),
-            Op::And(a, b) => Op::And(g(a), g(b)),
-            Op::Or(a, b) => Op::Or(g(a), g(b)),
-            Op::Not(a) => Op::Not(g(a)),
-            Op::Select(c, a, b) => Op::Select(g(c), g(a), g(b)),
-            Op::Table(t, a) => Op::Table(t, g(a)),
+            Op::Add(a, b) => Op::Add(f(a), f(b)),
+            Op::Sub(a, b) => Op::Sub(f(a), f(b)),
+            Op::Mul(a, b) => Op::Mul(f(a), f(b)),
+            Op::Div(a, b) => Op::Div(f(a), f(b)),
+            Op::Neg(a) => Op::Neg(f(a)),
+            Op::Powi(a, e) => Op::Powi(f(a), e),
+            Op::Powf(a, b) => Op::Powf(f(a), f(b)),
+            Op::Call1(func, a) => Op::Call1(func, f(a)),
+            Op::Call2(func, a, b) => Op::Call2(func, f(a), f(b)),
+            Op::Cmp(c, a, b) => Op::Cmp(c, f(a), f(b)),
+            Op::And(a, b) => Op::And(f(a), f(b)),
+            Op::Or(a, b) => Op::Or(f(a), f(b)),
+            Op::Not(a) => Op::Not(f(a)),
+            Op::Select(c, a, b) => Op::Select(f(c), f(a), f(b)),
+            Op::Table(t, a) => Op::Table(t, f(a)),
+        }
+    }
+}
+
+impl<R: Copy> Op<R> {
+    /// The instruction's result, with `x` giving each operand's value: the one definition
+    /// of what each instruction does, for running a tape and for folding constants.
+    #[inline(always)]
+    fn eval(self, x: impl Fn(R) -> f64, tables: &[Rc<Table>]) -> f64 {
+        let truth = |b: bool| if b { 1.0 } else { 0.0 };
+        match self {
+            Op::Add(a, b) => x(a) + x(b),
+            Op::Sub(a, b) => x(a) - x(b),
+            Op::Mul(a, b) => x(a) * x(b),
+            Op::Div(a, b) => x(a) / x(b),
+            Op::Neg(a) => -x(a),
+            Op::Powi(a, e) => x(a).powi(e),
+            Op::Powf(a, b) => x(a).powf(x(b)),
+            Op::Call1(f, a) => f.apply(&[x(a)]),
+            Op::Call2(f, a, b) => f.apply(&[x(a), x(b)]),
+            Op::Cmp(c, a, b) => truth(c.holds(x(a), x(b))),
+            Op::And(a, b) => truth(x(a) != 0.0 && x(b) != 0.0),
+            Op::Or(a, b) => truth(x(a) != 0.0 || x(b) != 0.0),
+            Op::Not(a) => truth(x(a) == 0.0),
+            Op::Select(c, a, b) => {
+                if x(c) != 0.0 {
+                    x(a)
+                } else {
+                    x(b)
+                }
+            }
+            Op::Table(t, a) => tables[t as usize].at(x(a)),
         }
     }
 }
 
 /// A value while building: an input slot, a constant or an instruction's result.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 enum Value {
     Input(u32),
     Const(u32),
     Temp(u32),
 }
 
-impl Value {
-    /// Two tag bits above a 30-bit index, so that operands hash as plain integers.
-    fn encode(self) -> Reg {
-        match self {
-            Value::Input(i) => i,
-            Value::Const(k) => (1 << 30) | k,
-            Value::Temp(k) => (2 << 30) | k,
-        }
-    }
-
-    fn decode(r: Reg) -> Value {
-        let k = r & ((1 << 30) - 1);
-        match r >> 30 {
-            0 => Value::Input(k),
-            1 => Value::Const(k),
-            _ => Value::Temp(k),
-        }
-    }
-}
-
 struct Builder {
     inputs: usize,
     constants: Vec<f64>,
     constant_of: HashMap<u64, u32>,
-    code: Vec<Op>,
+    code: Vec<Op<Value>>,
     /// Hash-consing: an instruction already emitted gives its value again.
-    op_of: HashMap<Op, u32>,
+    op_of: HashMap<Op<Value>, u32>,
     tables: Vec<Rc<Table>>,
 }
 
@@ -224,11 +212,17 @@ impl Builder {
         }
     }
 
-    /// Emits `op` over `args` unless it is already there or all its operands are constant.
-    fn emit(&mut self, op: Op, args: &[Value]) -> Value {
-        let known: Option<Vec<f64>> = args.iter().map(|a| self.value_of_constant(*a)).collect();
-        if let Some(values) = known {
-            if let Some(v) = fold(op, &values, &self.tables) {
+    /// Emits `op` unless it is already there or all its operands are constant.
+    fn emit(&mut self, op: Op<Value>) -> Value {
+        let mut constant = true;
+        op.map(|v| constant &= matches!(v, Value::Const(_)));
+        if constant {
+            let v = op.eval(
+                |v| self.value_of_constant(v).unwrap_or(f64::NAN),
+                &self.tables,
+            );
+            // A NaN is left to run time, where the solver reports it.
+            if v.is_finite() {
                 return self.constant(v);
             }
         }
@@ -240,13 +234,15 @@ impl Builder {
         Value::Temp(k)
     }
 
-    fn binary(&mut self, make: fn(Reg, Reg) -> Op, a: Value, b: Value, commutes: bool) -> Value {
-        let (a, b) = if commutes && b.encode() < a.encode() {
-            (b, a)
-        } else {
-            (a, b)
-        };
-        self.emit(make(a.encode(), b.encode()), &[a, b])
+    fn binary(
+        &mut self,
+        make: fn(Value, Value) -> Op<Value>,
+        a: Value,
+        b: Value,
+        commutes: bool,
+    ) -> Value {
+        let (a, b) = if commutes && b < a { (b, a) } else { (a, b) };
+        self.emit(make(a, b))
     }
 
     fn expr(&mut self, e: &Expr) -> Value {
@@ -270,20 +266,20 @@ impl Builder {
             Expr::Call(f, args) => {
                 let a: Vec<Value> = args.iter().map(|x| self.expr(x)).collect();
                 match a[..] {
-                    [x] => self.emit(Op::Call1(*f, x.encode()), &a),
-                    [x, y] => self.emit(Op::Call2(*f, x.encode(), y.encode()), &a),
+                    [x] => self.emit(Op::Call1(*f, x)),
+                    [x, y] => self.emit(Op::Call2(*f, x, y)),
                     _ => self.constant(f64::NAN),
                 }
             }
             Expr::Cmp(op, a, b) => {
                 let (a, b) = (self.expr(a), self.expr(b));
-                self.emit(Op::Cmp(*op, a.encode(), b.encode()), &[a, b])
+                self.emit(Op::Cmp(*op, a, b))
             }
             Expr::And(xs) => self.chain(xs, Op::And, 1.0),
             Expr::Or(xs) => self.chain(xs, Op::Or, 0.0),
             Expr::Not(x) => {
                 let x = self.expr(x);
-                self.emit(Op::Not(x.encode()), &[x])
+                self.emit(Op::Not(x))
             }
             Expr::If(c, a, b) => {
                 let c = self.expr(c);
@@ -294,7 +290,7 @@ impl Builder {
                 if a == b {
                     return a;
                 }
-                self.emit(Op::Select(c.encode(), a.encode(), b.encode()), &[c, a, b])
+                self.emit(Op::Select(c, a, b))
             }
             Expr::Table(t, x) => {
                 let x = self.expr(x);
@@ -305,13 +301,13 @@ impl Builder {
                         self.tables.len() - 1
                     }
                 };
-                self.emit(Op::Table(k as u32, x.encode()), &[x])
+                self.emit(Op::Table(k as u32, x))
             }
         }
     }
 
     /// A left fold of a logical connective; `unit` is its value for no operands.
-    fn chain(&mut self, xs: &[Expr], make: fn(Reg, Reg) -> Op, unit: f64) -> Value {
+    fn chain(&mut self, xs: &[Expr], make: fn(Value, Value) -> Op<Value>, unit: f64) -> Value {
         let vs: Vec<Value> = xs.iter().map(|x| self.expr(x)).collect();
         let mut acc = match vs.first() {
             Some(v) => {
@@ -344,7 +340,7 @@ impl Builder {
         match acc {
             None => self.constant(0.0),
             Some((v, false)) => v,
-            Some((v, true)) => self.emit(Op::Neg(v.encode()), &[v]),
+            Some((v, true)) => self.emit(Op::Neg(v)),
         }
     }
 
@@ -408,43 +404,14 @@ impl Builder {
             let one = self.constant(1.0);
             self.binary(Op::Div, one, base, false)
         } else if p.fract() == 0.0 && p.abs() < 64.0 {
-            self.emit(Op::Powi(base.encode(), p as i32), &[base])
+            self.emit(Op::Powi(base, p as i32))
         } else if p == 0.5 {
-            self.emit(Op::Call1(Func::Sqrt, base.encode()), &[base])
+            self.emit(Op::Call1(Func::Sqrt, base))
         } else {
             let x = self.constant(p);
             self.binary(Op::Powf, base, x, false)
         }
     }
-}
-
-/// The value of `op` on constant operands, unless folding would hide a NaN the solver
-/// should report at run time.
-fn fold(op: Op, a: &[f64], tables: &[Rc<Table>]) -> Option<f64> {
-    let truth = |b: bool| if b { 1.0 } else { 0.0 };
-    let v = match op {
-        Op::Add(..) => a[0] + a[1],
-        Op::Sub(..) => a[0] - a[1],
-        Op::Mul(..) => a[0] * a[1],
-        Op::Div(..) => a[0] / a[1],
-        Op::Neg(_) => -a[0],
-        Op::Powi(_, e) => pow_value(a[0], e as f64),
-        Op::Powf(..) => a[0].powf(a[1]),
-        Op::Call1(f, _) | Op::Call2(f, ..) => f.apply(a),
-        Op::Cmp(c, ..) => truth(c.holds(a[0], a[1])),
-        Op::And(..) => truth(a[0] != 0.0 && a[1] != 0.0),
-        Op::Or(..) => truth(a[0] != 0.0 || a[1] != 0.0),
-        Op::Not(_) => truth(a[0] == 0.0),
-        Op::Select(..) => {
-            if a[0] != 0.0 {
-                a[1]
-            } else {
-                a[2]
-            }
-        }
-        Op::Table(t, _) => tables[t as usize].at(a[0]),
-    };
-    v.is_finite().then_some(v)
 }
 
 #[cfg(test)]

@@ -7,7 +7,7 @@ use super::sundials::{
     self, flag_name, guarded, largest_weighted, setup_failure, slice, write_jacobian, Context,
     DirectSolver, Vector,
 };
-use super::{matrix_for, Failure, Matrix, Settings, Stats};
+use super::{Failure, Matrix, Settings, Stats};
 use crate::compile::Program;
 use std::ffi::{c_int, c_void};
 use sundials_sys as sun;
@@ -160,31 +160,15 @@ extern "C" fn jacobian_callback(
 }
 
 impl<'a> Ida<'a> {
-    /// The linear solver's matrix.
-    pub fn matrix(&self) -> &Matrix {
-        &self.data.matrix
-    }
-
-    /// Sets up IDA from the states in `y0`; the algebraic variables are settled first.
+    /// Sets up IDA from the states in `y0`, with a direct linear solver over the matrix
+    /// given; the algebraic variables are settled first.
     pub fn new(
         program: &'a mut Program,
         y0: &[f64],
         settings: &Settings,
+        matrix: Matrix,
     ) -> Result<Ida<'a>, Failure> {
         let (n, w) = (program.n, program.width());
-        // Rows of F = y' − f, then of the residuals g, over y = [x, z].
-        let entries: Vec<(usize, usize)> = program
-            .jacobian_pattern()
-            .iter()
-            .copied()
-            .chain(
-                program
-                    .residual_jacobian_pattern()
-                    .iter()
-                    .map(|&(k, j)| (n + k, j)),
-            )
-            .collect();
-        let matrix = matrix_for(w, &entries, settings.linear);
         let mut y_start = y0.to_vec();
         y_start.resize(w, 0.0);
         settle(program, settings.start, &mut y_start).map_err(|u| unsettled(settings.start, u))?;

@@ -150,20 +150,15 @@ pub struct Failure {
 /// sparse otherwise.
 pub fn matrix_for(n: usize, entries: &[(usize, usize)], choice: LinearSolver) -> Matrix {
     let within = entries.iter().copied().filter(|&(i, j)| i < n && j < n);
-    let band = || {
-        let (mu, ml) = crate::compile::bandwidths(within.clone());
-        Matrix::Band(mu, ml)
-    };
+    let (mu, ml) = crate::compile::bandwidths(within.clone());
     let sparse = || Matrix::Sparse(Pattern::new(n, within.clone()));
     match choice {
         LinearSolver::Dense => Matrix::Dense,
-        LinearSolver::Band => band(),
+        LinearSolver::Band => Matrix::Band(mu, ml),
         LinearSolver::Sparse => sparse(),
         LinearSolver::Auto if n < SPARSE_FROM => Matrix::Dense,
-        LinearSolver::Auto => match band() {
-            Matrix::Band(mu, ml) if 4 * (mu + ml + 1) <= n => Matrix::Band(mu, ml),
-            _ => sparse(),
-        },
+        LinearSolver::Auto if 4 * (mu + ml + 1) <= n => Matrix::Band(mu, ml),
+        LinearSolver::Auto => sparse(),
     }
 }
 
@@ -255,9 +250,25 @@ pub fn run(
     program.init_modes(settings.start, &y, 1e-9 * (settings.stop - settings.start));
     let dae = program.m > 0 || settings.solver == Solver::Ida;
     let (mut stepper, solver): (Box<dyn driver::Stepper + '_>, String) = if dae {
-        let ida = ida::Ida::new(program, &y, settings)?;
-        let name = format!("IDA, {}", ida.matrix());
-        (Box::new(ida), name)
+        // Rows of F = y' − f, then of the residuals g, over y = [x, z].
+        let n = program.n;
+        let entries: Vec<(usize, usize)> = program
+            .jacobian_pattern()
+            .iter()
+            .copied()
+            .chain(
+                program
+                    .residual_jacobian_pattern()
+                    .iter()
+                    .map(|&(k, j)| (n + k, j)),
+            )
+            .collect();
+        let matrix = matrix_for(program.width(), &entries, settings.linear);
+        let name = format!("IDA, {matrix}");
+        (
+            Box::new(ida::Ida::new(program, &y, settings, matrix)?),
+            name,
+        )
     } else {
         let matrix = matrix_for(program.n, program.jacobian_pattern(), settings.linear);
         let name = format!("CVODE, {matrix}");

@@ -9,7 +9,6 @@ mod simplify;
 mod table;
 
 pub use diff::{diff, solve_linear};
-pub(crate) use expr::pow_value;
 pub use expr::{CmpOp, Expr, Func, Node, Nodes, Sym};
 pub use linear::{solve_linear_system, Unsolvable};
 pub use print::{format_number, Printer};
