@@ -47,6 +47,7 @@ pub mod code {
     pub const SOLVER_FAILURE: &str = "E0501";
     pub const NON_FINITE: &str = "E0502";
     pub const STOP_NEVER: &str = "W0503";
+    pub const START_IGNORED: &str = "W0504";
 
     pub const NO_STEADY_STATE: &str = "E0701";
     pub const UNKNOWN_SIGNAL: &str = "E0702";

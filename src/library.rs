@@ -36,6 +36,8 @@ pub fn folders(extra: &[PathBuf]) -> Vec<PathBuf> {
     let mut dirs: Vec<PathBuf> = std::env::var_os("BGL_PATH")
         .map(|p| std::env::split_paths(&p).collect())
         .unwrap_or_default();
+    // An empty entry (`BGL_PATH=a::b`, or a trailing `:`) names no folder.
+    dirs.retain(|d: &PathBuf| !d.as_os_str().is_empty());
     dirs.extend(extra.iter().cloned());
     dirs
 }

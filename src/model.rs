@@ -162,6 +162,8 @@ pub struct Experiment {
     pub stop: Option<Setting>,
     pub interval: Option<Setting>,
     pub tolerance: Option<Setting>,
+    /// `maxStep`: the largest step the integrator may take.
+    pub max_step: Option<Setting>,
 }
 
 #[derive(Clone, Debug)]

@@ -80,6 +80,8 @@ pub struct SimulationOptions {
     pub interval: Option<f64>,
     pub rtol: Option<f64>,
     pub atol: Option<f64>,
+    /// The largest step the integrator may take.
+    pub max_step: Option<f64>,
     /// Parameter overrides by index.
     pub overrides: Vec<(usize, f64)>,
     pub method: Method,
@@ -126,6 +128,23 @@ pub const DEFAULT_STOP: f64 = 1.0;
 pub const DEFAULT_POINTS: f64 = 500.0;
 pub const DEFAULT_TOLERANCE: f64 = 1e-6;
 const MAX_STEPS: i64 = 100_000;
+/// The most output rows a run may ask for: each is kept in memory.
+pub const MAX_ROWS: usize = 10_000_000;
+
+/// The diagnostic for a run that asks for more rows than [`MAX_ROWS`].
+pub fn too_many_rows(rows: f64) -> Diagnostic {
+    Diagnostic::error(
+        code::USAGE,
+        format!(
+            "the run asks for {} output rows, more than the {MAX_ROWS} bgl keeps",
+            format_number(rows.floor())
+        ),
+    )
+    .help("give a longer --interval or an earlier --stop")
+}
+
+/// The default absolute tolerance, relative to the relative one, for a variable still at 0.
+pub const ATOL_FLOOR: f64 = 1e-3;
 
 /// A model ready for the solver: its program with the states in solver order.
 pub struct Prepared {
@@ -137,6 +156,8 @@ pub struct Prepared {
     pub order: Vec<usize>,
     /// The states' names, in the model's order.
     pub state_names: Vec<String>,
+    /// Start values that could not be honoured.
+    pub warnings: Vec<Diagnostic>,
 }
 
 /// Everything up to the solver: parameter values, settings, start values and the numeric
@@ -179,13 +200,15 @@ pub fn prepare(analysis: &Analysis, options: &SimulationOptions) -> Result<Prepa
         state_names: &solver_names,
         time: model.time,
     });
-    let y0 = start_values(analysis, &values)?;
+    let mut y0 = start_values(analysis, &values)?;
+    let warnings = dependent_starts(analysis, &values, settings.start, &mut y0);
     Ok(Prepared {
         program,
         y0: order.iter().map(|&k| y0[k]).collect(),
         settings,
         order,
         state_names,
+        warnings,
     })
 }
 
@@ -198,6 +221,7 @@ pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Traj
         settings,
         order,
         state_names,
+        warnings: start_warnings,
     } = prepare(analysis, options)?;
     let mut times = Vec::new();
     let mut rows = Vec::new();
@@ -226,7 +250,7 @@ pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Traj
                     value: e.value,
                 })
                 .collect();
-            let mut warnings = Vec::new();
+            let mut warnings = start_warnings;
             for (stop, _) in model
                 .stops
                 .iter()
@@ -387,6 +411,105 @@ fn start_values(analysis: &Analysis, values: &[f64]) -> Result<Vec<f64>> {
     }
 }
 
+/// Start values given on storage in derivative causality (`q0` on the second of two
+/// capacitors in parallel): its state follows from the independent ones, so the value is
+/// honoured by solving for the one independent state it depends on linearly whose own
+/// start was not given; where that cannot be done and the value disagrees, a warning.
+fn dependent_starts(
+    analysis: &Analysis,
+    values: &[f64],
+    start: f64,
+    y0: &mut [f64],
+) -> Vec<Diagnostic> {
+    let eqs = &analysis.equations;
+    let g = &analysis.model.graph;
+    let given_start = |node: Option<petgraph::stable_graph::NodeIndex>| {
+        node.and_then(|n| g.node(n).law())
+            .is_none_or(|l| l.start.is_some())
+    };
+    let mut fixed: Vec<bool> = eqs.states.iter().map(|s| given_start(s.node)).collect();
+    let index: HashMap<Sym, usize> = eqs
+        .states
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (s.sym, i))
+        .collect();
+    let mut warnings = Vec::new();
+    for (n, sym, value) in &eqs.dependent {
+        let Some(wanted) = g.node(*n).law().and_then(|l| l.start.as_ref()) else {
+            continue;
+        };
+        let wanted = wanted.eval(values);
+        let at = |y0: &[f64]| {
+            let mut v = values.to_vec();
+            for (i, s) in eqs.states.iter().enumerate() {
+                v[s.sym.0 as usize] = y0[i];
+            }
+            v[analysis.model.time.0 as usize] = start;
+            v
+        };
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-300);
+        if close(value.eval(&at(y0)), wanted) {
+            continue;
+        }
+        let free: Vec<usize> = value
+            .symbols()
+            .iter()
+            .filter_map(|s| index.get(s).copied())
+            .filter(|&i| !fixed[i])
+            .collect();
+        if let [i] = free[..] {
+            if let Some((a, b)) = crate::symbolic::solve_linear(value, eqs.states[i].sym) {
+                let v = at(y0);
+                let x = (wanted - b.eval(&v)) / a.eval(&v);
+                if x.is_finite() {
+                    y0[i] = x;
+                    fixed[i] = true;
+                    continue;
+                }
+            }
+        }
+        let node = g.node(*n);
+        let name = eqs.symbols.name(*sym);
+        let depends: Vec<&str> = value
+            .symbols()
+            .iter()
+            .filter(|s| index.contains_key(s))
+            .map(|s| eqs.symbols.name(*s))
+            .collect();
+        let computed = value.eval(&at(y0));
+        let from = if depends.is_empty() {
+            "what is imposed on it".to_string()
+        } else {
+            format!("`{}`", depends.join("`, `"))
+        };
+        warnings.push(
+            Diagnostic::warning(
+                code::START_IGNORED,
+                format!(
+                    "the start value {} of `{name}` is not used: it starts at {}",
+                    format_number(wanted),
+                    format_number(computed)
+                ),
+            )
+            .primary(
+                node.span,
+                "in derivative causality: its state follows from the others",
+            )
+            .note(format!(
+                "`{name}` is fixed by {from} at every instant, the start included"
+            ))
+            .help(match depends.first() {
+                Some(d) => format!(
+                    "give the start value on `{d}` instead, so that `{name}` starts where you want"
+                ),
+                None => "remove the start value: it cannot be chosen".to_string(),
+            }),
+        );
+    }
+    warnings
+}
+
 fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> Result<Settings> {
     let x = &model.experiment;
     let eval = |s: &Option<Setting>| s.as_ref().map(|s| (s.value.eval(values), s.span));
@@ -404,7 +527,14 @@ fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> Resul
         (stop - start) / DEFAULT_POINTS,
     );
     let (rtol, rtol_span) = pick(options.rtol, eval(&x.tolerance), DEFAULT_TOLERANCE);
-    let atol = options.atol.unwrap_or(rtol);
+    // Without --atol, each variable is held to rtol of its own largest magnitude, with
+    // this floor for one that has not moved yet.
+    let atol = options.atol.unwrap_or(rtol * ATOL_FLOOR);
+    let (max_step, max_step_span) = match (options.max_step, eval(&x.max_step)) {
+        (Some(h), _) => (Some(h), None),
+        (None, Some((h, span))) => (Some(h), Some(span)),
+        (None, None) => (None, None),
+    };
     let mut errors = Vec::new();
     let mut require = |ok: bool, span: Option<Span>, message: String, help: &str| {
         if ok {
@@ -448,6 +578,22 @@ fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> Resul
         format!("the absolute tolerance {atol} is not positive"),
         "an absolute tolerance such as 1e-8",
     );
+    if let Some(h) = max_step {
+        require(
+            h.is_finite() && h > 0.0,
+            max_step_span,
+            format!("the largest step {h} is not positive"),
+            "give a largest step greater than zero, such as a tenth of the shortest input pulse",
+        );
+    }
+    let rows = (stop - start) / interval;
+    if errors.is_empty() && rows > MAX_ROWS as f64 {
+        let d = too_many_rows(rows);
+        errors.push(match interval_span.or(stop_span) {
+            Some(span) => d.secondary(span, "with the model's setting here"),
+            None => d,
+        });
+    }
     if !errors.is_empty() {
         return Err(errors);
     }
@@ -460,6 +606,8 @@ fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> Resul
         interval,
         rtol,
         atol,
+        scaled_atol: options.atol.is_none(),
         max_steps: MAX_STEPS,
+        max_step,
     })
 }

@@ -50,9 +50,14 @@ impl Sources {
     }
 
     pub fn add(&mut self, name: impl Into<String>, text: impl Into<String>) -> FileId {
+        let mut text = text.into();
+        // A UTF-8 byte-order mark, as some Windows editors write, is not part of the model.
+        if text.starts_with('\u{feff}') {
+            text.drain(..'\u{feff}'.len_utf8());
+        }
         self.files.push(SourceFile {
             name: name.into(),
-            text: text.into(),
+            text,
         });
         FileId(self.files.len() as u32 - 1)
     }

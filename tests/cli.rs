@@ -216,8 +216,15 @@ fn a_solver_failure_says_when_and_where_and_leaves_no_file() {
     ]);
     assert_eq!(o.status.code(), Some(1));
     let err = stderr(&o);
+    // The force is infinite at t = 1: the run fails just before.
+    let at: f64 = err
+        .split("the solver failed at t = ")
+        .nth(1)
+        .and_then(|rest| rest.split_whitespace().next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(f64::NAN);
     assert!(
-        err.contains("[E0501]") && err.contains("the solver failed at t = 0.99"),
+        err.contains("[E0501]") && (0.99..=1.0).contains(&at),
         "{err}"
     );
     assert!(err.contains("`mass.p`"), "{err}");
@@ -487,4 +494,175 @@ fn bode_writes_csv_and_plot_and_rejects_unknown_signals() {
     assert!(stderr(&o).contains("[E0703]"), "{}", stderr(&o));
     let o = bgl(&["linear", "examples/lever.bgl", "--at", "yesterday"]);
     assert_eq!(o.status.code(), Some(2));
+}
+
+/// bgl with its standard output sent to `/dev/full`.
+fn bgl_to_full(args: &[&str]) -> Output {
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .expect("/dev/full");
+    Command::new(env!("CARGO_BIN_EXE_bgl"))
+        .args(args)
+        .current_dir(common::root())
+        .env("NO_COLOR", "1")
+        .stdout(full)
+        .output()
+        .expect("bgl runs")
+}
+
+#[test]
+fn a_failed_write_to_standard_output_is_an_error_not_a_panic() {
+    for args in [
+        &["check", "examples/lever.bgl"][..],
+        &["equations", "examples/lever.bgl"],
+        &["simulate", "examples/lever.bgl"],
+        &["linear", "examples/lever.bgl"],
+    ] {
+        let o = bgl_to_full(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("E0602"), "{args:?}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn an_output_never_overwrites_the_model_or_another_output() {
+    let dir = scratch("clobber");
+    let model = dir.join("lever.bgl");
+    let text = common::read("examples/lever.bgl");
+    std::fs::write(&model, &text).expect("copy");
+    let csv = dir.join("out.csv");
+    for args in [
+        vec!["simulate", path(&model), "-o", path(&model)],
+        vec!["simulate", path(&model), "--plot", path(&model)],
+        vec![
+            "simulate",
+            path(&model),
+            "-o",
+            path(&csv),
+            "--plot",
+            path(&csv),
+        ],
+    ] {
+        let o = bgl(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(stderr(&o).contains("E0601"), "{}", stderr(&o));
+    }
+    assert_eq!(std::fs::read_to_string(&model).expect("model"), text);
+    assert!(!csv.exists());
+}
+
+#[test]
+fn option_values_out_of_bounds_are_usage_errors() {
+    let cases: [&[&str]; 8] = [
+        &["simulate", "examples/lever.bgl", "--stop", "1e20"],
+        &["simulate", "examples/lever.bgl", "--interval", "1e-12"],
+        &["simulate", "examples/lever.bgl", "--stop", "-1"],
+        &["simulate", "examples/lever.bgl", "--stop=-1"],
+        &[
+            "simulate",
+            "examples/lever.bgl",
+            "--set",
+            "m=3",
+            "--set",
+            "m=4",
+        ],
+        &["simulate", "examples/lever.bgl", "--max-step", "0"],
+        &["check", "examples/lever.bgl", "--lib", "/nonexistent"],
+        &["simulate", "examples/lever.bgl", "--frobnicate"],
+    ];
+    for args in cases {
+        let o = bgl(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("E0601"), "{args:?}: {}", stderr(&o));
+    }
+    let o = bgl(&["simulate", "examples/lever.bgl", "--stop", "1e20"]);
+    assert!(stderr(&o).contains("output rows"), "{}", stderr(&o));
+}
+
+#[test]
+fn linear_analysis_survives_edge_cases() {
+    let channel = ["--input", "force.e", "--output", "spring.q"];
+    let msd = "examples/mass_spring_damper.bgl";
+    let o = bgl(&["linear", msd, "--at", "t=0"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    for extra in [
+        &["--points", "0"][..],
+        &["--points", "18446744073709551615"],
+        &["--from", "1e-308", "--to", "1e308"],
+    ] {
+        let mut args = vec!["bode", msd];
+        args.extend(channel);
+        args.extend(extra);
+        let o = bgl(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+    }
+    // A model without states has no modes and a constant frequency response.
+    let dir = scratch("stateless");
+    let model = dir.join("divider.bgl");
+    std::fs::write(
+        &model,
+        "model Divider Se s(e = 10); R r1(R = 1); R r2(R = 3); 1 j;
+         bond s -> j; bond j -> r1; bond j -> r2; output Real i = r1.f; end Divider;",
+    )
+    .expect("model");
+    let o = bgl(&["modes", path(&model)]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = bgl(&[
+        "bode",
+        path(&model),
+        "--input",
+        "s.e",
+        "--output",
+        "i",
+        "--points",
+        "3",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // i = e/(R1 + R2): 1/4 at every frequency, -12.04 dB.
+    let db = 20.0 * 0.25f64.log10();
+    for line in stdout(&o).lines().skip(1) {
+        let m: f64 = line.split(',').nth(1).expect("dB").parse().expect("number");
+        assert!((m - db).abs() < 1e-9, "{line}");
+    }
+}
+
+#[test]
+fn a_chattering_law_stops_with_a_diagnostic() {
+    let dir = scratch("chatter");
+    for p0 in ["0", "0.5"] {
+        let model = dir.join("chatter.bgl");
+        std::fs::write(
+            &model,
+            format!(
+                "model Chatter Se s(e = if m.p > 0 then -1 else 1); I m(I = 1, p0 = {p0}); 1 j;
+                 bond s -> j; bond j -> m; experiment(stop = 2); end Chatter;"
+            ),
+        )
+        .expect("model");
+        let csv = dir.join("out.csv");
+        let o = bgl(&["simulate", path(&model), "-o", path(&csv)]);
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        assert!(stderr(&o).contains("chattering"), "{}", stderr(&o));
+        assert!(stderr(&o).contains("m.p > 0"), "{}", stderr(&o));
+        assert!(!csv.exists(), "no partial output");
+    }
+}
+
+#[test]
+fn a_byte_order_mark_and_tiny_literals() {
+    let dir = scratch("bom");
+    let model = dir.join("bom.bgl");
+    let text = format!("\u{feff}{}", common::read("examples/lever.bgl"));
+    std::fs::write(&model, text).expect("model");
+    let o = bgl(&["check", path(&model)]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    std::fs::write(
+        &model,
+        "model T parameter Real k = 1e-400; Se s(e = k); I m(I = 1); bond s -> m; end T;",
+    )
+    .expect("model");
+    let o = bgl(&["check", path(&model)]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("out of range"), "{}", stderr(&o));
 }

@@ -170,16 +170,36 @@ fn cvode_refuses_a_dae_and_ida_integrates_an_ode() {
 }
 
 #[test]
-fn an_implicit_law_is_kept_for_ida() {
-    // The supply fixes the valve's pressure drop: its flow solves 2e3*f*|f| = 1e5.
+fn a_quadratic_orifice_in_conductance_causality_is_solved_for_its_flow() {
+    // 2e3 f|f| = 1e5 inverts to f = sign(e/2e3)·√|e/2e3|: no algebraic equation is left.
     let a = common::analyse_text(
         "valve.bgl",
         "model Valve Se supply(e = 1e5); R valve(e = 2e3*f*abs(f)); bond supply -> valve;
          output Real flow = valve.f; experiment(stop = 1, interval = 0.5); end Valve;",
     );
-    assert_eq!(a.equations.algebraic.len(), 1);
+    assert!(a.equations.algebraic.is_empty());
     let t = common::simulate(&a, &SimulationOptions::default());
     let exact = (1e5_f64 / 2e3).sqrt();
+    for f in t.column("flow").expect("flow") {
+        assert!((f - exact).abs() < 1e-12 * exact, "flow {f}, exact {exact}");
+    }
+}
+
+#[test]
+fn an_implicit_law_is_kept_for_ida() {
+    // The supply fixes the valve's pressure drop: its flow solves 2e3 f + 10 f³ = 1e5,
+    // which bgl does not invert (a sum of two nonlinear terms).
+    let a = common::analyse_text(
+        "valve.bgl",
+        "model Valve Se supply(e = 1e5); R valve(e = 2e3*f + 10*f^3); bond supply -> valve;
+         output Real flow = valve.f; experiment(stop = 1, interval = 0.5); end Valve;",
+    );
+    assert_eq!(a.equations.algebraic.len(), 1);
+    let t = common::simulate(&a, &SimulationOptions::default());
+    // The real root of 10 f³ + 2e3 f − 1e5 = 0, by Cardano: f³ + p f + q = 0.
+    let (p, q) = (200.0_f64, -1e4_f64);
+    let r = ((q / 2.0).powi(2) + (p / 3.0).powi(3)).sqrt();
+    let exact = (-q / 2.0 + r).cbrt() + (-q / 2.0 - r).cbrt();
     for f in t.column("flow").expect("flow") {
         assert!((f - exact).abs() < 1e-10 * exact, "flow {f}, exact {exact}");
     }

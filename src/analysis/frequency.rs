@@ -30,9 +30,14 @@ pub fn bode(
     for k in 0..points.max(2) {
         let omega = from * (to / from).powf(k as f64 / steps as f64);
         let jw = DMatrix::<Complex<f64>>::identity(n, n) * Complex::new(0.0, omega) - &a;
-        let h = match jw.lu().solve(&b) {
-            Some(x) => (c.clone() * x)[(0, 0)] + d,
-            None => Complex::new(f64::INFINITY, 0.0),
+        // Without states the response is the direct term alone.
+        let h = if n == 0 {
+            Complex::new(d, 0.0)
+        } else {
+            match jw.lu().solve(&b) {
+                Some(x) => (c.clone() * x)[(0, 0)] + d,
+                None => Complex::new(f64::INFINITY, 0.0),
+            }
         };
         let mut phase = h.arg().to_degrees();
         if let Some(prev) = out.last() {

@@ -151,7 +151,11 @@ fn has_relation(e: &Expr) -> bool {
     e.for_each_node(&mut |x| {
         found |= matches!(
             x,
-            Expr::Cmp(..) | Expr::Call(crate::symbolic::Func::Sign, _)
+            Expr::Cmp(..)
+                | Expr::Call(
+                    crate::symbolic::Func::Sign | crate::symbolic::Func::Floor,
+                    _
+                )
         )
     });
     found
@@ -200,9 +204,12 @@ pub fn operating_point(
     let starts: Vec<f64> = eqs.starts.iter().map(|s| s.eval(&values)).collect();
     let (time, states) = match at {
         OperatingPoint::Start => (start, starts),
+        OperatingPoint::Time(t) if *t == start => (start, starts),
         OperatingPoint::Time(t) => {
+            // Only the state at `t` is wanted: one output interval.
             let options = SimulationOptions {
                 stop: Some(*t),
+                interval: Some(*t - start),
                 overrides: overrides.to_vec(),
                 ..SimulationOptions::default()
             };

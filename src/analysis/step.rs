@@ -53,7 +53,9 @@ pub fn step_response(
         interval,
         rtol: 1e-8,
         atol: 1e-10,
+        scaled_atol: false,
         max_steps: 100_000,
+        max_step: None,
     };
     let mut out = Vec::new();
     solve::run(&mut program, &vec![0.0; n], &settings, |t, row| {

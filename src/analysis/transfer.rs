@@ -157,6 +157,9 @@ pub struct Mode {
 
 pub fn modes(a: &DMatrix<f64>) -> Vec<Mode> {
     let n = a.nrows();
+    if n == 0 {
+        return Vec::new();
+    }
     let ac: DMatrix<Complex<f64>> = a.map(|v| Complex::new(v, 0.0));
     let mut eigenvalues: Vec<Complex<f64>> = a.complex_eigenvalues().iter().copied().collect();
     eigenvalues.sort_by(|x, y| x.norm().total_cmp(&y.norm()).then(x.im.total_cmp(&y.im)));

@@ -106,10 +106,10 @@ enum Command {
         #[command(flatten)]
         channel: ChannelArgs,
         /// Lowest frequency [rad/s] [default: a decade below the slowest pole]
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         from: Option<f64>,
         /// Highest frequency [rad/s] [default: a decade above the fastest pole]
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         to: Option<f64>,
         #[arg(long, default_value_t = 200)]
         points: usize,
@@ -125,9 +125,9 @@ enum Command {
         point: PointArgs,
         #[command(flatten)]
         channel: ChannelArgs,
-        #[arg(long, default_value_t = 10.0)]
+        #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
         stop: f64,
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         interval: Option<f64>,
         #[arg(short, long, value_name = "OUT.csv")]
         output_file: Option<PathBuf>,
@@ -166,17 +166,21 @@ enum MatrixFormat {
 struct SimulateArgs {
     file: PathBuf,
     /// Stop time [default: experiment(stop), else 1]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     stop: Option<f64>,
     /// Output interval [default: experiment(interval), else (stop - start)/500]
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     interval: Option<f64>,
     /// Relative tolerance [default: experiment(tolerance), else 1e-6]
-    #[arg(long)]
+    #[arg(long, visible_alias = "tolerance", allow_hyphen_values = true)]
     rtol: Option<f64>,
-    /// Absolute tolerance [default: the relative tolerance]
-    #[arg(long)]
+    /// Absolute tolerance [default: rtol times each variable's largest magnitude so far,
+    /// and at least 1e-3 rtol]
+    #[arg(long, allow_hyphen_values = true)]
     atol: Option<f64>,
+    /// The largest step the integrator may take [default: experiment(maxStep), else none]
+    #[arg(long, allow_hyphen_values = true)]
+    max_step: Option<f64>,
     /// Override a parameter: NAME=VALUE (repeatable)
     #[arg(long = "set", value_name = "NAME=VALUE")]
     set: Vec<String>,
@@ -241,6 +245,8 @@ enum StyleArg {
 }
 
 const STACK_BYTES: usize = 512 << 20;
+/// The most frequencies `bode` computes.
+const MAX_BODE_POINTS: usize = 1_000_000;
 
 thread_local! {
     /// The `--lib` folders of this run, for every command's loading.
@@ -259,11 +265,29 @@ enum Outcome {
 pub fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
-        Err(e) => {
+        Err(e) if !e.use_stderr() => {
+            // --help and --version
             let _ = e.print();
-            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            let text = e.to_string();
+            let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+            let first = lines.next().unwrap_or("bad arguments");
+            let rest: Vec<&str> = lines.map(str::trim).collect();
+            let message = first.strip_prefix("error: ").unwrap_or(first);
+            print_diagnostics(
+                &[Diagnostic::error(code::USAGE, message).help(rest.join("; "))],
+                &Sources::new(),
+            );
+            return ExitCode::from(2);
         }
     };
+    // An interrupted run leaves no half-written file behind.
+    let _ = ctrlc::set_handler(|| {
+        report::remove_pending();
+        std::process::exit(130);
+    });
     // Expressions are trees walked recursively: a deep stack keeps absurdly nested input
     // from overflowing it.
     let worker = std::thread::Builder::new()
@@ -283,7 +307,20 @@ fn color() -> bool {
 }
 
 fn print_diagnostics(diags: &[Diagnostic], sources: &Sources) {
-    eprint!("{}", diagnostics::render(diags, sources, color()));
+    // Nothing is left to report a failure to write to standard error with.
+    let _ = std::io::stderr().write_all(diagnostics::render(diags, sources, color()).as_bytes());
+}
+
+/// How diagnostics end a command: usage errors (code E0601, E0602) exit 2, others 1.
+fn outcome_of(diags: &[Diagnostic]) -> Outcome {
+    if diags
+        .iter()
+        .all(|d| d.code == code::USAGE || d.code == code::IO)
+    {
+        Outcome::UsageError
+    } else {
+        Outcome::ModelError
+    }
 }
 
 fn usage(diag: Diagnostic) -> Outcome {
@@ -318,12 +355,26 @@ fn load(path: &Path, sources: &mut Sources) -> Result<ManuallyDrop<Analysis>, Ou
         .map(ManuallyDrop::new)
         .map_err(|diags| {
             print_diagnostics(&diags, sources);
-            Outcome::ModelError
+            outcome_of(&diags)
         })
 }
 
 /// `NAME=VALUE` pairs to parameter overrides; unknown names are usage errors.
 fn overrides(a: &Analysis, set: &[String]) -> Result<Vec<(usize, f64)>, Outcome> {
+    let pairs = set_pairs(a, set)?;
+    for (k, (i, _)) in pairs.iter().enumerate() {
+        if pairs[..k].iter().any(|(j, _)| j == i) {
+            let name = &a.model.parameters[*i].name;
+            return Err(usage(
+                Diagnostic::error(code::USAGE, format!("`--set {name}=…` is given twice"))
+                    .help("give each parameter once: which value was meant is not clear"),
+            ));
+        }
+    }
+    Ok(pairs)
+}
+
+fn set_pairs(a: &Analysis, set: &[String]) -> Result<Vec<(usize, f64)>, Outcome> {
     set.iter()
         .map(|s| {
             let Some((name, value)) = s.split_once('=') else {
@@ -362,13 +413,63 @@ fn overrides(a: &Analysis, set: &[String]) -> Result<Vec<(usize, f64)>, Outcome>
         .collect()
 }
 
+/// Whether two paths name the same file (or would, once written).
+fn same_file(a: &Path, b: &Path) -> bool {
+    let resolve = |p: &Path| {
+        std::fs::canonicalize(p).ok().or_else(|| {
+            let parent = p.parent().filter(|d| !d.as_os_str().is_empty());
+            let dir = std::fs::canonicalize(parent.unwrap_or(Path::new("."))).ok()?;
+            Some(dir.join(p.file_name()?))
+        })
+    };
+    match (resolve(a), resolve(b)) {
+        (Some(x), Some(y)) => x == y,
+        _ => a == b,
+    }
+}
+
+/// Refuses an output path that is the model itself or another output of the command.
+fn distinct_outputs(input: &Path, outputs: &[Option<&Path>]) -> Result<(), Outcome> {
+    let outputs: Vec<&Path> = outputs.iter().flatten().copied().collect();
+    for (k, out) in outputs.iter().enumerate() {
+        if same_file(out, input) {
+            return Err(usage(
+                Diagnostic::error(
+                    code::USAGE,
+                    format!(
+                        "`{}` is the model file: it would be overwritten",
+                        out.display()
+                    ),
+                )
+                .help("write the results to another file"),
+            ));
+        }
+        if outputs[..k].iter().any(|o| same_file(o, out)) {
+            return Err(usage(
+                Diagnostic::error(
+                    code::USAGE,
+                    format!("`{}` is given for two outputs", out.display()),
+                )
+                .help("give the CSV and the plot different files"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 fn write_output(path: Option<&Path>, contents: &str) -> Outcome {
     match path {
         None => {
             let mut out = std::io::stdout().lock();
-            // A closed pipe (`| head`) is not an error worth reporting.
-            let _ = out.write_all(contents.as_bytes());
-            Outcome::Ok
+            match out.write_all(contents.as_bytes()).and_then(|()| out.flush()) {
+                Ok(()) => Outcome::Ok,
+                // A closed pipe (`| head`) is not an error worth reporting.
+                Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Outcome::Ok,
+                Err(e) => usage(
+                    Diagnostic::error(code::IO, format!("cannot write to standard output: {e}"))
+                        .help("the output was not written: free space on the device, or write to a file with -o"),
+                ),
+            }
         }
         Some(p) => match report::write_atomic(p, contents.as_bytes()) {
             Ok(()) => Outcome::Ok,
@@ -442,13 +543,10 @@ fn check(file: &Path, format: Format) -> Outcome {
         format,
         pipeline::analyse_with(&mut sources, &file.display().to_string(), &text, &lib),
     ) {
-        (Format::Text, Ok(a)) => {
-            println!("{}", summary(&a));
-            Outcome::Ok
-        }
+        (Format::Text, Ok(a)) => write_output(None, &format!("{}\n", summary(&a))),
         (Format::Text, Err(diags)) => {
             print_diagnostics(&diags, &sources);
-            Outcome::ModelError
+            outcome_of(&diags)
         }
         (Format::Json, Ok(a)) => {
             let g = &a.model.graph;
@@ -457,13 +555,14 @@ fn check(file: &Path, format: Format) -> Outcome {
                 "junctions": g.graph.node_count() - g.element_count(), "bonds": g.bond_count(),
                 "states": a.equations.states.len(), "diagnostics": [],
             });
-            println!("{v}");
-            Outcome::Ok
+            write_output(None, &format!("{v}\n"))
         }
         (Format::Json, Err(diags)) => {
             let v = serde_json::json!({"ok": false, "diagnostics": diagnostics::to_json(&diags, &sources)});
-            println!("{v}");
-            Outcome::ModelError
+            match write_output(None, &format!("{v}\n")) {
+                Outcome::Ok => outcome_of(&diags),
+                failed => failed,
+            }
         }
     }
 }
@@ -518,6 +617,9 @@ fn causality(file: &Path, format: Format) -> Outcome {
 }
 
 fn simulate(args: SimulateArgs) -> Outcome {
+    if let Err(o) = distinct_outputs(&args.file, &[args.output.as_deref(), args.plot.as_deref()]) {
+        return o;
+    }
     let mut sources = Sources::new();
     let a = match load(&args.file, &mut sources) {
         Ok(a) => a,
@@ -532,6 +634,7 @@ fn simulate(args: SimulateArgs) -> Outcome {
         interval: args.interval,
         rtol: args.rtol,
         atol: args.atol,
+        max_step: args.max_step,
         overrides,
         method: match args.method {
             MethodArg::Bdf => Method::Bdf,
@@ -552,13 +655,8 @@ fn simulate(args: SimulateArgs) -> Outcome {
     let trajectory = match pipeline::simulate(&a, &options) {
         Ok(t) => t,
         Err(diags) => {
-            let usage_only = diags.iter().all(|d| d.code == code::USAGE);
             print_diagnostics(&diags, &sources);
-            return if usage_only {
-                Outcome::UsageError
-            } else {
-                Outcome::ModelError
-            };
+            return outcome_of(&diags);
         }
     };
     print_diagnostics(&trajectory.warnings, &sources);
@@ -666,11 +764,7 @@ fn linearised(point: &PointArgs, style: Style) -> Result<Linearised, Outcome> {
     };
     let fail = |diags: Vec<Diagnostic>, sources: &Sources| {
         print_diagnostics(&diags, sources);
-        if diags.iter().all(|d| d.code == code::USAGE) {
-            Outcome::UsageError
-        } else {
-            Outcome::ModelError
-        }
+        outcome_of(&diags)
     };
     let lin = crate::analysis::linearize(&a, style).map_err(|d| fail(d, &sources))?;
     let values =
@@ -792,6 +886,15 @@ fn bode(
     out: Option<&Path>,
     plot: Option<&Path>,
 ) -> Outcome {
+    if let Err(o) = distinct_outputs(&point.file, &[out, plot]) {
+        return o;
+    }
+    if !(2..=MAX_BODE_POINTS).contains(&points) {
+        return usage(
+            Diagnostic::error(code::USAGE, format!("--points {points} is out of range"))
+                .help(format!("give between 2 and {MAX_BODE_POINTS} frequencies")),
+        );
+    }
     let (l, i, o) = match linearised_channel(point, c, Style::Element) {
         Ok(x) => x,
         Err(o) => return o,
@@ -816,6 +919,21 @@ fn bode(
         );
     }
     let points = crate::analysis::bode(&l.num, i, o, from, to, points);
+    if let Some(p) = points
+        .iter()
+        .find(|p| !(p.omega.is_finite() && p.magnitude_db.is_finite() && p.phase_deg.is_finite()))
+    {
+        return usage(
+            Diagnostic::error(
+                code::USAGE,
+                format!(
+                    "the response is not finite at {} rad/s",
+                    format_number(p.omega)
+                ),
+            )
+            .help("give a narrower range with --from and --to"),
+        );
+    }
     if let Some(p) = plot {
         let title = format!("{}: {} → {}", l.a.model.name, c.input, c.output);
         match report::bode_svg(&points, &title) {
@@ -842,12 +960,11 @@ fn step(
     interval: Option<f64>,
     out: Option<&Path>,
 ) -> Outcome {
-    let (l, i, o) = match linearised_channel(point, c, Style::Element) {
-        Ok(x) => x,
-        Err(o) => return o,
-    };
+    if let Err(o) = distinct_outputs(&point.file, &[out]) {
+        return o;
+    }
     let interval = interval.unwrap_or(stop / 500.0);
-    if !(stop > 0.0 && interval > 0.0) {
+    if !(stop.is_finite() && stop > 0.0 && interval > 0.0) {
         return usage(
             Diagnostic::error(
                 code::USAGE,
@@ -856,6 +973,14 @@ fn step(
             .help("for example `--stop 5 --interval 0.01`"),
         );
     }
+    let rows = stop / interval;
+    if rows > pipeline::MAX_ROWS as f64 {
+        return usage(pipeline::too_many_rows(rows));
+    }
+    let (l, i, o) = match linearised_channel(point, c, Style::Element) {
+        Ok(x) => x,
+        Err(o) => return o,
+    };
     match crate::analysis::step_response(&l.num, i, o, stop, interval) {
         Ok(rows) => {
             let mut csv = format!("time,{}\n", c.output);

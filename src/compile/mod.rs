@@ -10,7 +10,9 @@ mod tape;
 pub use ordering::{bandwidths, reverse_cuthill_mckee};
 pub use tape::Tape;
 
-use crate::symbolic::{diff, simplify, simplify_substituted, CmpOp, Expr, Printer, Sym};
+use crate::symbolic::{
+    diff, simplify, simplify_substituted, solve_linear, CmpOp, Expr, Printer, Sym,
+};
 use rustc_hash::FxHashMap as HashMap;
 use std::collections::BTreeMap;
 
@@ -51,6 +53,9 @@ pub struct Program {
     live: Tape,
     /// `[x…, z…, t, mode…]`, reused between calls.
     slots: Vec<f64>,
+    /// Times, known before the run, where an input read from a table in time kinks or
+    /// jumps: the solver stops and restarts at each, so that no input is stepped over.
+    breakpoints: Vec<f64>,
 }
 
 /// The expressions of a model, over the model's symbols.
@@ -139,6 +144,7 @@ impl Program {
         let residual_jacobian = jacobian_of(&residuals, width, inputs);
         let gaps: Vec<Expr> = relations.iter().map(|r| r.gap.clone()).collect();
         let live: Vec<Expr> = relations.iter().map(|r| r.live.clone()).collect();
+        let breakpoints = time_breakpoints(rhs.iter().chain(&residuals), Sym(width as u32));
         Program {
             n,
             m,
@@ -158,7 +164,13 @@ impl Program {
             gaps: Tape::new(&gaps, inputs),
             live: Tape::new(&live, inputs),
             slots: vec![0.0; inputs],
+            breakpoints,
         }
+    }
+
+    /// Where inputs read from tables in time have their corners, in increasing order.
+    pub fn breakpoints(&self) -> &[f64] {
+        &self.breakpoints
     }
 
     pub fn output_count(&self) -> usize {
@@ -203,7 +215,8 @@ impl Program {
     /// Calls `set(row, column, value)` for every non-zero entry of `∂g/∂y`.
     pub fn residual_jacobian(&mut self, t: f64, y: &[f64], set: impl FnMut(usize, usize, f64)) {
         self.load(t, y);
-        self.residual_jacobian.run(&self.slots, set);
+        self.residual_jacobian
+            .run(&mut self.residuals, &mut self.slots, set);
     }
 
     /// Writes `f(t, y)` into `out` (length n); returns the first component that is not finite.
@@ -215,7 +228,7 @@ impl Program {
     /// Calls `set(row, column, value)` for every non-zero entry of `∂f/∂y`.
     pub fn jacobian(&mut self, t: f64, y: &[f64], set: impl FnMut(usize, usize, f64)) {
         self.load(t, y);
-        self.jacobian.run(&self.slots, set);
+        self.jacobian.run(&mut self.rhs, &mut self.slots, set);
     }
 
     /// Where `∂f/∂y` (row, column) may be non-zero.
@@ -311,13 +324,84 @@ impl Program {
 }
 
 impl Entries {
-    /// Hands each entry to `set(row, column, value)`.
-    fn run(&mut self, inputs: &[f64], mut set: impl FnMut(usize, usize, f64)) {
+    /// Hands each entry of the derivatives of `rows` at `inputs` to `set(row, column,
+    /// value)`. An entry whose analytic value is not finite gets a one-sided difference
+    /// quotient of `rows` instead (forward, else backward, else zero): a law such as
+    /// `sqrt(e)` has an infinite slope at `e = 0`, where the solver must still start, and
+    /// a Newton iteration needs only an approximate matrix.
+    fn run(&mut self, rows: &mut Tape, inputs: &mut [f64], mut set: impl FnMut(usize, usize, f64)) {
         self.values.run(inputs);
+        let values = &self.values;
+        let mut bad: Vec<usize> = (0..self.positions.len())
+            .filter(|&k| !values.result(k).is_finite())
+            .map(|k| self.positions[k].1)
+            .collect();
+        if bad.is_empty() {
+            for (k, &(i, j)) in self.positions.iter().enumerate() {
+                set(i, j, self.values.result(k));
+            }
+            return;
+        }
+        bad.sort_unstable();
+        bad.dedup();
+        rows.run(inputs);
+        let base: Vec<f64> = (0..rows.len()).map(|i| rows.result(i)).collect();
+        let mut columns: HashMap<usize, Vec<f64>> = HashMap::default();
+        for &j in &bad {
+            let at = inputs[j];
+            let h = f64::EPSILON.sqrt() * at.abs().max(1.0);
+            let mut column = vec![f64::NAN; base.len()];
+            for step in [h, -h] {
+                inputs[j] = at + step;
+                rows.run(inputs);
+                for (i, c) in column.iter_mut().enumerate().filter(|(_, c)| c.is_nan()) {
+                    let q = (rows.result(i) - base[i]) / step;
+                    if q.is_finite() {
+                        *c = q;
+                    }
+                }
+            }
+            inputs[j] = at;
+            column
+                .iter_mut()
+                .filter(|c| c.is_nan())
+                .for_each(|c| *c = 0.0);
+            columns.insert(j, column);
+        }
         for (k, &(i, j)) in self.positions.iter().enumerate() {
-            set(i, j, self.values.result(k));
+            let v = self.values.result(k);
+            let v = if v.is_finite() { v } else { columns[&j][i] };
+            set(i, j, v);
         }
     }
+}
+
+/// The times at which a table read at an affine function of time (`interp(road, time)`,
+/// `interp(t, 2*time - 1)`) passes one of its points.
+fn time_breakpoints<'a>(exprs: impl Iterator<Item = &'a Expr>, time: Sym) -> Vec<f64> {
+    let mut times = Vec::new();
+    for e in exprs {
+        e.for_each_node(&mut |node| {
+            let Expr::Table(table, x) = node else {
+                return;
+            };
+            if x.symbols().iter().any(|&s| s != time) {
+                return;
+            }
+            let Some((Some(a), Some(c))) =
+                solve_linear(x, time).map(|(a, c)| (a.as_num(), c.as_num()))
+            else {
+                return;
+            };
+            if a != 0.0 && a.is_finite() && c.is_finite() {
+                times.extend(table.xs.iter().map(|&p| (p - c) / a));
+            }
+        });
+    }
+    times.retain(|t| t.is_finite());
+    times.sort_by(f64::total_cmp);
+    times.dedup();
+    times
 }
 
 /// A relation while compiling.

@@ -656,6 +656,7 @@ fn experiment(lowering: &Lowering, m: &ast::Model, errors: &mut Vec<Diagnostic>)
                 "stop" => &mut experiment.stop,
                 "interval" => &mut experiment.interval,
                 "tolerance" => &mut experiment.tolerance,
+                "maxStep" => &mut experiment.max_step,
                 other => {
                     errors.push(
                         Diagnostic::error(
@@ -663,7 +664,7 @@ fn experiment(lowering: &Lowering, m: &ast::Model, errors: &mut Vec<Diagnostic>)
                             format!("unknown experiment setting `{other}`"),
                         )
                         .primary(arg.name.span, "not a setting")
-                        .help("the settings are start, stop, interval and tolerance"),
+                        .help("the settings are start, stop, interval, tolerance and maxStep"),
                     );
                     continue;
                 }

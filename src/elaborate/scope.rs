@@ -122,8 +122,28 @@ impl Lowering<'_> {
             }
             ExprKind::Binary(op, a, b) => binary(*op, go(a, errors), go(b, errors)),
             ExprKind::Call(f, args) if f.name == "interp" => self.interp(e, args, context, errors),
+            ExprKind::Call(f, args) if f.name == "der" => self.der(e, args, context, errors),
             ExprKind::Call(f, args) => {
                 let lowered: Vec<Expr> = args.iter().map(|a| go(a, errors)).collect();
+                if let Some(arity) = derived_arity(&f.name) {
+                    if arity == args.len() {
+                        return derived(&f.name, lowered);
+                    }
+                    errors.push(
+                        Diagnostic::error(
+                            code::BAD_CALL,
+                            format!(
+                                "`{}` takes {arity} argument{}, not {}",
+                                f.name,
+                                plural(arity),
+                                args.len()
+                            ),
+                        )
+                        .primary(e.span, "called here")
+                        .help(format!("write `{}`", derived_signature(&f.name))),
+                    );
+                    return Expr::zero();
+                }
                 match Func::from_name(&f.name) {
                     Some(func) if func.arity() == args.len() => Expr::call(func, lowered),
                     Some(func) => {
@@ -144,22 +164,15 @@ impl Lowering<'_> {
                         Expr::zero()
                     }
                     None => {
-                        let names = Func::ALL.iter().map(|f| f.name()).chain(["interp"]);
                         let mut d = Diagnostic::error(
                             code::BAD_CALL,
                             format!("unknown function `{}`", f.name),
                         )
                         .primary(f.span, "not a built-in function");
-                        d = match closest(&f.name, names) {
-                            Some(s) => d.help(format!("did you mean `{s}`?")),
-                            None => d.help(format!(
-                                "the functions are {} and interp(table, x)",
-                                Func::ALL
-                                    .iter()
-                                    .map(|f| f.name())
-                                    .collect::<Vec<_>>()
-                                    .join(", ")
-                            )),
+                        let list = format!("the functions are {}", function_names().join(", "));
+                        d = match closest(&f.name, function_names()) {
+                            Some(s) => d.help(format!("did you mean `{s}`? T{}", &list[1..])),
+                            None => d.help(list),
                         };
                         errors.push(d);
                         Expr::zero()
@@ -208,6 +221,66 @@ impl Lowering<'_> {
             }
             ExprKind::Name(path) => self.name(e.span, path, context, errors),
         }
+    }
+
+    /// `der(m.p)` is the effort on the inertia `m`, `der(c.q)` the flow into the
+    /// compliance `c`: the rates of their states, written as the element's variables.
+    fn der(
+        &self,
+        e: &ast::Expr,
+        args: &[ast::Expr],
+        context: Context,
+        errors: &mut Vec<Diagnostic>,
+    ) -> Expr {
+        let path = match args {
+            [ast::Expr {
+                kind: ExprKind::Name(path),
+                ..
+            }] => path,
+            _ => {
+                errors.push(
+                    Diagnostic::error(code::BAD_CALL, "`der` takes the name of a state")
+                        .primary(e.span, "called here")
+                        .help("write `der(m.p)` for an inertia's momentum or `der(c.q)` for a compliance's displacement"),
+                );
+                return Expr::zero();
+            }
+        };
+        let before = errors.len();
+        let state = self.lower(&args[0], context, errors);
+        if errors.len() > before {
+            return Expr::zero();
+        }
+        let rate = match path.last().map(|i| i.name.as_str()) {
+            Some("p") if path.len() >= 2 => "e",
+            Some("q") if path.len() >= 2 => "f",
+            _ => {
+                let name = ast::dotted(path);
+                let _ = state;
+                errors.push(
+                    Diagnostic::error(
+                        code::BAD_CALL,
+                        format!("`der({name})` can only be taken of an element's state"),
+                    )
+                    .primary(e.span, "not the momentum or displacement of an element")
+                    .help(format!(
+                        "for a declared state, write the right-hand side of its `der({name}) = …` equation instead"
+                    )),
+                );
+                return Expr::zero();
+            }
+        };
+        let (_, owner) = path.split_last().expect("two or more parts");
+        let mut variable = path.to_vec();
+        if let Some(last) = variable.last_mut() {
+            last.name = rate.to_string();
+        }
+        let owner = ast::Ident {
+            name: ast::dotted(owner),
+            span: ast::path_span(owner),
+        };
+        let var = variable.last().expect("two or more parts").clone();
+        self.element_variable(e.span, &variable, &owner, &var, context, errors)
     }
 
     /// Time-varying values are not allowed in constants.
@@ -475,6 +548,63 @@ fn plural(n: usize) -> &'static str {
     } else {
         "s"
     }
+}
+
+/// Modelica's functions that are written in terms of the built-in ones.
+const DERIVED: [(&str, &str); 7] = [
+    ("pow", "pow(a, b)"),
+    ("hypot", "hypot(a, b)"),
+    ("ceil", "ceil(x)"),
+    ("mod", "mod(a, b)"),
+    ("rem", "rem(a, b)"),
+    ("div", "div(a, b)"),
+    ("integer", "integer(x)"),
+];
+
+fn derived_arity(name: &str) -> Option<usize> {
+    DERIVED
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, sig)| sig.matches(',').count() + 1)
+}
+
+fn derived_signature(name: &str) -> &'static str {
+    DERIVED
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map_or("", |(_, sig)| sig)
+}
+
+/// `pow(a, b) = a^b`, `hypot(a, b) = sqrt(a² + b²)`, `ceil(x) = −floor(−x)`,
+/// `mod(a, b) = a − floor(a/b)·b`, `div(a, b)` = a/b truncated towards zero,
+/// `rem(a, b) = a − div(a, b)·b`, `integer(x) = floor(x)`, as Modelica defines them.
+fn derived(name: &str, mut args: Vec<Expr>) -> Expr {
+    let floor = |x: Expr| Expr::call(Func::Floor, vec![x]);
+    let truncated =
+        |x: Expr| Expr::call(Func::Sign, vec![x.clone()]) * floor(Expr::call(Func::Abs, vec![x]));
+    let b = if args.len() > 1 { args.pop() } else { None };
+    let a = args.pop().unwrap_or_else(Expr::zero);
+    let b = b.unwrap_or_else(Expr::one);
+    match name {
+        "pow" => Expr::pow(a, b),
+        "hypot" => Expr::call(
+            Func::Sqrt,
+            vec![Expr::pow(a, Expr::Num(2.0)) + Expr::pow(b, Expr::Num(2.0))],
+        ),
+        "ceil" => -floor(-a),
+        "mod" => a.clone() - floor(a / b.clone()) * b,
+        "div" => truncated(a / b),
+        "rem" => a.clone() - truncated(a / b.clone()) * b,
+        _ => floor(a),
+    }
+}
+
+/// Every function a law may call, for help texts.
+fn function_names() -> Vec<&'static str> {
+    let mut names: Vec<&str> = Func::ALL.iter().map(|f| f.name()).collect();
+    names.extend(DERIVED.iter().map(|(n, _)| *n));
+    names.push("interp");
+    names
 }
 
 fn signature(f: Func) -> String {

@@ -9,7 +9,7 @@ use crate::causality::{Causality, StorageCausality};
 use crate::diagnostics::{code, Diagnostic, Result};
 use crate::graph::{ElementKind, JunctionKind, LawForm, NodeKind, Port};
 use crate::model::{Model, OwnVar, SymKind, Symbols};
-use crate::symbolic::{simplify_substituted, solve_linear, Expr, Sym};
+use crate::symbolic::{simplify_substituted, Expr, Sym};
 use petgraph::stable_graph::NodeIndex;
 use resolve::{resolve, Definition, Rule};
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
@@ -370,18 +370,17 @@ fn symbols_own(symbols: &Symbols, v: OwnVar) -> Sym {
         .expect("elaboration adds the own variables")
 }
 
-/// Solves `law(own) = target` for `own` when the law is linear in it.
+/// Solves `law(own) = target` for `own` when the law is one-to-one in it.
 fn invert(law: &Expr, own: Sym, target: Expr) -> Option<Expr> {
-    let (a, c) = solve_linear(law, own)?;
-    Some((target - c) / a)
+    crate::symbolic::invert(law, own, target)
 }
 
 fn dependent_law(model: &Model, causality: &Causality, n: NodeIndex) -> Diagnostic {
     let node = model.graph.node(n);
     let span = node.law().map_or(node.name_span, |l| l.span);
     Diagnostic::error(code::INVERSE_LAW, format!("{} `{}` is in derivative causality, and its law cannot be solved for its state", node.kind_name(), node.name))
-        .primary(span, "not linear in the state")
+        .primary(span, "bgl cannot solve this for the state")
         .secondary(node.name_span, crate::causality::derivative_cause(&model.graph, causality, n))
-        .note("a storage element in derivative causality needs its state from the imposed variable; bgl solves only laws linear in the state for it")
+        .note("a storage element in derivative causality needs its state from the imposed variable; bgl solves laws that are linear in it, or one-to-one compositions of odd powers, x*abs(x), exp, log, sinh and tanh")
         .help("give a linear law (`I = …` or `C = …`), or put a compliance or resistance between it and what fixes it")
 }

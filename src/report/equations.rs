@@ -107,7 +107,22 @@ pub fn equations_json(a: &Analysis, style: Style, values: &[f64]) -> Value {
     // The value of every free name that is constant; sources that vary go to `inputs`.
     let law_value = |s: Sym| a.equations.laws.get(&s).cloned();
     let mut parameters = Map::new();
-    let mut free: Vec<Sym> = rhs.iter().flat_map(|r| r.symbols()).collect();
+    // Every expression written out: right-hand sides, residuals, outputs and inputs.
+    let residuals = a.equations.algebraic.iter().map(|alg| {
+        if style == Style::Campg {
+            &alg.residual_kept
+        } else {
+            &alg.residual
+        }
+    });
+    let input_laws: Vec<Expr> = a.equations.laws.values().cloned().collect();
+    let mut free: Vec<Sym> = rhs
+        .iter()
+        .chain(residuals)
+        .chain(&a.equations.outputs)
+        .chain(&input_laws)
+        .flat_map(|r| r.symbols())
+        .collect();
     free.sort();
     free.dedup();
     for s in free {

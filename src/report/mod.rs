@@ -19,6 +19,18 @@ pub use summary::{summarise, summary_json, summary_text, ColumnSummary};
 use std::io;
 use std::path::Path;
 
+/// Temporary files being written now, so that an interrupted run can remove them.
+static PENDING: std::sync::Mutex<Vec<std::path::PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// Removes the temporary files of writes still under way (on Ctrl-C or SIGTERM).
+pub fn remove_pending() {
+    if let Ok(pending) = PENDING.lock() {
+        for p in pending.iter() {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}
+
 /// Writes a file whole or not at all: a temporary file beside it, then a rename. A target
 /// that is not a regular file (`/dev/null`, a pipe) is written to directly.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
@@ -37,9 +49,15 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
         name.to_string_lossy(),
         std::process::id()
     ));
+    if let Ok(mut pending) = PENDING.lock() {
+        pending.push(tmp.clone());
+    }
     let result = std::fs::write(&tmp, contents).and_then(|()| std::fs::rename(&tmp, path));
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
+    }
+    if let Ok(mut pending) = PENDING.lock() {
+        pending.retain(|p| *p != tmp);
     }
     result
 }

@@ -4,7 +4,7 @@
 use super::driver::{Step, Stepper};
 use super::sundials::{
     self, flag_name, guarded, largest_weighted, setup_failure, slice, write_jacobian, Context,
-    DirectSolver, Vector,
+    DirectSolver, Vector, Weights,
 };
 use super::{Failure, Matrix, Method, OdeSystem, Settings, Stats};
 use crate::compile::Program;
@@ -18,6 +18,8 @@ struct UserData<'a, S: OdeSystem> {
     non_finite: Option<(f64, usize)>,
     /// The linear solver's matrix.
     matrix: Matrix,
+    /// Error weights scaled by each variable's size, unless `--atol` was given.
+    weights: Option<Weights>,
 }
 
 pub struct Cvode<'a, S: OdeSystem = Program> {
@@ -84,6 +86,28 @@ extern "C" fn rhs_callback<S: OdeSystem>(
                 data.non_finite.get_or_insert((t, i));
                 1 // recoverable: CVODE retries with a smaller step
             }
+        }
+    })
+}
+
+extern "C" fn weights_callback<S: OdeSystem>(
+    y: sun::N_Vector,
+    ewt: sun::N_Vector,
+    data: *mut c_void,
+) -> c_int {
+    guarded(|| {
+        // SAFETY: as in `rhs_callback`; `ewt` has the problem's length.
+        let (data, y, ewt) = unsafe {
+            let data = &mut *data.cast::<UserData<S>>();
+            let n = data.program.n();
+            (data, &*slice(y, n), slice(ewt, n))
+        };
+        match &mut data.weights {
+            Some(w) => {
+                w.fill(y, ewt);
+                0
+            }
+            None => -1,
         }
     })
 }
@@ -157,6 +181,7 @@ impl<'a, S: OdeSystem> Cvode<'a, S> {
                 program,
                 non_finite: None,
                 matrix,
+                weights: Weights::new(settings, y0.len()),
             }),
             y,
             direct: None,
@@ -195,10 +220,19 @@ impl<'a, S: OdeSystem> Cvode<'a, S> {
             )?;
             let data: *mut UserData<S> = &mut *s.data;
             check("the user data", sun::CVodeSetUserData(s.mem, data.cast()))?;
+            if s.data.weights.is_some() {
+                check(
+                    "the error weights",
+                    sun::CVodeWFtolerances(s.mem, Some(weights_callback::<S>)),
+                )?;
+            }
             check(
                 "the step limit",
                 sun::CVodeSetMaxNumSteps(s.mem, settings.max_steps),
             )?;
+            if let Some(h) = settings.max_step {
+                check("the largest step", sun::CVodeSetMaxStep(s.mem, h))?;
+            }
             // A failure is reported once, as a diagnostic; no "t + h = t" warnings.
             check("the warning limit", sun::CVodeSetMaxHnilWarns(s.mem, -1))?;
             check("the stop time", sun::CVodeSetStopTime(s.mem, settings.stop))?;

@@ -50,15 +50,36 @@ pub fn drive(
         return Ok(run);
     }
     let mut found = vec![0; stepper.program().event_count()];
+    // Corners of inputs in time, strictly inside the run: the solver stops at each.
+    let breaks: Vec<f64> = stepper
+        .program()
+        .breakpoints()
+        .iter()
+        .copied()
+        .filter(|&b| b > start && b < settings.stop)
+        .collect();
+    let mut next_break = 0;
+    let limit = |next: usize| breaks.get(next).copied().unwrap_or(settings.stop);
+    // A restart sets the solver's counters back to zero: the run's total is kept here.
+    let mut counted = Stats::default();
+    let mut restart = |stepper: &mut dyn Stepper, t: f64| -> Result<(), Failure> {
+        counted = counted + stepper.stats();
+        stepper.restart(t)
+    };
+    if !breaks.is_empty() {
+        stepper.set_stop_time(limit(0))?;
+    }
     // A relation that starts exactly on its edge (a cable at zero stretch) is watched one
     // internal step at a time until it leaves it: the solver sees no sign change there.
     let mut on_edge = stepper.program().on_edge(start, &y0);
+    let mut chatter = Chatter::new(settings);
     for tout in settings.output_times().into_iter().skip(1) {
         loop {
+            let corner = limit(next_break);
             if on_edge {
-                stepper.set_stop_time(tout)?;
+                stepper.set_stop_time(tout.min(corner))?;
             }
-            let step = stepper.advance(tout, on_edge)?;
+            let step = stepper.advance(tout.min(corner), on_edge)?;
             let t = step.time;
             let y = stepper.y().to_vec();
             let mut changed = false;
@@ -83,18 +104,31 @@ pub fn drive(
                 });
                 changed = true;
             }
+            if changed {
+                if let Some(failure) = chatter.event(t, &run.events, stepper.program()) {
+                    return Err(failure);
+                }
+            }
+            if next_break < breaks.len() && t >= corner {
+                // At an input's corner: start afresh from here, and aim at the next one.
+                next_break += 1;
+                changed = true;
+                if !on_edge {
+                    stepper.set_stop_time(limit(next_break))?;
+                }
+            }
             if on_edge && !stepper.program().on_edge(t, &y) {
                 on_edge = false;
-                stepper.set_stop_time(settings.stop)?;
+                stepper.set_stop_time(limit(next_break))?;
             }
             if stepper.program().stopped(t, &y) {
                 emit(stepper, t, record);
                 run.stopped = Some(t);
-                run.stats = stepper.stats();
+                run.stats = counted + stepper.stats();
                 return Ok(run);
             }
             if changed {
-                stepper.restart(t)?;
+                restart(stepper, t)?;
             }
             // An event on the output time itself leaves nothing to integrate to it.
             let at_tout = (tout - t).abs() <= 1e-12 * tout.abs().max(1.0);
@@ -104,6 +138,62 @@ pub fn drive(
             }
         }
     }
-    run.stats = stepper.stats();
+    run.stats = counted + stepper.stats();
     Ok(run)
+}
+
+/// Events this many, all within [`CHATTER_SPAN`] of the run, are a law switching back and
+/// forth on its edge (a sliding mode) or a Zeno run: no step can get past them.
+const CHATTER_EVENTS: usize = 500;
+const CHATTER_SPAN: f64 = 1e-6;
+
+/// Watches the times of the last events for chattering.
+struct Chatter {
+    times: std::collections::VecDeque<f64>,
+    window: f64,
+}
+
+impl Chatter {
+    fn new(settings: &Settings) -> Chatter {
+        Chatter {
+            times: std::collections::VecDeque::with_capacity(CHATTER_EVENTS),
+            window: CHATTER_SPAN * (settings.stop - settings.start),
+        }
+    }
+
+    /// Records an event at `t`; a failure when the last events crowd into a vanishing
+    /// interval.
+    fn event(&mut self, t: f64, events: &[Event], program: &Program) -> Option<Failure> {
+        if self.times.len() == CHATTER_EVENTS {
+            self.times.pop_front();
+        }
+        self.times.push_back(t);
+        let first = *self.times.front()?;
+        if self.times.len() < CHATTER_EVENTS || t - first > self.window {
+            return None;
+        }
+        // The relation that switched most among the last events.
+        let mut counts = vec![0usize; program.event_count()];
+        for e in events.iter().rev().take(CHATTER_EVENTS) {
+            counts[e.relation] += 1;
+        }
+        let culprit = (0..counts.len()).max_by_key(|&k| counts[k]).unwrap_or(0);
+        let relation = if counts.is_empty() {
+            "a condition".to_string()
+        } else {
+            format!("`{}`", program.relation(culprit))
+        };
+        Some(Failure {
+            time: first,
+            step: 0.0,
+            flag: "chattering".to_string(),
+            cause: format!(
+                "{relation} switched {CHATTER_EVENTS} times between t = {} and t = {}: the law switches back and forth on its edge (a sliding mode) or the events pile up (Zeno), and no step gets past them; smooth the switch (for example `tanh(x/eps)` for `sign(x)`), give it a hysteresis, or end the run there with `stop when`",
+                crate::symbolic::format_number(first),
+                crate::symbolic::format_number(t)
+            ),
+            state: None,
+            residual: None,
+        })
+    }
 }

@@ -5,7 +5,7 @@ use super::driver::{Step, Stepper};
 use super::newton::settle;
 use super::sundials::{
     self, flag_name, guarded, largest_weighted, setup_failure, slice, write_jacobian, Context,
-    DirectSolver, Vector,
+    DirectSolver, Vector, Weights,
 };
 use super::{Failure, Matrix, Settings, Stats};
 use crate::compile::Program;
@@ -17,6 +17,8 @@ struct UserData<'a> {
     non_finite: Option<(f64, usize)>,
     /// The linear solver's matrix.
     matrix: Matrix,
+    /// Error weights scaled by each variable's size, unless `--atol` was given.
+    weights: Option<Weights>,
 }
 
 pub struct Ida<'a> {
@@ -91,6 +93,25 @@ extern "C" fn residual_callback(
                 data.non_finite.get_or_insert((t, i));
                 1
             }
+        }
+    })
+}
+
+extern "C" fn weights_callback(y: sun::N_Vector, ewt: sun::N_Vector, data: *mut c_void) -> c_int {
+    guarded(|| {
+        // SAFETY: `data` is the boxed `UserData` that `Ida` registered and keeps alive; IDA
+        // passes vectors of the problem's length.
+        let (data, y, ewt) = unsafe {
+            let data = &mut *data.cast::<UserData>();
+            let w = data.program.width();
+            (data, &*slice(y, w), slice(ewt, w))
+        };
+        match &mut data.weights {
+            Some(weights) => {
+                weights.fill(y, ewt);
+                0
+            }
+            None => -1,
         }
     })
 }
@@ -184,6 +205,7 @@ impl<'a> Ida<'a> {
                 program,
                 non_finite: None,
                 matrix,
+                weights: Weights::new(settings, w),
             }),
             y,
             yp,
@@ -233,10 +255,19 @@ impl<'a> Ida<'a> {
             )?;
             let data: *mut UserData = &mut *s.data;
             check("the user data", sun::IDASetUserData(s.mem, data.cast()))?;
+            if s.data.weights.is_some() {
+                check(
+                    "the error weights",
+                    sun::IDAWFtolerances(s.mem, Some(weights_callback)),
+                )?;
+            }
             check(
                 "the step limit",
                 sun::IDASetMaxNumSteps(s.mem, settings.max_steps),
             )?;
+            if let Some(h) = settings.max_step {
+                check("the largest step", sun::IDASetMaxStep(s.mem, h))?;
+            }
             check("the stop time", sun::IDASetStopTime(s.mem, settings.stop))?;
             let events = s.data.program.event_count();
             if events > 0 {

@@ -76,8 +76,13 @@ pub struct Settings {
     pub stop: f64,
     pub interval: f64,
     pub rtol: f64,
+    /// The absolute tolerance; with `scaled_atol`, the floor under `rtol` times each
+    /// variable's largest magnitude so far.
     pub atol: f64,
+    pub scaled_atol: bool,
     pub max_steps: i64,
+    /// The largest step the integrator may take, for inputs it cannot foresee.
+    pub max_step: Option<f64>,
 }
 
 impl Settings {
@@ -105,6 +110,17 @@ pub struct Stats {
     pub steps: i64,
     pub rhs_evals: i64,
     pub jacobian_evals: i64,
+}
+
+impl std::ops::Add for Stats {
+    type Output = Stats;
+    fn add(self, b: Stats) -> Stats {
+        Stats {
+            steps: self.steps + b.steps,
+            rhs_evals: self.rhs_evals + b.rhs_evals,
+            jacobian_evals: self.jacobian_evals + b.jacobian_evals,
+        }
+    }
 }
 
 /// A relation changed its truth at an event.

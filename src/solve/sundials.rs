@@ -229,6 +229,32 @@ pub fn largest_weighted(errors: &[f64], weights: &[f64]) -> Option<usize> {
 }
 
 /// Runs a callback body, turning a panic into SUNDIALS' "unrecoverable" flag.
+/// Error weights scaled by each variable's largest magnitude so far:
+/// `1/(rtol·max|y_i| + atol)`. A state that lives at 1e-4 is then held to `rtol` of its
+/// own size, not to an absolute tolerance larger than a tenth of it.
+pub struct Weights {
+    pub rtol: f64,
+    pub atol: f64,
+    pub peak: Vec<f64>,
+}
+
+impl Weights {
+    pub fn new(settings: &super::Settings, n: usize) -> Option<Weights> {
+        settings.scaled_atol.then(|| Weights {
+            rtol: settings.rtol,
+            atol: settings.atol,
+            peak: vec![0.0; n],
+        })
+    }
+
+    pub fn fill(&mut self, y: &[f64], ewt: &mut [f64]) {
+        for ((p, y), w) in self.peak.iter_mut().zip(y).zip(ewt) {
+            *p = p.max(y.abs());
+            *w = 1.0 / (self.rtol * *p + self.atol);
+        }
+    }
+}
+
 pub fn guarded(body: impl FnOnce() -> c_int) -> c_int {
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(body)).unwrap_or(-1)
 }

@@ -95,7 +95,15 @@ fn d(e: &Expr, s: Sym) -> Expr {
                     };
                     wa * da + wb * db
                 }
-                Func::Sign => Expr::zero(),
+                Func::Sign | Func::Floor => Expr::zero(),
+                Func::Log10 => da * Expr::recip(Expr::Num(std::f64::consts::LN_10) * a),
+                Func::Sinh => Expr::call(Func::Cosh, vec![a]) * da,
+                Func::Cosh => Expr::call(Func::Sinh, vec![a]) * da,
+                // 1 − tanh², from the value itself
+                Func::Tanh => (Expr::one() - sq(e.clone())) * da,
+                Func::Asinh => da * Expr::recip(Expr::call(Func::Sqrt, vec![sq(a) + Expr::one()])),
+                Func::Acosh => da * Expr::recip(Expr::call(Func::Sqrt, vec![sq(a) - Expr::one()])),
+                Func::Atanh => da * Expr::recip(Expr::one() - sq(a)),
             }
         }
     }

@@ -19,16 +19,25 @@ pub enum Func {
     Atan2,
     Exp,
     Log,
+    Log10,
     Sqrt,
     Abs,
     Min,
     Max,
     /// −1, 0 or 1; appears in derivatives of `abs`, `min` and `max`.
     Sign,
+    Sinh,
+    Cosh,
+    Tanh,
+    Asinh,
+    Acosh,
+    Atanh,
+    /// The largest integer not above the argument.
+    Floor,
 }
 
 impl Func {
-    pub const ALL: [Func; 14] = [
+    pub const ALL: [Func; 22] = [
         Func::Sin,
         Func::Cos,
         Func::Tan,
@@ -38,11 +47,19 @@ impl Func {
         Func::Atan2,
         Func::Exp,
         Func::Log,
+        Func::Log10,
         Func::Sqrt,
         Func::Abs,
         Func::Min,
         Func::Max,
         Func::Sign,
+        Func::Sinh,
+        Func::Cosh,
+        Func::Tanh,
+        Func::Asinh,
+        Func::Acosh,
+        Func::Atanh,
+        Func::Floor,
     ];
 
     pub fn name(self) -> &'static str {
@@ -56,11 +73,19 @@ impl Func {
             Func::Atan2 => "atan2",
             Func::Exp => "exp",
             Func::Log => "log",
+            Func::Log10 => "log10",
             Func::Sqrt => "sqrt",
             Func::Abs => "abs",
             Func::Min => "min",
             Func::Max => "max",
             Func::Sign => "sign",
+            Func::Sinh => "sinh",
+            Func::Cosh => "cosh",
+            Func::Tanh => "tanh",
+            Func::Asinh => "asinh",
+            Func::Acosh => "acosh",
+            Func::Atanh => "atanh",
+            Func::Floor => "floor",
         }
     }
 
@@ -86,6 +111,7 @@ impl Func {
             Func::Atan2 => a[0].atan2(a[1]),
             Func::Exp => a[0].exp(),
             Func::Log => a[0].ln(),
+            Func::Log10 => a[0].log10(),
             Func::Sqrt => a[0].sqrt(),
             Func::Abs => a[0].abs(),
             Func::Min => a[0].min(a[1]),
@@ -99,6 +125,13 @@ impl Func {
                     0.0
                 }
             }
+            Func::Sinh => a[0].sinh(),
+            Func::Cosh => a[0].cosh(),
+            Func::Tanh => a[0].tanh(),
+            Func::Asinh => a[0].asinh(),
+            Func::Acosh => a[0].acosh(),
+            Func::Atanh => a[0].atanh(),
+            Func::Floor => a[0].floor(),
         }
     }
 }

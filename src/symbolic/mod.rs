@@ -3,6 +3,7 @@
 
 mod diff;
 mod expr;
+mod invert;
 mod linear;
 mod print;
 mod simplify;
@@ -10,6 +11,7 @@ mod table;
 
 pub use diff::{diff, solve_linear};
 pub use expr::{CmpOp, Expr, Func, Node, Nodes, Sym};
+pub use invert::invert;
 pub use linear::{solve_linear_system, Unsolvable};
 pub use print::{format_number, Printer};
 pub use simplify::{simplify, simplify_substituted};

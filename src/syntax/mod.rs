@@ -198,16 +198,24 @@ pub(crate) fn binary(op: BinOp, a: Expr, b: Expr, span: Span) -> Expr {
 
 pub(crate) fn number(text: &str, span: Span, diags: &mut Vec<Diagnostic>) -> f64 {
     match text.parse::<f64>() {
-        Ok(v) if v.is_finite() => v,
+        // A literal that is not zero must not become zero (`1e-400`) or infinite.
+        Ok(v) if v.is_finite() && (v != 0.0 || zero_literal(text)) => v,
         _ => {
             diags.push(
-                Diagnostic::error(code::SYNTAX, format!("`{text}` is not a finite number"))
-                    .primary(span, "out of range")
-                    .help("numbers must fit in a 64-bit float"),
+                Diagnostic::error(code::SYNTAX, format!("`{text}` is out of range"))
+                    .primary(span, "not representable as a 64-bit float")
+                    .help("numbers must lie between about 5e-324 and 1.8e308 in size, or be 0"),
             );
             0.0
         }
     }
+}
+
+/// Whether a literal's digits before any exponent are all zero (`0`, `0.0`, `0e5`).
+fn zero_literal(text: &str) -> bool {
+    text.split(['e', 'E'])
+        .next()
+        .is_some_and(|m| m.bytes().all(|b| b == b'0' || b == b'.'))
 }
 
 pub(crate) fn junction_kind(text: &str, span: Span, diags: &mut Vec<Diagnostic>) -> JunctionKind {

@@ -1,0 +1,417 @@
+//! A new user's first models (issue 11): each answer is compared with an independent
+//! result — an analytic solution or a quadrature written here — never with bgl's own.
+
+mod common;
+
+use bgl::diagnostics::code;
+use bgl::pipeline::{self, SimulationOptions};
+use bgl::solve::Solver;
+use bgl::source::Sources;
+
+/// `∫ F(τ) cos(ω (t − τ)) dτ` from 0 to `t`: the momentum of an undamped oscillator (mass
+/// 1, stiffness ω²) driven from rest by `F`, by Simpson's rule on `steps` panels between
+/// each pair of the force's `corners`, where it is smooth.
+fn duhamel_momentum(
+    force: impl Fn(f64) -> f64,
+    corners: &[f64],
+    omega: f64,
+    t: f64,
+    steps: usize,
+) -> f64 {
+    let g = |tau: f64| force(tau) * (omega * (t - tau)).cos();
+    let mut ends: Vec<f64> = std::iter::once(0.0)
+        .chain(corners.iter().copied().filter(|&c| c > 0.0 && c < t))
+        .chain(std::iter::once(t))
+        .collect();
+    ends.dedup();
+    let mut total = 0.0;
+    for w in ends.windows(2) {
+        let h = (w[1] - w[0]) / steps as f64;
+        let mut sum = g(w[0]) + g(w[1]);
+        for k in 1..steps {
+            sum += g(w[0] + k as f64 * h) * if k % 2 == 1 { 4.0 } else { 2.0 };
+        }
+        total += sum * h / 3.0;
+    }
+    total
+}
+
+/// The triangular pulse of the table: 0 until 0.5, up to 10 at 0.6, back to 0 at 0.7.
+fn pulse(t: f64) -> f64 {
+    if (0.5..0.6).contains(&t) {
+        100.0 * (t - 0.5)
+    } else if (0.6..0.7).contains(&t) {
+        100.0 * (0.7 - t)
+    } else {
+        0.0
+    }
+}
+
+const TABLE_SKIP: &str = "model TableSkip
+  table pulse = [0, 0; 0.5, 0; 0.6, 10; 0.7, 0; 5, 0];
+  Se push(e = interp(pulse, time));
+  I mass(I = 1);  C spring(C = 1/100);  1 v;
+  bond push -> v;  bond v -> mass;  bond v -> spring;
+  experiment(stop = 2, interval = 0.01, tolerance = 1e-9);
+end TableSkip;";
+
+/// A table read in time is not stepped over: CVODE stops at its corners. Before, CVODE
+/// took 5 steps and every state stayed 0.
+#[test]
+fn a_pulse_from_a_table_in_time_is_not_stepped_over() {
+    let a = common::analyse_text("table_skip.bgl", TABLE_SKIP);
+    for solver in [Solver::Cvode, Solver::Ida] {
+        let t = common::simulate(
+            &a,
+            &SimulationOptions {
+                solver,
+                ..SimulationOptions::default()
+            },
+        );
+        let p = t.column("mass.p").expect("mass.p");
+        // Simpson's rule between the corners is exact to ~1e-10 here.
+        let exact: Vec<f64> = t
+            .times
+            .iter()
+            .map(|&time| duhamel_momentum(pulse, &[0.5, 0.6, 0.7], 10.0, time, 200))
+            .collect();
+        let peak = exact.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(peak > 0.9, "the pulse must move the mass: peak {peak}");
+        // Tolerance 1e-9 in the model; 1e-6 of the range leaves room for the quadrature.
+        let error = common::relative_to_range(&p, &exact);
+        assert!(error < 1e-6, "{solver:?}: {error:e} of range");
+    }
+}
+
+/// A maximum step (`--max-step`, `experiment(maxStep = …)`) resolves an input that no
+/// table announces: a narrow smooth bump.
+#[test]
+fn a_maximum_step_resolves_inputs_that_cannot_be_foreseen() {
+    let text = "model Bump
+      Se push(e = 10*exp(-((time - 0.55)/0.01)^2));
+      I mass(I = 1);  C spring(C = 1/100);  1 v;
+      bond push -> v;  bond v -> mass;  bond v -> spring;
+      experiment(stop = 2, interval = 0.01, tolerance = 1e-8, maxStep = 0.005);
+    end Bump;";
+    let a = common::analyse_text("bump.bgl", text);
+    let bump = |t: f64| 10.0 * (-((t - 0.55) / 0.01f64).powi(2)).exp();
+    let t = common::simulate(&a, &SimulationOptions::default());
+    assert_eq!(t.settings.max_step, Some(0.005));
+    let p = t.column("mass.p").expect("mass.p");
+    let exact: Vec<f64> = t
+        .times
+        .iter()
+        .map(|&time| duhamel_momentum(bump, &[], 10.0, time, 20000))
+        .collect();
+    let error = common::relative_to_range(&p, &exact);
+    assert!(error < 1e-5, "{error:e} of range");
+    // The option overrides the model's setting, and a bad value is refused.
+    let t = common::simulate(
+        &a,
+        &SimulationOptions {
+            max_step: Some(0.001),
+            ..SimulationOptions::default()
+        },
+    );
+    assert_eq!(t.settings.max_step, Some(0.001));
+    let bad = pipeline::simulate(
+        &a,
+        &SimulationOptions {
+            max_step: Some(-1.0),
+            ..SimulationOptions::default()
+        },
+    )
+    .expect_err("a negative step is refused");
+    assert_eq!(bad[0].code, code::USAGE);
+}
+
+/// `q' = t − √q` from an empty tank has `q = t²/4`; the law's slope is infinite at the
+/// start, which once ended the run at t = 0.
+#[test]
+fn a_law_singular_at_the_start_starts() {
+    for law in ["sqrt(e)", "sign(e)*sqrt(abs(e))"] {
+        let text = format!(
+            "model SqrtZero
+              Sf inflow(f = time);  C tank(C = 1);  R orifice(f = {law});  0 node;
+              bond inflow -> node;  bond node -> tank;  bond node -> orifice;
+            end SqrtZero;"
+        );
+        let a = common::analyse_text("sqrt_zero.bgl", &text);
+        // Default tolerances (1e-6): near the start q is below the absolute tolerance,
+        // where the square root amplifies what the solver may leave: 1e-4 of the range.
+        // Tight ones (1e-10, 1e-12): 1e-7.
+        for (options, allowed) in [
+            (SimulationOptions::default(), 1e-4),
+            (common::tight(), 1e-7),
+        ] {
+            let t = common::simulate(&a, &options);
+            let q = t.column("tank.q").expect("tank.q");
+            let exact: Vec<f64> = t.times.iter().map(|t| t * t / 4.0).collect();
+            let error = common::relative_to_range(&q, &exact);
+            assert!(error < allowed, "{law}: {error:e} of range");
+        }
+    }
+}
+
+/// The same through the standard library's Orifice, where the loop stays implicit (IDA):
+/// `q' = 1e-3 t − f`, `K f|f| = q/C` gives `q = a t²` with `2a + √(a C⁻¹/K) = 1e-3`.
+#[test]
+fn a_tank_drained_by_the_library_orifice_fills_as_derived() {
+    let text = "model OrificeDrain
+      import Hydraulic.*;
+      Sf inflow(f = 1e-3*time);
+      0 node;
+      Accumulator tank(C = 1e-6);
+      Orifice valve(K = 1e9);
+      PressureSource ambient(P = 0);
+      bond inflow -> node;  bond node -> tank.a;
+      bond node -> valve.a;  bond valve.b -> ambient.a;
+      experiment(stop = 1, interval = 0.01);
+    end OrificeDrain;";
+    let a = common::analyse_text("orifice_drain.bgl", text);
+    assert!(
+        a.equations.algebraic.is_empty(),
+        "the orifice law is inverted"
+    );
+    // 2 s² + s·√(1e6/1e9) − 1e-3 = 0 for s = √a.
+    let r = (1e6f64 / 1e9).sqrt();
+    let s = (-r + (r * r + 8e-3).sqrt()) / 4.0;
+    let t = common::simulate(&a, &common::tight());
+    let q = t.column("tank.volume.q").expect("tank.volume.q");
+    let exact: Vec<f64> = t.times.iter().map(|t| s * s * t * t).collect();
+    let error = common::relative_to_range(&q, &exact);
+    assert!(error < 1e-6, "{error:e} of range");
+}
+
+/// Start values on storage in derivative causality are honoured through the independent
+/// state, or reported with a warning where they contradict it.
+#[test]
+fn start_values_in_derivative_causality_are_honoured_or_reported() {
+    let model = |c1: &str| {
+        format!(
+            "model ParallelC
+              C c1(C = 1{c1});  C c2(C = 2, q0 = 4);  R r(R = 1);  0 node;
+              bond node -> c1;  bond node -> c2;  bond node -> r;
+              experiment(stop = 1, interval = 0.25);
+            end ParallelC;"
+        )
+    };
+    // e = q1/C1 = q2/C2 at every instant: q2 = 4 means q1 = 2, and the total charge
+    // 6 decays through R with time constant R (C1 + C2) = 3.
+    let a = common::analyse_text("parallel_c.bgl", &model(""));
+    let t = common::simulate(&a, &common::tight());
+    assert!(t.warnings.is_empty(), "{:?}", t.warnings);
+    let q1 = t.column("c1.q").expect("c1.q");
+    for (time, q1) in t.times.iter().zip(&q1) {
+        let exact = 2.0 * (-time / 3.0).exp();
+        assert!(
+            (q1 - exact).abs() < 1e-8,
+            "t = {time}: {q1} against {exact}"
+        );
+    }
+    // Both given and contradicting: the independent one wins, and a warning says so.
+    let a = common::analyse_text("parallel_c.bgl", &model(", q0 = 1"));
+    let t = common::simulate(&a, &common::tight());
+    let q1 = t.column("c1.q").expect("c1.q");
+    assert_eq!(q1[0], 1.0);
+    assert_eq!(t.warnings.len(), 1, "{:?}", t.warnings);
+    let w = &t.warnings[0];
+    assert_eq!(w.code, code::START_IGNORED);
+    assert!(w.message.contains("c2.q"), "{}", w.message);
+    assert!(w.help.as_deref().unwrap_or("").contains("c1.q"));
+
+    // Rigidly coupled masses: p2 = m2/m1 p1; p0 on the second sets the pair's speed.
+    let text = "model Coupled
+      I m1(I = 1);  I m2(I = 3, p0 = 6);  R b(R = 2);  1 v;
+      bond v -> m1;  bond v -> m2;  bond v -> b;
+      experiment(stop = 1, interval = 0.25);
+    end Coupled;";
+    let a = common::analyse_text("coupled.bgl", text);
+    let t = common::simulate(&a, &common::tight());
+    let name = &t.names[0];
+    let p = t.column(name).expect("the state");
+    // Speed 2 at the start, decaying with time constant (m1 + m2)/b = 2.
+    let mass = if name == "m1.p" { 1.0 } else { 3.0 };
+    for (time, p) in t.times.iter().zip(&p) {
+        let v = 2.0 * (-time / 2.0).exp();
+        assert!((p / mass - v).abs() < 1e-8, "t = {time}: {p} for {name}");
+    }
+}
+
+/// `-v` counts the whole run, not what came after the last event: a longer run of the
+/// bouncing rope cannot take fewer steps.
+#[test]
+fn solver_counters_cover_the_whole_run() {
+    let a = common::analyse("examples/bouncing_rope.bgl");
+    let steps = |stop: f64| {
+        let t = common::simulate(
+            &a,
+            &SimulationOptions {
+                stop: Some(stop),
+                ..SimulationOptions::default()
+            },
+        );
+        t.stats
+    };
+    let mut last = steps(0.2);
+    for stop in [0.45, 0.46, 1.0, 2.0, 3.0] {
+        let now = steps(stop);
+        assert!(
+            now.steps >= last.steps && now.rhs_evals >= last.rhs_evals,
+            "to {stop}: {now:?} after {last:?}"
+        );
+        last = now;
+    }
+}
+
+/// Modelica's mathematical functions, against Rust's own.
+#[test]
+fn the_built_in_functions_are_modelicas() {
+    type Call = (&'static str, fn(f64) -> f64);
+    let calls: [Call; 17] = [
+        ("tanh(X)", f64::tanh),
+        ("sinh(X)", f64::sinh),
+        ("cosh(X)", f64::cosh),
+        ("asinh(X)", f64::asinh),
+        ("acosh(1 + X)", |x| (1.0 + x).acosh()),
+        ("atanh(X/4)", |x| (x / 4.0).atanh()),
+        ("log10(1 + X)", |x| (1.0 + x).log10()),
+        ("floor(3*X)", |x| (3.0 * x).floor()),
+        ("ceil(3*X)", |x| (3.0 * x).ceil()),
+        ("integer(-3*X)", |x| (-3.0 * x).floor()),
+        ("pow(1 + X, 2.5)", |x| (1.0 + x).powf(2.5)),
+        ("hypot(X, 2)", |x| x.hypot(2.0)),
+        ("mod(7*X - 1, 0.3)", |x| (7.0 * x - 1.0).rem_euclid(0.3)),
+        ("mod(7*X - 1, -0.3)", |x| {
+            let (a, b) = (7.0 * x - 1.0, -0.3f64);
+            a - (a / b).floor() * b
+        }),
+        ("rem(1 - 7*X, 0.3)", |x| (1.0 - 7.0 * x) % 0.3),
+        ("div(1 - 7*X, 0.3)", |x| ((1.0 - 7.0 * x) / 0.3).trunc()),
+        ("min(X, 0.4) + max(X, 0.4)", |x| x.min(0.4) + x.max(0.4)),
+    ];
+    let outputs: String = calls
+        .iter()
+        .enumerate()
+        .map(|(k, (call, _))| format!("output Real y{k} = {};\n", call.replace('X', "time")))
+        .collect();
+    let text = format!(
+        "model Functions
+          Se s(e = 1); I m(I = 1); bond s -> m;
+          {outputs}
+          experiment(stop = 0.9, interval = 0.0625);
+        end Functions;"
+    );
+    let a = common::analyse_text("functions.bgl", &text);
+    let t = common::simulate(&a, &SimulationOptions::default());
+    for (k, (call, f)) in calls.iter().enumerate() {
+        let y = t.column(&format!("y{k}")).expect("output");
+        for (time, y) in t.times.iter().zip(&y) {
+            let exact = f(*time);
+            assert!(
+                (y - exact).abs() <= 1e-12 * exact.abs().max(1.0),
+                "{call} at {time}: {y} against {exact}"
+            );
+        }
+    }
+}
+
+/// An unknown function's help lists the functions there are.
+#[test]
+fn an_unknown_function_lists_the_known_ones() {
+    let mut sources = Sources::new();
+    let d = pipeline::analyse(
+        &mut sources,
+        "f.bgl",
+        "model F Se s(e = tanhh(time)); I m(I = 1); bond s -> m; end F;",
+    )
+    .expect_err("unknown function");
+    assert_eq!(d[0].code, code::BAD_CALL);
+    let help = d[0].help.clone().unwrap_or_default();
+    assert!(help.contains("did you mean `tanh`?"), "{help}");
+    for f in ["sinh", "log10", "floor", "hypot", "mod", "interp"] {
+        assert!(help.contains(f), "{f} missing from: {help}");
+    }
+}
+
+/// `der(m.p)` is the force on the mass, `der(c.q)` the flow into the spring: against
+/// central differences of the simulated states.
+#[test]
+fn der_of_a_state_is_its_rate() {
+    let text = "model Der
+      Se push(e = sin(3*time));  I mass(I = 2);  C spring(C = 1/50);  R b(R = 0.5);  1 v;
+      bond push -> v;  bond v -> mass;  bond v -> spring;  bond v -> b;
+      output Real force = der(mass.p);
+      output Real rate = der(spring.q);
+      experiment(stop = 2, interval = 0.001);
+    end Der;";
+    let a = common::analyse_text("der.bgl", text);
+    let t = common::simulate(&a, &common::tight());
+    let dt = 0.001;
+    for (state, rate) in [("mass.p", "force"), ("spring.q", "rate")] {
+        let x = t.column(state).expect("state");
+        let r = t.column(rate).expect("output");
+        let scale = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for k in 1..x.len() - 1 {
+            let central = (x[k + 1] - x[k - 1]) / (2.0 * dt);
+            // Central differences are O(dt²): 1e-5 of the rate's scale.
+            assert!(
+                (central - r[k]).abs() < 1e-5 * scale,
+                "{rate} at {}: {} against {central}",
+                t.times[k],
+                r[k]
+            );
+        }
+    }
+    let mut sources = Sources::new();
+    let d = pipeline::analyse(
+        &mut sources,
+        "d.bgl",
+        "model D state Real x(start = 1); der(x) = -x; output Real y = der(x);
+         Se s(e = 1); I m(I = 1); bond s -> m; end D;",
+    )
+    .expect_err("der of a declared state");
+    assert_eq!(d[0].code, code::BAD_CALL);
+    assert!(d[0]
+        .help
+        .as_deref()
+        .unwrap_or("")
+        .contains("right-hand side"));
+}
+
+/// `equations --format json` gives every free name of a DAE a value, those used only in
+/// residuals and outputs included.
+#[test]
+fn json_equations_of_a_dae_value_every_parameter() {
+    let a = common::analyse("examples/diode.bgl");
+    assert!(
+        !a.equations.algebraic.is_empty(),
+        "the diode model is a DAE"
+    );
+    let values = a.model.constant_values(&[]).expect("values");
+    let json = bgl::report::equations_json(&a, bgl::equations::Style::Element, &values);
+    let parameters = json["parameters"].as_object().expect("parameters");
+    let mut texts: Vec<String> = Vec::new();
+    for key in ["equations", "algebraic", "outputs"] {
+        for item in json[key].as_array().expect("array") {
+            for field in ["rhs", "residual", "expr"] {
+                if let Some(s) = item[field].as_str() {
+                    texts.push(s.to_string());
+                }
+            }
+        }
+    }
+    for p in &a.model.parameters {
+        let used = texts.iter().any(|t| {
+            t.split(|c: char| !(c.is_alphanumeric() || c == '_' || c == '.'))
+                .any(|w| w == p.name)
+        });
+        if used {
+            assert!(
+                parameters.contains_key(&p.name),
+                "`{}` has no value",
+                p.name
+            );
+        }
+    }
+}
