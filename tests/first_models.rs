@@ -415,3 +415,179 @@ fn json_equations_of_a_dae_value_every_parameter() {
         }
     }
 }
+
+/// The interpreter that has sympy: `BGL_PYTHON` (the virtual environment `scripts/test`
+/// makes), else `python3`. `None`, and the test is skipped, where it cannot import sympy,
+/// except in CI, where that is a failure.
+fn python_with_sympy() -> Option<String> {
+    let python = std::env::var("BGL_PYTHON").unwrap_or_else(|_| "python3".to_string());
+    let ok = std::process::Command::new(&python)
+        .args(["-c", "import sympy"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if ok {
+        return Some(python);
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "CI must have sympy: {python} cannot import it"
+    );
+    eprintln!("skipped: {python} cannot import sympy");
+    None
+}
+
+/// Reads the items on standard input with sympy: each must parse, use only the JSON's
+/// identifiers, and (where a point is given) evaluate there.
+const SYMPY_CHECK: &str = r#"
+import json, math, sys
+import sympy
+results = []
+for model in json.load(sys.stdin):
+    ids = set(model["ids"])
+    out = []
+    for item in model["items"]:
+        e = sympy.sympify(item["text"])
+        unknown = {str(s) for s in e.free_symbols} - ids
+        if unknown:
+            sys.exit(f"{model['file']}: unknown symbols {sorted(unknown)} in {item['text']}")
+        if item["point"] is None:
+            out.append(None)
+            continue
+        v = e.subs({sympy.Symbol(k): sympy.Float(x, 30) for k, x in item["point"].items()})
+        v = complex(sympy.N(v, 20))
+        out.append(None if v.imag != 0 or math.isnan(v.real) else v.real)
+    results.append(out)
+print(json.dumps(results))
+"#;
+
+/// Every example's equations, as JSON, read by sympy: names with dots and names sympy
+/// has for itself (`E`, `I`, `S`, `Re`) are safe, and in the model's names every
+/// right-hand side, residual and output evaluates to what bgl evaluates at a point.
+#[test]
+fn every_example_s_json_reads_in_sympy() {
+    let Some(python) = python_with_sympy() else {
+        return;
+    };
+    let mut examples: Vec<std::path::PathBuf> = std::fs::read_dir(common::root().join("examples"))
+        .expect("examples")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "bgl"))
+        .collect();
+    examples.sort();
+    // Names that sympy takes for its own, and a dotted one.
+    let clash = "model Clash
+      parameter Real E = 2; parameter Real I = 3; parameter Real S = 5; parameter Real Re = 7;
+      parameter Real N = 11;
+      Se src(e = E*sin(time)); I m(I = I); C c(C = 1/S); R r(R = Re + N); 1 j;
+      bond src -> j; bond j -> m; bond j -> c; bond j -> r;
+    end Clash;";
+    let mut models: Vec<(String, String)> = examples
+        .iter()
+        .map(|p| {
+            (
+                p.display().to_string(),
+                std::fs::read_to_string(p).expect("example"),
+            )
+        })
+        .collect();
+    models.push(("clash.bgl".to_string(), clash.to_string()));
+    // Every model in both styles, read by one run of Python.
+    let mut batch = Vec::new();
+    let mut expectations = Vec::new();
+    for (file, text) in models {
+        let a = common::analyse_text(&file, &text);
+        let eqs = &a.equations;
+        let values = a.model.constant_values(&[]).expect("values");
+        for style in [bgl::equations::Style::Element, bgl::equations::Style::Campg] {
+            let json = bgl::report::equations_json(&a, style, &values);
+            // Identifier to name; in the model's own names each name has one.
+            let identifiers = json["identifiers"].as_object().expect("identifiers");
+            let ids: Vec<String> = identifiers.keys().cloned().collect();
+            let id_of: std::collections::HashMap<&str, &str> = identifiers
+                .iter()
+                .map(|(id, name)| (name.as_str().expect("name"), id.as_str()))
+                .collect();
+            // A point: states off their start, algebraic variables at 0.2, time 0.3.
+            let mut at = values.clone();
+            at.resize(eqs.symbols.len(), f64::NAN);
+            for (k, s) in eqs.states.iter().enumerate() {
+                at[s.sym.0 as usize] = 0.1 * (k + 1) as f64;
+            }
+            for alg in &eqs.algebraic {
+                at[alg.sym.0 as usize] = 0.2;
+            }
+            at[a.model.time.0 as usize] = 0.3;
+            let point: serde_json::Map<String, serde_json::Value> = (0..eqs.symbols.len())
+                .map(|i| bgl::symbolic::Sym(i as u32))
+                .filter(|s| at[s.0 as usize].is_finite())
+                .filter_map(|s| {
+                    let id = id_of.get(eqs.symbols.name(s))?;
+                    Some((id.to_string(), serde_json::json!(at[s.0 as usize])))
+                })
+                .collect();
+            let element = style == bgl::equations::Style::Element;
+            let mut items = Vec::new();
+            let mut expected = Vec::new();
+            let exprs = eqs
+                .rhs_full
+                .iter()
+                .chain(eqs.algebraic.iter().map(|alg| &alg.residual))
+                .chain(&eqs.outputs);
+            let texts = ["equations", "algebraic", "outputs"]
+                .into_iter()
+                .flat_map(|k| json[k].as_array().expect("array").clone());
+            for (e, item) in exprs.zip(texts) {
+                let text = item["sympy"].as_str().expect("sympy text").to_string();
+                // Tables are undefined functions in sympy: parsed, not evaluated.
+                let numeric = element && !text.contains("interp_");
+                items.push(serde_json::json!({
+                    "text": text,
+                    "point": if numeric { serde_json::Value::Object(point.clone()) } else { serde_json::Value::Null },
+                }));
+                expected.push(numeric.then(|| e.eval(&at)));
+            }
+            batch.push(serde_json::json!({"file": file, "ids": ids, "items": items}));
+            expectations.push((format!("{file} ({style:?})"), expected, items));
+        }
+    }
+    let mut child = std::process::Command::new(&python)
+        .args(["-c", SYMPY_CHECK])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("python runs");
+    use std::io::Write;
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(serde_json::Value::Array(batch).to_string().as_bytes())
+        .expect("write");
+    let out = child.wait_with_output().expect("python ends");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let got: Vec<Vec<Option<f64>>> = serde_json::from_slice(&out.stdout).expect("sympy's numbers");
+    let mut compared = 0;
+    for ((what, expected, items), got) in expectations.iter().zip(&got) {
+        for (k, (g, e)) in got.iter().zip(expected).enumerate() {
+            if let Some(e) = e.filter(|e| !e.is_finite()) {
+                assert!(g.is_none(), "{what}: item {k}: sympy {g:?}, bgl {e}");
+                continue;
+            }
+            if let (Some(g), Some(e)) = (g, e) {
+                compared += 1;
+                // sympy evaluates in 30 digits, bgl in f64: rounding apart.
+                assert!(
+                    (g - e).abs() <= 1e-9 * e.abs().max(1.0),
+                    "{what}: item {k} `{}`: sympy {g}, bgl {e}",
+                    items[k]["text"]
+                );
+            }
+        }
+    }
+    assert!(compared > 100, "only {compared} values compared");
+}

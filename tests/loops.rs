@@ -122,9 +122,11 @@ fn diode_current(u: f64, r: f64, is: f64, vt: f64) -> f64 {
 #[test]
 fn diode_loop_is_solved_by_ida_at_every_instant() {
     let a = analyse("examples/diode.bgl");
-    assert!(
-        !a.equations.algebraic.is_empty(),
-        "a nonlinear loop becomes algebraic equations"
+    // Four unknowns on the loop; torn, one stays (the rest follow linearly from it).
+    assert_eq!(
+        a.equations.algebraic.len(),
+        1,
+        "a nonlinear loop keeps one algebraic equation"
     );
     let t = common::simulate(&a, &common::tight());
     let current = t.column("current").expect("current");
@@ -299,4 +301,63 @@ fn a_dae_gets_the_same_answer_from_every_linear_solver() {
         &[LinearSolver::Band, LinearSolver::Sparse],
         Solver::Auto,
     );
+}
+
+/// A ladder: source, R1, a node with a nonlinear shunt `f = e + e³`, R2 and a capacitor.
+/// Torn, the loop keeps one unknown; the capacitor's charge against RK4 on the
+/// hand-derived ODE, with the node's effort found by bisection at every stage.
+#[test]
+fn a_ladder_with_a_nonlinear_shunt_keeps_one_unknown() {
+    let a = common::analyse_text(
+        "ladder.bgl",
+        "model Ladder
+           Se source(e = 2);  R r1(R = 1);  R shunt(f = e + e^3);  R r2(R = 2);  C c(C = 0.5);
+           1 s1;  0 a;  1 s2;  0 b;
+           bond source -> s1;  bond s1 -> r1;  bond s1 -> a;  bond a -> shunt;  bond a -> s2;
+           bond s2 -> r2;  bond s2 -> b;  bond b -> c;
+           experiment(stop = 3, interval = 0.01);
+         end Ladder;",
+    );
+    assert_eq!(
+        a.equations.algebraic.len(),
+        1,
+        "{:?}",
+        a.equations.algebraic
+    );
+    let t = common::simulate(&a, &common::tight());
+    let q = t.column("c.q").expect("c.q");
+    // (2 − ea)/1 = ea + ea³ + (ea − eb)/2, decreasing in ea: bisection.
+    let node = |eb: f64| {
+        let h = |ea: f64| (2.0 - ea) - ea - ea.powi(3) - (ea - eb) / 2.0;
+        let (mut lo, mut hi) = (-10.0, 10.0);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if h(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    let rate = |q: f64| {
+        let eb = q / 0.5;
+        (node(eb) - eb) / 2.0
+    };
+    let (mut x, h) = (0.0_f64, 1e-4);
+    let mut reference = vec![0.0];
+    for k in 1..t.times.len() {
+        for _ in 0..100 {
+            let k1 = rate(x);
+            let k2 = rate(x + h / 2.0 * k1);
+            let k3 = rate(x + h / 2.0 * k2);
+            let k4 = rate(x + h * k3);
+            x += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+        }
+        let _ = k;
+        reference.push(x);
+    }
+    // RK4 at 1e-4 is good to ~1e-14 here; IDA at rtol 1e-10 to ~1e-8 of the range.
+    let error = common::relative_to_range(&q, &reference);
+    assert!(error < 1e-6, "{error:e} of range");
 }

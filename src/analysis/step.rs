@@ -10,8 +10,8 @@ pub fn step_response(
     num: &Numeric,
     input: usize,
     output: usize,
-    stop: f64,
-    interval: f64,
+    (stop, interval): (f64, f64),
+    (rtol, atol): (f64, f64),
 ) -> Result<Vec<(f64, f64)>, Failure> {
     let n = num.a.nrows();
     let x = |j: usize| Expr::Sym(Sym(j as u32));
@@ -51,8 +51,8 @@ pub fn step_response(
         start: 0.0,
         stop,
         interval,
-        rtol: 1e-8,
-        atol: 1e-10,
+        rtol,
+        atol,
         scaled_atol: false,
         max_steps: 100_000,
         max_step: None,

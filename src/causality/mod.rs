@@ -4,7 +4,7 @@
 //! derivative causality can name the causal path.
 
 use crate::diagnostics::{code, Diagnostic, Result};
-use crate::graph::{BondGraph, ElementKind, End, JunctionKind, Port};
+use crate::graph::{BondGraph, ElementKind, End, JunctionKind, LawForm, Port};
 use petgraph::stable_graph::{EdgeIndex, NodeIndex};
 
 /// How a storage element ended up.
@@ -94,8 +94,18 @@ pub fn assign(graph: &BondGraph) -> Result<Causality> {
         scap.impose(n, p.bond, at, n, None);
     }
     scap.propagate();
-    // 2. Storage, preferring integral causality: a C imposes effort, an I flow.
-    for &(n, kind) in &elements {
+    // 2. Storage, preferring integral causality: a C imposes effort, an I flow. Those
+    // with a law of their own come first, whatever the order of declaration: of two
+    // storage elements that fix each other, the one left in derivative causality must
+    // have its state solved from its law, which a linear modulus always allows.
+    let mut storage: Vec<(NodeIndex, ElementKind)> = elements.clone();
+    storage.sort_by_key(|&(n, _)| {
+        graph
+            .node(n)
+            .law()
+            .is_some_and(|l| l.form == LawForm::Modulus)
+    });
+    for &(n, kind) in &storage {
         let Some(p) = first_port(n) else { continue };
         if scap.strokes[p.bond.index()].is_some() {
             continue;

@@ -129,6 +129,17 @@ enum Command {
         stop: f64,
         #[arg(long, allow_hyphen_values = true)]
         interval: Option<f64>,
+        /// Relative tolerance
+        #[arg(
+            long,
+            visible_alias = "tolerance",
+            default_value_t = 1e-8,
+            allow_hyphen_values = true
+        )]
+        rtol: f64,
+        /// Absolute tolerance
+        #[arg(long, default_value_t = 1e-10, allow_hyphen_values = true)]
+        atol: f64,
         #[arg(short, long, value_name = "OUT.csv")]
         output_file: Option<PathBuf>,
     },
@@ -185,7 +196,7 @@ struct SimulateArgs {
     #[arg(long = "set", value_name = "NAME=VALUE")]
     set: Vec<String>,
     /// Write the CSV here instead of standard output
-    #[arg(short, long, value_name = "OUT.csv")]
+    #[arg(short, long = "output-file", value_name = "OUT.csv")]
     output: Option<PathBuf>,
     /// Also draw every column against time as SVG
     #[arg(long, value_name = "OUT.svg")]
@@ -527,8 +538,16 @@ fn run(cli: Cli) -> Outcome {
             channel,
             stop,
             interval,
+            rtol,
+            atol,
             output_file,
-        } => step(&point, &channel, stop, interval, output_file.as_deref()),
+        } => step(
+            &point,
+            &channel,
+            (stop, interval),
+            (rtol, atol),
+            output_file.as_deref(),
+        ),
     }
 }
 
@@ -956,8 +975,8 @@ fn bode(
 fn step(
     point: &PointArgs,
     c: &ChannelArgs,
-    stop: f64,
-    interval: Option<f64>,
+    (stop, interval): (f64, Option<f64>),
+    (rtol, atol): (f64, f64),
     out: Option<&Path>,
 ) -> Outcome {
     if let Err(o) = distinct_outputs(&point.file, &[out]) {
@@ -973,6 +992,12 @@ fn step(
             .help("for example `--stop 5 --interval 0.01`"),
         );
     }
+    if !(rtol.is_finite() && rtol > 0.0 && atol.is_finite() && atol > 0.0) {
+        return usage(
+            Diagnostic::error(code::USAGE, "the tolerances must be above zero")
+                .help("for example `--rtol 1e-8 --atol 1e-10`"),
+        );
+    }
     let rows = stop / interval;
     if rows > pipeline::MAX_ROWS as f64 {
         return usage(pipeline::too_many_rows(rows));
@@ -981,7 +1006,7 @@ fn step(
         Ok(x) => x,
         Err(o) => return o,
     };
-    match crate::analysis::step_response(&l.num, i, o, stop, interval) {
+    match crate::analysis::step_response(&l.num, i, o, (stop, interval), (rtol, atol)) {
         Ok(rows) => {
             let mut csv = format!("time,{}\n", c.output);
             for (t, y) in rows {

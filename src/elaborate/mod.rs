@@ -565,7 +565,8 @@ fn aux_states(
         .collect()
 }
 
-/// A table's rows: numbers, two to a row, the first column strictly increasing.
+/// A table's rows: numbers, two to a row, the first column increasing; an input given
+/// twice is a step.
 fn table(t: &ast::TableDecl) -> std::result::Result<Table, Diagnostic> {
     let bad = |span: Span, message: String, help: &str| {
         Diagnostic::error(
@@ -603,11 +604,14 @@ fn table(t: &ast::TableDecl) -> std::result::Result<Table, Diagnostic> {
         }
         match (number(&row[0]), number(&row[1])) {
             (Some(x), Some(y)) => {
-                if xs.last().is_some_and(|&last| x <= last) {
+                // An input given twice is a step: the value jumps there.
+                let n = xs.len();
+                let repeated_twice = n >= 2 && xs[n - 1] == x && xs[n - 2] == x;
+                if xs.last().is_some_and(|&last| x < last) || repeated_twice {
                     return Err(bad(
                         span,
                         "the inputs are not increasing".to_string(),
-                        "sort the rows by their first column; no input may repeat",
+                        "sort the rows by their first column; an input may be given twice (a step) but not more",
                     ));
                 }
                 xs.push(x);

@@ -225,6 +225,8 @@ impl Lowering<'_> {
 
     /// `der(m.p)` is the effort on the inertia `m`, `der(c.q)` the flow into the
     /// compliance `c`: the rates of their states, written as the element's variables.
+    /// `der(…)` of an expression in time and constants (an input: `der(interp(road,
+    /// time))`) is its derivative in time.
     fn der(
         &self,
         e: &ast::Expr,
@@ -232,6 +234,14 @@ impl Lowering<'_> {
         context: Context,
         errors: &mut Vec<Diagnostic>,
     ) -> Expr {
+        if let [x] = args {
+            if !matches!(&x.kind, ExprKind::Name(p) if p.len() >= 2) && self.time_only(x) {
+                let Some(Named::Time(time)) = self.scope.get("time") else {
+                    return Expr::zero();
+                };
+                return crate::symbolic::diff(&self.lower(x, context, errors), time);
+            }
+        }
         let path = match args {
             [ast::Expr {
                 kind: ExprKind::Name(path),
@@ -239,9 +249,9 @@ impl Lowering<'_> {
             }] => path,
             _ => {
                 errors.push(
-                    Diagnostic::error(code::BAD_CALL, "`der` takes the name of a state")
+                    Diagnostic::error(code::BAD_CALL, "`der` takes the name of a state, or an expression in time")
                         .primary(e.span, "called here")
-                        .help("write `der(m.p)` for an inertia's momentum or `der(c.q)` for a compliance's displacement"),
+                        .help("write `der(m.p)` for an inertia's momentum, `der(c.q)` for a compliance's displacement, or `der(interp(road, time))` for the rate of an input"),
                 );
                 return Expr::zero();
             }
@@ -281,6 +291,26 @@ impl Lowering<'_> {
         };
         let var = variable.last().expect("two or more parts").clone();
         self.element_variable(e.span, &variable, &owner, &var, context, errors)
+    }
+
+    /// Whether an expression depends on nothing but time, parameters and constants.
+    fn time_only(&self, e: &ast::Expr) -> bool {
+        match &e.kind {
+            ExprKind::Number(_) => true,
+            ExprKind::Name(path) => matches!(
+                self.scope.get(&ast::dotted(path)),
+                Some(Named::Parameter(_) | Named::Constant(_) | Named::Time(_))
+            ),
+            ExprKind::Neg(x) | ExprKind::Not(x) => self.time_only(x),
+            ExprKind::Binary(_, a, b) => self.time_only(a) && self.time_only(b),
+            ExprKind::If(c, a, b) => self.time_only(c) && self.time_only(a) && self.time_only(b),
+            ExprKind::Call(f, args) if f.name == "interp" => {
+                args.get(1).is_some_and(|x| self.time_only(x))
+            }
+            ExprKind::Call(f, _) if f.name == "der" => false,
+            ExprKind::Call(_, args) => args.iter().all(|x| self.time_only(x)),
+            ExprKind::BondVar(..) => false,
+        }
     }
 
     /// Time-varying values are not allowed in constants.

@@ -79,6 +79,8 @@ pub fn resolve(
     states: &[Sym],
     rates: &[Sym],
 ) -> Result<Resolution> {
+    let state_index: HashMap<Sym, usize> =
+        states.iter().enumerate().map(|(i, s)| (*s, i)).collect();
     let mut deps = DiGraph::<Sym, ()>::new();
     let mut index = HashMap::default();
     let mut keys: Vec<Sym> = definitions.keys().copied().collect();
@@ -95,10 +97,11 @@ pub fn resolve(
         match &definitions[&s].rule {
             Rule::Value(e) | Rule::Implicit(e) => e.for_each_sym(&mut edge),
             Rule::Rate(of) => {
-                // Its value depends on every state's rate (known once `of` is resolved;
-                // conservatively all of them).
+                // Its value depends on the rates of the states that `of` depends on.
                 edge(*of);
-                rates.iter().for_each(|r| edge(*r));
+                for x in state_dependencies(*of, definitions, &state_index) {
+                    edge(rates[x]);
+                }
             }
         }
     }
@@ -138,19 +141,34 @@ pub fn resolve(
             (Err(Unsolvable::Nonlinear), _) | (_, Err(Unsolvable::Nonlinear))
                 if !differentiates_unknown(&syms, definitions) =>
             {
-                // Every unknown of the loop becomes an algebraic variable.
-                for &u in &syms {
+                // The loop's linear part is solved in the few unknowns that must stay
+                // (torn): those become the algebraic variables, the rest follow from them.
+                let torn = tear(&syms, definitions, &r.full, states, rates);
+                let solved = torn.as_ref().and_then(|(tears, full)| {
+                    let kept =
+                        solve_given(tears, &syms, definitions, &r.kept, states, rates, true)?;
+                    Some((tears.clone(), full.clone(), kept))
+                });
+                let tears = match solved {
+                    Some((tears, full, kept)) => {
+                        r.full.extend(full);
+                        r.kept.extend(kept);
+                        tears
+                    }
+                    None => syms.clone(),
+                };
+                for &u in &tears {
                     let residual =
-                        residual_of(u, &definitions[&u].rule, &r.full, &syms, states, rates);
+                        residual_of(u, &definitions[&u].rule, &r.full, &tears, states, rates);
                     let residual_kept =
-                        residual_of(u, &definitions[&u].rule, &r.kept, &syms, states, rates);
+                        residual_of(u, &definitions[&u].rule, &r.kept, &tears, states, rates);
                     r.algebraic.push(Algebraic {
                         sym: u,
                         residual,
                         residual_kept,
                     });
                 }
-                for &u in &syms {
+                for &u in &tears {
                     r.full.insert(u, Expr::Sym(u));
                     if !definitions[&u].kept {
                         r.kept.insert(u, Expr::Sym(u));
@@ -174,6 +192,103 @@ pub fn resolve(
     } else {
         Err(errors)
     }
+}
+
+/// Tearing: the smallest set of a nonlinear loop's unknowns found greedily (starting from
+/// the implicit laws, then adding the unknown of each equation that is nonlinear in the
+/// rest) such that the other unknowns solve linearly in terms of them. Returns the torn
+/// unknowns and the others' values; `None` when no proper subset will do.
+fn tear(
+    syms: &[Sym],
+    definitions: &HashMap<Sym, Definition>,
+    resolved: &Resolved,
+    states: &[Sym],
+    rates: &[Sym],
+) -> Option<(Vec<Sym>, Resolved)> {
+    let mut tears: Vec<Sym> = syms
+        .iter()
+        .copied()
+        .filter(|u| matches!(definitions[u].rule, Rule::Implicit(_)))
+        .collect();
+    while tears.len() < syms.len() {
+        let others: Vec<Sym> = syms
+            .iter()
+            .copied()
+            .filter(|u| !tears.contains(u))
+            .collect();
+        if differentiates_unknown(&others, definitions) {
+            return None;
+        }
+        let equations: Vec<Expr> = others
+            .iter()
+            .map(|u| residual_of(*u, &definitions[u].rule, resolved, &others, states, rates))
+            .collect();
+        match solve_linear_system(&others, &equations) {
+            Ok(values) => return Some((tears, others.into_iter().zip(values).collect())),
+            Err(Unsolvable::Singular) => return None,
+            Err(Unsolvable::Nonlinear) => {
+                // The first equation that is not linear in the others: its unknown is torn.
+                let k = equations.iter().position(|e| {
+                    others.iter().any(|&v| {
+                        let d = diff(e, v);
+                        others.iter().any(|&w| d.depends_on(w))
+                    })
+                })?;
+                tears.push(others[k]);
+            }
+        }
+    }
+    None
+}
+
+/// The loop's other unknowns solved linearly, given the torn ones (CAMP-G form when
+/// `keep_laws`).
+fn solve_given(
+    tears: &[Sym],
+    syms: &[Sym],
+    definitions: &HashMap<Sym, Definition>,
+    resolved: &Resolved,
+    states: &[Sym],
+    rates: &[Sym],
+    keep_laws: bool,
+) -> Option<Resolved> {
+    let others: Vec<Sym> = syms
+        .iter()
+        .copied()
+        .filter(|u| !(tears.contains(u) || keep_laws && definitions[u].kept))
+        .collect();
+    let equations: Vec<Expr> = others
+        .iter()
+        .map(|u| residual_of(*u, &definitions[u].rule, resolved, &others, states, rates))
+        .collect();
+    let values = solve_linear_system(&others, &equations).ok()?;
+    Some(others.into_iter().zip(values).collect())
+}
+
+/// The states (by index) that a symbol's definition reaches through other definitions.
+fn state_dependencies(
+    of: Sym,
+    definitions: &HashMap<Sym, Definition>,
+    state_index: &HashMap<Sym, usize>,
+) -> Vec<usize> {
+    let mut seen = rustc_hash::FxHashSet::default();
+    let mut stack = vec![of];
+    let mut found = Vec::new();
+    while let Some(s) = stack.pop() {
+        if !seen.insert(s) {
+            continue;
+        }
+        if let Some(&i) = state_index.get(&s) {
+            found.push(i);
+            continue;
+        }
+        match definitions.get(&s).map(|d| &d.rule) {
+            Some(Rule::Value(e) | Rule::Implicit(e)) => e.for_each_sym(&mut |u| stack.push(u)),
+            Some(Rule::Rate(o)) => stack.push(*o),
+            None => {}
+        }
+    }
+    found
 }
 
 /// Whether the loop would need the time derivative of one of its own unknowns (a DAE of

@@ -85,11 +85,14 @@ pub fn causality_text(a: &Analysis) -> String {
             .unwrap_or(1)
     };
     let (wf, wt) = (width("from"), width("to"));
-    for b in v["bonds"].as_array().into_iter().flatten() {
+    let bonds = v["bonds"].as_array().into_iter().flatten();
+    let number = |b: &Value| b["number"].as_u64().unwrap_or(0).to_string();
+    let wn = bonds.clone().map(|b| number(b).len()).max().unwrap_or(1);
+    for b in bonds {
         let text = |k: &str| b[k].as_str().unwrap_or("").to_string();
         out.push_str(&format!(
-            "bond {:>3}: {:wf$} -> {:wt$}  stroke at {}: {} sets the effort, {} the flow\n",
-            b["number"],
+            "bond {:>wn$}: {:wf$} -> {:wt$}  stroke at {}: {} sets the effort, {} the flow\n",
+            number(b),
             text("from"),
             text("to"),
             text("stroke"),

@@ -2,7 +2,11 @@ use crate::pipeline::Trajectory;
 
 /// A value with 12 significant digits, as `%.12g` would print it.
 pub fn format_value(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() {
+    // Zero has no sign worth printing (`-0` from a product with a negative factor).
+    if v == 0.0 {
+        return "0".to_string();
+    }
+    if !v.is_finite() {
         return format!("{v}");
     }
     let exponent = v.abs().log10().floor() as i32;

@@ -2,7 +2,7 @@ use crate::equations::naming_of;
 use crate::equations::{LoopSolution, SolvedLoop, StateKind, Style};
 use crate::model::SymKind;
 use crate::pipeline::Analysis;
-use crate::symbolic::{Expr, Printer, Sym};
+use crate::symbolic::{sympy_id, Expr, Printer, Sym};
 use serde_json::{json, Map, Value};
 
 /// The elements on a loop, by name.
@@ -34,7 +34,7 @@ fn rhs(a: &Analysis, style: Style) -> Vec<Expr> {
 /// One line per state: `der(I5.p) = …` or, CAMP-G style, `dP5 = …`.
 pub fn equations_text(a: &Analysis, style: Style) -> String {
     let name = |s: Sym| naming_of(&a.model, &a.equations.symbols, style, s);
-    let printer = Printer::new(&name);
+    let printer = Printer::new(&name).tidied();
     let mut out = String::new();
     for (st, r) in a.equations.states.iter().zip(rhs(a, style)) {
         out.push_str(&format!(
@@ -75,11 +75,16 @@ pub fn equations_text(a: &Analysis, style: Style) -> String {
     out
 }
 
-/// `{"states", "equations", "parameters", "inputs"}`; see docs/language.md.
+/// `{"states", "equations", "algebraic", "outputs", "parameters", "inputs",
+/// "identifiers"}`; see docs/language.md. Every expression is given twice: as bgl prints
+/// it, and (`"sympy"`) in identifiers that `sympy.sympify` reads as plain symbols.
 pub fn equations_json(a: &Analysis, style: Style, values: &[f64]) -> Value {
     let symbols = &a.equations.symbols;
     let name = |s: Sym| naming_of(&a.model, symbols, style, s);
-    let printer = Printer::new(&name);
+    let printer = Printer::new(&name).tidied();
+    let ids = identifiers(symbols.len(), &name);
+    let id = |s: Sym| ids[s.0 as usize].clone();
+    let sympy = Printer::sympy(&id).tidied();
     let rhs = rhs(a, style);
     let states: Vec<Value> = a
         .equations
@@ -88,6 +93,7 @@ pub fn equations_json(a: &Analysis, style: Style, values: &[f64]) -> Value {
         .map(|s| {
             json!({
                 "name": name(s.sym),
+                "id": id(s.sym),
                 "element": s.node.map_or_else(|| symbols.name(s.sym).to_string(), |n| a.model.graph.node(n).name.clone()),
                 "kind": match s.kind {
                     StateKind::Momentum => "momentum",
@@ -102,30 +108,42 @@ pub fn equations_json(a: &Analysis, style: Style, values: &[f64]) -> Value {
         .states
         .iter()
         .zip(&rhs)
-        .map(|(s, r)| json!({"state": name(s.sym), "rhs": printer.print(r)}))
+        .map(|(s, r)| json!({"state": name(s.sym), "rhs": printer.print(r), "sympy": sympy.print(r)}))
+        .collect();
+    let residuals: Vec<&Expr> = a
+        .equations
+        .algebraic
+        .iter()
+        .map(|alg| {
+            if style == Style::Campg {
+                &alg.residual_kept
+            } else {
+                &alg.residual
+            }
+        })
+        .collect();
+    let law_value = |s: Sym| a.equations.laws.get(&s).cloned();
+    let input_syms: Vec<Sym> = (0..symbols.len() as u32)
+        .map(Sym)
+        .filter(|s| matches!(symbols.kind(*s), SymKind::Source(_)))
+        .collect();
+    let input_laws: Vec<Expr> = input_syms
+        .iter()
+        .map(|s| law_value(*s).unwrap_or_else(Expr::zero))
         .collect();
     // The value of every free name that is constant; sources that vary go to `inputs`.
-    let law_value = |s: Sym| a.equations.laws.get(&s).cloned();
     let mut parameters = Map::new();
-    // Every expression written out: right-hand sides, residuals, outputs and inputs.
-    let residuals = a.equations.algebraic.iter().map(|alg| {
-        if style == Style::Campg {
-            &alg.residual_kept
-        } else {
-            &alg.residual
-        }
-    });
-    let input_laws: Vec<Expr> = a.equations.laws.values().cloned().collect();
     let mut free: Vec<Sym> = rhs
         .iter()
-        .chain(residuals)
+        .chain(residuals.iter().copied())
         .chain(&a.equations.outputs)
         .chain(&input_laws)
         .flat_map(|r| r.symbols())
         .collect();
     free.sort();
     free.dedup();
-    for s in free {
+    let mut identifiers = Map::new();
+    for &s in &free {
         let value = match symbols.kind(s) {
             SymKind::Parameter(_) | SymKind::Constant(_) => Some(values[s.0 as usize]),
             SymKind::Modulus(_) | SymKind::Source(_) => law_value(s)
@@ -137,22 +155,30 @@ pub fn equations_json(a: &Analysis, style: Style, values: &[f64]) -> Value {
             parameters.insert(name(s), json!(v));
         }
     }
-    let element_name = |s: Sym| symbols.name(s).to_string();
-    let element_printer = Printer::new(&element_name);
-    let inputs: Vec<Value> = (0..symbols.len() as u32)
-        .map(Sym)
-        .filter(|s| matches!(symbols.kind(*s), SymKind::Source(_)))
-        .map(|s| {
+    for s in free
+        .iter()
+        .copied()
+        .chain(a.equations.states.iter().map(|x| x.sym))
+    {
+        identifiers.insert(id(s), json!(name(s)));
+    }
+    let inputs: Vec<Value> = input_syms
+        .iter()
+        .zip(&input_laws)
+        .map(|(&s, law)| {
             let SymKind::Source(n) = symbols.kind(s) else {
                 unreachable!("filtered to sources")
             };
             let node = a.model.graph.node(n);
-            let law = law_value(s).unwrap_or_else(Expr::zero);
+            // The law in the model's own names, whatever the style.
+            let element_name = |s: Sym| symbols.name(s).to_string();
             json!({
                 "name": name(s),
+                "id": id(s),
                 "element": node.name,
                 "kind": node.kind_name(),
-                "expr": element_printer.print(&law),
+                "expr": Printer::new(&element_name).print(law),
+                "sympy": sympy.print(law),
                 "constant": !law.depends_on(a.model.time),
             })
         })
@@ -162,19 +188,15 @@ pub fn equations_json(a: &Analysis, style: Style, values: &[f64]) -> Value {
         .outputs
         .iter()
         .zip(&a.equations.outputs)
-        .map(|(o, e)| json!({"name": o.name, "expr": printer.print(e)}))
+        .map(|(o, e)| json!({"name": o.name, "expr": printer.print(e), "sympy": sympy.print(e)}))
         .collect();
     let algebraic: Vec<Value> = a
         .equations
         .algebraic
         .iter()
-        .map(|alg| {
-            let residual = if style == Style::Campg {
-                &alg.residual_kept
-            } else {
-                &alg.residual
-            };
-            json!({"solves": name(alg.sym), "residual": printer.print(residual)})
+        .zip(&residuals)
+        .map(|(alg, r)| {
+            json!({"solves": name(alg.sym), "id": id(alg.sym), "residual": printer.print(r), "sympy": sympy.print(r)})
         })
         .collect();
     json!({
@@ -184,5 +206,23 @@ pub fn equations_json(a: &Analysis, style: Style, values: &[f64]) -> Value {
         "outputs": outputs,
         "parameters": parameters,
         "inputs": inputs,
+        "identifiers": identifiers,
     })
+}
+
+/// A distinct [`sympy_id`] for every symbol, numbered where two names would meet.
+fn identifiers(count: usize, name: &dyn Fn(Sym) -> String) -> Vec<String> {
+    let mut taken = rustc_hash::FxHashSet::default();
+    (0..count as u32)
+        .map(|i| {
+            let base = sympy_id(&name(Sym(i)));
+            let mut id = base.clone();
+            let mut k = 2;
+            while !taken.insert(id.clone()) {
+                id = format!("{base}{k}");
+                k += 1;
+            }
+            id
+        })
+        .collect()
 }

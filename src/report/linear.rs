@@ -21,7 +21,7 @@ fn printed(
     style: Style,
 ) -> [Vec<Vec<String>>; 4] {
     let name = |s: Sym| naming_of(&a.model, &a.equations.symbols, style, s);
-    let printer = Printer::new(&name);
+    let printer = Printer::new(&name).tidied();
     let sym = |m: &Vec<Vec<Expr>>| {
         m.iter()
             .map(|r| r.iter().map(|e| printer.print(e)).collect())
@@ -174,7 +174,7 @@ fn polynomial(coefficients: &[String]) -> String {
 
 pub fn transfer_text(a: &Analysis, tf: &TransferFunction, style: Style) -> String {
     let name = |s: Sym| naming_of(&a.model, &a.equations.symbols, style, s);
-    let printer = Printer::new(&name);
+    let printer = Printer::new(&name).tidied();
     let num: Vec<String> = tf.numerator.iter().map(|v| format_number(*v)).collect();
     let den: Vec<String> = tf.denominator.iter().map(|v| format_number(*v)).collect();
     let mut out = format!("H(s) = [{}] / [{}]\n", polynomial(&num), polynomial(&den));
@@ -196,7 +196,7 @@ pub fn transfer_text(a: &Analysis, tf: &TransferFunction, style: Style) -> Strin
 
 pub fn transfer_json(a: &Analysis, tf: &TransferFunction, style: Style) -> Value {
     let name = |s: Sym| naming_of(&a.model, &a.equations.symbols, style, s);
-    let printer = Printer::new(&name);
+    let printer = Printer::new(&name).tidied();
     let pairs = |zs: &[Complex<f64>]| zs.iter().map(|z| json!([z.re, z.im])).collect::<Vec<_>>();
     let mut v = json!({
         "numerator": tf.numerator, "denominator": tf.denominator,

@@ -8,11 +8,13 @@ mod linear;
 mod print;
 mod simplify;
 mod table;
+mod tidy;
 
 pub use diff::{diff, solve_linear};
 pub use expr::{CmpOp, Expr, Func, Node, Nodes, Sym};
 pub use invert::invert;
 pub use linear::{solve_linear_system, Unsolvable};
-pub use print::{format_number, Printer};
+pub use print::{format_number, sympy_id, Printer};
 pub use simplify::{simplify, simplify_substituted};
 pub use table::{Interpolation, Table};
+pub use tidy::tidy;

@@ -1,24 +1,48 @@
 //! Infix printing that Octave and sympy both read: `^` for powers, calls by name,
 //! numbers in shortest round-trip form.
 
-use super::expr::{Expr, Sym};
+use super::expr::{CmpOp, Expr, Sym};
+use super::tidy::tidy;
 
-/// A number in the shortest form that reads back to the same f64.
+/// A number in a short form that reads back to the same f64: `3e12`, not
+/// `3000000000000`; `0.005`, not `5e-3`.
 pub fn format_number(v: f64) -> String {
     if v == 0.0 {
         return "0".to_string();
     }
-    let exponent = v.abs().log10().floor();
-    if (-4.0..16.0).contains(&exponent) {
-        format!("{v}")
+    let plain = format!("{v}");
+    let exponent = format!("{v:e}");
+    // The exponent form only where it saves reading a run of zeros.
+    if exponent.len() + 3 < plain.len() {
+        exponent
     } else {
-        format!("{v:e}")
+        plain
     }
+}
+
+/// `v` as a fraction `p/q` with a small denominator, when that is what it is (to a few
+/// units in the last place: `1/3`, or the 0.33333333333333337 that `1/(1 + 2)` rounds
+/// to) and the fraction is shorter than the decimal.
+fn as_fraction(v: f64) -> Option<(i64, i64)> {
+    if v.fract() == 0.0 || !v.is_finite() {
+        return None;
+    }
+    for q in 2..=24i64 {
+        let p = (v * q as f64).round();
+        if p.abs() < 1e6 && (p / q as f64 - v).abs() <= 4.0 * f64::EPSILON * v.abs() {
+            let text = format!("{p}/{q}");
+            return (text.len() < format_number(v).len()).then_some((p as i64, q));
+        }
+    }
+    None
 }
 
 /// Prints expressions, naming symbols through a closure.
 pub struct Printer<'a> {
     name: &'a dyn Fn(Sym) -> String,
+    sympy: bool,
+    /// Print [`tidy`]'s form: fractions over common denominators.
+    tidy: bool,
 }
 
 // Binding strength of what an expression prints as.
@@ -35,22 +59,80 @@ const ATOM: u8 = 10;
 
 impl<'a> Printer<'a> {
     pub fn new(name: &'a dyn Fn(Sym) -> String) -> Printer<'a> {
-        Printer { name }
+        Printer {
+            name,
+            sympy: false,
+            tidy: false,
+        }
+    }
+
+    /// Prints what [`tidy`] makes of each expression: for people to read and check.
+    pub fn tidied(self) -> Printer<'a> {
+        Printer { tidy: true, ..self }
+    }
+
+    /// Text that `sympy.sympify` reads as the same function: `**`, `Abs`, `Min`, `Max`,
+    /// `log(x, 10)`, `Piecewise`, `And`, relations as `Lt(a, b)`, and a table as the
+    /// undefined function `interp_<table>(x)`.
+    pub fn sympy(name: &'a dyn Fn(Sym) -> String) -> Printer<'a> {
+        Printer {
+            name,
+            sympy: true,
+            tidy: false,
+        }
     }
 
     pub fn print(&self, e: &Expr) -> String {
+        let plain = self.text(e);
+        if !self.tidy {
+            return plain;
+        }
+        // The tidied form where it reads shorter.
+        let tidied = self.text(&tidy(e));
+        if tidied.len() < plain.len() {
+            tidied
+        } else {
+            plain
+        }
+    }
+
+    fn text(&self, e: &Expr) -> String {
         self.go(e).0
     }
 
     /// The text and how strongly it binds.
     fn go(&self, e: &Expr) -> (String, u8) {
         match e {
+            Expr::Pow(..)
+            | Expr::Cmp(..)
+            | Expr::And(_)
+            | Expr::Or(_)
+            | Expr::Not(_)
+            | Expr::If(..)
+            | Expr::Table(..)
+                if self.sympy =>
+            {
+                self.sympy_only(e)
+            }
+            _ => self.plain(e),
+        }
+    }
+
+    fn plain(&self, e: &Expr) -> (String, u8) {
+        match e {
             Expr::Num(v) if *v < 0.0 => (format_number(*v), UNARY),
             Expr::Num(v) => (format_number(*v), ATOM),
             Expr::Sym(s) => ((self.name)(*s), ATOM),
             Expr::Call(f, args) => {
-                let args: Vec<String> = args.iter().map(|a| self.print(a)).collect();
-                (format!("{}({})", f.name(), args.join(", ")), ATOM)
+                let args: Vec<String> = args.iter().map(|a| self.text(a)).collect();
+                let name = match (self.sympy, f.name()) {
+                    (true, "log10") => return (format!("log({}, 10)", args[0]), ATOM),
+                    (true, "abs") => "Abs",
+                    (true, "min") => "Min",
+                    (true, "max") => "Max",
+                    (_, name) => name,
+                };
+                (format!("{name}({})", args.join(", ")), ATOM)
             }
             // A lone reciprocal reads as a quotient: `1/C2`, not `C2^(-1)`.
             Expr::Pow(_, x) if matches!(**x, Expr::Num(v) if v < 0.0) => {
@@ -83,7 +165,7 @@ impl<'a> Printer<'a> {
                 ),
                 IF,
             ),
-            Expr::Table(t, x) => (format!("interp({}, {})", t.name, self.print(x)), ATOM),
+            Expr::Table(t, x) => (format!("interp({}, {})", t.name, self.text(x)), ATOM),
             Expr::Add(ts) => {
                 // Positive terms first, then those subtracted: `x/y - 2*z`.
                 let (plus, minus): (Vec<&Expr>, Vec<&Expr>) =
@@ -104,6 +186,48 @@ impl<'a> Printer<'a> {
                 }
                 (out, SUM)
             }
+        }
+    }
+
+    /// What sympy writes as calls: powers, relations, logic, `if` and tables.
+    fn sympy_only(&self, e: &Expr) -> (String, u8) {
+        let call = |name: &str, xs: &[&Expr]| {
+            let args: Vec<String> = xs.iter().map(|x| self.text(x)).collect();
+            (format!("{name}({})", args.join(", ")), ATOM)
+        };
+        match e {
+            Expr::Pow(_, x) if matches!(**x, Expr::Num(v) if v < 0.0) => {
+                self.product(std::slice::from_ref(e))
+            }
+            Expr::Pow(b, x) => (
+                format!("{}**{}", self.wrapped(b, ATOM), self.wrapped(x, ATOM)),
+                POWER,
+            ),
+            Expr::Cmp(op, a, b) => {
+                let name = match op {
+                    CmpOp::Lt => "Lt",
+                    CmpOp::Le => "Le",
+                    CmpOp::Gt => "Gt",
+                    CmpOp::Ge => "Ge",
+                    CmpOp::Eq => "Eq",
+                    CmpOp::Ne => "Ne",
+                };
+                call(name, &[a, b])
+            }
+            Expr::And(xs) => call("And", &xs.iter().collect::<Vec<_>>()),
+            Expr::Or(xs) => call("Or", &xs.iter().collect::<Vec<_>>()),
+            Expr::Not(x) => call("Not", &[x]),
+            Expr::If(c, a, b) => (
+                format!(
+                    "Piecewise(({}, {}), ({}, True))",
+                    self.text(a),
+                    self.text(c),
+                    self.text(b)
+                ),
+                ATOM,
+            ),
+            Expr::Table(t, x) => call(&format!("interp_{}", sympy_id(&t.name)), &[x]),
+            _ => self.plain(e),
         }
     }
 
@@ -131,8 +255,17 @@ impl<'a> Printer<'a> {
         };
         let mut numerator = Vec::new();
         let mut denominator = Vec::new();
-        if coefficient != 1.0 || rest.is_empty() {
-            numerator.push(format_number(coefficient));
+        match as_fraction(coefficient) {
+            Some((p, q)) => {
+                if p != 1 || rest.is_empty() {
+                    numerator.push(p.to_string());
+                }
+                denominator.push(q.to_string());
+            }
+            None if coefficient != 1.0 || rest.is_empty() => {
+                numerator.push(format_number(coefficient))
+            }
+            None => {}
         }
         for f in rest {
             match f {
@@ -158,6 +291,23 @@ impl<'a> Printer<'a> {
         }
         (out, if sign.is_empty() { PRODUCT } else { UNARY })
     }
+}
+
+/// A name as a Python identifier that sympy's own names cannot shadow: `cone.p` is
+/// `cone_p_`, `E` is `E_`; `pi` stays, as it means π in both.
+pub fn sympy_id(name: &str) -> String {
+    if name == "pi" {
+        return name.to_string();
+    }
+    let mut id: String = name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    if id.starts_with(|c: char| c.is_ascii_digit()) {
+        id.insert(0, '_');
+    }
+    id.push('_');
+    id
 }
 
 /// `-x` as `x`, when `e` prints with a leading minus.

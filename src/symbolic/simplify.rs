@@ -270,6 +270,10 @@ fn power(b: Expr, x: Expr) -> Expr {
                 product(vec![Rc::unwrap_or_clone(y), x]),
             )
         }
+        // sqrt(a)^n = a^(n/2): what a geometry's `sqrt(x^2 + h^2)^2` means.
+        (Expr::Call(Func::Sqrt, a), _) if is_integer(&x) => {
+            power(a[0].clone(), product(vec![Expr::Num(0.5), x]))
+        }
         (Expr::Mul(_), _) if is_integer(&x) => {
             let Expr::Mul(fs) = b else {
                 unreachable!("matched a Mul")

@@ -18,7 +18,8 @@ pub struct Table {
 }
 
 impl Table {
-    /// A linear table; `xs` must be strictly increasing with at least two points.
+    /// A linear table; `xs` must be increasing with at least two points, and a value
+    /// given twice is a step (the value at it is the one after).
     pub fn linear(name: impl Into<String>, xs: Vec<f64>, ys: Vec<f64>) -> Table {
         Table {
             name: name.into(),
@@ -74,7 +75,14 @@ impl Table {
             .xs
             .windows(2)
             .zip(self.ys.windows(2))
-            .map(|(x, y)| (y[1] - y[0]) / (x[1] - x[0]))
+            // A step (an input given twice) has no slope of its own.
+            .map(|(x, y)| {
+                if x[1] > x[0] {
+                    (y[1] - y[0]) / (x[1] - x[0])
+                } else {
+                    0.0
+                }
+            })
             .collect();
         ys.push(0.0);
         Table {
