@@ -666,3 +666,39 @@ fn a_byte_order_mark_and_tiny_literals() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("out of range"), "{}", stderr(&o));
 }
+
+#[test]
+fn each_flag_means_one_thing_everywhere() {
+    let dir = scratch("vocabulary");
+    let csv = dir.join("out.csv");
+    // -o and --output-file are the file in simulate, as in bode and step.
+    let o = bgl(&[
+        "simulate",
+        "examples/lever.bgl",
+        "--output-file",
+        path(&csv),
+        "--tolerance",
+        "1e-8",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(csv.exists());
+    let step = dir.join("step.csv");
+    let o = bgl(&[
+        "step",
+        "examples/mass_spring_damper.bgl",
+        "--input",
+        "force.e",
+        "--output",
+        "spring.q",
+        "--rtol",
+        "1e-9",
+        "--atol",
+        "1e-12",
+        "-o",
+        path(&step),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(std::fs::read_to_string(&step)
+        .expect("step")
+        .starts_with("time,spring.q"));
+}

@@ -591,3 +591,145 @@ fn every_example_s_json_reads_in_sympy() {
     }
     assert!(compared > 100, "only {compared} values compared");
 }
+
+/// A nonlinear compliance beside a linear one, in either order of declaration: the
+/// nonlinear one takes integral causality, and both orders give the same trajectory, the
+/// hand-derived `(2 + 3 q²) q' = −(q + q³)/R` integrated by RK4.
+#[test]
+fn causality_does_not_depend_on_the_order_of_declaration() {
+    let model = |first: &str, second: &str| {
+        format!(
+            "model Parallel
+              {first}  {second}  R r(R = 2);  0 node;
+              bond node -> soft;  bond node -> lin;  bond node -> r;
+              experiment(stop = 2, interval = 0.05);
+            end Parallel;"
+        )
+    };
+    let soft = "C soft(e = q + q^3, q0 = 1);";
+    let lin = "C lin(C = 1);";
+    let rate = |q: f64| -(q + q.powi(3)) / 2.0 / (2.0 + 3.0 * q * q);
+    let mut reference = vec![1.0];
+    let (mut q, h) = (1.0_f64, 1e-4);
+    for _ in 1..=40 {
+        for _ in 0..500 {
+            let k1 = rate(q);
+            let k2 = rate(q + h / 2.0 * k1);
+            let k3 = rate(q + h / 2.0 * k2);
+            let k4 = rate(q + h * k3);
+            q += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+        }
+        reference.push(q);
+    }
+    for (a, b) in [(soft, lin), (lin, soft)] {
+        let analysis = common::analyse_text("parallel.bgl", &model(a, b));
+        let t = common::simulate(&analysis, &common::tight());
+        let soft_q = t.column("soft.q").expect("soft.q is the state");
+        let error = common::relative_to_range(&soft_q, &reference);
+        assert!(error < 1e-7, "{a} {b}: {error:e} of range");
+    }
+}
+
+/// An open tank fed at a constant flow: the level rises as Q t / A.
+#[test]
+fn an_open_tank_reports_its_level() {
+    let text = "model Fill
+      import Hydraulic.*;
+      FlowSource pump(Q = 2e-3);  OpenTank tank(A = 0.5, level0 = 0.1);
+      bond pump.a -> tank.a;
+      experiment(stop = 10, interval = 1);
+    end Fill;";
+    let a = common::analyse_text("fill.bgl", text);
+    let t = common::simulate(&a, &common::tight());
+    let level = t.column("tank.level").expect("level");
+    for (time, l) in t.times.iter().zip(&level) {
+        let exact = 0.1 + 2e-3 * time / 0.5;
+        assert!((l - exact).abs() < 1e-10, "t = {time}: {l} against {exact}");
+    }
+}
+
+/// A position source is a flow source at the rate of the position: `der(…)` of an input
+/// in time, from a formula or a table, integrates back to the position.
+#[test]
+fn a_position_source_from_der_of_an_input() {
+    for (law, position) in [
+        (
+            "der(0.01*sin(20*time))",
+            Box::new(|t: f64| 0.01 * (20.0 * t).sin()) as Box<dyn Fn(f64) -> f64>,
+        ),
+        (
+            "der(interp(profile, time))",
+            Box::new(|t: f64| {
+                if t < 1.0 {
+                    0.5 * t
+                } else if t < 2.0 {
+                    0.5
+                } else if t < 3.0 {
+                    0.5 * (3.0 - t)
+                } else {
+                    0.0
+                }
+            }),
+        ),
+    ] {
+        let text = format!(
+            "model Shaker
+              table profile = [0, 0; 1, 0.5; 2, 0.5; 3, 0; 4, 0];
+              Sf base(f = {law});  C spring(C = 1);  0 n;
+              bond base -> n;  bond n -> spring;
+              experiment(stop = 4, interval = 0.05);
+            end Shaker;"
+        );
+        let a = common::analyse_text("shaker.bgl", &text);
+        let t = common::simulate(&a, &common::tight());
+        let q = t.column("spring.q").expect("q");
+        let exact: Vec<f64> = t.times.iter().map(|&time| position(time)).collect();
+        // A pure quadrature over 13 periods gathers the local errors of every step:
+        // 1e-7 of the range at rtol 1e-10.
+        let error = common::relative_to_range(&q, &exact);
+        assert!(error < 1e-7, "{law}: {error:e} of range");
+    }
+}
+
+/// A table with an input given twice holds a step: a force of 5 from t = 1 on.
+#[test]
+fn a_table_can_hold_a_step() {
+    let text = "model Step
+      table force = [0, 0; 1, 0; 1, 5; 3, 5];
+      Se push(e = interp(force, time));  I m(I = 1);
+      bond push -> m;
+      experiment(stop = 3, interval = 0.25);
+    end Step;";
+    let a = common::analyse_text("step.bgl", text);
+    let t = common::simulate(&a, &common::tight());
+    let p = t.column("m.p").expect("p");
+    for (time, p) in t.times.iter().zip(&p) {
+        let exact = 5.0 * (time - 1.0).max(0.0);
+        assert!((p - exact).abs() < 1e-8, "t = {time}: {p} against {exact}");
+    }
+    let mut sources = Sources::new();
+    let d = pipeline::analyse(
+        &mut sources,
+        "three.bgl",
+        "model T table f = [0, 0; 1, 0; 1, 5; 1, 7]; Se s(e = interp(f, time)); I m(I = 1);
+         bond s -> m; end T;",
+    )
+    .expect_err("an input three times");
+    assert_eq!(d[0].code, code::BAD_TABLE);
+}
+
+/// Two independent groups of storage in derivative causality are reported apart.
+#[test]
+fn independent_derivative_groups_are_apart() {
+    let a = common::analyse_text(
+        "groups.bgl",
+        "model TwoGroups
+          C c1(C = 1);  C c2(C = 2);  R r(R = 1);  0 n1;
+          bond n1 -> c1;  bond n1 -> c2;  bond n1 -> r;
+          I m1(I = 1);  I m2(I = 3);  R b(R = 2);  1 v;
+          bond v -> m1;  bond v -> m2;  bond v -> b;
+        end TwoGroups;",
+    );
+    assert_eq!(a.equations.dependent.len(), 2);
+    assert_eq!(a.equations.loops.len(), 2, "{:?}", a.equations.loops);
+}
