@@ -7,54 +7,144 @@ use serde_json::{json, Value};
 
 /// Every diagnostic code bgl emits, by what it means.
 pub mod code {
-    pub const SYNTAX: &str = "E0101";
-    pub const UNEXPECTED_EOF: &str = "E0102";
-    pub const INVALID_CHARACTER: &str = "E0103";
-    pub const UNTERMINATED: &str = "E0104";
-    pub const END_NAME_MISMATCH: &str = "E0105";
-    pub const BAD_JUNCTION_KIND: &str = "E0106";
-    pub const BAD_BOND_NUMBER: &str = "E0107";
+    use super::Code;
 
-    pub const UNKNOWN_NAME: &str = "E0201";
-    pub const DUPLICATE_NAME: &str = "E0202";
-    pub const UNKNOWN_TYPE: &str = "E0203";
-    pub const MISSING_ARGUMENT: &str = "E0204";
-    pub const UNKNOWN_ARGUMENT: &str = "E0205";
-    pub const DUPLICATE_ARGUMENT: &str = "E0206";
-    pub const RESERVED_NAME: &str = "E0207";
-    pub const BAD_CALL: &str = "E0208";
-    pub const PARAMETER_CYCLE: &str = "E0209";
-    pub const NOT_CONSTANT: &str = "E0210";
-    pub const BAD_EXPERIMENT: &str = "E0211";
-    pub const MODEL_COUNT: &str = "E0212";
-    pub const BAD_TABLE: &str = "E0213";
-    pub const RECURSIVE_COMPONENT: &str = "E0214";
-    pub const PORT: &str = "E0308";
+    pub const SYNTAX: Code = Code::model(101);
+    pub const UNEXPECTED_EOF: Code = Code::model(102);
+    pub const INVALID_CHARACTER: Code = Code::model(103);
+    pub const UNTERMINATED: Code = Code::model(104);
+    pub const END_NAME_MISMATCH: Code = Code::model(105);
+    pub const BAD_JUNCTION_KIND: Code = Code::model(106);
+    pub const BAD_BOND_NUMBER: Code = Code::model(107);
 
-    pub const UNKNOWN_BOND_END: &str = "E0301";
-    pub const BOND_TO_PARAMETER: &str = "E0302";
-    pub const BOND_COUNT: &str = "E0303";
-    pub const LONELY_JUNCTION: &str = "E0304";
-    pub const TWO_PORT_DIRECTION: &str = "E0305";
-    pub const DUPLICATE_BOND_NUMBER: &str = "E0306";
-    pub const SELF_BOND: &str = "E0307";
+    pub const UNKNOWN_NAME: Code = Code::model(201);
+    pub const DUPLICATE_NAME: Code = Code::model(202);
+    pub const UNKNOWN_TYPE: Code = Code::model(203);
+    pub const MISSING_ARGUMENT: Code = Code::model(204);
+    pub const UNKNOWN_ARGUMENT: Code = Code::model(205);
+    pub const DUPLICATE_ARGUMENT: Code = Code::model(206);
+    pub const RESERVED_NAME: Code = Code::model(207);
+    pub const BAD_CALL: Code = Code::model(208);
+    pub const PARAMETER_CYCLE: Code = Code::model(209);
+    pub const NOT_CONSTANT: Code = Code::model(210);
+    pub const BAD_EXPERIMENT: Code = Code::model(211);
+    pub const MODEL_COUNT: Code = Code::model(212);
+    pub const BAD_TABLE: Code = Code::model(213);
+    pub const RECURSIVE_COMPONENT: Code = Code::model(214);
+    pub const PORT: Code = Code::model(308);
 
-    pub const CAUSAL_CONFLICT: &str = "E0401";
-    pub const ALGEBRAIC_LOOP: &str = "E0403";
-    pub const INVERSE_LAW: &str = "E0404";
-    pub const SINGULAR: &str = "E0405";
+    pub const UNKNOWN_BOND_END: Code = Code::model(301);
+    pub const BOND_TO_PARAMETER: Code = Code::model(302);
+    pub const BOND_COUNT: Code = Code::model(303);
+    pub const LONELY_JUNCTION: Code = Code::model(304);
+    pub const TWO_PORT_DIRECTION: Code = Code::model(305);
+    pub const DUPLICATE_BOND_NUMBER: Code = Code::model(306);
+    pub const SELF_BOND: Code = Code::model(307);
 
-    pub const SOLVER_FAILURE: &str = "E0501";
-    pub const NON_FINITE: &str = "E0502";
-    pub const STOP_NEVER: &str = "W0503";
-    pub const START_IGNORED: &str = "W0504";
+    pub const CAUSAL_CONFLICT: Code = Code::model(401);
+    pub const ALGEBRAIC_LOOP: Code = Code::model(403);
+    pub const INVERSE_LAW: Code = Code::model(404);
+    pub const SINGULAR: Code = Code::model(405);
 
-    pub const NO_STEADY_STATE: &str = "E0701";
-    pub const UNKNOWN_SIGNAL: &str = "E0702";
-    pub const NOT_DIFFERENTIABLE: &str = "E0703";
+    pub const SOLVER_FAILURE: Code = Code::model(501);
+    pub const NON_FINITE: Code = Code::model(502);
+    pub const STOP_NEVER: Code = Code::warning(503);
+    pub const START_IGNORED: Code = Code::warning(504);
 
-    pub const USAGE: &str = "E0601";
-    pub const IO: &str = "E0602";
+    pub const NO_STEADY_STATE: Code = Code::model(701);
+    pub const UNKNOWN_SIGNAL: Code = Code::usage(702);
+    pub const NOT_DIFFERENTIABLE: Code = Code::model(703);
+
+    pub const USAGE: Code = Code::usage(601);
+    pub const IO: Code = Code::usage(602);
+}
+
+/// A diagnostic's code, `E0101` or `W0504`: its letter and first two digits say what
+/// kind of problem it is (see docs/errors.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Code {
+    number: u16,
+    category: Category,
+}
+
+/// What a code means for the one who ran bgl: it decides the exit code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Category {
+    /// The model is wrong, or its run failed: exit 1.
+    Model,
+    /// The command was asked for something it cannot do (options, files): exit 2.
+    Usage,
+    /// Worth knowing; the work went on.
+    Warning,
+}
+
+impl Code {
+    const fn model(number: u16) -> Code {
+        Code {
+            number,
+            category: Category::Model,
+        }
+    }
+
+    const fn usage(number: u16) -> Code {
+        Code {
+            number,
+            category: Category::Usage,
+        }
+    }
+
+    const fn warning(number: u16) -> Code {
+        Code {
+            number,
+            category: Category::Warning,
+        }
+    }
+
+    /// `E0101`, or `W0504` for a warning.
+    pub fn id(self) -> String {
+        self.to_string()
+    }
+
+    pub const fn category(self) -> Category {
+        self.category
+    }
+}
+
+impl std::fmt::Display for Code {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        let letter = if self.category == Category::Warning {
+            'W'
+        } else {
+            'E'
+        };
+        write!(f, "{letter}{:04}", self.number)
+    }
+}
+
+impl PartialEq<&str> for Code {
+    fn eq(&self, other: &&str) -> bool {
+        self.id() == *other
+    }
+}
+
+impl PartialEq<str> for Code {
+    fn eq(&self, other: &str) -> bool {
+        self.id() == other
+    }
+}
+
+/// The category that decides how a command ends: usage errors alone are usage, any other
+/// error is a model error, warnings alone are nothing.
+pub fn category(diagnostics: &[Diagnostic]) -> Option<Category> {
+    let errors = diagnostics.iter().filter(|d| d.is_error());
+    let mut found = None;
+    for d in errors {
+        match d.code.category() {
+            Category::Usage => found = found.or(Some(Category::Usage)),
+            _ => return Some(Category::Model),
+        }
+    }
+    found
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -72,7 +162,7 @@ pub struct Label {
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Diagnostic {
-    pub code: &'static str,
+    pub code: Code,
     pub severity: Severity,
     pub message: String,
     pub labels: Vec<Label>,
@@ -84,7 +174,7 @@ pub struct Diagnostic {
 pub type Result<T> = std::result::Result<T, Vec<Diagnostic>>;
 
 impl Diagnostic {
-    pub fn error(code: &'static str, message: impl Into<String>) -> Diagnostic {
+    pub fn error(code: Code, message: impl Into<String>) -> Diagnostic {
         Diagnostic {
             code,
             severity: Severity::Error,
@@ -95,7 +185,7 @@ impl Diagnostic {
         }
     }
 
-    pub fn warning(code: &'static str, message: impl Into<String>) -> Diagnostic {
+    pub fn warning(code: Code, message: impl Into<String>) -> Diagnostic {
         Diagnostic {
             severity: Severity::Warning,
             ..Diagnostic::error(code, message)
@@ -178,7 +268,15 @@ fn render_one(d: &Diagnostic, sources: &Sources, color: bool, out: &mut Vec<u8>)
         );
     // In source order: ariadne starts a new section whenever a label goes back a line.
     let mut labels: Vec<&Label> = d.labels.iter().collect();
-    labels.sort_by_key(|l| (l.span.file, l.span.start, l.span.end));
+    // The primary label's file first: the user's model before a library file it uses.
+    labels.sort_by_key(|l| {
+        (
+            l.span.file != anchor.span.file,
+            l.span.file,
+            l.span.start,
+            l.span.end,
+        )
+    });
     for label in labels {
         let mut l =
             AriadneLabel::new((id(label.span), range(label.span))).with_message(&label.message);
@@ -228,7 +326,7 @@ pub fn to_json(diagnostics: &[Diagnostic], sources: &Sources) -> Value {
                     })
                     .collect();
                 json!({
-                    "code": d.code,
+                    "code": d.code.id(),
                     "severity": match d.severity { Severity::Error => "error", Severity::Warning => "warning" },
                     "message": d.message,
                     "labels": labels,
@@ -238,4 +336,43 @@ pub fn to_json(diagnostics: &[Diagnostic], sources: &Sources) -> Value {
             })
             .collect(),
     )
+}
+
+/// The candidate closest to `name`, if it is close enough to be a likely typo.
+pub fn closest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    let limit = (name.chars().count() / 3).max(1);
+    candidates
+        .into_iter()
+        .map(|c| (distance(name, c), c))
+        .filter(|(d, _)| *d <= limit)
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, c)| c)
+}
+
+/// Levenshtein distance, case-insensitive.
+fn distance(a: &str, b: &str) -> usize {
+    let a: Vec<char> = a.to_lowercase().chars().collect();
+    let b: Vec<char> = b.to_lowercase().chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.iter().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
+            prev = cur;
+        }
+    }
+    row[b.len()]
+}
+
+#[cfg(test)]
+mod suggestion_tests {
+    use super::*;
+
+    #[test]
+    fn suggests_near_names_only() {
+        assert_eq!(closest("k_1", ["k1", "m2", "b1"]), Some("k1"));
+        assert_eq!(closest("zzz", ["k1", "m2"]), None);
+    }
 }

@@ -31,17 +31,6 @@ pub const STANDARD: [(&str, &str); 6] = [
     ),
 ];
 
-/// The folders named by `BGL_PATH` (separated by `:`), then `extra`.
-pub fn folders(extra: &[PathBuf]) -> Vec<PathBuf> {
-    let mut dirs: Vec<PathBuf> = std::env::var_os("BGL_PATH")
-        .map(|p| std::env::split_paths(&p).collect())
-        .unwrap_or_default();
-    // An empty entry (`BGL_PATH=a::b`, or a trailing `:`) names no folder.
-    dirs.retain(|d: &PathBuf| !d.as_os_str().is_empty());
-    dirs.extend(extra.iter().cloned());
-    dirs
-}
-
 /// Parses the standard library and every `.bgl` file in `dirs`.
 pub fn load(sources: &mut Sources, dirs: &[PathBuf]) -> Result<Vec<(FileId, ast::File)>> {
     let mut texts: Vec<(String, String)> = STANDARD

@@ -12,7 +12,7 @@ use crate::solve::{self, LinearSolver, Method, Settings, Solver, Stats};
 use crate::source::{FileId, Sources, Span};
 use crate::symbolic::format_number;
 use crate::symbolic::{Expr, Sym};
-use crate::syntax::parse_file;
+use crate::syntax::{ast, parse_file};
 use rustc_hash::FxHashMap as HashMap;
 
 /// A model taken through every stage up to its state equations.
@@ -29,31 +29,41 @@ pub fn analyse(sources: &mut Sources, name: &str, text: &str) -> Result<Analysis
     analyse_with(sources, name, text, &[])
 }
 
-/// The same, with the component libraries in `lib` (and `BGL_PATH`) too.
+/// The same, with the component libraries in the folders `lib` too.
 pub fn analyse_with(
     sources: &mut Sources,
     name: &str,
     text: &str,
     lib: &[std::path::PathBuf],
 ) -> Result<Analysis> {
+    let libraries = library::load(sources, lib)?;
     let file = sources.add(name, text);
-    stages(sources, file, lib).map_err(|mut diags| {
+    analyse_file(sources, file, &libraries)
+}
+
+/// Analyses the model in `file`, with the parsed component libraries given.
+pub fn analyse_file(
+    sources: &Sources,
+    file: FileId,
+    libraries: &[(FileId, ast::File)],
+) -> Result<Analysis> {
+    stages(sources, file, libraries).map_err(|mut diags| {
         // In the order of the file, whichever stage found them.
+        // The model's own file first, then the libraries'.
         diags.sort_by_key(|d| {
             d.labels
                 .iter()
                 .find(|l| l.primary)
-                .map(|l| (l.span.file, l.span.start))
+                .map(|l| (l.span.file != file, l.span.file, l.span.start))
         });
         diags
     })
 }
 
-fn stages(sources: &mut Sources, file: FileId, lib: &[std::path::PathBuf]) -> Result<Analysis> {
+fn stages(sources: &Sources, file: FileId, libraries: &[(FileId, ast::File)]) -> Result<Analysis> {
     let ast = parse_file(sources, file)?;
-    let libraries = library::load(sources, &library::folders(lib))?;
     let mut components = Library::default();
-    for (_, f) in &libraries {
+    for (_, f) in libraries {
         for (name, c) in &f.components {
             components.add(name, c);
         }

@@ -62,6 +62,19 @@ impl Sources {
         FileId(self.files.len() as u32 - 1)
     }
 
+    /// Forgets every file from the `count`-th on (a model loaded again replaces its text).
+    pub fn truncate(&mut self, count: usize) {
+        self.files.truncate(count);
+    }
+
+    pub fn len(&self) -> usize {
+        self.files.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.files.is_empty()
+    }
+
     pub fn get(&self, id: FileId) -> &SourceFile {
         &self.files[id.0 as usize]
     }

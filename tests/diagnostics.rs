@@ -99,7 +99,10 @@ fn every_diagnostic_has_a_code_a_label_and_help() {
     ] {
         let (_, diags) = diagnose(file);
         for d in diags {
-            assert!(d.code.starts_with('E') && d.code.len() == 5, "{d:?}");
+            assert!(
+                d.code.id().starts_with('E') && d.code.id().len() == 5,
+                "{d:?}"
+            );
             assert!(
                 d.labels.iter().any(|l| l.primary),
                 "no primary label: {d:?}"
@@ -112,7 +115,7 @@ fn every_diagnostic_has_a_code_a_label_and_help() {
 #[test]
 fn all_errors_of_a_file_are_reported() {
     let (_, diags) = diagnose("unknown_names");
-    let codes: Vec<&str> = diags.iter().map(|d| d.code).collect();
+    let codes: Vec<String> = diags.iter().map(|d| d.code.id()).collect();
     assert_eq!(
         codes,
         ["E0202", "E0203", "E0201", "E0201", "E0208", "E0301"],
@@ -138,7 +141,11 @@ fn json_gives_offsets_lines_and_columns() {
         (primary["line"].as_u64(), primary["column"].as_u64()),
         (Some(5), Some(5))
     );
-    let text = &sources.files().next().expect("file").text;
+    let text = &sources
+        .files()
+        .find(|f| f.name == primary["file"])
+        .expect("the label's file")
+        .text;
     let (s, e) = (
         primary["start"].as_u64().unwrap_or(0) as usize,
         primary["end"].as_u64().unwrap_or(0) as usize,

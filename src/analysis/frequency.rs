@@ -12,6 +12,30 @@ pub struct BodePoint {
     pub phase_deg: f64,
 }
 
+/// Bode's default range: a decade below the slowest pole and above the fastest, or
+/// 0.1 … 100 rad/s when the model has no oscillating or decaying mode.
+pub fn default_range(num: &Numeric) -> (f64, f64) {
+    let speeds: Vec<f64> = super::modes(&num.a)
+        .iter()
+        .map(|m| m.natural_frequency)
+        .filter(|w| *w > 0.0)
+        .collect();
+    let slow = speeds.iter().copied().fold(f64::INFINITY, f64::min);
+    let fast = speeds.iter().copied().fold(0.0, f64::max);
+    (
+        if slow.is_finite() { slow / 10.0 } else { 0.1 },
+        if fast > 0.0 { fast * 10.0 } else { 100.0 },
+    )
+}
+
+/// The first frequency where the response is not a finite number.
+pub fn first_non_finite(points: &[BodePoint]) -> Option<f64> {
+    points
+        .iter()
+        .find(|p| !(p.omega.is_finite() && p.magnitude_db.is_finite() && p.phase_deg.is_finite()))
+        .map(|p| p.omega)
+}
+
 pub fn bode(
     num: &Numeric,
     input: usize,

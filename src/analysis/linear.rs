@@ -290,3 +290,29 @@ fn steady_state(a: &Analysis, constants: &[f64], time: f64, start: Vec<f64>) -> 
         .primary(a.model.name_span, "Newton's method from the start values did not converge")
         .help("the model may have no equilibrium (a constant force on a free mass), or none near the start values: give start values near one, or linearise at a time with `--at t=…`")])
 }
+
+/// The matrices at the operating point, checked: a non-finite entry means the model has a
+/// kink or singularity there.
+pub fn finite(a: &Analysis, num: &Numeric) -> Result<()> {
+    for (name, m) in [("A", &num.a), ("B", &num.b), ("C", &num.c), ("D", &num.d)] {
+        if let Some((i, j)) = (0..m.nrows())
+            .flat_map(|i| (0..m.ncols()).map(move |j| (i, j)))
+            .find(|&(i, j)| !m[(i, j)].is_finite())
+        {
+            return Err(vec![Diagnostic::error(
+                code::NOT_DIFFERENTIABLE,
+                format!(
+                    "the model is not differentiable at the operating point: {name}[{}, {}] is {}",
+                    i + 1,
+                    j + 1,
+                    m[(i, j)]
+                ),
+            )
+            .primary(a.model.name_span, "linearised here")
+            .help(
+                "a law has a kink or a singularity at this point: choose another with `--at`",
+            )]);
+        }
+    }
+    Ok(())
+}

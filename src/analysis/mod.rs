@@ -6,7 +6,7 @@ mod linear;
 mod step;
 mod transfer;
 
-pub use frequency::{bode, BodePoint};
-pub use linear::{linearize, operating_point, Linear, Numeric, OperatingPoint};
+pub use frequency::{bode, default_range, first_non_finite, BodePoint};
+pub use linear::{finite, linearize, operating_point, Linear, Numeric, OperatingPoint};
 pub use step::step_response;
 pub use transfer::{modes, transfer_function, Mode, TransferFunction};

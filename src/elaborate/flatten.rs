@@ -4,7 +4,7 @@
 //! junctions. Arguments may vary in time (`VelocitySource road(v = sin(time))`), so
 //! they are substituted rather than made parameters of their own.
 
-use super::suggest::closest;
+use crate::diagnostics::closest;
 use crate::diagnostics::{code, Diagnostic};
 use crate::graph::ElementKind;
 use crate::source::Span;

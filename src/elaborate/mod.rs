@@ -4,7 +4,6 @@
 mod flatten;
 mod scope;
 mod structure;
-mod suggest;
 
 use crate::diagnostics::{code, Diagnostic, Result};
 use crate::graph::simplify::{self, Change};
@@ -22,9 +21,9 @@ use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 use scope::{builtins, Context, Lowering, Named, Scope};
 use std::rc::Rc;
 
+use crate::diagnostics::closest;
 pub use flatten::Library;
 pub use scope::{article, binary};
-pub use suggest::closest;
 
 /// Elaborates the one model of a parsed file, with its components from `library`.
 pub fn elaborate(file: &ast::File, file_id: FileId, library: &Library) -> Result<Model> {

@@ -1,6 +1,6 @@
 //! Names declared in a model and the lowering of syntax expressions to symbolic ones.
 
-use super::suggest::closest;
+use crate::diagnostics::closest;
 use crate::diagnostics::{code, Diagnostic};
 use crate::graph::{BondGraph, ElementKind, JunctionKind};
 use crate::model::{OwnVar, SymKind, Symbols};

@@ -5,6 +5,7 @@ mod csv;
 pub(crate) mod equations;
 mod linear;
 mod plot;
+mod run;
 mod summary;
 
 pub use causality::{causality_json, causality_text};
@@ -14,6 +15,7 @@ pub use linear::{
     bode_csv, linear_json, linear_matlab, linear_text, modes_text, transfer_json, transfer_text,
 };
 pub use plot::{bode_svg, trajectory_svg};
+pub use run::{model_summary, run_report, step_csv};
 pub use summary::{summarise, summary_json, summary_text, ColumnSummary};
 
 use std::io;

@@ -1,0 +1,339 @@
+//! The linear analysis commands: `linear`, `tf`, `modes`, `bode` and `step`, each on the
+//! model linearised at an operating point.
+
+use super::output::{distinct_outputs, fail, usage, write_output};
+use super::{apply_set, load, Format, Outcome, StyleArg};
+use crate::analysis::{self, Linear, Numeric, OperatingPoint};
+use crate::diagnostics::{closest, code, Diagnostic};
+use crate::equations::Style;
+use crate::pipeline;
+use crate::report;
+use crate::symbolic::format_number;
+use crate::Session;
+use clap::ValueEnum;
+use std::path::PathBuf;
+
+/// The most frequencies `bode` computes.
+const MAX_BODE_POINTS: usize = 1_000_000;
+
+#[derive(clap::Args, Debug)]
+pub struct PointArgs {
+    file: PathBuf,
+    /// Operating point: start (the start values), steady (Newton's method), or t=T
+    #[arg(long, default_value = "start")]
+    at: String,
+    /// Override a parameter: NAME=VALUE (repeatable)
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    set: Vec<String>,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct ChannelArgs {
+    /// The input: a source, as `bgl linear` names it
+    #[arg(long)]
+    input: String,
+    /// The output: an `output`, or a state when the model has none
+    #[arg(long)]
+    output: String,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum MatrixFormat {
+    Text,
+    Json,
+    Matlab,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct LinearArgs {
+    #[command(flatten)]
+    point: PointArgs,
+    /// Keep parameter names instead of numbers
+    #[arg(long)]
+    symbolic: bool,
+    #[arg(long, value_enum, default_value_t = StyleArg::Element)]
+    style: StyleArg,
+    #[arg(long, value_enum, default_value_t = MatrixFormat::Text)]
+    format: MatrixFormat,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct TfArgs {
+    #[command(flatten)]
+    point: PointArgs,
+    #[command(flatten)]
+    channel: ChannelArgs,
+    /// Also give the coefficients in the parameters' names
+    #[arg(long)]
+    symbolic: bool,
+    #[arg(long, value_enum, default_value_t = StyleArg::Element)]
+    style: StyleArg,
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    format: Format,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct ModesArgs {
+    #[command(flatten)]
+    point: PointArgs,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct BodeArgs {
+    #[command(flatten)]
+    point: PointArgs,
+    #[command(flatten)]
+    channel: ChannelArgs,
+    /// Lowest frequency [rad/s] [default: a decade below the slowest pole]
+    #[arg(long, allow_hyphen_values = true)]
+    from: Option<f64>,
+    /// Highest frequency [rad/s] [default: a decade above the fastest pole]
+    #[arg(long, allow_hyphen_values = true)]
+    to: Option<f64>,
+    #[arg(long, default_value_t = 200)]
+    points: usize,
+    /// Write the CSV here instead of standard output
+    #[arg(short, long, value_name = "OUT.csv")]
+    output_file: Option<PathBuf>,
+    #[arg(long, value_name = "OUT.svg")]
+    plot: Option<PathBuf>,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct StepArgs {
+    #[command(flatten)]
+    point: PointArgs,
+    #[command(flatten)]
+    channel: ChannelArgs,
+    #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
+    stop: f64,
+    #[arg(long, allow_hyphen_values = true)]
+    interval: Option<f64>,
+    /// Relative tolerance
+    #[arg(
+        long,
+        visible_alias = "tolerance",
+        default_value_t = 1e-8,
+        allow_hyphen_values = true
+    )]
+    rtol: f64,
+    /// Absolute tolerance
+    #[arg(long, default_value_t = 1e-10, allow_hyphen_values = true)]
+    atol: f64,
+    #[arg(short, long, value_name = "OUT.csv")]
+    output_file: Option<PathBuf>,
+}
+
+/// The model loaded, its parameters set and linearised at the point asked for.
+fn linearised(
+    session: &mut Session,
+    point: &PointArgs,
+    style: Style,
+) -> Result<(Linear, Numeric), Outcome> {
+    load(session, &point.file)?;
+    apply_set(session, &point.set)?;
+    let at = match point.at.as_str() {
+        "start" => OperatingPoint::Start,
+        "steady" => OperatingPoint::Steady,
+        t => match t.strip_prefix("t=").and_then(|v| v.parse::<f64>().ok()) {
+            Some(t) if t.is_finite() => OperatingPoint::Time(t),
+            _ => {
+                return Err(usage(
+                    Diagnostic::error(code::USAGE, format!("`--at {t}` is not an operating point"))
+                        .help("write `--at start`, `--at steady` or `--at t=2.5`"),
+                ))
+            }
+        },
+    };
+    session
+        .linearise(&at, style)
+        .map_err(|d| fail(&d, session.sources()))
+}
+
+/// The input and output indices of a channel; unknown names are usage errors.
+fn channel(model: &str, lin: &Linear, c: &ChannelArgs) -> Result<(usize, usize), Outcome> {
+    let unknown = |what: &str, name: &str, known: &[String]| {
+        let hint = match closest(name, known.iter().map(String::as_str)) {
+            Some(n) => format!("did you mean `{n}`?"),
+            None => format!("the {what}s are {}", known.join(", ")),
+        };
+        usage(
+            Diagnostic::error(
+                code::UNKNOWN_SIGNAL,
+                format!("`{name}` is not an {what} of model `{model}`"),
+            )
+            .help(hint),
+        )
+    };
+    let i = lin
+        .input(&c.input)
+        .ok_or_else(|| unknown("input", &c.input, &lin.inputs))?;
+    let o = lin
+        .output(&c.output)
+        .ok_or_else(|| unknown("output", &c.output, &lin.outputs))?;
+    Ok((i, o))
+}
+
+fn model_name(session: &Session) -> String {
+    session
+        .analysis()
+        .map(|a| a.model.name.clone())
+        .unwrap_or_default()
+}
+
+pub fn linear(args: &LinearArgs, session: &mut Session) -> Outcome {
+    let style = args.style.into();
+    let (lin, num) = match linearised(session, &args.point, style) {
+        Ok(l) => l,
+        Err(o) => return o,
+    };
+    let Ok(a) = session.analysis() else {
+        return Outcome::ModelError;
+    };
+    let num = (!args.symbolic).then_some(&num);
+    match args.format {
+        MatrixFormat::Text => write_output(None, &report::linear_text(a, &lin, num, style)),
+        MatrixFormat::Json => write_output(
+            None,
+            &format!("{}\n", report::linear_json(a, &lin, num, style)),
+        ),
+        MatrixFormat::Matlab => write_output(None, &report::linear_matlab(a, &lin, num, style)),
+    }
+}
+
+pub fn tf(args: &TfArgs, session: &mut Session) -> Outcome {
+    let style = args.style.into();
+    let (lin, num) = match linearised(session, &args.point, style) {
+        Ok(l) => l,
+        Err(o) => return o,
+    };
+    let (i, o) = match channel(&model_name(session), &lin, &args.channel) {
+        Ok(x) => x,
+        Err(o) => return o,
+    };
+    let Ok(a) = session.analysis() else {
+        return Outcome::ModelError;
+    };
+    let tf = analysis::transfer_function(&lin, &num, i, o, args.symbolic);
+    match args.format {
+        Format::Text => write_output(None, &report::transfer_text(a, &tf, style)),
+        Format::Json => write_output(None, &format!("{}\n", report::transfer_json(a, &tf, style))),
+    }
+}
+
+pub fn modes(args: &ModesArgs, session: &mut Session) -> Outcome {
+    match linearised(session, &args.point, Style::Element) {
+        Ok((lin, num)) => write_output(None, &report::modes_text(&lin, &analysis::modes(&num.a))),
+        Err(o) => o,
+    }
+}
+
+pub fn bode(args: &BodeArgs, session: &mut Session) -> Outcome {
+    let (out, plot) = (args.output_file.as_deref(), args.plot.as_deref());
+    if let Err(o) = distinct_outputs(&args.point.file, &[out, plot]) {
+        return o;
+    }
+    if !(2..=MAX_BODE_POINTS).contains(&args.points) {
+        return usage(
+            Diagnostic::error(
+                code::USAGE,
+                format!("--points {} is out of range", args.points),
+            )
+            .help(format!("give between 2 and {MAX_BODE_POINTS} frequencies")),
+        );
+    }
+    let (lin, num) = match linearised(session, &args.point, Style::Element) {
+        Ok(l) => l,
+        Err(o) => return o,
+    };
+    let (i, o) = match channel(&model_name(session), &lin, &args.channel) {
+        Ok(x) => x,
+        Err(o) => return o,
+    };
+    let (low, high) = analysis::default_range(&num);
+    let (from, to) = (args.from.unwrap_or(low), args.to.unwrap_or(high));
+    if !(from > 0.0 && to > from) {
+        return usage(
+            Diagnostic::error(
+                code::USAGE,
+                format!("the range {from} … {to} rad/s is not a frequency range"),
+            )
+            .help("give 0 < --from < --to"),
+        );
+    }
+    let points = analysis::bode(&num, i, o, from, to, args.points);
+    if let Some(w) = analysis::first_non_finite(&points) {
+        return usage(
+            Diagnostic::error(
+                code::USAGE,
+                format!("the response is not finite at {} rad/s", format_number(w)),
+            )
+            .help("give a narrower range with --from and --to"),
+        );
+    }
+    if let Some(p) = plot {
+        let c = &args.channel;
+        let title = format!("{}: {} → {}", model_name(session), c.input, c.output);
+        match report::bode_svg(&points, &title) {
+            Ok(svg) => {
+                if let Outcome::UsageError = write_output(Some(p), &svg) {
+                    return Outcome::UsageError;
+                }
+            }
+            Err(e) => {
+                return usage(
+                    Diagnostic::error(code::IO, format!("cannot draw the plot: {e}"))
+                        .help("report this as a bug"),
+                )
+            }
+        }
+    }
+    write_output(out, &report::bode_csv(&points))
+}
+
+pub fn step(args: &StepArgs, session: &mut Session) -> Outcome {
+    let out = args.output_file.as_deref();
+    if let Err(o) = distinct_outputs(&args.point.file, &[out]) {
+        return o;
+    }
+    let (stop, rtol, atol) = (args.stop, args.rtol, args.atol);
+    let interval = args.interval.unwrap_or(stop / 500.0);
+    if !(stop.is_finite() && stop > 0.0 && interval > 0.0) {
+        return usage(
+            Diagnostic::error(
+                code::USAGE,
+                "the step response needs --stop and --interval above zero",
+            )
+            .help("for example `--stop 5 --interval 0.01`"),
+        );
+    }
+    if !(rtol.is_finite() && rtol > 0.0 && atol.is_finite() && atol > 0.0) {
+        return usage(
+            Diagnostic::error(code::USAGE, "the tolerances must be above zero")
+                .help("for example `--rtol 1e-8 --atol 1e-10`"),
+        );
+    }
+    let rows = stop / interval;
+    if rows > pipeline::MAX_ROWS as f64 {
+        return usage(pipeline::too_many_rows(rows));
+    }
+    let (lin, num) = match linearised(session, &args.point, Style::Element) {
+        Ok(l) => l,
+        Err(o) => return o,
+    };
+    let (i, o) = match channel(&model_name(session), &lin, &args.channel) {
+        Ok(x) => x,
+        Err(o) => return o,
+    };
+    match analysis::step_response(&num, i, o, (stop, interval), (rtol, atol)) {
+        Ok(rows) => write_output(out, &report::step_csv(&args.channel.output, &rows)),
+        Err(f) => fail(
+            &[Diagnostic::error(
+                code::SOLVER_FAILURE,
+                format!("the step response failed at t = {} ({})", f.time, f.flag),
+            )
+            .help(f.cause)],
+            session.sources(),
+        ),
+    }
+}

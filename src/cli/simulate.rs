@@ -1,0 +1,160 @@
+//! `bgl simulate`: integrate the model and write its trajectory, a plot or a summary.
+
+use super::output::{distinct_outputs, fail, print_diagnostics, usage, write_output};
+use super::{apply_set, load, Format, Outcome};
+use crate::diagnostics::{code, Diagnostic};
+use crate::pipeline::SimulationOptions;
+use crate::report;
+use crate::solve::{LinearSolver, Method, Solver};
+use crate::Session;
+use clap::ValueEnum;
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    file: PathBuf,
+    /// Stop time [default: experiment(stop), else 1]
+    #[arg(long, allow_hyphen_values = true)]
+    stop: Option<f64>,
+    /// Output interval [default: experiment(interval), else (stop - start)/500]
+    #[arg(long, allow_hyphen_values = true)]
+    interval: Option<f64>,
+    /// Relative tolerance [default: experiment(tolerance), else 1e-6]
+    #[arg(long, visible_alias = "tolerance", allow_hyphen_values = true)]
+    rtol: Option<f64>,
+    /// Absolute tolerance [default: rtol times each variable's largest magnitude so far,
+    /// and at least 1e-3 rtol]
+    #[arg(long, allow_hyphen_values = true)]
+    atol: Option<f64>,
+    /// The largest step the integrator may take [default: experiment(maxStep), else none]
+    #[arg(long, allow_hyphen_values = true)]
+    max_step: Option<f64>,
+    /// Override a parameter: NAME=VALUE (repeatable)
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    set: Vec<String>,
+    /// Write the CSV here instead of standard output
+    #[arg(short, long = "output-file", value_name = "OUT.csv")]
+    output: Option<PathBuf>,
+    /// Also draw every column against time as SVG
+    #[arg(long, value_name = "OUT.svg")]
+    plot: Option<PathBuf>,
+    /// Print solver statistics and every event to standard error
+    #[arg(short, long)]
+    verbose: bool,
+    /// Print the final value, minimum and maximum of every column instead of the CSV
+    #[arg(long)]
+    summary: bool,
+    /// The form of --summary
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    format: Format,
+    /// CVODE's method: bdf for stiff models, adams for smooth non-stiff ones
+    #[arg(long, value_enum, default_value_t = MethodArg::Bdf)]
+    method: MethodArg,
+    /// The solver: auto takes CVODE for an ODE and IDA for a DAE
+    #[arg(long, value_enum, default_value_t = SolverArg::Auto)]
+    solver: SolverArg,
+    /// The Newton iteration's linear solver: auto takes dense below 64 variables, band
+    /// for a narrow Jacobian, sparse (faer's LU) otherwise
+    #[arg(long, value_enum, default_value_t = LinearArg::Auto)]
+    linear_solver: LinearArg,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum LinearArg {
+    Auto,
+    Dense,
+    Band,
+    Sparse,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum SolverArg {
+    Auto,
+    Cvode,
+    Ida,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum MethodArg {
+    Bdf,
+    Adams,
+}
+
+impl Args {
+    fn options(&self) -> SimulationOptions {
+        SimulationOptions {
+            stop: self.stop,
+            interval: self.interval,
+            rtol: self.rtol,
+            atol: self.atol,
+            max_step: self.max_step,
+            overrides: Vec::new(),
+            method: match self.method {
+                MethodArg::Bdf => Method::Bdf,
+                MethodArg::Adams => Method::Adams,
+            },
+            solver: match self.solver {
+                SolverArg::Auto => Solver::Auto,
+                SolverArg::Cvode => Solver::Cvode,
+                SolverArg::Ida => Solver::Ida,
+            },
+            linear: match self.linear_solver {
+                LinearArg::Auto => LinearSolver::Auto,
+                LinearArg::Dense => LinearSolver::Dense,
+                LinearArg::Band => LinearSolver::Band,
+                LinearArg::Sparse => LinearSolver::Sparse,
+            },
+        }
+    }
+}
+
+pub fn run(args: &Args, session: &mut Session) -> Outcome {
+    if let Err(o) = distinct_outputs(&args.file, &[args.output.as_deref(), args.plot.as_deref()]) {
+        return o;
+    }
+    if let Err(o) = load(session, &args.file).map(|_| ()) {
+        return o;
+    }
+    if let Err(o) = apply_set(session, &args.set) {
+        return o;
+    }
+    let trajectory = match session.simulate(&args.options()) {
+        Ok(t) => t,
+        Err(diags) => return fail(&diags, session.sources()),
+    };
+    print_diagnostics(&trajectory.warnings, session.sources());
+    let Ok(a) = session.analysis() else {
+        return Outcome::ModelError;
+    };
+    if args.verbose {
+        eprint!("{}", report::run_report(a, &trajectory));
+    }
+    if let Some(p) = &args.plot {
+        let svg = match report::trajectory_svg(&trajectory, &a.model.name) {
+            Ok(svg) => svg,
+            Err(e) => {
+                return usage(
+                    Diagnostic::error(code::IO, format!("cannot draw the plot: {e}"))
+                        .help("report this as a bug"),
+                )
+            }
+        };
+        if let Outcome::UsageError = write_output(Some(p), &svg) {
+            return Outcome::UsageError;
+        }
+    }
+    if args.summary {
+        if args.output.is_some() {
+            if let Outcome::UsageError =
+                write_output(args.output.as_deref(), &report::trajectory_csv(&trajectory))
+            {
+                return Outcome::UsageError;
+            }
+        }
+        return match args.format {
+            Format::Text => write_output(None, &report::summary_text(&trajectory)),
+            Format::Json => write_output(None, &format!("{}\n", report::summary_json(&trajectory))),
+        };
+    }
+    write_output(args.output.as_deref(), &report::trajectory_csv(&trajectory))
+}

@@ -1,0 +1,192 @@
+//! The one way in for every front end (the command line, the REPL, the language server,
+//! sweeps, exports, Python): a [`Session`] holds the sources, the component libraries
+//! (parsed once), the loaded model with what its stages computed, and the parameter
+//! values set on it. It does no I/O of its own but reading the files it is handed.
+
+use crate::analysis::{self, Linear, Numeric, OperatingPoint};
+use crate::diagnostics::{closest, code, Diagnostic, Result};
+use crate::equations::Style;
+use crate::library;
+use crate::pipeline::{self, Analysis, SimulationOptions, Trajectory};
+use crate::source::{FileId, Sources};
+use crate::syntax::ast;
+use std::path::{Path, PathBuf};
+
+/// A model being worked on.
+pub struct Session {
+    sources: Sources,
+    /// The standard library and the folders given, parsed once.
+    libraries: Vec<(FileId, ast::File)>,
+    model: Option<Loaded>,
+    /// Parameter values set on the session, by name: they survive a reload where the
+    /// name still exists.
+    overrides: Vec<(String, f64)>,
+}
+
+struct Loaded {
+    analysis: Analysis,
+}
+
+impl Session {
+    /// A session with the standard library.
+    pub fn new() -> Session {
+        Session::with_libraries(&[]).unwrap_or_else(|_| Session {
+            sources: Sources::new(),
+            libraries: Vec::new(),
+            model: None,
+            overrides: Vec::new(),
+        })
+    }
+
+    /// A session with the standard library and the `.bgl` files in `folders` (as `--lib`
+    /// and `BGL_PATH` name them); a folder that cannot be read, or a library file with
+    /// errors, is a diagnostic.
+    pub fn with_libraries(folders: &[PathBuf]) -> Result<Session> {
+        let mut sources = Sources::new();
+        let libraries = library::load(&mut sources, folders)?;
+        Ok(Session {
+            sources,
+            libraries,
+            model: None,
+            overrides: Vec::new(),
+        })
+    }
+
+    /// Every source text the session holds: what diagnostics point into.
+    pub fn sources(&self) -> &Sources {
+        &self.sources
+    }
+
+    /// Reads and analyses a model file; a file that cannot be read is a usage error.
+    pub fn load_file(&mut self, path: &Path) -> Result<&Analysis> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            vec![Diagnostic::error(
+                code::USAGE,
+                format!("cannot read `{}`: {e}", path.display()),
+            )
+            .help("give the path of a .bgl model file")]
+        })?;
+        self.load_text(&path.display().to_string(), &text)
+    }
+
+    /// Analyses a model given as text, replacing the one loaded before. Parameter values
+    /// set earlier stay where the new model has a parameter of that name.
+    pub fn load_text(&mut self, name: &str, text: &str) -> Result<&Analysis> {
+        self.model = None;
+        // The model's text replaces the one before it: the libraries stay.
+        let libraries_end = self
+            .libraries
+            .iter()
+            .map(|(f, _)| f.0 as usize + 1)
+            .max()
+            .unwrap_or(0);
+        self.sources.truncate(libraries_end);
+        let file = self.sources.add(name, text);
+        let analysis = pipeline::analyse_file(&self.sources, file, &self.libraries)?;
+        self.overrides
+            .retain(|(n, _)| analysis.model.parameter(n).is_some());
+        Ok(&self.model.insert(Loaded { analysis }).analysis)
+    }
+
+    /// The loaded model, analysed.
+    pub fn analysis(&self) -> Result<&Analysis> {
+        self.model.as_ref().map(|m| &m.analysis).ok_or_else(|| {
+            vec![Diagnostic::error(code::USAGE, "no model is loaded")
+                .help("load a model file first")]
+        })
+    }
+
+    /// Sets a parameter for the runs and analyses that follow; an unknown name is a
+    /// usage error that suggests the closest.
+    pub fn set(&mut self, name: &str, value: f64) -> std::result::Result<(), Diagnostic> {
+        let a = self.analysis().map_err(|mut d| d.remove(0))?;
+        if a.model.parameter(name).is_none() {
+            let names: Vec<&str> = a.model.parameters.iter().map(|p| p.name.as_str()).collect();
+            let hint = match closest(name, names.iter().copied()) {
+                Some(c) => format!("did you mean `{c}`?"),
+                None if names.is_empty() => "this model has no parameters".to_string(),
+                None => format!("the parameters are {}", names.join(", ")),
+            };
+            return Err(Diagnostic::error(
+                code::USAGE,
+                format!("`{name}` is not a parameter of model `{}`", a.model.name),
+            )
+            .help(hint));
+        }
+        if !value.is_finite() {
+            return Err(Diagnostic::error(
+                code::USAGE,
+                format!("`{value}` is not a finite number"),
+            )
+            .help("give a parameter a finite value"));
+        }
+        match self.overrides.iter_mut().find(|(n, _)| n == name) {
+            Some((_, v)) => *v = value,
+            None => self.overrides.push((name.to_string(), value)),
+        }
+        Ok(())
+    }
+
+    /// Every parameter's value as it now stands, in declaration order.
+    pub fn parameters(&self) -> Result<Vec<(String, f64)>> {
+        let a = self.analysis()?;
+        let values = a
+            .model
+            .constant_values(&self.overrides_by_index(a))
+            .map_err(|d| vec![d])?;
+        Ok(a.model
+            .parameters
+            .iter()
+            .map(|p| (p.name.clone(), values[p.sym.0 as usize]))
+            .collect())
+    }
+
+    fn overrides_by_index(&self, a: &Analysis) -> Vec<(usize, f64)> {
+        self.overrides
+            .iter()
+            .filter_map(|(n, v)| a.model.parameter(n).map(|i| (i, *v)))
+            .collect()
+    }
+
+    /// Simulates the model with the session's parameter values (those in `options` come
+    /// on top of them).
+    pub fn simulate(&self, options: &SimulationOptions) -> Result<Trajectory> {
+        let a = self.analysis()?;
+        let mut options = options.clone();
+        let mut overrides = self.overrides_by_index(a);
+        overrides.extend(options.overrides.iter().copied());
+        options.overrides = overrides;
+        pipeline::simulate(a, &options)
+    }
+
+    /// The state equations as text, in the style asked for.
+    pub fn equations_text(&self, style: Style) -> Result<String> {
+        Ok(crate::report::equations_text(self.analysis()?, style))
+    }
+
+    /// The state equations as JSON, with every parameter's value as it now stands.
+    pub fn equations_json(&self, style: Style) -> Result<serde_json::Value> {
+        let a = self.analysis()?;
+        let values = a
+            .model
+            .constant_values(&self.overrides_by_index(a))
+            .map_err(|d| vec![d])?;
+        Ok(crate::report::equations_json(a, style, &values))
+    }
+
+    /// The linear model (symbolic) and its matrices at an operating point.
+    pub fn linearise(&self, at: &OperatingPoint, style: Style) -> Result<(Linear, Numeric)> {
+        let a = self.analysis()?;
+        let lin = analysis::linearize(a, style)?;
+        let values = analysis::operating_point(a, &self.overrides_by_index(a), at)?;
+        let num = lin.numeric(&values);
+        analysis::finite(a, &num)?;
+        Ok((lin, num))
+    }
+}
+
+impl Default for Session {
+    fn default() -> Session {
+        Session::new()
+    }
+}
