@@ -156,6 +156,18 @@ pub fn too_many_rows(rows: f64) -> Diagnostic {
 /// The default absolute tolerance, relative to the relative one, for a variable still at 0.
 pub const ATOL_FLOOR: f64 = 1e-3;
 
+/// A model compiled for the solver, whatever its parameters' values: compiled once, it
+/// runs with any (`Send + Sync`: one compilation serves runs on many threads).
+#[derive(Clone, Debug)]
+pub struct Compiled {
+    pub program: Program,
+    /// `order[k]` is the model's index of the solver's k-th state (reordered to keep the
+    /// Jacobian banded).
+    pub order: Vec<usize>,
+    /// The states' names, in the model's order.
+    pub state_names: Vec<String>,
+}
+
 /// A model ready for the solver: its program with the states in solver order.
 pub struct Prepared {
     pub program: Program,
@@ -170,21 +182,63 @@ pub struct Prepared {
     pub warnings: Vec<Diagnostic>,
 }
 
-/// Everything up to the solver: parameter values, settings, start values and the numeric
-/// program, with the states reordered to keep the Jacobian banded.
-pub fn prepare(analysis: &Analysis, options: &SimulationOptions) -> Result<Prepared> {
+/// The numeric program of the model's equations, with the parameters as inputs and the
+/// states reordered to keep the Jacobian banded.
+pub fn compile(analysis: &Analysis) -> Result<Compiled> {
     let model = &analysis.model;
     let eqs = &analysis.equations;
-    let values = model
-        .constant_values(&options.overrides)
-        .map_err(|d| vec![d])?;
-    let settings = settings(model, &values, options)?;
+    let values = model.constant_values(&[]).map_err(|d| vec![d])?;
     let states: Vec<_> = eqs.states.iter().map(|s| s.sym).collect();
     let state_names: Vec<String> = states
         .iter()
         .map(|s| eqs.symbols.name(*s).to_string())
         .collect();
-    if settings.solver == Solver::Cvode && !eqs.algebraic.is_empty() {
+    let algebraic: Vec<_> = eqs.algebraic.iter().map(|a| a.sym).collect();
+    let residuals: Vec<_> = eqs.algebraic.iter().map(|a| a.residual.clone()).collect();
+    let order = band_order(&states, &eqs.rhs_full);
+    let solver_states: Vec<Sym> = order.iter().map(|&k| states[k]).collect();
+    let solver_rhs: Vec<Expr> = order.iter().map(|&k| eqs.rhs_full[k].clone()).collect();
+    let solver_names: Vec<String> = order.iter().map(|&k| state_names[k].clone()).collect();
+    let parameters: Vec<Sym> = model.parameters.iter().map(|p| p.sym).collect();
+    let parameter_names: Vec<String> = model.parameters.iter().map(|p| p.name.clone()).collect();
+    let program = Program::new(&Source {
+        rhs: &solver_rhs,
+        algebraic: &algebraic,
+        residuals: &residuals,
+        outputs: &eqs.outputs,
+        stops: &eqs.stops,
+        values: &values,
+        parameters: &parameters,
+        parameter_names: &parameter_names,
+        states: &solver_states,
+        state_names: &solver_names,
+        time: model.time,
+    });
+    Ok(Compiled {
+        program,
+        order,
+        state_names,
+    })
+}
+
+/// Everything up to the solver: parameter values, settings, start values and the numeric
+/// program, with the states reordered to keep the Jacobian banded.
+pub fn prepare(analysis: &Analysis, options: &SimulationOptions) -> Result<Prepared> {
+    instantiate(analysis, &compile(analysis)?, options)
+}
+
+/// A compiled model given its parameters' values, settings and start values.
+pub fn instantiate(
+    analysis: &Analysis,
+    compiled: &Compiled,
+    options: &SimulationOptions,
+) -> Result<Prepared> {
+    let model = &analysis.model;
+    let values = model
+        .constant_values(&options.overrides)
+        .map_err(|d| vec![d])?;
+    let settings = settings(model, &values, options)?;
+    if settings.solver == Solver::Cvode && !analysis.equations.algebraic.is_empty() {
         return Err(vec![Diagnostic::error(
             code::USAGE,
             "this model is a DAE: CVODE cannot integrate it",
@@ -193,36 +247,31 @@ pub fn prepare(analysis: &Analysis, options: &SimulationOptions) -> Result<Prepa
             "its nonlinear algebraic loops need IDA: leave out --solver, or give --solver ida",
         )]);
     }
-    let algebraic: Vec<_> = eqs.algebraic.iter().map(|a| a.sym).collect();
-    let residuals: Vec<_> = eqs.algebraic.iter().map(|a| a.residual.clone()).collect();
-    let order = band_order(&states, &eqs.rhs_full);
-    let solver_states: Vec<Sym> = order.iter().map(|&k| states[k]).collect();
-    let solver_rhs: Vec<Expr> = order.iter().map(|&k| eqs.rhs_full[k].clone()).collect();
-    let solver_names: Vec<String> = order.iter().map(|&k| state_names[k].clone()).collect();
-    let program = Program::new(&Source {
-        rhs: &solver_rhs,
-        algebraic: &algebraic,
-        residuals: &residuals,
-        outputs: &eqs.outputs,
-        stops: &eqs.stops,
-        values: &values,
-        states: &solver_states,
-        state_names: &solver_names,
-        time: model.time,
-    });
+    let mut program = compiled.program.clone();
+    program.set_parameters(&values);
     let mut y0 = start_values(analysis, &values)?;
     let warnings = dependent_starts(analysis, &values, settings.start, &mut y0);
+    let order = compiled.order.clone();
     Ok(Prepared {
         program,
         y0: order.iter().map(|&k| y0[k]).collect(),
         settings,
         order,
-        state_names,
+        state_names: compiled.state_names.clone(),
         warnings,
     })
 }
 
 pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Trajectory> {
+    simulate_compiled(analysis, &compile(analysis)?, options)
+}
+
+/// Simulates a compiled model with the parameter values and settings of `options`.
+pub fn simulate_compiled(
+    analysis: &Analysis,
+    compiled: &Compiled,
+    options: &SimulationOptions,
+) -> Result<Trajectory> {
     let model = &analysis.model;
     let eqs = &analysis.equations;
     let Prepared {
@@ -232,7 +281,7 @@ pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Traj
         order,
         state_names,
         warnings: start_warnings,
-    } = prepare(analysis, options)?;
+    } = instantiate(analysis, compiled, options)?;
     let mut times = Vec::new();
     let mut rows = Vec::new();
     let result = solve::run(&mut program, &y0, &settings, |t, row| {

@@ -25,6 +25,8 @@ pub struct Session {
 
 struct Loaded {
     analysis: Analysis,
+    /// Compiled at the first run, for every run after it, whatever the parameters.
+    compiled: std::cell::OnceCell<pipeline::Compiled>,
 }
 
 impl Session {
@@ -85,7 +87,11 @@ impl Session {
         let analysis = pipeline::analyse_file(&self.sources, file, &self.libraries)?;
         self.overrides
             .retain(|(n, _)| analysis.model.parameter(n).is_some());
-        Ok(&self.model.insert(Loaded { analysis }).analysis)
+        let loaded = Loaded {
+            analysis,
+            compiled: std::cell::OnceCell::new(),
+        };
+        Ok(&self.model.insert(loaded).analysis)
     }
 
     /// The loaded model, analysed.
@@ -148,15 +154,37 @@ impl Session {
             .collect()
     }
 
+    /// The model's numeric program, compiled once: a parameter change does not compile
+    /// again.
+    pub fn compiled(&self) -> Result<&pipeline::Compiled> {
+        let loaded = self
+            .model
+            .as_ref()
+            .ok_or_else(|| self.analysis().err().unwrap_or_default())?;
+        if let Some(c) = loaded.compiled.get() {
+            return Ok(c);
+        }
+        let compiled = pipeline::compile(&loaded.analysis)?;
+        Ok(loaded.compiled.get_or_init(|| compiled))
+    }
+
     /// Simulates the model with the session's parameter values (those in `options` come
     /// on top of them).
     pub fn simulate(&self, options: &SimulationOptions) -> Result<Trajectory> {
         let a = self.analysis()?;
         let mut options = options.clone();
         let mut overrides = self.overrides_by_index(a);
+        // Later ones win: those of `options` over the session's.
         overrides.extend(options.overrides.iter().copied());
+        overrides.reverse();
+        let mut seen = Vec::new();
+        overrides.retain(|(i, _)| {
+            let first = !seen.contains(i);
+            seen.push(*i);
+            first
+        });
         options.overrides = overrides;
-        pipeline::simulate(a, &options)
+        pipeline::simulate_compiled(a, self.compiled()?, &options)
     }
 
     /// The state equations as text, in the style asked for.
@@ -188,5 +216,81 @@ impl Session {
 impl Default for Session {
     fn default() -> Session {
         Session::new()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MODEL: &str = "model Decay
+      parameter Real R = 2;  parameter Real C0 = 0.5;
+      C c(C = C0, q0 = 1);  R r(R = R);  0 n;
+      bond n -> c;  bond n -> r;
+      experiment(stop = 1, interval = 0.5);
+    end Decay;";
+
+    /// q = exp(−t/(R C0)) at t = 1.
+    fn final_charge(session: &Session) -> f64 {
+        let t = session
+            .simulate(&SimulationOptions {
+                rtol: Some(1e-10),
+                atol: Some(1e-12),
+                ..SimulationOptions::default()
+            })
+            .expect("a run");
+        *t.column("c.q").expect("q").last().expect("rows")
+    }
+
+    #[test]
+    fn a_parameter_change_runs_the_same_compiled_program() {
+        let mut s = Session::new();
+        s.load_text("decay.bgl", MODEL).expect("loads");
+        assert!((final_charge(&s) - (-1.0f64).exp()).abs() < 1e-8);
+        let before: *const pipeline::Compiled = s.compiled().expect("compiled");
+        s.set("R", 4.0).expect("R");
+        assert!((final_charge(&s) - (-0.5f64).exp()).abs() < 1e-8);
+        // A parameter others depend on: C0 = 0.25 gives R C0 = 1 again.
+        s.set("C0", 0.25).expect("C0");
+        assert!((final_charge(&s) - (-1.0f64).exp()).abs() < 1e-8);
+        let after: *const pipeline::Compiled = s.compiled().expect("compiled");
+        assert_eq!(before, after, "no new compilation");
+        let values = s.parameters().expect("values");
+        assert_eq!(values, [("R".to_string(), 4.0), ("C0".to_string(), 0.25)]);
+    }
+
+    #[test]
+    fn parameters_survive_a_reload_where_their_names_do() {
+        let mut s = Session::new();
+        s.load_text("decay.bgl", MODEL).expect("loads");
+        s.set("R", 4.0).expect("R");
+        s.load_text("decay.bgl", MODEL).expect("loads again");
+        assert_eq!(s.parameters().expect("values")[0], ("R".to_string(), 4.0));
+        let renamed = MODEL
+            .replace("R = R", "R = Rr")
+            .replace("Real R =", "Real Rr =");
+        s.load_text("decay.bgl", &renamed).expect("loads");
+        assert_eq!(s.parameters().expect("values")[0], ("Rr".to_string(), 2.0));
+        // Sources do not grow with each reload: the libraries and one model.
+        let files = s.sources().len();
+        s.load_text("decay.bgl", MODEL).expect("loads");
+        assert_eq!(s.sources().len(), files);
+    }
+
+    #[test]
+    fn mistakes_are_diagnostics() {
+        let mut s = Session::new();
+        assert_eq!(
+            s.simulate(&SimulationOptions::default())
+                .err()
+                .expect("no model")[0]
+                .code,
+            code::USAGE
+        );
+        s.load_text("decay.bgl", MODEL).expect("loads");
+        let d = s.set("RR", 1.0).expect_err("unknown");
+        assert!(d.help.as_deref().unwrap_or("").contains("`R`"), "{d:?}");
+        assert!(s.set("R", f64::NAN).is_err());
+        assert!(s.load_file(Path::new("/nonexistent.bgl")).is_err());
     }
 }

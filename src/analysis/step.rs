@@ -40,6 +40,8 @@ pub fn step_response(
         outputs: std::slice::from_ref(&y),
         stops: &[],
         values: &[],
+        parameters: &[],
+        parameter_names: &[],
         states: &states,
         state_names: &names,
         time: Sym(n as u32),

@@ -56,6 +56,13 @@ pub struct Program {
     /// Times, known before the run, where an input read from a table in time kinks or
     /// jumps: the solver stops and restarts at each, so that no input is stepped over.
     breakpoints: Vec<f64>,
+    /// Each table read at `a·time + c`: its points, and `a`, `c` in `corners`.
+    corner_tables: Vec<Vec<f64>>,
+    corners: Tape,
+    /// The model's symbol of each parameter slot, from `first_parameter` on.
+    parameters: Vec<Sym>,
+    first_parameter: usize,
+    first_mode: usize,
 }
 
 /// The expressions of a model, over the model's symbols.
@@ -66,16 +73,20 @@ pub struct Source<'a> {
     pub residuals: &'a [Expr],
     pub outputs: &'a [Expr],
     pub stops: &'a [Expr],
-    /// The value of every constant symbol (NaN for the others).
+    /// The value of every constant symbol (NaN for the others), parameters included:
+    /// parameters are inputs of the program, set again with [`Program::set_parameters`].
     pub values: &'a [f64],
+    /// The parameters, and their names for labels.
+    pub parameters: &'a [Sym],
+    pub parameter_names: &'a [String],
     /// The symbols of `y`, in order, and their names.
     pub states: &'a [Sym],
     pub state_names: &'a [String],
     pub time: Sym,
 }
 
-/// Non-zero partial derivatives of `rows` in slots `0..width`, compiled.
-fn jacobian_of(rows: &[Expr], width: usize, inputs: usize) -> Entries {
+/// Non-zero partial derivatives of `rows` in slots `0..width`, compiled by `tape`.
+fn jacobian_of(rows: &[Expr], width: usize, tape: &dyn Fn(&[Expr]) -> Tape) -> Entries {
     let mut positions = Vec::new();
     let mut values = Vec::new();
     for (i, r) in rows.iter().enumerate() {
@@ -90,7 +101,7 @@ fn jacobian_of(rows: &[Expr], width: usize, inputs: usize) -> Entries {
     }
     Entries {
         positions,
-        values: Tape::new(&values, inputs),
+        values: tape(&values),
     }
 }
 
@@ -107,11 +118,20 @@ impl Program {
             .enumerate()
             .map(|(i, s)| (*s, i))
             .collect();
+        // Slots: [y | time | parameters | modes].
+        let first_parameter = width + 1;
+        let first_mode = first_parameter + src.parameters.len();
+        let parameter_slot: HashMap<Sym, usize> = src
+            .parameters
+            .iter()
+            .enumerate()
+            .map(|(j, s)| (*s, first_parameter + j))
+            .collect();
         let slot_of = |s: Sym| -> Option<Expr> {
             if s == src.time {
                 return Some(Expr::Sym(Sym(width as u32)));
             }
-            if let Some(&i) = slots.get(&s) {
+            if let Some(&i) = slots.get(&s).or_else(|| parameter_slot.get(&s)) {
                 return Some(Expr::Sym(Sym(i as u32)));
             }
             src.values
@@ -124,11 +144,12 @@ impl Program {
             i if i < n => src.state_names[i].clone(),
             i if i < width => format!("z{}", i - n),
             i if i == width => "time".to_string(),
-            i => format!("mode{}", i - width - 1),
+            i if i < first_mode => src.parameter_names[i - first_parameter].clone(),
+            i => format!("mode{}", i - first_mode),
         };
         let printer = Printer::new(&name);
         let mut freezer = Freezer {
-            width,
+            first_mode,
             relations: Vec::new(),
             index: BTreeMap::new(),
             printer: &printer,
@@ -139,21 +160,24 @@ impl Program {
         let outputs: Vec<Expr> = src.outputs.iter().map(&mut freeze).collect();
         let stops: Vec<Expr> = src.stops.iter().map(&mut freeze).collect();
         let relations = freezer.relations;
-        let inputs = width + 1 + relations.len();
-        let jacobian = jacobian_of(&rhs, width, inputs);
-        let residual_jacobian = jacobian_of(&residuals, width, inputs);
+        let inputs = first_mode + relations.len();
+        let fixed = first_parameter..first_mode;
+        let tape = |exprs: &[Expr]| Tape::with_parameters(exprs, inputs, fixed.clone());
+        let jacobian = jacobian_of(&rhs, width, &tape);
+        let residual_jacobian = jacobian_of(&residuals, width, &tape);
         let gaps: Vec<Expr> = relations.iter().map(|r| r.gap.clone()).collect();
         let live: Vec<Expr> = relations.iter().map(|r| r.live.clone()).collect();
-        let breakpoints = time_breakpoints(rhs.iter().chain(&residuals), Sym(width as u32));
-        Program {
+        let (corner_tables, corner_exprs) =
+            time_tables(rhs.iter().chain(&residuals), Sym(width as u32), first_mode);
+        let mut program = Program {
             n,
             m,
-            rhs: Tape::new(&rhs, inputs),
-            residuals: Tape::new(&residuals, inputs),
+            rhs: tape(&rhs),
+            residuals: tape(&residuals),
             jacobian,
             residual_jacobian,
-            outputs: Tape::new(&outputs, inputs),
-            stops: Tape::new(&stops, inputs),
+            outputs: tape(&outputs),
+            stops: tape(&stops),
             relations: relations
                 .into_iter()
                 .map(|r| Relation {
@@ -161,11 +185,55 @@ impl Program {
                     label: r.label,
                 })
                 .collect(),
-            gaps: Tape::new(&gaps, inputs),
-            live: Tape::new(&live, inputs),
+            gaps: tape(&gaps),
+            live: tape(&live),
             slots: vec![0.0; inputs],
-            breakpoints,
+            breakpoints: Vec::new(),
+            corner_tables,
+            corners: tape(&corner_exprs),
+            parameters: src.parameters.to_vec(),
+            first_parameter,
+            first_mode,
+        };
+        program.set_parameters(src.values);
+        program
+    }
+
+    /// Gives the parameters new values (`values` by symbol, as
+    /// [`crate::model::Model::constant_values`] makes them): only what depends on them
+    /// alone is computed again, nothing is compiled.
+    pub fn set_parameters(&mut self, values: &[f64]) {
+        for (j, s) in self.parameters.iter().enumerate() {
+            self.slots[self.first_parameter + j] =
+                values.get(s.0 as usize).copied().unwrap_or(f64::NAN);
         }
+        let slots = &self.slots;
+        for tape in [
+            &mut self.rhs,
+            &mut self.residuals,
+            &mut self.jacobian.values,
+            &mut self.residual_jacobian.values,
+            &mut self.outputs,
+            &mut self.stops,
+            &mut self.gaps,
+            &mut self.live,
+            &mut self.corners,
+        ] {
+            tape.set_parameters(slots);
+        }
+        // The tables' corners in time, for these parameters.
+        self.corners.run(slots);
+        let mut times = Vec::new();
+        for (k, xs) in self.corner_tables.iter().enumerate() {
+            let (a, c) = (self.corners.result(2 * k), self.corners.result(2 * k + 1));
+            if a != 0.0 && a.is_finite() && c.is_finite() {
+                times.extend(xs.iter().map(|&p| (p - c) / a));
+            }
+        }
+        times.retain(|t| t.is_finite());
+        times.sort_by(f64::total_cmp);
+        times.dedup();
+        self.breakpoints = times;
     }
 
     /// Where inputs read from tables in time have their corners, in increasing order.
@@ -192,7 +260,7 @@ impl Program {
     }
 
     pub fn mode(&self, k: usize) -> bool {
-        self.slots[self.width() + 1 + k] != 0.0
+        self.slots[self.first_mode + k] != 0.0
     }
 
     fn load(&mut self, t: f64, y: &[f64]) {
@@ -202,8 +270,7 @@ impl Program {
     }
 
     fn set_mode(&mut self, k: usize, value: bool) {
-        let w = self.width();
-        self.slots[w + 1 + k] = if value { 1.0 } else { 0.0 };
+        self.slots[self.first_mode + k] = if value { 1.0 } else { 0.0 };
     }
 
     /// Writes `g(t, y)` into `out` (length m); returns the first that is not finite.
@@ -376,32 +443,40 @@ impl Entries {
     }
 }
 
-/// The times at which a table read at an affine function of time (`interp(road, time)`,
-/// `interp(t, 2*time - 1)`) passes one of its points.
-fn time_breakpoints<'a>(exprs: impl Iterator<Item = &'a Expr>, time: Sym) -> Vec<f64> {
-    let mut times = Vec::new();
+/// Every table read at an affine function of time (`interp(road, time)`,
+/// `interp(t, 2*time - a)`), with the `a` and `c` of its argument `a·time + c` (in the
+/// parameters): where it passes its points is known before the run.
+fn time_tables<'a>(
+    exprs: impl Iterator<Item = &'a Expr>,
+    time: Sym,
+    first_mode: usize,
+) -> (Vec<Vec<f64>>, Vec<Expr>) {
+    // Slots from time's to the first mode's hold the parameters.
+    let parameter = |s: &Sym| s.0 > time.0 && (s.0 as usize) < first_mode;
+    let mut tables = Vec::new();
+    let mut coefficients = Vec::new();
+    let mut seen = std::collections::BTreeSet::new();
     for e in exprs {
         e.for_each_node(&mut |node| {
             let Expr::Table(table, x) = node else {
                 return;
             };
-            if x.symbols().iter().any(|&s| s != time) {
+            // Depending on time, and on nothing that varies but time.
+            if !x.depends_on(time) || !seen.insert((table.key().0.to_string(), (**x).clone())) {
                 return;
             }
-            let Some((Some(a), Some(c))) =
-                solve_linear(x, time).map(|(a, c)| (a.as_num(), c.as_num()))
-            else {
+            let Some((a, c)) = solve_linear(x, time) else {
                 return;
             };
-            if a != 0.0 && a.is_finite() && c.is_finite() {
-                times.extend(table.xs.iter().map(|&p| (p - c) / a));
+            if !a.symbols().iter().chain(c.symbols().iter()).all(parameter) {
+                return;
             }
+            tables.push(table.xs.clone());
+            coefficients.push(a);
+            coefficients.push(c);
         });
     }
-    times.retain(|t| t.is_finite());
-    times.sort_by(f64::total_cmp);
-    times.dedup();
-    times
+    (tables, coefficients)
 }
 
 /// A relation while compiling.
@@ -414,7 +489,7 @@ struct Frozen {
 
 /// Replaces every relation by a mode slot, collecting them.
 struct Freezer<'a> {
-    width: usize,
+    first_mode: usize,
     relations: Vec<Frozen>,
     /// Each relation's index, so that a relation met again takes the same slot.
     index: BTreeMap<Expr, usize>,
@@ -441,6 +516,6 @@ impl Freezer<'_> {
                 self.relations.len() - 1
             }
         };
-        Expr::Sym(Sym((self.width + 1 + k) as u32))
+        Expr::Sym(Sym((self.first_mode + k) as u32))
     }
 }

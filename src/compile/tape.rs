@@ -5,7 +5,9 @@
 
 use crate::symbolic::{CmpOp, Expr, Func, Table};
 use rustc_hash::FxHashMap as HashMap;
+use std::ops::Range;
 use std::rc::Rc;
+use std::sync::Arc;
 
 /// A register index.
 type Reg = u32;
@@ -33,14 +35,18 @@ enum Op<R> {
     Table(u32, R),
 }
 
-/// A compiled list of expressions over input slots `0..inputs`.
+/// A compiled list of expressions over input slots `0..inputs`. Some inputs may be
+/// parameters, which change only between runs: the instructions that depend on nothing
+/// else form a prologue, run when the parameters are set, not at every evaluation.
 #[derive(Clone, Debug)]
 pub struct Tape {
     /// `[inputs | constants | one per instruction]`.
     registers: Vec<f64>,
     inputs: usize,
+    /// The prologue first, then the instructions run at every evaluation.
     code: Vec<Op<Reg>>,
-    tables: Vec<Rc<Table>>,
+    prologue: usize,
+    tables: Vec<Arc<Table>>,
     /// The register holding each expression's value.
     results: Vec<Reg>,
 }
@@ -48,6 +54,12 @@ pub struct Tape {
 impl Tape {
     /// Compiles `exprs`, whose symbols `Sym(i)` are input slot `i` (`i < inputs`).
     pub fn new(exprs: &[Expr], inputs: usize) -> Tape {
+        Tape::with_parameters(exprs, inputs, 0..0)
+    }
+
+    /// The same, with the input slots in `parameters` set only by
+    /// [`Tape::set_parameters`].
+    pub fn with_parameters(exprs: &[Expr], inputs: usize, parameters: Range<usize>) -> Tape {
         let mut b = Builder {
             inputs,
             constants: Vec::new(),
@@ -57,24 +69,62 @@ impl Tape {
             tables: Vec::new(),
         };
         let results: Vec<Value> = exprs.iter().map(|e| b.expr(e)).collect();
+        // Which instructions depend on parameters and constants alone: operands come
+        // before their instruction, so one pass in order decides.
+        let mut fixed = vec![false; b.code.len()];
+        for (k, op) in b.code.iter().enumerate() {
+            let mut all = true;
+            op.map(|v| {
+                all &= match v {
+                    Value::Input(i) => parameters.contains(&(i as usize)),
+                    Value::Const(_) => true,
+                    Value::Temp(t) => fixed[t as usize],
+                }
+            });
+            fixed[k] = all;
+        }
+        // The prologue first, each part in its order: a valid order still.
+        let order: Vec<usize> = (0..b.code.len())
+            .filter(|&k| fixed[k])
+            .chain((0..b.code.len()).filter(|&k| !fixed[k]))
+            .collect();
+        let mut position = vec![0 as Reg; b.code.len()];
+        for (new, &old) in order.iter().enumerate() {
+            position[old] = new as Reg;
+        }
         // Registers: inputs, then constants, then instructions; renumber to that layout.
         let first_constant = inputs as Reg;
         let first_temp = first_constant + b.constants.len() as Reg;
         let reg = |v: Value| match v {
             Value::Input(i) => i,
             Value::Const(k) => first_constant + k,
-            Value::Temp(k) => first_temp + k,
+            Value::Temp(k) => first_temp + position[k as usize],
         };
-        let code: Vec<Op<Reg>> = b.code.iter().map(|op| op.map(reg)).collect();
+        let code: Vec<Op<Reg>> = order.iter().map(|&k| b.code[k].map(reg)).collect();
         let mut registers = vec![0.0; inputs];
         registers.extend(&b.constants);
         registers.resize(first_temp as usize + code.len(), 0.0);
-        Tape {
+        let mut tape = Tape {
             registers,
             inputs,
             code,
-            tables: b.tables,
+            prologue: fixed.iter().filter(|f| **f).count(),
+            tables: b.tables.iter().map(|t| Arc::new((**t).clone())).collect(),
             results: results.into_iter().map(reg).collect(),
+        };
+        // What depends on constants alone (a NaN left to run time) is right from here on.
+        tape.set_parameters(&vec![0.0; inputs]);
+        tape
+    }
+
+    /// Runs the prologue, on the parameters in `inputs`.
+    pub fn set_parameters(&mut self, inputs: &[f64]) {
+        self.registers[..self.inputs].copy_from_slice(&inputs[..self.inputs]);
+        let first = self.registers.len() - self.code.len();
+        let r = &mut self.registers;
+        for (k, op) in self.code[..self.prologue].iter().enumerate() {
+            let v = op.eval(|i| r[i as usize], &self.tables);
+            r[first + k] = v;
         }
     }
 
@@ -91,12 +141,13 @@ impl Tape {
         self.code.len()
     }
 
-    /// Runs the program on `inputs`; read the results with [`Tape::result`].
+    /// Runs the program on `inputs` (its parameters as last set); read the results with
+    /// [`Tape::result`].
     pub fn run(&mut self, inputs: &[f64]) {
         self.registers[..self.inputs].copy_from_slice(&inputs[..self.inputs]);
-        let first = self.registers.len() - self.code.len();
+        let first = self.registers.len() - self.code.len() + self.prologue;
         let r = &mut self.registers;
-        for (k, op) in self.code.iter().enumerate() {
+        for (k, op) in self.code[self.prologue..].iter().enumerate() {
             let v = op.eval(|i| r[i as usize], &self.tables);
             r[first + k] = v;
         }
@@ -149,7 +200,7 @@ impl<R: Copy> Op<R> {
     /// The instruction's result, with `x` giving each operand's value: the one definition
     /// of what each instruction does, for running a tape and for folding constants.
     #[inline(always)]
-    fn eval(self, x: impl Fn(R) -> f64, tables: &[Rc<Table>]) -> f64 {
+    fn eval<T: AsRef<Table>>(self, x: impl Fn(R) -> f64, tables: &[T]) -> f64 {
         let truth = |b: bool| if b { 1.0 } else { 0.0 };
         match self {
             Op::Add(a, b) => x(a) + x(b),
@@ -172,7 +223,7 @@ impl<R: Copy> Op<R> {
                     x(b)
                 }
             }
-            Op::Table(t, a) => tables[t as usize].at(x(a)),
+            Op::Table(t, a) => tables[t as usize].as_ref().at(x(a)),
         }
     }
 }
