@@ -282,8 +282,7 @@ mod tests {
         let mut s = Session::new();
         assert_eq!(
             s.simulate(&SimulationOptions::default())
-                .err()
-                .expect("no model")[0]
+                .expect_err("no model")[0]
                 .code,
             code::USAGE
         );
