@@ -57,6 +57,7 @@ pub mod code {
 
     pub const USAGE: Code = Code::usage(601);
     pub const IO: Code = Code::usage(602);
+    pub const INTERRUPTED: Code = Code::usage(603);
 }
 
 /// A diagnostic's code, `E0101` or `W0504`: its letter and first two digits say what

@@ -92,6 +92,8 @@ pub struct SimulationOptions {
     pub atol: Option<f64>,
     /// The largest step the integrator may take.
     pub max_step: Option<f64>,
+    /// Set from elsewhere (Ctrl-C, a REPL) to stop the run at the next output time.
+    pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     /// Parameter overrides by index.
     pub overrides: Vec<(usize, f64)>,
     pub method: Method,
@@ -266,11 +268,42 @@ pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Traj
     simulate_compiled(analysis, &compile(analysis)?, options)
 }
 
+/// The columns of a run after `time`: every state in the model's order, then every output.
+pub fn column_names(analysis: &Analysis) -> Vec<String> {
+    let eqs = &analysis.equations;
+    eqs.states
+        .iter()
+        .map(|s| eqs.symbols.name(s.sym).to_string())
+        .chain(analysis.model.outputs.iter().map(|o| o.name.clone()))
+        .collect()
+}
+
 /// Simulates a compiled model with the parameter values and settings of `options`.
 pub fn simulate_compiled(
     analysis: &Analysis,
     compiled: &Compiled,
     options: &SimulationOptions,
+) -> Result<Trajectory> {
+    let mut times = Vec::new();
+    let mut rows = Vec::new();
+    let mut t = simulate_with(analysis, compiled, options, &mut |t, row| {
+        times.push(t);
+        rows.push(row.to_vec());
+        true
+    })?;
+    t.times = times;
+    t.rows = rows;
+    Ok(t)
+}
+
+/// Simulates, handing each row (`time`, then the columns of [`Trajectory::names`]) to
+/// `sink` as it is computed, so that a long run is not held in memory; `sink` answering
+/// `false` stops the run (so does `options.cancel`). The trajectory returned has no rows.
+pub fn simulate_with(
+    analysis: &Analysis,
+    compiled: &Compiled,
+    options: &SimulationOptions,
+    sink: &mut dyn FnMut(f64, &[f64]) -> bool,
 ) -> Result<Trajectory> {
     let model = &analysis.model;
     let eqs = &analysis.equations;
@@ -282,15 +315,21 @@ pub fn simulate_compiled(
         state_names,
         warnings: start_warnings,
     } = instantiate(analysis, compiled, options)?;
-    let mut times = Vec::new();
-    let mut rows = Vec::new();
+    let mut original = Vec::new();
+    let cancelled = || {
+        options
+            .cancel
+            .as_ref()
+            .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+    };
     let result = solve::run(&mut program, &y0, &settings, |t, row| {
-        times.push(t);
-        let mut original = row.to_vec();
+        // The model's order of states, not the solver's.
+        original.clear();
+        original.extend_from_slice(row);
         for (k, &old) in order.iter().enumerate() {
             original[old] = row[k];
         }
-        rows.push(original);
+        !cancelled() && sink(t, &original)
     });
     let result = result.map_err(|mut f| {
         f.state = f.state.map(|k| order[k]);
@@ -322,10 +361,17 @@ pub fn simulate_compiled(
                         .help("the run went on to the stop time; check the condition or give a later --stop"),
                 );
             }
+            if let Some(t) = run.interrupted {
+                return Err(vec![Diagnostic::error(
+                    code::INTERRUPTED,
+                    format!("the run was stopped at t = {}", format_number(t)),
+                )
+                .help("nothing was written; run it again to the end")]);
+            }
             Ok(Trajectory {
                 names,
-                times,
-                rows,
+                times: Vec::new(),
+                rows: Vec::new(),
                 stats: run.stats,
                 solver: run.solver,
                 events,

@@ -172,6 +172,27 @@ impl Session {
     /// on top of them).
     pub fn simulate(&self, options: &SimulationOptions) -> Result<Trajectory> {
         let a = self.analysis()?;
+        pipeline::simulate_compiled(a, self.compiled()?, &self.with_overrides(a, options))
+    }
+
+    /// The same, handing each row to `sink` as it is computed instead of keeping it (see
+    /// [`pipeline::simulate_with`]); the columns are [`Session::columns`].
+    pub fn simulate_with(
+        &self,
+        options: &SimulationOptions,
+        sink: &mut dyn FnMut(f64, &[f64]) -> bool,
+    ) -> Result<Trajectory> {
+        let a = self.analysis()?;
+        pipeline::simulate_with(a, self.compiled()?, &self.with_overrides(a, options), sink)
+    }
+
+    /// The columns of a run after `time`: every state, then every output.
+    pub fn columns(&self) -> Result<Vec<String>> {
+        Ok(pipeline::column_names(self.analysis()?))
+    }
+
+    /// `options` with the session's parameter values under its own.
+    fn with_overrides(&self, a: &Analysis, options: &SimulationOptions) -> SimulationOptions {
         let mut options = options.clone();
         let mut overrides = self.overrides_by_index(a);
         // Later ones win: those of `options` over the session's.
@@ -184,7 +205,7 @@ impl Session {
             first
         });
         options.overrides = overrides;
-        pipeline::simulate_compiled(a, self.compiled()?, &options)
+        options
     }
 
     /// The state equations as text, in the style asked for.

@@ -702,3 +702,67 @@ fn each_flag_means_one_thing_everywhere() {
         .expect("step")
         .starts_with("time,spring.q"));
 }
+
+#[test]
+fn ctrl_c_stops_a_run_says_so_and_leaves_no_file() {
+    let dir = scratch("interrupt");
+    let csv = dir.join("out.csv");
+    // Ten million rows: far longer than the test waits.
+    let child = Command::new(env!("CARGO_BIN_EXE_bgl"))
+        .args([
+            "simulate",
+            "examples/mass_spring_damper.bgl",
+            "--stop",
+            "1e5",
+            "--interval",
+            "0.01",
+            "-o",
+            path(&csv),
+        ])
+        .current_dir(common::root())
+        .env("NO_COLOR", "1")
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("bgl runs");
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(sent.success());
+    let o = child.wait_with_output().expect("bgl ends");
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert!(stderr(&o).contains("E0603"), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_dir(&dir).expect("dir").count(),
+        0,
+        "an interrupted run left a file"
+    );
+}
+
+#[test]
+fn a_long_run_streams_to_a_closed_pipe_quietly() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_bgl"))
+        .args([
+            "simulate",
+            "examples/mass_spring_damper.bgl",
+            "--stop",
+            "1e5",
+            "--interval",
+            "0.01",
+        ])
+        .current_dir(common::root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("bgl runs");
+    // Read the first rows, then close the pipe, as `| head` does.
+    let mut out = child.stdout.take().expect("stdout");
+    let mut first = [0u8; 4096];
+    use std::io::Read;
+    let n = out.read(&mut first).expect("rows");
+    assert!(String::from_utf8_lossy(&first[..n]).starts_with("time,mass.p,spring.q"));
+    drop(out);
+    let o = child.wait_with_output().expect("bgl ends");
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}

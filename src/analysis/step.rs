@@ -61,7 +61,8 @@ pub fn step_response(
     };
     let mut out = Vec::new();
     solve::run(&mut program, &vec![0.0; n], &settings, |t, row| {
-        out.push((t, row[n]))
+        out.push((t, row[n]));
+        true
     })?;
     Ok(out)
 }

@@ -20,6 +20,8 @@ use output::{fail, print_diagnostics, usage};
 use std::mem::ManuallyDrop;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
 
 const EXAMPLES: &str = "\
 Examples:
@@ -99,6 +101,34 @@ enum Outcome {
     ModelError,
     /// Usage errors, already printed.
     UsageError,
+    /// Stopped by Ctrl-C, and said so.
+    Interrupted,
+}
+
+/// Whether a run that Ctrl-C can stop is under way.
+static RUNNING: AtomicBool = AtomicBool::new(false);
+
+/// What Ctrl-C sets to stop the run under way.
+fn cancel_flag() -> Arc<AtomicBool> {
+    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    FLAG.get_or_init(|| Arc::new(AtomicBool::new(false)))
+        .clone()
+}
+
+/// Runs `f` as a run that Ctrl-C stops (rather than ending the process).
+fn while_running<T>(f: impl FnOnce() -> T) -> T {
+    RUNNING.store(true, Ordering::SeqCst);
+    let result = f();
+    RUNNING.store(false, Ordering::SeqCst);
+    result
+}
+
+/// A failed run's diagnostics; a run stopped by Ctrl-C ends with 130.
+fn stopped_or_failed(diags: &[Diagnostic], sources: &Sources) -> Outcome {
+    match fail(diags, sources) {
+        _ if diags.iter().any(|d| d.code == code::INTERRUPTED) => Outcome::Interrupted,
+        outcome => outcome,
+    }
 }
 
 pub fn main() -> ExitCode {
@@ -122,8 +152,14 @@ pub fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    // An interrupted run leaves no half-written file behind.
+    // Ctrl-C (or SIGTERM) stops a run at its next output time, which then writes
+    // nothing; anywhere else, or pressed again, it ends the process at once, removing any
+    // half-written file.
     let _ = ctrlc::set_handler(|| {
+        let cancel = cancel_flag();
+        if RUNNING.load(Ordering::SeqCst) && !cancel.swap(true, Ordering::SeqCst) {
+            return;
+        }
         report::remove_pending();
         std::process::exit(130);
     });
@@ -136,6 +172,7 @@ pub fn main() -> ExitCode {
         Ok(Ok(Outcome::Ok)) => ExitCode::SUCCESS,
         Ok(Ok(Outcome::ModelError)) => ExitCode::from(1),
         Ok(Ok(Outcome::UsageError)) => ExitCode::from(2),
+        Ok(Ok(Outcome::Interrupted)) => ExitCode::from(130),
         // A panic has printed its message; it is a bug, not a model error.
         _ => ExitCode::from(101),
     }

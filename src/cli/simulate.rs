@@ -88,6 +88,7 @@ impl Args {
             rtol: self.rtol,
             atol: self.atol,
             max_step: self.max_step,
+            cancel: Some(super::cancel_flag()),
             overrides: Vec::new(),
             method: match self.method {
                 MethodArg::Bdf => Method::Bdf,
@@ -118,17 +119,70 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
     if let Err(o) = apply_set(session, &args.set) {
         return o;
     }
-    let trajectory = match session.simulate(&args.options()) {
-        Ok(t) => t,
-        Err(diags) => return fail(&diags, session.sources()),
+    // A plot needs every row at once; otherwise rows go out as they are computed.
+    if args.plot.is_some() {
+        collected(args, session)
+    } else {
+        streamed(args, session)
+    }
+}
+
+/// Rows written as the run makes them: the CSV (to its file, renamed at the end, or to
+/// standard output) and the summary.
+fn streamed(args: &Args, session: &mut Session) -> Outcome {
+    let names = match session.columns() {
+        Ok(n) => n,
+        Err(d) => return fail(&d, session.sources()),
     };
-    print_diagnostics(&trajectory.warnings, session.sources());
+    let to_csv = !args.summary || args.output.is_some();
+    let mut csv = None;
+    if to_csv {
+        match report::CsvWriter::create(args.output.as_deref(), &names) {
+            Ok(w) => csv = Some(w),
+            Err(e) => return cannot_write(args, &e),
+        }
+    }
+    let mut summary = report::Summary::new(names.len());
+    let run = super::while_running(|| {
+        session.simulate_with(&args.options(), &mut |t, row| {
+            summary.add(t, row);
+            csv.as_mut().is_none_or(|w| w.row(t, row))
+        })
+    });
+    // A closed pipe (`| head`) ends the run quietly.
+    let broken_pipe = csv
+        .as_ref()
+        .and_then(|w| w.error.as_ref())
+        .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe);
+    let trajectory = match run {
+        Ok(t) => t,
+        Err(_) if broken_pipe => return Outcome::Ok,
+        Err(d) => {
+            if let Some(e) = csv.as_ref().and_then(|w| w.error.as_ref()) {
+                return cannot_write(args, e);
+            }
+            // The unfinished file goes with the writer.
+            drop(csv);
+            return super::stopped_or_failed(&d, session.sources());
+        }
+    };
+    if let Some(w) = csv {
+        if let Err(e) = w.finish() {
+            return cannot_write(args, &e);
+        }
+    }
+    finish(args, session, &trajectory, &summary.named(&names))
+}
+
+/// The whole run in memory, for the plot.
+fn collected(args: &Args, session: &mut Session) -> Outcome {
+    let trajectory = match super::while_running(|| session.simulate(&args.options())) {
+        Ok(t) => t,
+        Err(d) => return super::stopped_or_failed(&d, session.sources()),
+    };
     let Ok(a) = session.analysis() else {
         return Outcome::ModelError;
     };
-    if args.verbose {
-        eprint!("{}", report::run_report(a, &trajectory));
-    }
     if let Some(p) = &args.plot {
         let svg = match report::trajectory_svg(&trajectory, &a.model.name) {
             Ok(svg) => svg,
@@ -143,18 +197,47 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
             return Outcome::UsageError;
         }
     }
-    if args.summary {
-        if args.output.is_some() {
-            if let Outcome::UsageError =
-                write_output(args.output.as_deref(), &report::trajectory_csv(&trajectory))
-            {
-                return Outcome::UsageError;
-            }
+    if !args.summary || args.output.is_some() {
+        if let Outcome::UsageError =
+            write_output(args.output.as_deref(), &report::trajectory_csv(&trajectory))
+        {
+            return Outcome::UsageError;
         }
-        return match args.format {
-            Format::Text => write_output(None, &report::summary_text(&trajectory)),
-            Format::Json => write_output(None, &format!("{}\n", report::summary_json(&trajectory))),
-        };
     }
-    write_output(args.output.as_deref(), &report::trajectory_csv(&trajectory))
+    finish(args, session, &trajectory, &report::summarise(&trajectory))
+}
+
+/// Warnings, `-v` and the summary, once the rows are out.
+fn finish(
+    args: &Args,
+    session: &Session,
+    trajectory: &crate::pipeline::Trajectory,
+    summary: &[(String, report::ColumnSummary)],
+) -> Outcome {
+    print_diagnostics(&trajectory.warnings, session.sources());
+    if args.verbose {
+        if let Ok(a) = session.analysis() {
+            eprint!("{}", report::run_report(a, trajectory));
+        }
+    }
+    if !args.summary {
+        return Outcome::Ok;
+    }
+    match args.format {
+        Format::Text => write_output(None, &report::summary_text(summary)),
+        Format::Json => write_output(None, &format!("{}\n", report::summary_json(summary))),
+    }
+}
+
+fn cannot_write(args: &Args, e: &std::io::Error) -> Outcome {
+    let what = args
+        .output
+        .as_ref()
+        .map_or("standard output".to_string(), |p| {
+            format!("`{}`", p.display())
+        });
+    usage(
+        Diagnostic::error(code::IO, format!("cannot write {what}: {e}"))
+            .help("nothing was kept: free space on the device, or write somewhere else with -o"),
+    )
 }

@@ -9,20 +9,20 @@ mod run;
 mod summary;
 
 pub use causality::{causality_json, causality_text};
-pub use csv::{format_value, trajectory_csv};
+pub use csv::{format_value, trajectory_csv, CsvWriter};
 pub use equations::{equations_json, equations_text};
 pub use linear::{
     bode_csv, linear_json, linear_matlab, linear_text, modes_text, transfer_json, transfer_text,
 };
 pub use plot::{bode_svg, trajectory_svg};
 pub use run::{model_summary, run_report, step_csv};
-pub use summary::{summarise, summary_json, summary_text, ColumnSummary};
+pub use summary::{summarise, summary_json, summary_text, ColumnSummary, Summary};
 
 use std::io;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Temporary files being written now, so that an interrupted run can remove them.
-static PENDING: std::sync::Mutex<Vec<std::path::PathBuf>> = std::sync::Mutex::new(Vec::new());
+static PENDING: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
 
 /// Removes the temporary files of writes still under way (on Ctrl-C or SIGTERM).
 pub fn remove_pending() {
@@ -33,11 +33,12 @@ pub fn remove_pending() {
     }
 }
 
-/// Writes a file whole or not at all: a temporary file beside it, then a rename. A target
-/// that is not a regular file (`/dev/null`, a pipe) is written to directly.
-pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
+/// Where a file is written before it takes its name: beside it, so that the rename does
+/// not cross file systems. `None` for a target that is not a regular file (`/dev/null`, a
+/// pipe), which is written to directly.
+fn temporary(path: &Path) -> io::Result<Option<PathBuf>> {
     if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
-        return std::fs::write(path, contents);
+        return Ok(None);
     }
     let dir = path
         .parent()
@@ -54,12 +55,25 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
     if let Ok(mut pending) = PENDING.lock() {
         pending.push(tmp.clone());
     }
+    Ok(Some(tmp))
+}
+
+/// The temporary file is gone: renamed, or removed.
+fn settled(tmp: &Path) {
+    if let Ok(mut pending) = PENDING.lock() {
+        pending.retain(|p| p != tmp);
+    }
+}
+
+/// Writes a file whole or not at all: a temporary file beside it, then a rename.
+pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
+    let Some(tmp) = temporary(path)? else {
+        return std::fs::write(path, contents);
+    };
     let result = std::fs::write(&tmp, contents).and_then(|()| std::fs::rename(&tmp, path));
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
-    if let Ok(mut pending) = PENDING.lock() {
-        pending.retain(|p| *p != tmp);
-    }
+    settled(&tmp);
     result
 }

@@ -12,36 +12,60 @@ pub struct ColumnSummary {
     pub t_max: f64,
 }
 
-pub fn summarise(t: &Trajectory) -> Vec<(String, ColumnSummary)> {
-    t.names
-        .iter()
-        .enumerate()
-        .map(|(j, name)| {
-            let mut s = ColumnSummary {
-                last: f64::NAN,
-                min: f64::INFINITY,
-                t_min: f64::NAN,
-                max: f64::NEG_INFINITY,
-                t_max: f64::NAN,
-            };
-            for (time, row) in t.times.iter().zip(&t.rows) {
-                let v = row[j];
-                s.last = v;
-                if v < s.min {
-                    (s.min, s.t_min) = (v, *time);
-                }
-                if v > s.max {
-                    (s.max, s.t_max) = (v, *time);
-                }
-            }
-            (name.clone(), s)
-        })
-        .collect()
+/// Each column's summary, gathered row by row as a run streams.
+#[derive(Clone, Debug)]
+pub struct Summary {
+    columns: Vec<ColumnSummary>,
 }
 
-/// A table: one row per column of the trajectory.
-pub fn summary_text(t: &Trajectory) -> String {
-    let rows = summarise(t);
+impl Summary {
+    pub fn new(columns: usize) -> Summary {
+        Summary {
+            columns: vec![
+                ColumnSummary {
+                    last: f64::NAN,
+                    min: f64::INFINITY,
+                    t_min: f64::NAN,
+                    max: f64::NEG_INFINITY,
+                    t_max: f64::NAN,
+                };
+                columns
+            ],
+        }
+    }
+
+    pub fn add(&mut self, time: f64, row: &[f64]) {
+        for (s, &v) in self.columns.iter_mut().zip(row) {
+            s.last = v;
+            if v < s.min {
+                (s.min, s.t_min) = (v, time);
+            }
+            if v > s.max {
+                (s.max, s.t_max) = (v, time);
+            }
+        }
+    }
+
+    /// The summaries by column name.
+    pub fn named(&self, names: &[String]) -> Vec<(String, ColumnSummary)> {
+        names
+            .iter()
+            .cloned()
+            .zip(self.columns.iter().copied())
+            .collect()
+    }
+}
+
+pub fn summarise(t: &Trajectory) -> Vec<(String, ColumnSummary)> {
+    let mut s = Summary::new(t.names.len());
+    for (time, row) in t.times.iter().zip(&t.rows) {
+        s.add(*time, row);
+    }
+    s.named(&t.names)
+}
+
+/// A table: one row per column.
+pub fn summary_text(rows: &[(String, ColumnSummary)]) -> String {
     let width = rows.iter().map(|(n, _)| n.len()).max().unwrap_or(4).max(4);
     let mut out = format!(
         "{:width$}  {:>16}  {:>16}  {:>10}  {:>16}  {:>10}\n",
@@ -61,10 +85,10 @@ pub fn summary_text(t: &Trajectory) -> String {
 }
 
 /// `{"NAME": {"final", "min", "t_min", "max", "t_max"}, …}`
-pub fn summary_json(t: &Trajectory) -> Value {
+pub fn summary_json(rows: &[(String, ColumnSummary)]) -> Value {
     let mut map = Map::new();
-    for (name, s) in summarise(t) {
-        map.insert(name, json!({"final": s.last, "min": s.min, "t_min": s.t_min, "max": s.max, "t_max": s.t_max}));
+    for (name, s) in rows {
+        map.insert(name.clone(), json!({"final": s.last, "min": s.min, "t_min": s.t_min, "max": s.max, "t_max": s.t_max}));
     }
     Value::Object(map)
 }

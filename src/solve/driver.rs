@@ -27,23 +27,28 @@ pub trait Stepper {
 }
 
 /// Runs `stepper` over the output times, calling `record(t, row)` with the states and
-/// outputs at every output time and at a stop.
+/// outputs at every output time and at a stop; `record` answering `false` ends the run
+/// there (it is then [`Run::interrupted`]).
 pub fn drive(
     stepper: &mut dyn Stepper,
     settings: &Settings,
-    record: &mut dyn FnMut(f64, &[f64]),
+    record: &mut dyn FnMut(f64, &[f64]) -> bool,
 ) -> Result<Run, Failure> {
     let (n, outputs) = (stepper.program().n, stepper.program().output_count());
     let mut row = vec![0.0; n + outputs];
-    let mut emit = |stepper: &mut dyn Stepper, t: f64, record: &mut dyn FnMut(f64, &[f64])| {
-        let y = stepper.y().to_vec();
-        row[..n].copy_from_slice(&y[..n]);
-        stepper.program().outputs(t, &y, &mut row[n..]);
-        record(t, &row);
-    };
+    let mut emit =
+        |stepper: &mut dyn Stepper, t: f64, record: &mut dyn FnMut(f64, &[f64]) -> bool| {
+            let y = stepper.y().to_vec();
+            row[..n].copy_from_slice(&y[..n]);
+            stepper.program().outputs(t, &y, &mut row[n..]);
+            record(t, &row)
+        };
     let mut run = Run::default();
     let start = settings.start;
-    emit(stepper, start, record);
+    if !emit(stepper, start, record) {
+        run.interrupted = Some(start);
+        return Ok(run);
+    }
     let y0 = stepper.y().to_vec();
     if stepper.program().stopped(start, &y0) {
         run.stopped = Some(start);
@@ -122,7 +127,9 @@ pub fn drive(
                 stepper.set_stop_time(limit(next_break))?;
             }
             if stepper.program().stopped(t, &y) {
-                emit(stepper, t, record);
+                if !emit(stepper, t, record) {
+                    run.interrupted = Some(t);
+                }
                 run.stopped = Some(t);
                 run.stats = counted + stepper.stats();
                 return Ok(run);
@@ -133,7 +140,11 @@ pub fn drive(
             // An event on the output time itself leaves nothing to integrate to it.
             let at_tout = (tout - t).abs() <= 1e-12 * tout.abs().max(1.0);
             if (!step.root && t >= tout) || at_tout {
-                emit(stepper, tout, record);
+                if !emit(stepper, tout, record) {
+                    run.interrupted = Some(tout);
+                    run.stats = counted + stepper.stats();
+                    return Ok(run);
+                }
                 break;
             }
         }

@@ -142,6 +142,8 @@ pub struct Run {
     pub events: Vec<Event>,
     /// When a `stop when` condition ended the run.
     pub stopped: Option<f64>,
+    /// When the caller's record callback stopped the run.
+    pub interrupted: Option<f64>,
 }
 
 /// Why integration stopped early.
@@ -241,22 +243,28 @@ pub fn integrate<S: OdeSystem>(
 }
 
 /// Integrates `program` from the states `y0`, calling `record(t, row)` at every output
-/// time and at a stop, with the states and then the outputs in `row`.
+/// time and at a stop, with the states and then the outputs in `row`; `record` answering
+/// `false` ends the run there.
 pub fn run(
     program: &mut Program,
     y0: &[f64],
     settings: &Settings,
-    mut record: impl FnMut(f64, &[f64]),
+    mut record: impl FnMut(f64, &[f64]) -> bool,
 ) -> Result<Run, Failure> {
     if program.width() == 0 {
         // Nothing to integrate: a model of sources and resistors only.
         let mut row = vec![0.0; program.output_count()];
+        let mut interrupted = None;
         for t in settings.output_times() {
             program.outputs(t, &[], &mut row);
-            record(t, &row);
+            if !record(t, &row) {
+                interrupted = Some(t);
+                break;
+            }
         }
         return Ok(Run {
             solver: "nothing to integrate".to_string(),
+            interrupted,
             ..Run::default()
         });
     }
