@@ -1,7 +1,7 @@
 //! No input makes bgl panic: thousands of mutations of the examples and of the bad models
 //! go through every stage, and each either passes or gives diagnostics.
 
-mod common;
+use crate::common;
 
 use bgl::pipeline::{self, SimulationOptions};
 use bgl::source::Sources;

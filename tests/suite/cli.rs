@@ -1,6 +1,6 @@
 //! The `bgl` binary as a user runs it: exit codes, output files, formats.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -53,7 +53,7 @@ fn check_renders_diagnostics_and_exits_1() {
         err.contains("[E0401] Error: causal conflict at 1-junction `j`"),
         "{err}"
     );
-    assert!(err.contains("causal_conflict.bgl:5:5"), "{err}");
+    assert!(err.contains("causal_conflict.bgl:6:5"), "{err}");
 }
 
 #[test]

@@ -1,6 +1,6 @@
 //! Models with closed-form solutions or hand-derived equations.
 
-mod common;
+use crate::common;
 
 use bgl::equations::Style;
 use bgl::pipeline::SimulationOptions;

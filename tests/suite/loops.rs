@@ -1,7 +1,7 @@
 //! Algebraic loops and derivative causality, solved symbolically: each model against an
 //! independent solution.
 
-mod common;
+use crate::common;
 
 use bgl::equations::Style;
 use bgl::pipeline::SimulationOptions;

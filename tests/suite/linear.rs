@@ -2,7 +2,7 @@
 //! poles against eigenvalues, Bode data against the analytic response, linearised
 //! pendulums.
 
-mod common;
+use crate::common;
 
 use bgl::analysis::{bode, linearize, modes, operating_point, transfer_function, OperatingPoint};
 use bgl::equations::Style;

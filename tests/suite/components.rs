@@ -1,7 +1,7 @@
 //! Components, packages and the standard library: flattening keeps the bond graph's
 //! equations, parameters reach the parts, libraries load from folders.
 
-mod common;
+use crate::common;
 
 use bgl::equations::Style;
 use bgl::pipeline::{self, SimulationOptions};

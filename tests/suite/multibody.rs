@@ -2,7 +2,7 @@
 //! junction structure against an independent integration, conservation laws, the
 //! intermediate-axis theorem, and the two-body space station.
 
-mod common;
+use crate::common;
 
 use bgl::pipeline::{SimulationOptions, Trajectory};
 use common::{analyse, simulate};

@@ -1,7 +1,7 @@
 //! Nonlinear laws, tables and events: the seed's arresting gear against the independent
 //! reconstruction, a slack rope against its analytic event times, `stop when`.
 
-mod common;
+use crate::common;
 
 use bgl::pipeline::SimulationOptions;
 use bgl::report::summarise;

@@ -1,7 +1,7 @@
 //! The seed paper's landing gear (figure 5): equations (12)–(15) and the reference
 //! trajectory computed outside bgl.
 
-mod common;
+use crate::common;
 
 use bgl::equations::Style;
 use bgl::pipeline::SimulationOptions;

@@ -1,7 +1,7 @@
 //! Every diagnostic as a user sees it, rendered without colour. Each file in
 //! tests/data/errors is one bad model; its snapshot was read and accepted by hand.
 
-mod common;
+use crate::common;
 
 use bgl::diagnostics::{render, to_json};
 use bgl::pipeline;
@@ -16,74 +16,38 @@ fn diagnose(file: &str) -> (Sources, Vec<bgl::diagnostics::Diagnostic>) {
     }
 }
 
-fn rendered(file: &str) -> String {
-    let (sources, diags) = diagnose(file);
-    render(&diags, &sources, false)
+/// Every bad model in tests/data/errors, in order of name.
+fn error_files() -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(common::root().join("tests/data/errors"))
+        .expect("folder")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "bgl"))
+        .filter_map(|p| p.file_stem().and_then(|s| s.to_str()).map(str::to_string))
+        .collect();
+    names.sort();
+    names
 }
 
-macro_rules! snapshot {
-    ($($name:ident),* $(,)?) => {
-        $(
-            #[test]
-            fn $name() {
-                insta::assert_snapshot!(stringify!($name), rendered(stringify!($name)));
-            }
-        )*
-    };
-}
-
-snapshot!(
-    syntax_missing_semicolon,
-    unknown_names,
-    bond_to_parameter,
-    wrong_bond_count,
-    two_port_direction,
-    causal_conflict,
-    causal_ring,
-    singular,
-    bad_numbers,
-    end_mismatch,
-    unbalanced_junction,
-    nonlinear_laws,
-    tables,
-    inverse_law,
-    components,
-    recursive,
-    port_direction,
-);
-
+/// Each file's first line names the codes it must produce, in order
+/// (`// expect: E0201 E0203`), and its rendering is a snapshot read by a person: a new bad
+/// model is a new file, not new code.
 #[test]
-fn every_error_file_has_a_snapshot_test() {
-    let listed = [
-        "syntax_missing_semicolon",
-        "unknown_names",
-        "bond_to_parameter",
-        "wrong_bond_count",
-        "two_port_direction",
-        "causal_conflict",
-        "causal_ring",
-        "singular",
-        "bad_numbers",
-        "end_mismatch",
-        "unbalanced_junction",
-        "nonlinear_laws",
-        "tables",
-        "inverse_law",
-        "components",
-        "recursive",
-        "port_direction",
-    ];
-    for entry in std::fs::read_dir(common::root().join("tests/data/errors")).expect("folder") {
-        let path = entry.expect("entry").path();
-        let stem = path
-            .file_stem()
-            .and_then(|s| s.to_str())
-            .unwrap_or_default()
-            .to_string();
-        assert!(
-            listed.contains(&stem.as_str()),
-            "{stem}.bgl has no snapshot test"
-        );
+fn every_bad_model_gives_its_codes_and_its_snapshot() {
+    let files = error_files();
+    assert!(files.len() >= 17, "{files:?}");
+    for file in files {
+        let text = common::read(&format!("tests/data/errors/{file}.bgl"));
+        let expected: Vec<&str> = text
+            .lines()
+            .next()
+            .and_then(|l| l.strip_prefix("// expect:"))
+            .unwrap_or_else(|| panic!("{file}.bgl has no `// expect:` header"))
+            .split_whitespace()
+            .collect();
+        let (sources, diags) = diagnose(&file);
+        let codes: Vec<String> = diags.iter().map(|d| d.code.id()).collect();
+        assert_eq!(codes, expected, "{file}.bgl");
+        insta::assert_snapshot!(file.as_str(), render(&diags, &sources, false));
     }
 }
 
@@ -136,10 +100,10 @@ fn json_gives_offsets_lines_and_columns() {
         .iter()
         .find(|l| l["primary"] == true)
         .expect("primary");
-    // `1 j;` is line 5; the name `j` is at column 5.
+    // `1 j;` is line 6 (after the header); the name `j` is at column 5.
     assert_eq!(
         (primary["line"].as_u64(), primary["column"].as_u64()),
-        (Some(5), Some(5))
+        (Some(6), Some(5))
     );
     let text = &sources
         .files()

@@ -1,7 +1,7 @@
 //! A new user's first models (issue 11): each answer is compared with an independent
 //! result — an analytic solution or a quadrature written here — never with bgl's own.
 
-mod common;
+use crate::common;
 
 use bgl::diagnostics::code;
 use bgl::pipeline::{self, SimulationOptions};

@@ -1,0 +1,15 @@
+//! bgl's integration tests, in one binary (linking SUNDIALS once): each file is a module.
+
+mod analytic;
+mod cli;
+mod common;
+mod components;
+mod diagnostics;
+mod first_models;
+mod landing_gear;
+mod linear;
+mod loops;
+mod multibody;
+mod nonlinear;
+mod parser;
+mod robustness;
