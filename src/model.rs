@@ -37,27 +37,7 @@ pub enum SymKind {
     DependentRate(NodeIndex),
 }
 
-/// The variables an element's law may be written in.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum OwnVar {
-    E,
-    F,
-    P,
-    Q,
-}
-
-impl OwnVar {
-    pub const ALL: [OwnVar; 4] = [OwnVar::E, OwnVar::F, OwnVar::P, OwnVar::Q];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            OwnVar::E => "e",
-            OwnVar::F => "f",
-            OwnVar::P => "p",
-            OwnVar::Q => "q",
-        }
-    }
-}
+pub use crate::graph::OwnVar;
 
 #[derive(Clone, Debug)]
 pub struct SymInfo {

@@ -262,7 +262,7 @@ impl Elaborator {
                     for name in &j.names {
                         let node = graph.add_node(Node {
                             name: name.name.clone(),
-                            kind: NodeKind::Junction(j.kind),
+                            kind: NodeKind::Junction(j.kind.into()),
                             span: j.span,
                             name_span: name.span,
                             port: j.port,

@@ -1,14 +1,51 @@
 //! The flat bond graph: elements and junctions as nodes, bonds as directed edges in the
 //! direction of positive power (the half-arrow of `a -> b`).
 
-use crate::model::OwnVar;
 use crate::source::Span;
 use crate::symbolic::Expr;
 use petgraph::stable_graph::{EdgeIndex, NodeIndex, StableDiGraph};
 use petgraph::visit::EdgeRef;
 use petgraph::Direction;
 
-pub use crate::syntax::ast::JunctionKind;
+/// A junction's kind.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JunctionKind {
+    /// Common effort.
+    Zero,
+    /// Common flow.
+    One,
+}
+
+impl From<crate::syntax::ast::JunctionKind> for JunctionKind {
+    fn from(k: crate::syntax::ast::JunctionKind) -> JunctionKind {
+        match k {
+            crate::syntax::ast::JunctionKind::Zero => JunctionKind::Zero,
+            crate::syntax::ast::JunctionKind::One => JunctionKind::One,
+        }
+    }
+}
+
+/// The variables an element's law may be written in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum OwnVar {
+    E,
+    F,
+    P,
+    Q,
+}
+
+impl OwnVar {
+    pub const ALL: [OwnVar; 4] = [OwnVar::E, OwnVar::F, OwnVar::P, OwnVar::Q];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            OwnVar::E => "e",
+            OwnVar::F => "f",
+            OwnVar::P => "p",
+            OwnVar::Q => "q",
+        }
+    }
+}
 
 pub mod simplify;
 
