@@ -155,6 +155,7 @@ fn channel(model: &str, lin: &Linear, c: &ChannelArgs) -> Result<(usize, usize),
     let unknown = |what: &str, name: &str, known: &[String]| {
         let hint = match closest(name, known.iter().map(String::as_str)) {
             Some(n) => format!("did you mean `{n}`?"),
+            None if known.is_empty() => format!("model `{model}` has no {what}s"),
             None => format!("the {what}s are {}", known.join(", ")),
         };
         usage(

@@ -82,6 +82,9 @@ struct Declarations<'a> {
     bonds: Vec<&'a ast::BondDecl>,
     ders: Vec<&'a ast::DerDecl>,
     stops: Vec<&'a ast::StopDecl>,
+    /// Nodes whose name was declared already: no bond can reach them, and that is not
+    /// worth a second error.
+    unnamed: Vec<NodeIndex>,
 }
 
 impl Elaborator {
@@ -101,7 +104,7 @@ impl Elaborator {
         let mut graph = BondGraph::default();
         let d = self.declare(m, &mut graph);
 
-        let mut incomplete = HashSet::default();
+        let mut incomplete: HashSet<NodeIndex> = d.unnamed.iter().copied().collect();
         let bond_numbers = structure::add_bonds(
             &mut graph,
             &d.bonds,
@@ -255,7 +258,9 @@ impl Elaborator {
                         name_span: e.name.span,
                         port: false,
                     });
-                    self.declare_name(&e.name, Named::Node(node));
+                    if !self.declare_name(&e.name, Named::Node(node)) {
+                        d.unnamed.push(node);
+                    }
                     d.elements.push((e, node, kind));
                 }
                 Statement::Junctions(j) => {
@@ -267,7 +272,9 @@ impl Elaborator {
                             name_span: name.span,
                             port: j.port,
                         });
-                        self.declare_name(name, Named::Node(node));
+                        if !self.declare_name(name, Named::Node(node)) {
+                            d.unnamed.push(node);
+                        }
                     }
                 }
                 Statement::Table(t) => match table(t) {
@@ -315,9 +322,14 @@ impl Elaborator {
         d
     }
 
-    fn declare_name(&mut self, name: &ast::Ident, what: Named) {
-        if let Err(d) = self.scope.declare(&name.name, name.span, what) {
-            self.errors.push(d);
+    /// Declares a name; false (and a diagnostic) when it cannot be.
+    fn declare_name(&mut self, name: &ast::Ident, what: Named) -> bool {
+        match self.scope.declare(&name.name, name.span, what) {
+            Ok(()) => true,
+            Err(d) => {
+                self.errors.push(d);
+                false
+            }
         }
     }
 
@@ -392,6 +404,8 @@ fn element_law(
 ) -> Law {
     let mut law: Option<(Law, Span)> = None;
     let mut start: Option<(Expr, Span)> = None;
+    // A law given under another element's name, reported once.
+    let mut misplaced_law = false;
     for arg in &e.args {
         let name = arg.name.name.as_str();
         if Some(name) == kind.start_argument() {
@@ -405,13 +419,40 @@ fn element_law(
             continue;
         }
         let Some(&(_, form, own)) = kind.laws().iter().find(|(n, _, _)| *n == name) else {
+            // The law of another kind of element (`Se s(f = 1)`): one error, that says so.
+            // Of an element of the same family: its law of that name takes a form this
+            // kind knows (a source's value, a storage element's modulus).
+            let forms: Vec<LawForm> = kind.laws().iter().map(|(_, f, _)| *f).collect();
+            let other: Vec<&str> = ElementKind::ALL
+                .iter()
+                .filter(|k| {
+                    **k != kind
+                        && k.laws()
+                            .iter()
+                            .any(|(n, f, _)| *n == name && forms.contains(f))
+                })
+                .map(|k| k.name())
+                .collect();
+            let help = match other.first() {
+                Some(o) => {
+                    misplaced_law = true;
+                    format!(
+                        "`{name} = …` is the law of {}: write `{o} {}({name} = …)`, or give {} {}",
+                        other.join(" or "),
+                        e.name.name,
+                        kind.name(),
+                        kind.describe()
+                    )
+                }
+                None => format!("{} takes {}", kind.name(), kind.describe()),
+            };
             errors.push(
                 Diagnostic::error(
                     code::UNKNOWN_ARGUMENT,
                     format!("{} has no argument `{name}`", kind.name()),
                 )
                 .primary(arg.name.span, "unknown argument")
-                .help(format!("{} takes {}", kind.name(), kind.describe())),
+                .help(help),
             );
             continue;
         };
@@ -441,14 +482,16 @@ fn element_law(
     let mut law = match law {
         Some((law, _)) => law,
         None => {
-            errors.push(
-                Diagnostic::error(
-                    code::MISSING_ARGUMENT,
-                    format!("{} `{}` needs a law", kind.name(), e.name.name),
-                )
-                .primary(e.span, "no law given")
-                .help(format!("{} takes {}", kind.name(), kind.describe())),
-            );
+            if !misplaced_law {
+                errors.push(
+                    Diagnostic::error(
+                        code::MISSING_ARGUMENT,
+                        format!("{} `{}` needs a law", kind.name(), e.name.name),
+                    )
+                    .primary(e.span, "no law given")
+                    .help(format!("{} takes {}", kind.name(), kind.describe())),
+                );
+            }
             Law {
                 form: LawForm::Value,
                 value: Expr::zero(),

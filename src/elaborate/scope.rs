@@ -71,6 +71,14 @@ impl Scope {
         })
     }
 
+    /// The names of the elements and junctions, with their nodes.
+    pub fn nodes(&self) -> impl Iterator<Item = (&str, NodeIndex)> {
+        self.names.iter().filter_map(|(name, (n, _))| match n {
+            Named::Node(node) => Some((name.as_str(), *node)),
+            _ => None,
+        })
+    }
+
     fn value_names(&self) -> impl Iterator<Item = &str> {
         self.names
             .iter()

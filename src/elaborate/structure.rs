@@ -1,6 +1,7 @@
 //! Bonds: ends resolved, numbers given, and the shape of the graph checked.
 
 use super::scope::{Named, Scope};
+use crate::diagnostics::closest;
 use crate::diagnostics::{code, Diagnostic};
 use crate::graph::{Bond, BondGraph, End};
 use crate::source::Span;
@@ -45,8 +46,8 @@ pub fn add_bonds(
             continue;
         }
         numbers.insert(number, number_span);
-        let from = resolve_end(&b.from, scope, errors);
-        let to = resolve_end(&b.to, scope, errors);
+        let from = resolve_end(&b.from, scope, errors, incomplete);
+        let to = resolve_end(&b.to, scope, errors, incomplete);
         let (Some(from), Some(to)) = (from, to) else {
             incomplete.extend(from.into_iter().chain(to));
             continue;
@@ -71,10 +72,14 @@ pub fn add_bonds(
     by_number
 }
 
+/// The node a bond's end names. A name that is not declared is an error whose help names
+/// the closest node; that node is then counted incomplete, so that the missing bond is
+/// not reported against it a second time.
 fn resolve_end(
     path: &[ast::Ident],
     scope: &Scope,
     errors: &mut Vec<Diagnostic>,
+    incomplete: &mut HashSet<NodeIndex>,
 ) -> Option<NodeIndex> {
     let name = ast::dotted(path);
     let span = ast::path_span(path);
@@ -104,12 +109,21 @@ fn resolve_end(
                 format!("a bond ends at `{name}`, which is not declared"),
             )
             .primary(span, "no element or junction of this name");
-            d = if path.len() > 1 {
-                d.help("a bond ends at an element, a junction, or an instance's port such as `wheel.a`")
-            } else {
-                d.help(format!(
+            let nodes: Vec<(&str, NodeIndex)> = scope.nodes().collect();
+            let near = closest(&name, nodes.iter().map(|(n, _)| *n));
+            d = match near {
+                Some(n) => {
+                    if let Some((_, node)) = nodes.iter().find(|(m, _)| *m == n) {
+                        incomplete.insert(*node);
+                    }
+                    d.help(format!("did you mean `{n}`?"))
+                }
+                None if path.len() > 1 => d.help(
+                    "a bond ends at an element, a junction, or an instance's port such as `wheel.a`",
+                ),
+                None => d.help(format!(
                     "declare it, for example `1 {name};` or `C {name}(C = …);`"
-                ))
+                )),
             };
             errors.push(d);
             None

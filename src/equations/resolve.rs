@@ -291,6 +291,49 @@ fn state_dependencies(
     found
 }
 
+/// Whether each unknown can be matched to an equation that uses it (Kuhn's augmenting
+/// paths): the structure determines the unknowns, so a singular system is singular for
+/// its values, not its shape.
+fn structurally_regular(vars: &[Sym], definitions: &HashMap<Sym, Definition>) -> bool {
+    let uses: Vec<Vec<usize>> = vars
+        .iter()
+        .map(|u| {
+            let mut used = vec![vars.iter().position(|v| v == u).unwrap_or(0)];
+            match &definitions[u].rule {
+                Rule::Value(e) | Rule::Implicit(e) => e.for_each_sym(&mut |s| {
+                    if let Some(j) = vars.iter().position(|v| *v == s) {
+                        used.push(j);
+                    }
+                }),
+                Rule::Rate(of) => used.extend(vars.iter().position(|v| v == of)),
+            }
+            used.sort_unstable();
+            used.dedup();
+            used
+        })
+        .collect();
+    let mut owner: Vec<Option<usize>> = vec![None; vars.len()];
+    fn augment(
+        eq: usize,
+        uses: &[Vec<usize>],
+        owner: &mut [Option<usize>],
+        seen: &mut [bool],
+    ) -> bool {
+        for &u in &uses[eq] {
+            if seen[u] {
+                continue;
+            }
+            seen[u] = true;
+            if owner[u].is_none_or(|other| augment(other, uses, owner, seen)) {
+                owner[u] = Some(eq);
+                return true;
+            }
+        }
+        false
+    }
+    (0..vars.len()).all(|eq| augment(eq, &uses, &mut owner, &mut vec![false; vars.len()]))
+}
+
 /// Whether the loop would need the time derivative of one of its own unknowns (a DAE of
 /// index above one).
 fn differentiates_unknown(syms: &[Sym], definitions: &HashMap<Sym, Definition>) -> bool {
@@ -414,11 +457,24 @@ fn algebraic_loop(
     } else {
         format!(" (bonds {})", bond_list.join(", "))
     };
+    // Where the loop is, in what the user wrote: elements, else bonds, else unknowns.
+    let place = match (names.is_empty(), bond_list.is_empty()) {
+        (false, _) => format!("{}{through}", names.join(", ")),
+        (true, false) => format!("bonds {}", bond_list.join(", ")),
+        (true, true) => vars
+            .iter()
+            .map(|s| format!("`{}`", symbols.name(*s)))
+            .collect::<Vec<_>>()
+            .join(", "),
+    };
     let mut d = match why {
-                Unsolvable::Nonlinear => Diagnostic::error(code::ALGEBRAIC_LOOP, format!("a storage element in derivative causality on a nonlinear loop through {}{through}", names.join(", ")))
+                Unsolvable::Nonlinear => Diagnostic::error(code::ALGEBRAIC_LOOP, format!("a storage element in derivative causality on a nonlinear loop through {place}"))
             .note("its state would have to be differentiated through the loop: a DAE of index above one, which bgl does not reduce yet")
             .help("a compliance or resistance between the storage element and what fixes it removes the derivative causality"),
-        Unsolvable::Singular => Diagnostic::error(code::SINGULAR, format!("the model is structurally singular: the equations through {}{through} do not determine their unknowns", names.join(", ")))
+        Unsolvable::Singular if structurally_regular(vars, definitions) => Diagnostic::error(code::SINGULAR, format!("the equations through {place} are singular for these parameter values: they do not determine their unknowns"))
+            .note(format!("unknowns: {}", vars.iter().map(|s| symbols.name(*s).to_string()).collect::<Vec<_>>().join(", ")))
+            .help("their coefficients cancel (a resistance, inertia or compliance of the opposite sign to another, say): check the signs and values of the parameters here"),
+        Unsolvable::Singular => Diagnostic::error(code::SINGULAR, format!("the model is structurally singular: the equations through {place} do not determine their unknowns"))
             .note(format!("unknowns: {}", vars.iter().map(|s| symbols.name(*s).to_string()).collect::<Vec<_>>().join(", ")))
             .help("some variable is fixed twice and another not at all: check the sources and the storage elements on this part of the graph"),
     };
