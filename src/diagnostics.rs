@@ -31,6 +31,7 @@ pub mod code {
     pub const MODEL_COUNT: Code = Code::model(212);
     pub const BAD_TABLE: Code = Code::model(213);
     pub const RECURSIVE_COMPONENT: Code = Code::model(214);
+    pub const SHADOWED: Code = Code::warning(215);
     pub const PORT: Code = Code::model(308);
 
     pub const UNKNOWN_BOND_END: Code = Code::model(301);
@@ -54,6 +55,7 @@ pub mod code {
     pub const NO_STEADY_STATE: Code = Code::model(701);
     pub const UNKNOWN_SIGNAL: Code = Code::usage(702);
     pub const NOT_DIFFERENTIABLE: Code = Code::model(703);
+    pub const ROUGH_OUTPUT: Code = Code::warning(704);
 
     pub const USAGE: Code = Code::usage(601);
     pub const IO: Code = Code::usage(602);

@@ -19,6 +19,8 @@ use rustc_hash::FxHashMap as HashMap;
 #[derive(Clone, Debug)]
 pub struct Analysis {
     pub file: FileId,
+    /// What is worth knowing about a model that works.
+    pub warnings: Vec<Diagnostic>,
     pub model: Model,
     pub causality: Causality,
     pub equations: Equations,
@@ -63,20 +65,38 @@ pub fn analyse_file(
 fn stages(sources: &Sources, file: FileId, libraries: &[(FileId, ast::File)]) -> Result<Analysis> {
     let ast = parse_file(sources, file)?;
     let mut components = Library::default();
-    for (_, f) in libraries {
-        for (name, c) in &f.components {
-            components.add(name, c);
+    let mut defined: HashMap<&str, Span> = HashMap::default();
+    let mut warnings = Vec::new();
+    // The model's own file may define components too, after the libraries'.
+    let all = libraries
+        .iter()
+        .flat_map(|(_, f)| &f.components)
+        .chain(&ast.components);
+    for (name, c) in all {
+        if let Some(first) = defined.insert(name, c.name.span) {
+            warnings.push(
+                Diagnostic::warning(
+                    code::SHADOWED,
+                    format!("component `{name}` is defined again: this one is used"),
+                )
+                .primary(c.name.span, "used from here on")
+                .secondary(first, "hidden")
+                .help("give your component another name, or put it in a package of your own"),
+            );
         }
-    }
-    // The model's own file may define components too.
-    for (name, c) in &ast.components {
         components.add(name, c);
     }
-    let model = elaborate(&ast, file, &components)?;
-    let causality = causality::assign(&model.graph)?;
-    let equations = equations::derive(&model, &causality)?;
+    // A failure keeps the warnings: a shadowed component may be why.
+    let with_warnings = |mut errors: Vec<Diagnostic>| {
+        errors.extend(warnings.iter().cloned());
+        errors
+    };
+    let model = elaborate(&ast, file, &components).map_err(with_warnings)?;
+    let causality = causality::assign(&model.graph).map_err(with_warnings)?;
+    let equations = equations::derive(&model, &causality).map_err(with_warnings)?;
     Ok(Analysis {
         file,
+        warnings,
         model,
         causality,
         equations,

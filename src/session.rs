@@ -4,6 +4,7 @@
 //! values set on it. It does no I/O of its own but reading the files it is handed.
 
 use crate::analysis::{self, Linear, Numeric, OperatingPoint};
+
 use crate::diagnostics::{closest, code, Diagnostic, Result};
 use crate::equations::Style;
 use crate::library;
@@ -223,13 +224,13 @@ impl Session {
         Ok(crate::report::equations_json(a, style, &values))
     }
 
-    /// The linear model (symbolic) and its matrices at an operating point.
+    /// The linear model (symbolic) and its matrices at an operating point. The
+    /// matrices are not checked: [`analysis::finite`] checks the part a use needs.
     pub fn linearise(&self, at: &OperatingPoint, style: Style) -> Result<(Linear, Numeric)> {
         let a = self.analysis()?;
         let lin = analysis::linearize(a, style)?;
         let values = analysis::operating_point(a, &self.overrides_by_index(a), at)?;
         let num = lin.numeric(&values);
-        analysis::finite(a, &num)?;
         Ok((lin, num))
     }
 }

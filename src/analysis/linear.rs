@@ -291,28 +291,79 @@ fn steady_state(a: &Analysis, constants: &[f64], time: f64, start: Vec<f64>) -> 
         .help("the model may have no equilibrium (a constant force on a free mass), or none near the start values: give start values near one, or linearise at a time with `--at t=…`")])
 }
 
-/// The matrices at the operating point, checked: a non-finite entry means the model has a
-/// kink or singularity there.
-pub fn finite(a: &Analysis, num: &Numeric) -> Result<()> {
-    for (name, m) in [("A", &num.a), ("B", &num.b), ("C", &num.c), ("D", &num.d)] {
-        if let Some((i, j)) = (0..m.nrows())
-            .flat_map(|i| (0..m.ncols()).map(move |j| (i, j)))
-            .find(|&(i, j)| !m[(i, j)].is_finite())
-        {
+/// Which part of the linear model a command reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Needs {
+    /// A, B, C and D whole.
+    All,
+    /// A and B: the dynamics and the inputs.
+    States,
+    /// A alone (the modes).
+    Dynamics,
+    /// A, and the column of B, the row of C and the entry of D of one input and output.
+    Channel(usize, usize),
+}
+
+/// The matrices at the operating point, checked where the command reads them: a
+/// non-finite entry means the model has a kink or singularity there.
+pub fn finite(a: &Analysis, lin: &Linear, num: &Numeric, needs: Needs) -> Result<()> {
+    let cells =
+        |rows: usize, cols: usize| (0..rows).flat_map(move |i| (0..cols).map(move |j| (i, j)));
+    let (n, m, p) = (num.a.nrows(), num.b.ncols(), num.c.nrows());
+    let wanted: Vec<(&str, &nalgebra::DMatrix<f64>, Vec<(usize, usize)>)> = match needs {
+        Needs::All => vec![
+            ("A", &num.a, cells(n, n).collect()),
+            ("B", &num.b, cells(n, m).collect()),
+            ("C", &num.c, cells(p, n).collect()),
+            ("D", &num.d, cells(p, m).collect()),
+        ],
+        Needs::Dynamics => vec![("A", &num.a, cells(n, n).collect())],
+        Needs::States => vec![
+            ("A", &num.a, cells(n, n).collect()),
+            ("B", &num.b, cells(n, m).collect()),
+        ],
+        Needs::Channel(u, y) => vec![
+            ("A", &num.a, cells(n, n).collect()),
+            ("B", &num.b, (0..n).map(|i| (i, u)).collect()),
+            ("C", &num.c, (0..n).map(|j| (y, j)).collect()),
+            ("D", &num.d, vec![(y, u)]),
+        ],
+    };
+    for (name, m, at) in wanted {
+        if let Some(&(i, j)) = at.iter().find(|&&(i, j)| !m[(i, j)].is_finite()) {
+            let (row, col) = match name {
+                "A" => (&lin.states[i], &lin.states[j]),
+                "B" => (&lin.states[i], &lin.inputs[j]),
+                "C" => (&lin.outputs[i], &lin.states[j]),
+                _ => (&lin.outputs[i], &lin.inputs[j]),
+            };
             return Err(vec![Diagnostic::error(
                 code::NOT_DIFFERENTIABLE,
                 format!(
-                    "the model is not differentiable at the operating point: {name}[{}, {}] is {}",
+                    "the model is not differentiable at the operating point: {name}[{}, {}], the derivative of `{row}` by `{col}`, is {}",
                     i + 1,
                     j + 1,
                     m[(i, j)]
                 ),
             )
             .primary(a.model.name_span, "linearised here")
-            .help(
-                "a law has a kink or a singularity at this point: choose another with `--at`",
-            )]);
+            .help("a law has a kink or a singularity at this point: choose another with `--at`")]);
         }
     }
     Ok(())
+}
+
+/// The outputs whose rows of C or D are not finite at the point: outputs that are not
+/// differentiable there (a distance at zero), which the dynamics do not depend on.
+pub fn rough_outputs(lin: &Linear, num: &Numeric) -> Vec<String> {
+    (0..num.c.nrows())
+        .filter(|&i| {
+            num.c
+                .row(i)
+                .iter()
+                .chain(num.d.row(i).iter())
+                .any(|v| !v.is_finite())
+        })
+        .map(|i| lin.outputs[i].clone())
+        .collect()
 }

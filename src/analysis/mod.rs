@@ -7,6 +7,8 @@ mod step;
 mod transfer;
 
 pub use frequency::{bode, default_range, first_non_finite, BodePoint};
-pub use linear::{finite, linearize, operating_point, Linear, Numeric, OperatingPoint};
+pub use linear::{
+    finite, linearize, operating_point, rough_outputs, Linear, Needs, Numeric, OperatingPoint,
+};
 pub use step::step_response;
 pub use transfer::{modes, transfer_function, Mode, TransferFunction};

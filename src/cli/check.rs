@@ -27,7 +27,12 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
         )
     });
     match (args.format, result) {
-        (Format::Text, Ok((line, _))) => write_output(None, &format!("{line}\n")),
+        (Format::Text, Ok((line, _))) => {
+            if let Ok(a) = session.analysis() {
+                super::output::print_diagnostics(&a.warnings, session.sources());
+            }
+            write_output(None, &format!("{line}\n"))
+        }
         (Format::Json, Ok((_, json))) => write_output(None, &format!("{json}\n")),
         (Format::Text, Err(diags)) => fail(&diags, session.sources()),
         (Format::Json, Err(diags)) => {

@@ -3,7 +3,7 @@
 
 use super::output::{distinct_outputs, fail, usage, write_output};
 use super::{apply_set, load, Format, Outcome, StyleArg};
-use crate::analysis::{self, Linear, Numeric, OperatingPoint};
+use crate::analysis::{self, Linear, Needs, Numeric, OperatingPoint};
 use crate::diagnostics::{closest, code, Diagnostic};
 use crate::equations::Style;
 use crate::pipeline;
@@ -124,8 +124,30 @@ pub struct StepArgs {
     output_file: Option<PathBuf>,
 }
 
-/// The model loaded, its parameters set and linearised at the point asked for.
-fn linearised(
+/// The part the command reads must be finite.
+fn checked(session: &Session, lin: &Linear, num: &Numeric, needs: Needs) -> Result<(), Outcome> {
+    let a = session
+        .analysis()
+        .map_err(|d| fail(&d, session.sources()))?;
+    analysis::finite(a, lin, num, needs).map_err(|d| fail(&d, session.sources()))
+}
+
+/// A linearised model and the channel asked for, checked along that channel.
+fn channel_of(
+    session: &mut Session,
+    point: &PointArgs,
+    c: &ChannelArgs,
+    style: Style,
+) -> Result<(Linear, Numeric, usize, usize), Outcome> {
+    let (lin, num) = unchecked(session, point, style)?;
+    let (i, o) = channel(&model_name(session), &lin, c)?;
+    checked(session, &lin, &num, Needs::Channel(i, o))?;
+    Ok((lin, num, i, o))
+}
+
+/// The model loaded, its parameters set and linearised at the point asked for; the
+/// matrices not checked yet.
+fn unchecked(
     session: &mut Session,
     point: &PointArgs,
     style: Style,
@@ -184,13 +206,30 @@ fn model_name(session: &Session) -> String {
 
 pub fn linear(args: &LinearArgs, session: &mut Session) -> Outcome {
     let style = args.style.into();
-    let (lin, num) = match linearised(session, &args.point, style) {
+    let (lin, num) = match unchecked(session, &args.point, style) {
         Ok(l) => l,
         Err(o) => return o,
     };
+    if let Err(o) = checked(session, &lin, &num, Needs::States) {
+        return o;
+    }
     let Ok(a) = session.analysis() else {
         return Outcome::ModelError;
     };
+    if !args.symbolic {
+        let rough: Vec<Diagnostic> = analysis::rough_outputs(&lin, &num)
+            .into_iter()
+            .map(|o| {
+                Diagnostic::warning(
+                    code::ROUGH_OUTPUT,
+                    format!("output `{o}` is not differentiable at the operating point: its row of C and D is not finite"),
+                )
+                .primary(a.model.name_span, "linearised here")
+                .help("the states' dynamics do not depend on it; choose another point with `--at` to linearise it too")
+            })
+            .collect();
+        super::output::print_diagnostics(&rough, session.sources());
+    }
     let num = (!args.symbolic).then_some(&num);
     match args.format {
         MatrixFormat::Text => write_output(None, &report::linear_text(a, &lin, num, style)),
@@ -204,11 +243,7 @@ pub fn linear(args: &LinearArgs, session: &mut Session) -> Outcome {
 
 pub fn tf(args: &TfArgs, session: &mut Session) -> Outcome {
     let style = args.style.into();
-    let (lin, num) = match linearised(session, &args.point, style) {
-        Ok(l) => l,
-        Err(o) => return o,
-    };
-    let (i, o) = match channel(&model_name(session), &lin, &args.channel) {
+    let (lin, num, i, o) = match channel_of(session, &args.point, &args.channel, style) {
         Ok(x) => x,
         Err(o) => return o,
     };
@@ -223,10 +258,14 @@ pub fn tf(args: &TfArgs, session: &mut Session) -> Outcome {
 }
 
 pub fn modes(args: &ModesArgs, session: &mut Session) -> Outcome {
-    match linearised(session, &args.point, Style::Element) {
-        Ok((lin, num)) => write_output(None, &report::modes_text(&lin, &analysis::modes(&num.a))),
-        Err(o) => o,
+    let (lin, num) = match unchecked(session, &args.point, Style::Element) {
+        Ok(l) => l,
+        Err(o) => return o,
+    };
+    if let Err(o) = checked(session, &lin, &num, Needs::Dynamics) {
+        return o;
     }
+    write_output(None, &report::modes_text(&lin, &analysis::modes(&num.a)))
 }
 
 pub fn bode(args: &BodeArgs, session: &mut Session) -> Outcome {
@@ -243,11 +282,7 @@ pub fn bode(args: &BodeArgs, session: &mut Session) -> Outcome {
             .help(format!("give between 2 and {MAX_BODE_POINTS} frequencies")),
         );
     }
-    let (lin, num) = match linearised(session, &args.point, Style::Element) {
-        Ok(l) => l,
-        Err(o) => return o,
-    };
-    let (i, o) = match channel(&model_name(session), &lin, &args.channel) {
+    let (_, num, i, o) = match channel_of(session, &args.point, &args.channel, Style::Element) {
         Ok(x) => x,
         Err(o) => return o,
     };
@@ -318,11 +353,7 @@ pub fn step(args: &StepArgs, session: &mut Session) -> Outcome {
     if rows > pipeline::MAX_ROWS as f64 {
         return usage(pipeline::too_many_rows(rows));
     }
-    let (lin, num) = match linearised(session, &args.point, Style::Element) {
-        Ok(l) => l,
-        Err(o) => return o,
-    };
-    let (i, o) = match channel(&model_name(session), &lin, &args.channel) {
+    let (_, num, i, o) = match channel_of(session, &args.point, &args.channel, Style::Element) {
         Ok(x) => x,
         Err(o) => return o,
     };

@@ -216,7 +216,9 @@ fn load<'s>(session: &'s mut Session, path: &Path) -> Result<&'s Analysis, Outco
     if let Err(d) = session.load_file(path) {
         return Err(fail(&d, session.sources()));
     }
-    session.analysis().map_err(|d| fail(&d, &Sources::new()))
+    let a = session.analysis().map_err(|d| fail(&d, &Sources::new()))?;
+    print_diagnostics(&a.warnings, session.sources());
+    Ok(a)
 }
 
 /// `--set NAME=VALUE` on the session; malformed pairs, unknown names and a parameter

@@ -766,3 +766,39 @@ fn a_long_run_streams_to_a_closed_pipe_quietly() {
     let o = child.wait_with_output().expect("bgl ends");
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }
+
+#[test]
+fn a_library_that_redefines_a_standard_component_is_a_warning() {
+    let dir = scratch("shadow");
+    std::fs::write(
+        dir.join("mech.bgl"),
+        "package Mechanical
+           component Mass \"my own mass\"
+             parameter Real m;  parameter Real g = 0;  port in a;
+             I inertia(I = m);  bond a -> inertia;
+           end Mass;
+         end Mechanical;",
+    )
+    .expect("library");
+    let o = bgl(&[
+        "check",
+        "examples/landing_gear_components.bgl",
+        "--lib",
+        path(&dir),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stderr(&o).contains("W0215"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("stdlib/mechanical.bgl"),
+        "{}",
+        stderr(&o)
+    );
+    // An empty entry of BGL_PATH names no folder.
+    let o = Command::new(env!("CARGO_BIN_EXE_bgl"))
+        .args(["check", "examples/lever.bgl"])
+        .current_dir(common::root())
+        .env("BGL_PATH", "::")
+        .output()
+        .expect("bgl runs");
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
