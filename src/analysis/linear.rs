@@ -310,7 +310,9 @@ pub fn finite(a: &Analysis, lin: &Linear, num: &Numeric, needs: Needs) -> Result
     let cells =
         |rows: usize, cols: usize| (0..rows).flat_map(move |i| (0..cols).map(move |j| (i, j)));
     let (n, m, p) = (num.a.nrows(), num.b.ncols(), num.c.nrows());
-    let wanted: Vec<(&str, &nalgebra::DMatrix<f64>, Vec<(usize, usize)>)> = match needs {
+    // Each matrix by name, with the cells read.
+    type Part<'m> = (&'static str, &'m DMatrix<f64>, Vec<(usize, usize)>);
+    let wanted: Vec<Part> = match needs {
         Needs::All => vec![
             ("A", &num.a, cells(n, n).collect()),
             ("B", &num.b, cells(n, m).collect()),
