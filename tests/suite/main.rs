@@ -12,4 +12,5 @@ mod loops;
 mod multibody;
 mod nonlinear;
 mod parser;
+mod properties;
 mod robustness;

@@ -1,0 +1,249 @@
+//! Properties over random models (proptest): random linear bond graphs give the state
+//! derivatives that an independent, causality-free derivation gives — every junction and
+//! element equation of every bond solved as one linear system.
+
+use bgl::pipeline::{self, SimulationOptions};
+use bgl::source::Sources;
+use nalgebra::{DMatrix, DVector};
+use proptest::prelude::*;
+
+/// One element hung on a junction: its kind, its parameter, and whether its bond points
+/// into it.
+#[derive(Clone, Debug)]
+struct Part {
+    kind: usize,
+    value: f64,
+    inward: bool,
+}
+
+/// A tree of junctions (junction k hangs on junction `parent[k]`, with the bond's
+/// direction and a transformer between them or not) and the parts on each.
+#[derive(Clone, Debug)]
+struct Graph {
+    zero: Vec<bool>,
+    parent: Vec<(usize, bool, Option<f64>)>,
+    parts: Vec<Vec<Part>>,
+}
+
+const KINDS: [&str; 5] = ["Se", "Sf", "R", "C", "I"];
+
+fn graph() -> impl Strategy<Value = Graph> {
+    (1usize..5).prop_flat_map(|n| {
+        let part = (0usize..5, 0.5f64..2.0, any::<bool>()).prop_map(|(kind, value, inward)| Part {
+            kind,
+            value,
+            inward,
+        });
+        (
+            prop::collection::vec(any::<bool>(), n),
+            prop::collection::vec(
+                (any::<usize>(), any::<bool>(), prop::option::of(0.5f64..2.0)),
+                n,
+            ),
+            prop::collection::vec(prop::collection::vec(part, 1..4), n),
+        )
+            .prop_map(move |(zero, parent, parts)| Graph {
+                zero,
+                parent: parent
+                    .into_iter()
+                    .enumerate()
+                    .map(|(k, (p, d, tf))| (if k == 0 { 0 } else { p % k }, d, tf))
+                    .collect(),
+                parts,
+            })
+    })
+}
+
+/// The model's text, and its bonds as (from node, to node) over nodes named in order:
+/// junctions `j0…`, transformers `t1…`, parts `p0_0…`.
+fn model(g: &Graph) -> String {
+    let mut text = String::from("model Random\n");
+    let mut bonds = String::new();
+    for (k, zero) in g.zero.iter().enumerate() {
+        text.push_str(&format!("  {} j{k};\n", if *zero { 0 } else { 1 }));
+        if k > 0 {
+            let (p, down, tf) = g.parent[k];
+            let (a, b) = if down {
+                (format!("j{p}"), format!("j{k}"))
+            } else {
+                (format!("j{k}"), format!("j{p}"))
+            };
+            match tf {
+                Some(n) => {
+                    text.push_str(&format!("  TF t{k}(n = {n});\n"));
+                    bonds.push_str(&format!("  bond {a} -> t{k};  bond t{k} -> {b};\n"));
+                }
+                None => bonds.push_str(&format!("  bond {a} -> {b};\n")),
+            }
+        }
+        for (i, part) in g.parts[k].iter().enumerate() {
+            let name = format!("p{k}_{i}");
+            let law = match part.kind {
+                0 => format!("e = {}", part.value),
+                1 => format!("f = {}", part.value),
+                2 => format!("R = {}", part.value),
+                3 => format!("C = {}", part.value),
+                _ => format!("I = {}", part.value),
+            };
+            text.push_str(&format!("  {} {name}({law});\n", KINDS[part.kind]));
+            bonds.push_str(&if part.inward {
+                format!("  bond j{k} -> {name};\n")
+            } else {
+                format!("  bond {name} -> j{k};\n")
+            });
+        }
+    }
+    format!("{text}{bonds}end Random;\n")
+}
+
+/// Every bond's effort and flow from the states by one linear system of all the model's
+/// equations, then each state's rate. An element's port takes power in: with its bond
+/// pointing out of it, its flow is −f and its effort e, so `q' = ±f` and `p' = e`.
+fn independent_rates(g: &Graph, state: &dyn Fn(&str) -> f64) -> Option<Vec<(String, f64)>> {
+    // Bonds: (from, to) as node names, and the TF between junctions.
+    let mut bonds: Vec<(String, String)> = Vec::new();
+    let mut tfs: Vec<(String, f64)> = Vec::new();
+    for k in 1..g.zero.len() {
+        let (p, down, tf) = g.parent[k];
+        let (a, b) = if down {
+            (format!("j{p}"), format!("j{k}"))
+        } else {
+            (format!("j{k}"), format!("j{p}"))
+        };
+        match tf {
+            Some(n) => {
+                bonds.push((a, format!("t{k}")));
+                bonds.push((format!("t{k}"), b));
+                tfs.push((format!("t{k}"), n));
+            }
+            None => bonds.push((a, b)),
+        }
+    }
+    for (k, parts) in g.parts.iter().enumerate() {
+        for (i, part) in parts.iter().enumerate() {
+            let name = format!("p{k}_{i}");
+            bonds.push(if part.inward {
+                (format!("j{k}"), name)
+            } else {
+                (name, format!("j{k}"))
+            });
+        }
+    }
+    let nb = bonds.len();
+    let (e, f) = (|b: usize| b, |b: usize| nb + b);
+    let mut rows: Vec<(Vec<(usize, f64)>, f64)> = Vec::new();
+    // Ports of a node: (bond, +1 if the bond points into the node).
+    let ports = |node: &str| -> Vec<(usize, f64)> {
+        bonds
+            .iter()
+            .enumerate()
+            .filter_map(|(b, (from, to))| {
+                if to == node {
+                    Some((b, 1.0))
+                } else if from == node {
+                    Some((b, -1.0))
+                } else {
+                    None
+                }
+            })
+            .collect()
+    };
+    for (k, zero) in g.zero.iter().enumerate() {
+        let ps = ports(&format!("j{k}"));
+        let (common, balance): (&dyn Fn(usize) -> usize, &dyn Fn(usize) -> usize) =
+            if *zero { (&e, &f) } else { (&f, &e) };
+        for w in ps.windows(2) {
+            rows.push((vec![(common(w[0].0), 1.0), (common(w[1].0), -1.0)], 0.0));
+        }
+        rows.push((ps.iter().map(|&(b, s)| (balance(b), s)).collect(), 0.0));
+    }
+    for (name, n) in &tfs {
+        let ps = ports(name);
+        let (bin, bout) = (
+            ps.iter().find(|p| p.1 > 0.0)?.0,
+            ps.iter().find(|p| p.1 < 0.0)?.0,
+        );
+        // e_in = n e_out, f_out = n f_in
+        rows.push((vec![(e(bin), 1.0), (e(bout), -n)], 0.0));
+        rows.push((vec![(f(bout), 1.0), (f(bin), -n)], 0.0));
+    }
+    let mut rates = Vec::new();
+    for (k, parts) in g.parts.iter().enumerate() {
+        for (i, part) in parts.iter().enumerate() {
+            let name = format!("p{k}_{i}");
+            let (b, s) = ports(&name)[0];
+            match part.kind {
+                0 => rows.push((vec![(e(b), 1.0)], part.value)),
+                1 => rows.push((vec![(f(b), 1.0)], part.value)),
+                // Power into R: e f ≥ 0 with the bond into it.
+                2 => rows.push((vec![(e(b), 1.0), (f(b), -s * part.value)], 0.0)),
+                3 => {
+                    let q = state(&format!("{name}.q"));
+                    rows.push((vec![(e(b), 1.0)], q / part.value));
+                    rates.push((format!("{name}.q"), f(b), s));
+                }
+                _ => {
+                    let p = state(&format!("{name}.p"));
+                    // With the bond out of it, the flow into it is −f; the effort is e.
+                    rows.push((vec![(f(b), 1.0)], s * p / part.value));
+                    rates.push((format!("{name}.p"), e(b), 1.0));
+                }
+            }
+        }
+    }
+    let n = 2 * nb;
+    if rows.len() != n {
+        return None;
+    }
+    let mut a = DMatrix::zeros(n, n);
+    let mut rhs = DVector::zeros(n);
+    for (r, (terms, value)) in rows.iter().enumerate() {
+        for &(c, v) in terms {
+            a[(r, c)] += v;
+        }
+        rhs[r] = *value;
+    }
+    let x = a.lu().solve(&rhs)?;
+    Some(
+        rates
+            .into_iter()
+            .map(|(name, slot, s)| (name, s * x[slot]))
+            .collect(),
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_linear_graphs_give_the_rates_of_all_their_equations(g in graph()) {
+        let text = model(&g);
+        let mut sources = Sources::new();
+        // Causal conflicts (two sources on one junction, say) are the checker's business.
+        let Ok(a) = pipeline::analyse(&mut sources, "random.bgl", &text) else {
+            return Ok(());
+        };
+        // Storage in derivative causality is not independent: leave it to other tests.
+        prop_assume!(a.equations.dependent.is_empty() && a.equations.algebraic.is_empty());
+        let mut p = pipeline::prepare(&a, &SimulationOptions::default()).expect("prepares");
+        // The states at 1, 2, 3, … in the model's order.
+        let names: Vec<String> = a.equations.states.iter()
+            .map(|s| a.equations.symbols.name(s.sym).to_string()).collect();
+        let value = |name: &str| names.iter().position(|n| n == name).map_or(0.0, |i| 1.0 + i as f64);
+        let y: Vec<f64> = p.order.iter().map(|&k| 1.0 + k as f64).collect();
+        let mut rates = vec![0.0; y.len()];
+        p.program.rhs(0.0, &y, &mut rates);
+        let Some(expected) = independent_rates(&g, &value) else {
+            return Ok(());
+        };
+        for (name, want) in expected {
+            let k = names.iter().position(|n| *n == name).expect("a state");
+            let solver_k = p.order.iter().position(|&m| m == k).expect("ordered");
+            let got = rates[solver_k];
+            prop_assert!(
+                (got - want).abs() <= 1e-9 * want.abs().max(1.0),
+                "{name}: bgl {got}, equations {want}\n{text}"
+            );
+        }
+    }
+}
