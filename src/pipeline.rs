@@ -160,6 +160,9 @@ pub const DEFAULT_STOP: f64 = 1.0;
 pub const DEFAULT_POINTS: f64 = 500.0;
 pub const DEFAULT_TOLERANCE: f64 = 1e-6;
 const MAX_STEPS: i64 = 100_000;
+/// The smallest relative tolerance: ten units in the last place of a double.
+const MIN_RTOL: f64 = 10.0 * f64::EPSILON;
+
 /// The most output rows a run may ask for: each is kept in memory.
 pub const MAX_ROWS: usize = 10_000_000;
 
@@ -409,9 +412,12 @@ pub fn simulate_with(
                     f.flag
                 ),
             )
-            .help(f.cause);
+            .help(f.cause.clone());
             if f.step != 0.0 {
                 d = d.note(format!("the last step size was {}", format_number(f.step)));
+            }
+            if let Some(note) = non_finite_note(analysis, options, &order, &f) {
+                d = d.note(note);
             }
             if let Some((k, value)) = f.residual {
                 d = d.note(loop_residual(analysis, k, value));
@@ -430,6 +436,62 @@ pub fn simulate_with(
             Err(vec![d])
         }
     }
+}
+
+/// Where a value stopped being a number: the smallest part of the failing state's
+/// equation that is not finite while all its parts are, with the values it read.
+fn non_finite_note(
+    analysis: &Analysis,
+    options: &SimulationOptions,
+    order: &[usize],
+    f: &solve::Failure,
+) -> Option<String> {
+    let eqs = &analysis.equations;
+    let (y, i) = (f.point.as_ref()?, f.state?);
+    let mut values = analysis.model.constant_values(&options.overrides).ok()?;
+    values.resize(eqs.symbols.len(), f64::NAN);
+    for (k, &model_index) in order.iter().enumerate() {
+        values[eqs.states[model_index].sym.0 as usize] = *y.get(k)?;
+    }
+    for (k, alg) in eqs.algebraic.iter().enumerate() {
+        values[alg.sym.0 as usize] = *y.get(order.len() + k)?;
+    }
+    values[analysis.model.time.0 as usize] = f.time;
+    let culprit = first_non_finite(eqs.rhs_full.get(i)?, &values)?;
+    let name = |s: Sym| eqs.symbols.name(s).to_string();
+    let read: Vec<String> = culprit
+        .symbols()
+        .iter()
+        .filter(|s| {
+            eqs.states.iter().any(|x| x.sym == **s) || eqs.algebraic.iter().any(|a| a.sym == **s)
+        })
+        .map(|s| format!("`{}` = {}", name(*s), format_number(values[s.0 as usize])))
+        .collect();
+    let at = if read.is_empty() {
+        String::new()
+    } else {
+        format!(", where {}", read.join(", "))
+    };
+    Some(format!(
+        "`{}` is {} at t = {}{at}",
+        crate::symbolic::Printer::new(&name).print(&culprit),
+        culprit.eval(&values),
+        format_number(f.time)
+    ))
+}
+
+/// The smallest part of `e` that is not finite while all its parts are.
+fn first_non_finite(e: &Expr, values: &[f64]) -> Option<Expr> {
+    if e.eval(values).is_finite() {
+        return None;
+    }
+    let mut inner = None;
+    e.for_each_child(&mut |c| {
+        if inner.is_none() {
+            inner = first_non_finite(c, values);
+        }
+    });
+    Some(inner.unwrap_or_else(|| e.clone()))
 }
 
 /// Which loop an algebraic variable belongs to, and how far its equation is from holding.
@@ -696,6 +758,12 @@ fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> Resul
         rtol_span,
         format!("the tolerance {rtol} is not positive"),
         "a relative tolerance such as 1e-6",
+    );
+    require(
+        !(rtol > 0.0 && rtol < MIN_RTOL),
+        rtol_span,
+        format!("the tolerance {rtol} is below what floating point resolves"),
+        "a relative tolerance of at least 1e-14",
     );
     require(
         atol.is_finite() && atol > 0.0,

@@ -15,7 +15,7 @@ use sundials_sys as sun;
 struct UserData<'a, S: OdeSystem> {
     program: &'a mut S,
     /// The first state whose derivative was not finite, and when.
-    non_finite: Option<(f64, usize)>,
+    non_finite: Option<(f64, usize, Vec<f64>)>,
     /// The linear solver's matrix.
     matrix: Matrix,
     /// Error weights scaled by each variable's size, unless `--atol` was given.
@@ -62,6 +62,7 @@ fn cause(flag: c_int, max_steps: i64) -> String {
             "a state derivative is not a finite number (a division by zero, or a function outside its domain)".to_string()
         }
         sun::CV_TOO_CLOSE => "the start and stop times are too close together".to_string(),
+        sun::CV_ILL_INPUT => "the solver refused its input: a tolerance too small for floating point (an --rtol below about 1e-15), or a step that fell below what the time can resolve".to_string(),
         _ => "the solver stopped".to_string(),
     }
 }
@@ -83,7 +84,9 @@ extern "C" fn rhs_callback<S: OdeSystem>(
         match data.program.rhs(t, y, ydot) {
             None => 0,
             Some(i) => {
-                data.non_finite.get_or_insert((t, i));
+                if data.non_finite.is_none() {
+                    data.non_finite = Some((t, i, y.to_vec()));
+                }
                 1 // recoverable: CVODE retries with a smaller step
             }
         }
@@ -278,7 +281,9 @@ impl<'a, S: OdeSystem> Cvode<'a, S> {
             self.data.program.rhs(time, &y, &mut derivative);
             state = largest_weighted(&derivative, &weights);
         }
-        if let Some((t, i)) = self.data.non_finite {
+        let mut point = None;
+        if let Some((t, i, y)) = self.data.non_finite.clone() {
+            point = Some(y);
             time = t;
             state = Some(i);
         }
@@ -286,9 +291,15 @@ impl<'a, S: OdeSystem> Cvode<'a, S> {
             time,
             step,
             flag: name(flag),
-            cause: cause(flag, self.max_steps),
+            // A value that was not a number is why, whatever the flag says.
+            cause: if point.is_some() {
+                "a derivative or residual is not a finite number (a division by zero, or a function outside its domain such as the square root of a negative value): the step shrank until the solver gave up".to_string()
+            } else {
+                cause(flag, self.max_steps)
+            },
             state,
             residual: None,
+            point,
         }
     }
 }

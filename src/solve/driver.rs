@@ -205,6 +205,7 @@ impl Chatter {
             ),
             state: None,
             residual: None,
+            point: None,
         })
     }
 }

@@ -14,7 +14,7 @@ use sundials_sys as sun;
 
 struct UserData<'a> {
     program: &'a mut Program,
-    non_finite: Option<(f64, usize)>,
+    non_finite: Option<(f64, usize, Vec<f64>)>,
     /// The linear solver's matrix.
     matrix: Matrix,
     /// Error weights scaled by each variable's size, unless `--atol` was given.
@@ -90,7 +90,9 @@ extern "C" fn residual_callback(
         match bad {
             None => 0,
             Some(i) => {
-                data.non_finite.get_or_insert((t, i));
+                if data.non_finite.is_none() {
+                    data.non_finite = Some((t, i, y.to_vec()));
+                }
                 1
             }
         }
@@ -323,7 +325,9 @@ impl<'a> Ida<'a> {
             .enumerate()
             .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
             .map(|(k, v)| (k, *v));
-        if let Some((t, i)) = self.data.non_finite {
+        let mut point = None;
+        if let Some((t, i, y)) = self.data.non_finite.clone() {
+            point = Some(y);
             time = t;
             if i < n {
                 state = Some(i);
@@ -333,9 +337,15 @@ impl<'a> Ida<'a> {
             time,
             step,
             flag: name(flag),
-            cause: cause(flag, self.max_steps),
+            // A value that was not a number is why, whatever the flag says.
+            cause: if point.is_some() {
+                "a derivative or residual is not a finite number (a division by zero, or a function outside its domain such as the square root of a negative value): the step shrank until the solver gave up".to_string()
+            } else {
+                cause(flag, self.max_steps)
+            },
             state,
             residual,
+            point,
         }
     }
 }
@@ -348,6 +358,7 @@ fn unsettled(time: f64, u: super::newton::Unsettled) -> Failure {
         cause: "Newton's method found no values of the algebraic loop's unknowns that satisfy its equations".to_string(),
         state: None,
         residual: Some((u.variable, u.residual)),
+        point: None,
     }
 }
 

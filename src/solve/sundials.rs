@@ -213,6 +213,7 @@ pub fn setup_failure(what: &str, flag: c_int, name: Option<String>) -> Failure {
         cause: format!("SUNDIALS rejected {what}"),
         state: None,
         residual: None,
+        point: None,
     }
 }
 

@@ -228,6 +228,8 @@ fn a_solver_failure_says_when_and_where_and_leaves_no_file() {
         "{err}"
     );
     assert!(err.contains("`mass.p`"), "{err}");
+    // What went wrong, in the model's terms.
+    assert!(err.contains("`1/(1 - time)` is inf"), "{err}");
     assert!(
         !err.contains("[WARNING]"),
         "SUNDIALS printed on its own: {err}"
@@ -801,4 +803,22 @@ fn a_library_that_redefines_a_standard_component_is_a_warning() {
         .output()
         .expect("bgl runs");
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
+#[test]
+fn a_value_that_is_not_a_number_is_named_with_what_it_read() {
+    let o = bgl(&[
+        "simulate",
+        "tests/data/failing/nan_sqrt.bgl",
+        "-o",
+        "/dev/null",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(err.contains("`sqrt(tank.q)` is NaN"), "{err}");
+    assert!(err.contains("`tank.q` = -"), "{err}");
+    assert!(err.contains("not a finite number"), "{err}");
+    let o = bgl(&["simulate", "examples/lever.bgl", "--rtol", "1e-300"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("below what floating point resolves"));
 }
