@@ -283,7 +283,7 @@ impl<'a, S: OdeSystem> Cvode<'a, S> {
         }
         let mut point = None;
         if let Some((t, i, y)) = self.data.non_finite.clone() {
-            point = Some(y);
+            point = Some(y.into_boxed_slice());
             time = t;
             state = Some(i);
         }

@@ -327,7 +327,7 @@ impl<'a> Ida<'a> {
             .map(|(k, v)| (k, *v));
         let mut point = None;
         if let Some((t, i, y)) = self.data.non_finite.clone() {
-            point = Some(y);
+            point = Some(y.into_boxed_slice());
             time = t;
             if i < n {
                 state = Some(i);

@@ -162,7 +162,7 @@ pub struct Failure {
     /// The algebraic equation furthest from holding, and its residual.
     pub residual: Option<(usize, f64)>,
     /// Where a value was not finite: `y` (solver order) at that evaluation.
-    pub point: Option<Vec<f64>>,
+    pub point: Option<Box<[f64]>>,
 }
 
 /// The linear solver's matrix for an `n`-state Jacobian with non-zero `entries` (row,
