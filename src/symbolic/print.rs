@@ -10,6 +10,15 @@ pub fn format_number(v: f64) -> String {
     if v == 0.0 {
         return "0".to_string();
     }
+    // A constant folded from others carries their rounding (0.0019619999999999998 for
+    // 1000*9.81/5e6): 15 significant digits give it back to within two units in the
+    // last place, and read as what was meant.
+    let rounded: f64 = format!("{v:.14e}").parse().unwrap_or(v);
+    let v = if (rounded - v).abs() <= 2.0 * f64::EPSILON * v.abs() {
+        rounded
+    } else {
+        v
+    };
     let plain = format!("{v}");
     let exponent = format!("{v:e}");
     // The exponent form only where it saves reading a run of zeros.

@@ -733,3 +733,37 @@ fn independent_derivative_groups_are_apart() {
     assert_eq!(a.equations.dependent.len(), 2);
     assert_eq!(a.equations.loops.len(), 2, "{:?}", a.equations.loops);
 }
+
+/// A pump fills an open tank that drains through an orifice (`examples/pump_tank.bgl`):
+/// V' = D w − √(ρ g V/(A K)), by RK4, and its steady level K (D w)²/(ρ g).
+#[test]
+fn a_pump_fills_a_tank_that_drains_through_an_orifice() {
+    let a = common::analyse("examples/pump_tank.bgl");
+    let t = common::simulate(&a, &common::tight());
+    let level = t.column("level").expect("level");
+    let (q, rho, g, area, k) = (100.0 * 1e-5, 1000.0, 9.81, 0.5, 1e7);
+    let rate = |v: f64| q - (rho * g * v.max(0.0) / (area * k)).sqrt();
+    let (mut v, h) = (0.0_f64, 1e-4);
+    let mut reference = vec![0.0];
+    for _ in 1..t.times.len() {
+        for _ in 0..1000 {
+            let k1 = rate(v);
+            let k2 = rate(v + h / 2.0 * k1);
+            let k3 = rate(v + h / 2.0 * k2);
+            let k4 = rate(v + h * k3);
+            v += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+        }
+        reference.push(v / area);
+    }
+    // RK4 at 1e-4 meets the square root's infinite slope at the empty start: 1e-5.
+    let error = common::relative_to_range(&level, &reference);
+    assert!(error < 1e-5, "{error:e} of range");
+    // Linearised about it the level settles with a time constant of about 1 s: after
+    // 20 s it is within e^-20 ≈ 2e-9 of it, so 1e-7.
+    let steady = k * q * q / (rho * g);
+    let last = *level.last().expect("rows");
+    assert!(
+        (last - steady).abs() < 1e-7 * steady,
+        "{last} against {steady}"
+    );
+}
