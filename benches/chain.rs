@@ -3,72 +3,11 @@
 //!
 //! `cargo bench --bench chain` prints both times per N; their ratio is bgl's overhead.
 
+use bgl::generate::HandChain as Chain;
 use bgl::pipeline::{self, SimulationOptions};
-use bgl::solve::{self, jacobian_pattern, matrix_for, LinearSolver, Matrix, OdeSystem};
+use bgl::solve::{self, jacobian_pattern, matrix_for, LinearSolver, Matrix};
 use bgl::source::Sources;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-
-/// The chain's equations by hand, states interleaved [p1, q1, p2, q2, …] (m = 1, k = 1e4,
-/// b = 1): q_i is the spring after mass i, q_N ties the last mass to the ground.
-struct Chain {
-    n: usize,
-}
-
-const K: f64 = 1e4;
-const B: f64 = 1.0;
-
-impl OdeSystem for Chain {
-    fn n(&self) -> usize {
-        2 * self.n
-    }
-
-    fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize> {
-        let n = self.n;
-        let v = |i: usize| y[2 * i];
-        let q = |i: usize| y[2 * i + 1];
-        for i in 0..n {
-            let mut force = if i == 0 {
-                t.sin()
-            } else {
-                K * q(i - 1) + B * (v(i - 1) - v(i))
-            };
-            force -= K * q(i);
-            if i + 1 < n {
-                force -= B * (v(i) - v(i + 1));
-                out[2 * i + 1] = v(i) - v(i + 1);
-            } else {
-                out[2 * i + 1] = v(i);
-            }
-            out[2 * i] = force;
-        }
-        None
-    }
-
-    fn jacobian(&mut self, _t: f64, _y: &[f64], set: &mut dyn FnMut(usize, usize, f64)) {
-        let n = self.n;
-        for i in 0..n {
-            let (p, q) = (2 * i, 2 * i + 1);
-            let mut diagonal = 0.0;
-            if i > 0 {
-                set(p, 2 * (i - 1) + 1, K);
-                set(p, 2 * (i - 1), B);
-                diagonal -= B;
-            }
-            set(p, q, -K);
-            if i + 1 < n {
-                set(p, 2 * (i + 1), B);
-                diagonal -= B;
-                set(q, p, 1.0);
-                set(q, 2 * (i + 1), -1.0);
-            } else {
-                set(q, p, 1.0);
-            }
-            if diagonal != 0.0 {
-                set(p, p, diagonal);
-            }
-        }
-    }
-}
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("chain");

@@ -43,12 +43,19 @@ pub struct Tape {
     /// `[inputs | constants | one per instruction]`.
     registers: Vec<f64>,
     inputs: usize,
-    /// The prologue first, then the instructions run at every evaluation.
+    /// The prologue first, then the instructions run at every evaluation; instruction
+    /// `k` writes register `first + k`.
     code: Vec<Op<Reg>>,
     prologue: usize,
     tables: Vec<Arc<Table>>,
     /// The register holding each expression's value.
     results: Vec<Reg>,
+    /// The input slots that are parameters.
+    parameters: Range<usize>,
+    /// What runs at every evaluation, specialised to the parameters' values (a product
+    /// with a parameter that is 1 is its other factor): each with the register it writes.
+    run_code: Vec<(Reg, Op<Reg>)>,
+    run_results: Vec<Reg>,
 }
 
 impl Tape {
@@ -111,13 +118,17 @@ impl Tape {
             prologue: fixed.iter().filter(|f| **f).count(),
             tables: b.tables.iter().map(|t| Arc::new((**t).clone())).collect(),
             results: results.into_iter().map(reg).collect(),
+            parameters,
+            run_code: Vec::new(),
+            run_results: Vec::new(),
         };
         // What depends on constants alone (a NaN left to run time) is right from here on.
         tape.set_parameters(&vec![0.0; inputs]);
         tape
     }
 
-    /// Runs the prologue, on the parameters in `inputs`.
+    /// Runs the prologue on the parameters in `inputs`, and specialises the rest to
+    /// their values.
     pub fn set_parameters(&mut self, inputs: &[f64]) {
         self.registers[..self.inputs].copy_from_slice(&inputs[..self.inputs]);
         let first = self.registers.len() - self.code.len();
@@ -126,6 +137,37 @@ impl Tape {
             let v = op.eval(|i| r[i as usize], &self.tables);
             r[first + k] = v;
         }
+        // A register's value when the parameters fix it: parameters, constants, the
+        // prologue's results.
+        let known = |x: Reg| {
+            let x = x as usize;
+            let fixed = if x < self.inputs {
+                self.parameters.contains(&x)
+            } else {
+                x < first + self.prologue
+            };
+            fixed.then(|| self.registers[x])
+        };
+        let mut alias: Vec<Reg> = (0..self.registers.len() as Reg).collect();
+        self.run_code.clear();
+        for (k, op) in self.code.iter().enumerate().skip(self.prologue) {
+            let dest = (first + k) as Reg;
+            let op = op.map(|x| alias[x as usize]);
+            let same = match op {
+                Op::Mul(a, b) if known(b) == Some(1.0) => Some(a),
+                Op::Mul(a, b) if known(a) == Some(1.0) => Some(b),
+                Op::Div(a, b) if known(b) == Some(1.0) => Some(a),
+                Op::Add(a, b) if known(b) == Some(0.0) => Some(a),
+                Op::Add(a, b) if known(a) == Some(0.0) => Some(b),
+                Op::Sub(a, b) if known(b) == Some(0.0) => Some(a),
+                _ => None,
+            };
+            match same {
+                Some(x) => alias[dest as usize] = x,
+                None => self.run_code.push((dest, op)),
+            }
+        }
+        self.run_results = self.results.iter().map(|&x| alias[x as usize]).collect();
     }
 
     pub fn len(&self) -> usize {
@@ -138,24 +180,23 @@ impl Tape {
 
     /// Instructions executed per evaluation.
     pub fn instructions(&self) -> usize {
-        self.code.len()
+        self.run_code.len()
     }
 
     /// Runs the program on `inputs` (its parameters as last set); read the results with
     /// [`Tape::result`].
     pub fn run(&mut self, inputs: &[f64]) {
         self.registers[..self.inputs].copy_from_slice(&inputs[..self.inputs]);
-        let first = self.registers.len() - self.code.len() + self.prologue;
         let r = &mut self.registers;
-        for (k, op) in self.code[self.prologue..].iter().enumerate() {
+        for &(dest, op) in &self.run_code {
             let v = op.eval(|i| r[i as usize], &self.tables);
-            r[first + k] = v;
+            r[dest as usize] = v;
         }
     }
 
     /// Expression `k`'s value from the last [`Tape::run`].
     pub fn result(&self, k: usize) -> f64 {
-        self.registers[self.results[k] as usize]
+        self.registers[self.run_results[k] as usize]
     }
 
     /// Runs the program and writes every result into `out`; returns the first that is
@@ -530,10 +571,33 @@ mod tests {
             Expr::call(Func::Log, vec![Expr::Num(-1.0)]),
         ];
         let mut tape = Tape::new(&exprs, 1);
-        // 2·exp(0) folds to 2; log(−1) stays an instruction.
-        assert_eq!(tape.instructions(), 2);
+        // 2·exp(0) folds to 2; log(−1) is computed once, before the runs, and is still
+        // reported at run time.
+        assert_eq!(tape.instructions(), 1);
         let mut out = [0.0; 2];
         assert_eq!(tape.run_into(&[1.0], &mut out), Some(1));
         assert_eq!(out[0], 3.0);
+    }
+
+    #[test]
+    fn parameters_run_before_and_specialise_the_rest() {
+        // x·m/k + c, parameters m, k, c in slots 1, 2, 3: 1/k is the prologue's.
+        let exprs = vec![s(0) * s(1) * Expr::recip(s(2)) + s(3)];
+        let mut tape = Tape::with_parameters(&exprs, 4, 1..4);
+        let mut out = [0.0];
+        tape.set_parameters(&[0.0, 3.0, 2.0, 1.0]);
+        tape.run_into(&[5.0, 3.0, 2.0, 1.0], &mut out);
+        assert_eq!(out[0], 5.0 * 3.0 / 2.0 + 1.0);
+        let general = tape.instructions();
+        // m = 1 and c = 0: the product with m and the sum with c are gone.
+        tape.set_parameters(&[0.0, 1.0, 2.0, 0.0]);
+        assert_eq!(tape.instructions(), general - 2);
+        tape.run_into(&[5.0, 1.0, 2.0, 0.0], &mut out);
+        assert_eq!(out[0], 2.5);
+        // And back, with other values.
+        tape.set_parameters(&[0.0, 4.0, 2.0, -1.0]);
+        assert_eq!(tape.instructions(), general);
+        tape.run_into(&[5.0, 4.0, 2.0, -1.0], &mut out);
+        assert_eq!(out[0], 9.0);
     }
 }
