@@ -103,10 +103,9 @@ fn collect(e: &Expr) -> Expr {
     rebuild(coefficient, fs)
 }
 
-/// The factors (base, positive power) that every term shares, and the sum left when
-/// they are divided out.
-fn content(terms: &[Expr]) -> (Vec<(Expr, f64)>, Expr) {
-    let split: Vec<(f64, Vec<(Expr, f64)>)> = terms
+/// Each term as its coefficient and factors.
+fn split(terms: &[Expr]) -> Vec<(f64, Vec<(Expr, f64)>)> {
+    terms
         .iter()
         .map(|t| {
             let mut fs = Vec::new();
@@ -114,7 +113,13 @@ fn content(terms: &[Expr]) -> (Vec<(Expr, f64)>, Expr) {
             factors(t, 1.0, &mut fs, &mut c);
             (c, fs)
         })
-        .collect();
+        .collect()
+}
+
+/// The factors (base, positive power) that every term shares, and the sum left when
+/// they are divided out.
+fn content(terms: &[Expr]) -> (Vec<(Expr, f64)>, Expr) {
+    let split = split(terms);
     let mut common: Vec<(Expr, f64)> = split[0]
         .1
         .iter()
@@ -150,15 +155,7 @@ fn together(sum: &Expr) -> Expr {
     let Expr::Add(terms) = sum else {
         return sum.clone();
     };
-    let split: Vec<(f64, Vec<(Expr, f64)>)> = terms
-        .iter()
-        .map(|t| {
-            let mut fs = Vec::new();
-            let mut c = 1.0;
-            factors(t, 1.0, &mut fs, &mut c);
-            (c, fs)
-        })
-        .collect();
+    let split = split(terms);
     // The least common denominator: each base at its deepest negative power.
     let mut lcd: Vec<(Expr, f64)> = Vec::new();
     for (_, fs) in &split {

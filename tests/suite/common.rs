@@ -138,3 +138,21 @@ pub fn relative_to_range(got: &[f64], reference: &[f64]) -> f64 {
         .fold(0.0, f64::max)
         / range
 }
+
+/// `x' = rate(x)` from `x0` by classical RK4 with step `h`, `steps` steps between outputs:
+/// the value at each of `outputs` output times, the start included.
+pub fn rk4(rate: impl Fn(f64) -> f64, x0: f64, h: f64, steps: usize, outputs: usize) -> Vec<f64> {
+    let mut x = x0;
+    let mut out = vec![x0];
+    for _ in 1..outputs {
+        for _ in 0..steps {
+            let k1 = rate(x);
+            let k2 = rate(x + h / 2.0 * k1);
+            let k3 = rate(x + h / 2.0 * k2);
+            let k4 = rate(x + h * k3);
+            x += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+        }
+        out.push(x);
+    }
+    out
+}

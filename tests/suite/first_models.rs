@@ -609,18 +609,7 @@ fn causality_does_not_depend_on_the_order_of_declaration() {
     let soft = "C soft(e = q + q^3, q0 = 1);";
     let lin = "C lin(C = 1);";
     let rate = |q: f64| -(q + q.powi(3)) / 2.0 / (2.0 + 3.0 * q * q);
-    let mut reference = vec![1.0];
-    let (mut q, h) = (1.0_f64, 1e-4);
-    for _ in 1..=40 {
-        for _ in 0..500 {
-            let k1 = rate(q);
-            let k2 = rate(q + h / 2.0 * k1);
-            let k3 = rate(q + h / 2.0 * k2);
-            let k4 = rate(q + h * k3);
-            q += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-        }
-        reference.push(q);
-    }
+    let reference = common::rk4(rate, 1.0, 1e-4, 500, 41);
     for (a, b) in [(soft, lin), (lin, soft)] {
         let analysis = common::analyse_text("parallel.bgl", &model(a, b));
         let t = common::simulate(&analysis, &common::tight());
@@ -743,18 +732,10 @@ fn a_pump_fills_a_tank_that_drains_through_an_orifice() {
     let level = t.column("level").expect("level");
     let (q, rho, g, area, k) = (100.0 * 1e-5, 1000.0, 9.81, 0.5, 1e7);
     let rate = |v: f64| q - (rho * g * v.max(0.0) / (area * k)).sqrt();
-    let (mut v, h) = (0.0_f64, 1e-4);
-    let mut reference = vec![0.0];
-    for _ in 1..t.times.len() {
-        for _ in 0..1000 {
-            let k1 = rate(v);
-            let k2 = rate(v + h / 2.0 * k1);
-            let k3 = rate(v + h / 2.0 * k2);
-            let k4 = rate(v + h * k3);
-            v += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-        }
-        reference.push(v / area);
-    }
+    let reference: Vec<f64> = common::rk4(rate, 0.0, 1e-4, 1000, t.times.len())
+        .iter()
+        .map(|v| v / area)
+        .collect();
     // RK4 at 1e-4 meets the square root's infinite slope at the empty start: 1e-5.
     let error = common::relative_to_range(&level, &reference);
     assert!(error < 1e-5, "{error:e} of range");

@@ -344,19 +344,7 @@ fn a_ladder_with_a_nonlinear_shunt_keeps_one_unknown() {
         let eb = q / 0.5;
         (node(eb) - eb) / 2.0
     };
-    let (mut x, h) = (0.0_f64, 1e-4);
-    let mut reference = vec![0.0];
-    for k in 1..t.times.len() {
-        for _ in 0..100 {
-            let k1 = rate(x);
-            let k2 = rate(x + h / 2.0 * k1);
-            let k3 = rate(x + h / 2.0 * k2);
-            let k4 = rate(x + h * k3);
-            x += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-        }
-        let _ = k;
-        reference.push(x);
-    }
+    let reference = common::rk4(rate, 0.0, 1e-4, 100, t.times.len());
     // RK4 at 1e-4 is good to ~1e-14 here; IDA at rtol 1e-10 to ~1e-8 of the range.
     let error = common::relative_to_range(&q, &reference);
     assert!(error < 1e-6, "{error:e} of range");
