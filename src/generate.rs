@@ -7,6 +7,23 @@
 use crate::solve::OdeSystem;
 use std::fmt::Write;
 
+/// A star: an effort source, an inertia and `n` resistors on one 1-junction, the shape
+/// that once made causality quadratic in the junction's size.
+pub fn star(n: usize) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "model Star{n} \"{n} resistors and an inertia on one junction\""
+    );
+    let _ = writeln!(s, "  Se s(e = 1);  I m(I = 1);  1 j;");
+    let _ = writeln!(s, "  bond s -> j;  bond j -> m;");
+    for i in 1..=n {
+        let _ = writeln!(s, "  R r{i}(R = 1);  bond j -> r{i};");
+    }
+    let _ = writeln!(s, "end Star{n};");
+    s
+}
+
 /// The chain as model text.
 pub fn chain(n: usize) -> String {
     let mut s = String::new();

@@ -16,7 +16,11 @@ fn main() {
         .nth(1)
         .and_then(|a| a.parse().ok())
         .unwrap_or(1000);
-    let text = bgl::generate::chain(n);
+    // `compile N star` for the star shape (bgl::generate::star).
+    let text = match std::env::args().nth(2).as_deref() {
+        Some("star") => bgl::generate::star(n),
+        _ => bgl::generate::chain(n),
+    };
     let start = Instant::now();
     let mut sources = Sources::new();
     let analysis = match pipeline::analyse(&mut sources, "chain.bgl", &text) {

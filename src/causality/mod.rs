@@ -74,6 +74,15 @@ pub fn assign(graph: &BondGraph) -> Result<Causality> {
                 .unwrap_or(0)
         ],
         work: Vec::new(),
+        queued: vec![
+            false;
+            graph
+                .graph
+                .node_indices()
+                .map(|n| n.index() + 1)
+                .max()
+                .unwrap_or(0)
+        ],
         errors: Vec::new(),
     };
     let elements: Vec<(NodeIndex, ElementKind)> = graph
@@ -193,6 +202,9 @@ struct Scap<'g> {
     graph: &'g BondGraph,
     strokes: Vec<Option<Stroke>>,
     work: Vec<NodeIndex>,
+    /// Whether a node is in `work` already: a junction of N bonds that sets them all is
+    /// looked at again once, not N times (which made a star of resistors quadratic).
+    queued: Vec<bool>,
     errors: Vec<Diagnostic>,
 }
 
@@ -217,14 +229,18 @@ impl Scap<'_> {
             None => {
                 self.strokes[b.index()] = Some(Stroke { at, origin, via });
                 let (tail, head) = self.graph.ends(b);
-                self.work.push(tail);
-                self.work.push(head);
+                for n in [tail, head] {
+                    if !std::mem::replace(&mut self.queued[n.index()], true) {
+                        self.work.push(n);
+                    }
+                }
             }
         }
     }
 
     fn propagate(&mut self) {
         while let Some(n) = self.work.pop() {
+            self.queued[n.index()] = false;
             self.constrain(n);
         }
     }
