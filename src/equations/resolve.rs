@@ -130,8 +130,9 @@ pub fn resolve(
         let mut nodes: Vec<NodeIndex> = syms.iter().filter_map(|s| definitions[s].node).collect();
         nodes.sort();
         nodes.dedup();
-        let full = solve_loop(&syms, definitions, &r.full, states, rates, false);
-        let kept = solve_loop(&syms, definitions, &r.kept, states, rates, true);
+        // Linear loops are solved whole.
+        let full = solve_given(&[], &syms, definitions, &r.full, states, rates, false);
+        let kept = solve_given(&[], &syms, definitions, &r.kept, states, rates, true);
         let solution = match (full, kept) {
             (Ok(full), Ok(kept)) => {
                 r.full.extend(full);
@@ -145,8 +146,8 @@ pub fn resolve(
                 // (torn): those become the algebraic variables, the rest follow from them.
                 let torn = tear(&syms, definitions, &r.full, states, rates);
                 let solved = torn.as_ref().and_then(|(tears, full)| {
-                    let kept =
-                        solve_given(tears, &syms, definitions, &r.kept, states, rates, true)?;
+                    let kept = solve_given(tears, &syms, definitions, &r.kept, states, rates, true)
+                        .ok()?;
                     Some((tears.clone(), full.clone(), kept))
                 });
                 let tears = match solved {
@@ -241,8 +242,8 @@ fn tear(
     None
 }
 
-/// The loop's other unknowns solved linearly, given the torn ones (CAMP-G form when
-/// `keep_laws`).
+/// The loop's unknowns but the torn ones solved linearly, in terms of those (CAMP-G form,
+/// where a kept law symbol stays a name, when `keep_laws`).
 fn solve_given(
     tears: &[Sym],
     syms: &[Sym],
@@ -251,18 +252,22 @@ fn solve_given(
     states: &[Sym],
     rates: &[Sym],
     keep_laws: bool,
-) -> Option<Resolved> {
+) -> std::result::Result<Resolved, Unsolvable> {
     let others: Vec<Sym> = syms
         .iter()
         .copied()
         .filter(|u| !(tears.contains(u) || keep_laws && definitions[u].kept))
         .collect();
+    // A rate of something still unknown cannot be differentiated.
+    if differentiates_unknown(&others, definitions) {
+        return Err(Unsolvable::Nonlinear);
+    }
     let equations: Vec<Expr> = others
         .iter()
         .map(|u| residual_of(*u, &definitions[u].rule, resolved, &others, states, rates))
         .collect();
-    let values = solve_linear_system(&others, &equations).ok()?;
-    Some(others.into_iter().zip(values).collect())
+    let values = solve_linear_system(&others, &equations)?;
+    Ok(others.into_iter().zip(values).collect())
 }
 
 /// The states (by index) that a symbol's definition reaches through other definitions.
@@ -388,33 +393,6 @@ fn evaluate(
             simplify(&Expr::add(terms))
         }
     }
-}
-
-/// Solves a loop's definitions together; `None` when they are not linear in each other.
-fn solve_loop(
-    syms: &[Sym],
-    definitions: &HashMap<Sym, Definition>,
-    resolved: &Resolved,
-    states: &[Sym],
-    rates: &[Sym],
-    keep_laws: bool,
-) -> std::result::Result<Resolved, Unsolvable> {
-    // In CAMP-G form a kept law symbol is not an unknown: it stays a name.
-    let unknowns: Vec<Sym> = syms
-        .iter()
-        .copied()
-        .filter(|s| !(keep_laws && definitions[s].kept))
-        .collect();
-    // A rate of something still unknown cannot be differentiated.
-    if differentiates_unknown(&unknowns, definitions) {
-        return Err(Unsolvable::Nonlinear);
-    }
-    let equations: Vec<Expr> = unknowns
-        .iter()
-        .map(|u| residual_of(*u, &definitions[u].rule, resolved, &unknowns, states, rates))
-        .collect();
-    let values = solve_linear_system(&unknowns, &equations)?;
-    Ok(unknowns.into_iter().zip(values).collect())
 }
 
 fn algebraic_loop(

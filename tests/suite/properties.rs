@@ -54,6 +54,16 @@ fn graph() -> impl Strategy<Value = Graph> {
     })
 }
 
+/// The bond from junction `k`'s parent to it, or back: its ends' names.
+fn edge(g: &Graph, k: usize) -> (String, String) {
+    let (p, down, _) = g.parent[k];
+    if down {
+        (format!("j{p}"), format!("j{k}"))
+    } else {
+        (format!("j{k}"), format!("j{p}"))
+    }
+}
+
 /// The model's text, and its bonds as (from node, to node) over nodes named in order:
 /// junctions `j0…`, transformers `t1…`, parts `p0_0…`.
 fn model(g: &Graph) -> String {
@@ -62,12 +72,7 @@ fn model(g: &Graph) -> String {
     for (k, zero) in g.zero.iter().enumerate() {
         text.push_str(&format!("  {} j{k};\n", if *zero { 0 } else { 1 }));
         if k > 0 {
-            let (p, down, tf) = g.parent[k];
-            let (a, b) = if down {
-                (format!("j{p}"), format!("j{k}"))
-            } else {
-                (format!("j{k}"), format!("j{p}"))
-            };
+            let ((a, b), tf) = (edge(g, k), g.parent[k].2);
             match tf {
                 Some(n) => {
                     text.push_str(&format!("  TF t{k}(n = {n});\n"));
@@ -104,12 +109,7 @@ fn independent_rates(g: &Graph, state: &dyn Fn(&str) -> f64) -> Option<Vec<(Stri
     let mut bonds: Vec<(String, String)> = Vec::new();
     let mut tfs: Vec<(String, f64)> = Vec::new();
     for k in 1..g.zero.len() {
-        let (p, down, tf) = g.parent[k];
-        let (a, b) = if down {
-            (format!("j{p}"), format!("j{k}"))
-        } else {
-            (format!("j{k}"), format!("j{p}"))
-        };
+        let ((a, b), tf) = (edge(g, k), g.parent[k].2);
         match tf {
             Some(n) => {
                 bonds.push((a, format!("t{k}")));
