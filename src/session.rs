@@ -97,7 +97,11 @@ impl Session {
 
     /// The loaded model, analysed.
     pub fn analysis(&self) -> Result<&Analysis> {
-        self.model.as_ref().map(|m| &m.analysis).ok_or_else(|| {
+        self.loaded().map(|m| &m.analysis)
+    }
+
+    fn loaded(&self) -> Result<&Loaded> {
+        self.model.as_ref().ok_or_else(|| {
             vec![Diagnostic::error(code::USAGE, "no model is loaded")
                 .help("load a model file first")]
         })
@@ -158,10 +162,7 @@ impl Session {
     /// The model's numeric program, compiled once: a parameter change does not compile
     /// again.
     pub fn compiled(&self) -> Result<&pipeline::Compiled> {
-        let loaded = self
-            .model
-            .as_ref()
-            .ok_or_else(|| self.analysis().err().unwrap_or_default())?;
+        let loaded = self.loaded()?;
         if let Some(c) = loaded.compiled.get() {
             return Ok(c);
         }
