@@ -1,20 +1,20 @@
-//! CVODE (BDF or Adams, Newton, dense direct solver, analytic Jacobian) for a program
+//! CVODE (BDF or Adams, Newton, a direct linear solver, analytic Jacobian) for a system
 //! without algebraic variables.
 
 use super::driver::{Step, Stepper};
+use super::integrator::{Api, Memory};
 use super::sundials::{
-    self, flag_name, guarded, largest_weighted, setup_failure, slice, write_jacobian, Context,
-    DirectSolver, Vector, Weights,
+    guarded, largest_weighted, slice, write_jacobian, Context, DirectSolver, Vector, Weights,
 };
-use super::{Failure, Matrix, Method, OdeSystem, Settings, Stats};
-use crate::compile::Program;
+use super::system::{HybridSystem, OdeSystem};
+use super::{Failure, Matrix, Method, Settings, Stats};
 use std::ffi::{c_int, c_void};
 use sundials_sys as sun;
 
 /// What the callbacks see through CVODE's user-data pointer.
 struct UserData<'a, S: OdeSystem> {
-    program: &'a mut S,
-    /// The first state whose derivative was not finite, and when.
+    system: &'a mut S,
+    /// The first state whose derivative was not finite, when, and the point.
     non_finite: Option<(f64, usize, Vec<f64>)>,
     /// The linear solver's matrix.
     matrix: Matrix,
@@ -22,33 +22,37 @@ struct UserData<'a, S: OdeSystem> {
     weights: Option<Weights>,
 }
 
-pub struct Cvode<'a, S: OdeSystem = Program> {
+pub struct Cvode<'a, S: OdeSystem> {
+    /// First, so that it is freed before what it points to.
+    mem: Memory,
     /// Boxed so that the pointer CVODE keeps stays valid.
     data: Box<UserData<'a, S>>,
     y: Vector,
-    direct: Option<DirectSolver>,
-    mem: *mut c_void,
-    max_steps: i64,
+    _direct: DirectSolver,
     ctx: Context,
 }
 
-impl<S: OdeSystem> Drop for Cvode<'_, S> {
-    fn drop(&mut self) {
-        if !self.mem.is_null() {
-            // SAFETY: created by the solver's constructor in `new` and freed once, before
-            // the linear solver, the vectors and the context it uses (dropped after this).
-            unsafe { sun::CVodeFree(&mut self.mem) };
-        }
-    }
-}
-
-fn name(flag: c_int) -> String {
-    flag_name(flag, sun::CVodeGetReturnFlagName)
-}
-
-fn check(what: &str, flag: c_int) -> Result<(), Failure> {
-    sundials::check(what, flag, sun::CVodeGetReturnFlagName)
-}
+static API: Api = Api {
+    flag_name: sun::CVodeGetReturnFlagName,
+    free: sun::CVodeFree,
+    ss_tolerances: sun::CVodeSStolerances,
+    wf_tolerances: sun::CVodeWFtolerances,
+    set_linear_solver: sun::CVodeSetLinearSolver,
+    set_user_data: sun::CVodeSetUserData,
+    set_max_num_steps: sun::CVodeSetMaxNumSteps,
+    set_max_step: sun::CVodeSetMaxStep,
+    set_stop_time: sun::CVodeSetStopTime,
+    set_no_inactive_root_warn: sun::CVodeSetNoInactiveRootWarn,
+    current_time: sun::CVodeGetCurrentTime,
+    last_step: sun::CVodeGetLastStep,
+    local_errors: sun::CVodeGetEstLocalErrors,
+    err_weights: sun::CVodeGetErrWeights,
+    root_info: sun::CVodeGetRootInfo,
+    steps: sun::CVodeGetNumSteps,
+    rhs_evals: sun::CVodeGetNumRhsEvals,
+    jacobian_evals: sun::CVodeGetNumJacEvals,
+    cause,
+};
 
 fn cause(flag: c_int, max_steps: i64) -> String {
     match flag {
@@ -78,10 +82,10 @@ extern "C" fn rhs_callback<S: OdeSystem>(
         // CVODE passes valid vectors of the problem's length.
         let (data, y, ydot) = unsafe {
             let data = &mut *data.cast::<UserData<S>>();
-            let n = data.program.n();
+            let n = data.system.n();
             (data, &*slice(y, n), slice(ydot, n))
         };
-        match data.program.rhs(t, y, ydot) {
+        match data.system.rhs(t, y, ydot) {
             None => 0,
             Some(i) => {
                 if data.non_finite.is_none() {
@@ -102,7 +106,7 @@ extern "C" fn weights_callback<S: OdeSystem>(
         // SAFETY: as in `rhs_callback`; `ewt` has the problem's length.
         let (data, y, ewt) = unsafe {
             let data = &mut *data.cast::<UserData<S>>();
-            let n = data.program.n();
+            let n = data.system.n();
             (data, &*slice(y, n), slice(ewt, n))
         };
         match &mut data.weights {
@@ -126,9 +130,9 @@ extern "C" fn root_callback<S: OdeSystem>(
         // given to CVodeRootInit.
         unsafe {
             let data = &mut *data.cast::<UserData<S>>();
-            let out = std::slice::from_raw_parts_mut(gout, data.program.event_count());
-            let n = data.program.n();
-            data.program.gaps(t, &*slice(y, n), out);
+            let out = std::slice::from_raw_parts_mut(gout, data.system.event_count());
+            let n = data.system.n();
+            data.system.gaps(t, &*slice(y, n), out);
         }
         0
     })
@@ -150,12 +154,12 @@ extern "C" fn jacobian_callback<S: OdeSystem>(
         // attached in `new`, and the entries come from the pattern it was made for.
         unsafe {
             let data = &mut *data.cast::<UserData<S>>();
-            let n = data.program.n();
+            let n = data.system.n();
             let y = &*slice(y, n);
             let mut finite = true;
-            let program = &mut data.program;
+            let system = &mut data.system;
             write_jacobian(jac, n, &data.matrix, |set| {
-                program.jacobian(t, y, &mut |i, j, v| {
+                system.jacobian(t, y, &mut |i, j, v| {
                     finite &= v.is_finite();
                     set(i, j, v);
                 })
@@ -172,81 +176,61 @@ extern "C" fn jacobian_callback<S: OdeSystem>(
 impl<'a, S: OdeSystem> Cvode<'a, S> {
     /// With a direct linear solver over the matrix given.
     pub fn new(
-        program: &'a mut S,
+        system: &'a mut S,
         y0: &[f64],
         settings: &Settings,
         matrix: Matrix,
     ) -> Result<Cvode<'a, S>, Failure> {
         let ctx = Context::new()?;
         let y = ctx.vector(y0)?;
+        let direct = ctx.direct_solver(&y, &matrix)?;
+        let method = match settings.method {
+            Method::Bdf => sun::CV_BDF,
+            Method::Adams => sun::CV_ADAMS,
+        };
+        // SAFETY: a new CVODE memory in a valid context, owned (and checked) by `Memory`.
+        let mem = Memory::new(unsafe { sun::CVodeCreate(method, ctx.0) }, &API, settings)?;
         let mut s = Cvode {
+            mem,
             data: Box::new(UserData {
-                program,
+                system,
                 non_finite: None,
                 matrix,
                 weights: Weights::new(settings, y0.len()),
             }),
             y,
-            direct: None,
-            mem: std::ptr::null_mut(),
-            max_steps: settings.max_steps,
+            _direct: direct,
             ctx,
         };
-        let method = match settings.method {
-            Method::Bdf => sun::CV_BDF,
-            Method::Adams => sun::CV_ADAMS,
-        };
-        // SAFETY: plain SUNDIALS set-up calls on objects owned by `s`; every pointer is
-        // checked for null before use, and the boxed user data outlives the CVODE memory
-        // that points to it (`Drop` frees that memory first).
+        let events = s.data.system.event_count();
+        let weights = s
+            .data
+            .weights
+            .is_some()
+            .then_some(weights_callback::<S> as _);
+        let data: *mut UserData<S> = &mut *s.data;
+        let (mem, y) = (s.mem.raw(), s.y.0);
+        // SAFETY: set-up calls on the memory and objects `s` owns; the boxed user data
+        // outlives the memory that points to it (`mem` is dropped first).
         unsafe {
-            s.mem = sun::CVodeCreate(method, s.ctx.0);
-            if s.mem.is_null() {
-                return Err(setup_failure("the integrator", -1, None));
-            }
-            check(
+            s.mem.check(
                 "the initial state",
-                sun::CVodeInit(s.mem, Some(rhs_callback::<S>), settings.start, s.y.0),
+                sun::CVodeInit(mem, Some(rhs_callback::<S>), settings.start, y),
             )?;
-            check(
-                "the tolerances",
-                sun::CVodeSStolerances(s.mem, settings.rtol, settings.atol),
-            )?;
-            let direct = s.direct.insert(s.ctx.direct_solver(&s.y, &s.data.matrix)?);
-            check(
-                "the linear solver",
-                sun::CVodeSetLinearSolver(s.mem, direct.linear, direct.matrix),
-            )?;
-            check(
+            s.mem
+                .configure(settings, &s._direct, data.cast(), weights, events)?;
+            s.mem.check(
                 "the Jacobian",
-                sun::CVodeSetJacFn(s.mem, Some(jacobian_callback::<S>)),
+                sun::CVodeSetJacFn(mem, Some(jacobian_callback::<S>)),
             )?;
-            let data: *mut UserData<S> = &mut *s.data;
-            check("the user data", sun::CVodeSetUserData(s.mem, data.cast()))?;
-            if s.data.weights.is_some() {
-                check(
-                    "the error weights",
-                    sun::CVodeWFtolerances(s.mem, Some(weights_callback::<S>)),
-                )?;
-            }
-            check(
-                "the step limit",
-                sun::CVodeSetMaxNumSteps(s.mem, settings.max_steps),
-            )?;
-            if let Some(h) = settings.max_step {
-                check("the largest step", sun::CVodeSetMaxStep(s.mem, h))?;
-            }
             // A failure is reported once, as a diagnostic; no "t + h = t" warnings.
-            check("the warning limit", sun::CVodeSetMaxHnilWarns(s.mem, -1))?;
-            check("the stop time", sun::CVodeSetStopTime(s.mem, settings.stop))?;
-            let events = s.data.program.event_count();
+            s.mem
+                .check("the warning limit", sun::CVodeSetMaxHnilWarns(mem, -1))?;
             if events > 0 {
-                check(
+                s.mem.check(
                     "the event functions",
-                    sun::CVodeRootInit(s.mem, events as c_int, Some(root_callback::<S>)),
+                    sun::CVodeRootInit(mem, events as c_int, Some(root_callback::<S>)),
                 )?;
-                // Relations on their edge at the start are watched by the driver.
-                check("the event warnings", sun::CVodeSetNoInactiveRootWarn(s.mem))?;
             }
         }
         Ok(s)
@@ -254,57 +238,20 @@ impl<'a, S: OdeSystem> Cvode<'a, S> {
 
     /// Explains a failed `CVode` call: when, which state and why.
     fn failure(&mut self, flag: c_int) -> Failure {
-        let n = self.data.program.n();
-        let (mut time, mut step) = (0.0, 0.0);
-        let mut state = None;
-        let mut weights = vec![1.0; n];
-        if let (Ok(errors), Ok(w)) = (
-            self.ctx.vector(&vec![0.0; n]),
-            self.ctx.vector(&vec![0.0; n]),
-        ) {
-            // SAFETY: valid CVODE memory; the work vectors have the problem's length.
-            unsafe {
-                sun::CVodeGetCurrentTime(self.mem, &mut time);
-                sun::CVodeGetLastStep(self.mem, &mut step);
-                if sun::CVodeGetEstLocalErrors(self.mem, errors.0) >= 0
-                    && sun::CVodeGetErrWeights(self.mem, w.0) >= 0
-                {
-                    weights.copy_from_slice(w.slice());
-                    state = largest_weighted(errors.slice(), w.slice());
-                }
-            }
-        }
-        if state.is_none() {
-            // No error estimate to go by: blame the state changing fastest (in its own scale).
-            let mut derivative = vec![0.0; n];
-            let y = self.y.slice().to_vec();
-            self.data.program.rhs(time, &y, &mut derivative);
-            state = largest_weighted(&derivative, &weights);
-        }
-        let mut point = None;
-        if let Some((t, i, y)) = self.data.non_finite.clone() {
-            point = Some(y.into_boxed_slice());
-            time = t;
-            state = Some(i);
-        }
-        Failure {
-            time,
-            step,
-            flag: name(flag),
-            // A value that was not a number is why, whatever the flag says.
-            cause: if point.is_some() {
-                "a derivative or residual is not a finite number (a division by zero, or a function outside its domain such as the square root of a negative value): the step shrank until the solver gave up".to_string()
-            } else {
-                cause(flag, self.max_steps)
-            },
-            state,
-            residual: None,
-            point,
-        }
+        let n = self.data.system.n();
+        let y = self.y.slice().to_vec();
+        let system = &mut *self.data.system;
+        let non_finite = self.data.non_finite.clone();
+        self.mem
+            .failure(&self.ctx, flag, n, n, non_finite, |t, weights| {
+                // No error estimate to go by: blame the state changing fastest (in its own
+                // scale).
+                let mut derivative = vec![0.0; n];
+                system.rhs(t, &y, &mut derivative);
+                largest_weighted(&derivative, weights)
+            })
     }
-}
 
-impl<S: OdeSystem> Cvode<'_, S> {
     pub fn y(&self) -> &[f64] {
         self.y.slice()
     }
@@ -317,7 +264,7 @@ impl<S: OdeSystem> Cvode<'_, S> {
             sun::CV_NORMAL
         };
         // SAFETY: a fully set-up CVODE memory and state vector.
-        let flag = unsafe { sun::CVode(self.mem, tout, self.y.0, &mut t, task) };
+        let flag = unsafe { sun::CVode(self.mem.raw(), tout, self.y.0, &mut t, task) };
         if flag < 0 {
             return Err(self.failure(flag));
         }
@@ -327,40 +274,14 @@ impl<S: OdeSystem> Cvode<'_, S> {
         })
     }
 
-    pub fn roots(&mut self, found: &mut [i32]) {
-        // SAFETY: `found` has one slot per event function.
-        unsafe { sun::CVodeGetRootInfo(self.mem, found.as_mut_ptr()) };
-    }
-
-    pub fn restart(&mut self, t: f64) -> Result<(), Failure> {
-        // SAFETY: valid memory and vector; a restart after a discontinuity.
-        check("the restart after an event", unsafe {
-            sun::CVodeReInit(self.mem, t, self.y.0)
-        })
-    }
-
-    pub fn set_stop_time(&mut self, t: f64) -> Result<(), Failure> {
-        // SAFETY: valid CVODE memory.
-        check("the stop time", unsafe {
-            sun::CVodeSetStopTime(self.mem, t)
-        })
-    }
-
     pub fn stats(&self) -> Stats {
-        let mut s = Stats::default();
-        // SAFETY: counters of a valid CVODE memory, written into locals.
-        unsafe {
-            sun::CVodeGetNumSteps(self.mem, &mut s.steps);
-            sun::CVodeGetNumRhsEvals(self.mem, &mut s.rhs_evals);
-            sun::CVodeGetNumJacEvals(self.mem, &mut s.jacobian_evals);
-        }
-        s
+        self.mem.stats()
     }
 }
 
-impl Stepper for Cvode<'_, Program> {
-    fn program(&mut self) -> &mut Program {
-        self.data.program
+impl<S: HybridSystem> Stepper for Cvode<'_, S> {
+    fn system(&mut self) -> &mut dyn HybridSystem {
+        self.data.system
     }
 
     fn y(&self) -> &[f64] {
@@ -372,18 +293,21 @@ impl Stepper for Cvode<'_, Program> {
     }
 
     fn roots(&mut self, found: &mut [i32]) {
-        Cvode::roots(self, found)
+        self.mem.roots(found)
     }
 
     fn restart(&mut self, t: f64) -> Result<(), Failure> {
-        Cvode::restart(self, t)
+        // SAFETY: valid memory and vector; a restart after a discontinuity.
+        self.mem.check("the restart after an event", unsafe {
+            sun::CVodeReInit(self.mem.raw(), t, self.y.0)
+        })
     }
 
     fn set_stop_time(&mut self, t: f64) -> Result<(), Failure> {
-        Cvode::set_stop_time(self, t)
+        self.mem.set_stop_time(t)
     }
 
     fn stats(&self) -> Stats {
-        Cvode::stats(self)
+        self.mem.stats()
     }
 }

@@ -1,8 +1,8 @@
 //! The integration loop both solvers share: output times, events, modes held between
 //! them, `stop when`, and relations that start on their edge.
 
+use super::system::HybridSystem;
 use super::{Event, Failure, Run, Settings, Stats};
-use crate::compile::Program;
 
 /// Where one call to the solver got to.
 pub struct Step {
@@ -13,7 +13,7 @@ pub struct Step {
 
 /// One solver (CVODE or IDA) as the loop drives it.
 pub trait Stepper {
-    fn program(&mut self) -> &mut Program;
+    fn system(&mut self) -> &mut dyn HybridSystem;
     /// `y = [x, z]` at the last step.
     fn y(&self) -> &[f64];
     /// Integrates towards `tout`; with `one_step`, returns after one internal step.
@@ -34,13 +34,13 @@ pub fn drive(
     settings: &Settings,
     record: &mut dyn FnMut(f64, &[f64]) -> bool,
 ) -> Result<Run, Failure> {
-    let (n, outputs) = (stepper.program().n, stepper.program().output_count());
+    let (n, outputs) = (stepper.system().n(), stepper.system().output_count());
     let mut row = vec![0.0; n + outputs];
     let mut emit =
         |stepper: &mut dyn Stepper, t: f64, record: &mut dyn FnMut(f64, &[f64]) -> bool| {
             let y = stepper.y().to_vec();
             row[..n].copy_from_slice(&y[..n]);
-            stepper.program().outputs(t, &y, &mut row[n..]);
+            stepper.system().outputs(t, &y, &mut row[n..]);
             record(t, &row)
         };
     let mut run = Run::default();
@@ -50,14 +50,14 @@ pub fn drive(
         return Ok(run);
     }
     let y0 = stepper.y().to_vec();
-    if stepper.program().stopped(start, &y0) {
+    if stepper.system().stopped(start, &y0) {
         run.stopped = Some(start);
         return Ok(run);
     }
-    let mut found = vec![0; stepper.program().event_count()];
+    let mut found = vec![0; stepper.system().event_count()];
     // Corners of inputs in time, strictly inside the run: the solver stops at each.
     let breaks: Vec<f64> = stepper
-        .program()
+        .system()
         .breakpoints()
         .iter()
         .copied()
@@ -76,7 +76,7 @@ pub fn drive(
     }
     // A relation that starts exactly on its edge (a cable at zero stretch) is watched one
     // internal step at a time until it leaves it: the solver sees no sign change there.
-    let mut on_edge = stepper.program().on_edge(start, &y0);
+    let mut on_edge = stepper.system().on_edge(start, &y0);
     let mut chatter = Chatter::new(settings);
     for tout in settings.output_times().into_iter().skip(1) {
         loop {
@@ -91,7 +91,7 @@ pub fn drive(
             if step.root {
                 stepper.roots(&mut found);
                 for (k, &direction) in found.iter().enumerate().filter(|(_, d)| **d != 0) {
-                    let value = stepper.program().cross(k, f64::from(direction));
+                    let value = stepper.system().cross(k, f64::from(direction));
                     run.events.push(Event {
                         time: t,
                         relation: k,
@@ -101,7 +101,7 @@ pub fn drive(
                 changed = true;
             }
             // A relation may also have changed without a sign change the solver could see.
-            for (k, value) in stepper.program().resync_modes(t, &y) {
+            for (k, value) in stepper.system().resync_modes(t, &y) {
                 run.events.push(Event {
                     time: t,
                     relation: k,
@@ -110,7 +110,7 @@ pub fn drive(
                 changed = true;
             }
             if changed {
-                if let Some(failure) = chatter.event(t, &run.events, stepper.program()) {
+                if let Some(failure) = chatter.event(t, &run.events, stepper.system()) {
                     return Err(failure);
                 }
             }
@@ -122,11 +122,11 @@ pub fn drive(
                     stepper.set_stop_time(limit(next_break))?;
                 }
             }
-            if on_edge && !stepper.program().on_edge(t, &y) {
+            if on_edge && !stepper.system().on_edge(t, &y) {
                 on_edge = false;
                 stepper.set_stop_time(limit(next_break))?;
             }
-            if stepper.program().stopped(t, &y) {
+            if stepper.system().stopped(t, &y) {
                 if !emit(stepper, t, record) {
                     run.interrupted = Some(t);
                 }
@@ -174,7 +174,7 @@ impl Chatter {
 
     /// Records an event at `t`; a failure when the last events crowd into a vanishing
     /// interval.
-    fn event(&mut self, t: f64, events: &[Event], program: &Program) -> Option<Failure> {
+    fn event(&mut self, t: f64, events: &[Event], system: &dyn HybridSystem) -> Option<Failure> {
         if self.times.len() == CHATTER_EVENTS {
             self.times.pop_front();
         }
@@ -184,7 +184,7 @@ impl Chatter {
             return None;
         }
         // The relation that switched most among the last events.
-        let mut counts = vec![0usize; program.event_count()];
+        let mut counts = vec![0usize; system.event_count()];
         for e in events.iter().rev().take(CHATTER_EVENTS) {
             counts[e.relation] += 1;
         }
@@ -192,7 +192,7 @@ impl Chatter {
         let relation = if counts.is_empty() {
             "a condition".to_string()
         } else {
-            format!("`{}`", program.relation(culprit))
+            format!("`{}`", system.relation(culprit))
         };
         Some(Failure {
             time: first,

@@ -1,19 +1,17 @@
-//! IDA (variable-order BDF, Newton, dense direct solver, analytic Jacobian) for a program
-//! with algebraic variables: `x' = f(t, x, z)`, `0 = g(t, x, z)`.
+//! IDA (variable-order BDF, Newton, a direct linear solver, analytic Jacobian) for a
+//! system with algebraic variables: `x' = f(t, x, z)`, `0 = g(t, x, z)`.
 
 use super::driver::{Step, Stepper};
-use super::newton::settle;
-use super::sundials::{
-    self, flag_name, guarded, largest_weighted, setup_failure, slice, write_jacobian, Context,
-    DirectSolver, Vector, Weights,
-};
+use super::integrator::{Api, Memory};
+use super::newton::{settle, Unsettled};
+use super::sundials::{guarded, slice, write_jacobian, Context, DirectSolver, Vector, Weights};
+use super::system::{DaeSystem, HybridSystem};
 use super::{Failure, Matrix, Settings, Stats};
-use crate::compile::Program;
 use std::ffi::{c_int, c_void};
 use sundials_sys as sun;
 
-struct UserData<'a> {
-    program: &'a mut Program,
+struct UserData<'a, S: DaeSystem> {
+    system: &'a mut S,
     non_finite: Option<(f64, usize, Vec<f64>)>,
     /// The linear solver's matrix.
     matrix: Matrix,
@@ -21,35 +19,39 @@ struct UserData<'a> {
     weights: Option<Weights>,
 }
 
-pub struct Ida<'a> {
+pub struct Ida<'a, S: DaeSystem> {
+    /// First, so that it is freed before what it points to.
+    mem: Memory,
     /// Boxed so that the pointer IDA keeps stays valid.
-    data: Box<UserData<'a>>,
+    data: Box<UserData<'a, S>>,
     y: Vector,
     yp: Vector,
-    id: Vector,
-    direct: Option<DirectSolver>,
-    mem: *mut c_void,
-    max_steps: i64,
+    _id: Vector,
+    _direct: DirectSolver,
     ctx: Context,
 }
 
-impl Drop for Ida<'_> {
-    fn drop(&mut self) {
-        if !self.mem.is_null() {
-            // SAFETY: created by the solver's constructor in `new` and freed once, before
-            // the linear solver, the vectors and the context it uses (dropped after this).
-            unsafe { sun::IDAFree(&mut self.mem) };
-        }
-    }
-}
-
-fn name(flag: c_int) -> String {
-    flag_name(flag, sun::IDAGetReturnFlagName)
-}
-
-fn check(what: &str, flag: c_int) -> Result<(), Failure> {
-    sundials::check(what, flag, sun::IDAGetReturnFlagName)
-}
+static API: Api = Api {
+    flag_name: sun::IDAGetReturnFlagName,
+    free: sun::IDAFree,
+    ss_tolerances: sun::IDASStolerances,
+    wf_tolerances: sun::IDAWFtolerances,
+    set_linear_solver: sun::IDASetLinearSolver,
+    set_user_data: sun::IDASetUserData,
+    set_max_num_steps: sun::IDASetMaxNumSteps,
+    set_max_step: sun::IDASetMaxStep,
+    set_stop_time: sun::IDASetStopTime,
+    set_no_inactive_root_warn: sun::IDASetNoInactiveRootWarn,
+    current_time: sun::IDAGetCurrentTime,
+    last_step: sun::IDAGetLastStep,
+    local_errors: sun::IDAGetEstLocalErrors,
+    err_weights: sun::IDAGetErrWeights,
+    root_info: sun::IDAGetRootInfo,
+    steps: sun::IDAGetNumSteps,
+    rhs_evals: sun::IDAGetNumResEvals,
+    jacobian_evals: sun::IDAGetNumJacEvals,
+    cause,
+};
 
 fn cause(flag: c_int, max_steps: i64) -> String {
     match flag {
@@ -66,7 +68,7 @@ fn cause(flag: c_int, max_steps: i64) -> String {
     }
 }
 
-extern "C" fn residual_callback(
+extern "C" fn residual_callback<S: DaeSystem>(
     t: f64,
     y: sun::N_Vector,
     yp: sun::N_Vector,
@@ -77,16 +79,16 @@ extern "C" fn residual_callback(
         // SAFETY: `data` is the boxed `UserData` that `Ida` registered and keeps alive;
         // IDA passes valid vectors of the problem's length.
         let (data, y, yp, r) = unsafe {
-            let data = &mut *data.cast::<UserData>();
-            let w = data.program.width();
+            let data = &mut *data.cast::<UserData<S>>();
+            let w = data.system.width();
             (data, &*slice(y, w), &*slice(yp, w), slice(r, w))
         };
-        let n = data.program.n;
-        let bad = data.program.rhs(t, y, &mut r[..n]);
+        let n = data.system.n();
+        let bad = data.system.rhs(t, y, &mut r[..n]);
         for (ri, ypi) in r[..n].iter_mut().zip(yp) {
             *ri = ypi - *ri;
         }
-        let bad = bad.or(data.program.residuals(t, y, &mut r[n..]).map(|k| n + k));
+        let bad = bad.or(data.system.residuals(t, y, &mut r[n..]).map(|k| n + k));
         match bad {
             None => 0,
             Some(i) => {
@@ -99,13 +101,17 @@ extern "C" fn residual_callback(
     })
 }
 
-extern "C" fn weights_callback(y: sun::N_Vector, ewt: sun::N_Vector, data: *mut c_void) -> c_int {
+extern "C" fn weights_callback<S: DaeSystem>(
+    y: sun::N_Vector,
+    ewt: sun::N_Vector,
+    data: *mut c_void,
+) -> c_int {
     guarded(|| {
         // SAFETY: `data` is the boxed `UserData` that `Ida` registered and keeps alive; IDA
         // passes vectors of the problem's length.
         let (data, y, ewt) = unsafe {
-            let data = &mut *data.cast::<UserData>();
-            let w = data.program.width();
+            let data = &mut *data.cast::<UserData<S>>();
+            let w = data.system.width();
             (data, &*slice(y, w), slice(ewt, w))
         };
         match &mut data.weights {
@@ -118,7 +124,7 @@ extern "C" fn weights_callback(y: sun::N_Vector, ewt: sun::N_Vector, data: *mut 
     })
 }
 
-extern "C" fn root_callback(
+extern "C" fn root_callback<S: DaeSystem>(
     t: f64,
     y: sun::N_Vector,
     _yp: sun::N_Vector,
@@ -128,17 +134,17 @@ extern "C" fn root_callback(
     guarded(|| {
         // SAFETY: as in `residual_callback`; `gout` has one slot per event function.
         unsafe {
-            let data = &mut *data.cast::<UserData>();
-            let w = data.program.width();
-            let out = std::slice::from_raw_parts_mut(gout, data.program.event_count());
-            data.program.gaps(t, &*slice(y, w), out);
+            let data = &mut *data.cast::<UserData<S>>();
+            let w = data.system.width();
+            let out = std::slice::from_raw_parts_mut(gout, data.system.event_count());
+            data.system.gaps(t, &*slice(y, w), out);
         }
         0
     })
 }
 
 #[allow(clippy::too_many_arguments)]
-extern "C" fn jacobian_callback(
+extern "C" fn jacobian_callback<S: DaeSystem>(
     t: f64,
     cj: f64,
     y: sun::N_Vector,
@@ -154,21 +160,21 @@ extern "C" fn jacobian_callback(
         // SAFETY: as in `residual_callback`; `jac` is the width×width matrix of
         // `data.matrix`'s kind attached in `new`, made for this Jacobian's pattern.
         unsafe {
-            let data = &mut *data.cast::<UserData>();
-            let (n, w) = (data.program.n, data.program.width());
+            let data = &mut *data.cast::<UserData<S>>();
+            let (n, w) = (data.system.n(), data.system.width());
             let y = &*slice(y, w);
             let mut finite = true;
-            let program = &mut data.program;
+            let system = &mut *data.system;
             // dF/dy + cj dF/dy' for F = y' - f (rows 0..n) and F = g (rows n..).
             write_jacobian(jac, w, &data.matrix, |add| {
                 for i in 0..n {
                     add(i, i, cj);
                 }
-                program.jacobian(t, y, |i, j, v| {
+                system.jacobian(t, y, &mut |i, j, v| {
                     finite &= v.is_finite();
                     add(i, j, -v);
                 });
-                program.residual_jacobian(t, y, |k, j, v| {
+                system.residual_jacobian(t, y, &mut |k, j, v| {
                     finite &= v.is_finite();
                     add(n + k, j, v);
                 });
@@ -182,102 +188,83 @@ extern "C" fn jacobian_callback(
     })
 }
 
-impl<'a> Ida<'a> {
+impl<'a, S: DaeSystem> Ida<'a, S> {
     /// Sets up IDA from the states in `y0`, with a direct linear solver over the matrix
     /// given; the algebraic variables are settled first.
     pub fn new(
-        program: &'a mut Program,
+        system: &'a mut S,
         y0: &[f64],
         settings: &Settings,
         matrix: Matrix,
-    ) -> Result<Ida<'a>, Failure> {
-        let (n, w) = (program.n, program.width());
+    ) -> Result<Ida<'a, S>, Failure> {
+        let (n, w) = (system.n(), system.width());
         let mut y_start = y0.to_vec();
         y_start.resize(w, 0.0);
-        settle(program, settings.start, &mut y_start).map_err(|u| unsettled(settings.start, u))?;
+        settle(system, settings.start, &mut y_start).map_err(|u| unsettled(settings.start, u))?;
         let mut yp_start = vec![0.0; w];
-        program.rhs(settings.start, &y_start, &mut yp_start[..n]);
+        system.rhs(settings.start, &y_start, &mut yp_start[..n]);
         let ctx = Context::new()?;
         let y = ctx.vector(&y_start)?;
         let yp = ctx.vector(&yp_start)?;
         let kinds: Vec<f64> = (0..w).map(|i| if i < n { 1.0 } else { 0.0 }).collect();
         let id = ctx.vector(&kinds)?;
+        let direct = ctx.direct_solver(&y, &matrix)?;
+        // SAFETY: a new IDA memory in a valid context, owned (and checked) by `Memory`.
+        let mem = Memory::new(unsafe { sun::IDACreate(ctx.0) }, &API, settings)?;
         let mut s = Ida {
+            mem,
             data: Box::new(UserData {
-                program,
+                system,
                 non_finite: None,
                 matrix,
                 weights: Weights::new(settings, w),
             }),
             y,
             yp,
-            id,
-            direct: None,
-            mem: std::ptr::null_mut(),
-            max_steps: settings.max_steps,
+            _id: id,
+            _direct: direct,
             ctx,
         };
-        // SAFETY: plain SUNDIALS set-up calls on objects owned by `s`; every pointer is
-        // checked for null before use, and the boxed user data outlives the IDA memory
-        // that points to it (`Drop` frees that memory first).
+        let events = s.data.system.event_count();
+        let weights = s
+            .data
+            .weights
+            .is_some()
+            .then_some(weights_callback::<S> as _);
+        let data: *mut UserData<S> = &mut *s.data;
+        let mem = s.mem.raw();
+        // SAFETY: set-up calls on the memory and objects `s` owns; the boxed user data
+        // outlives the memory that points to it (`mem` is dropped first).
         unsafe {
-            s.mem = sun::IDACreate(s.ctx.0);
-            if s.mem.is_null() {
-                return Err(setup_failure("the integrator", -1, None));
-            }
-            check(
+            s.mem.check(
                 "the initial state",
                 sun::IDAInit(
-                    s.mem,
-                    Some(residual_callback),
+                    mem,
+                    Some(residual_callback::<S>),
                     settings.start,
                     s.y.0,
                     s.yp.0,
                 ),
             )?;
-            check(
-                "the tolerances",
-                sun::IDASStolerances(s.mem, settings.rtol, settings.atol),
-            )?;
-            check(
+            s.mem
+                .configure(settings, &s._direct, data.cast(), weights, events)?;
+            s.mem.check(
                 "the differential and algebraic variables",
-                sun::IDASetId(s.mem, s.id.0),
+                sun::IDASetId(mem, s._id.0),
             )?;
             // The algebraic variables are functions of the states: their accuracy follows
             // from the states', and an error test on them only shrinks the steps.
-            check("the error test", sun::IDASetSuppressAlg(s.mem, 1))?;
-            let direct = s.direct.insert(s.ctx.direct_solver(&s.y, &s.data.matrix)?);
-            check(
-                "the linear solver",
-                sun::IDASetLinearSolver(s.mem, direct.linear, direct.matrix),
-            )?;
-            check(
+            s.mem
+                .check("the error test", sun::IDASetSuppressAlg(mem, 1))?;
+            s.mem.check(
                 "the Jacobian",
-                sun::IDASetJacFn(s.mem, Some(jacobian_callback)),
+                sun::IDASetJacFn(mem, Some(jacobian_callback::<S>)),
             )?;
-            let data: *mut UserData = &mut *s.data;
-            check("the user data", sun::IDASetUserData(s.mem, data.cast()))?;
-            if s.data.weights.is_some() {
-                check(
-                    "the error weights",
-                    sun::IDAWFtolerances(s.mem, Some(weights_callback)),
-                )?;
-            }
-            check(
-                "the step limit",
-                sun::IDASetMaxNumSteps(s.mem, settings.max_steps),
-            )?;
-            if let Some(h) = settings.max_step {
-                check("the largest step", sun::IDASetMaxStep(s.mem, h))?;
-            }
-            check("the stop time", sun::IDASetStopTime(s.mem, settings.stop))?;
-            let events = s.data.program.event_count();
             if events > 0 {
-                check(
+                s.mem.check(
                     "the event functions",
-                    sun::IDARootInit(s.mem, events as c_int, Some(root_callback)),
+                    sun::IDARootInit(mem, events as c_int, Some(root_callback::<S>)),
                 )?;
-                check("the event warnings", sun::IDASetNoInactiveRootWarn(s.mem))?;
             }
             // The start is consistent already; IDACalcIC confirms it to IDA's own tolerance.
             let first = settings
@@ -285,13 +272,13 @@ impl<'a> Ida<'a> {
                 .get(1)
                 .copied()
                 .unwrap_or(settings.stop);
-            let flag = sun::IDACalcIC(s.mem, sun::IDA_YA_YDP_INIT, first);
+            let flag = sun::IDACalcIC(mem, sun::IDA_YA_YDP_INIT, first);
             if flag < 0 {
                 return Err(s.failure(flag));
             }
-            check(
+            s.mem.check(
                 "the consistent start",
-                sun::IDAGetConsistentIC(s.mem, s.y.0, s.yp.0),
+                sun::IDAGetConsistentIC(mem, s.y.0, s.yp.0),
             )?;
         }
         Ok(s)
@@ -299,58 +286,24 @@ impl<'a> Ida<'a> {
 
     /// Explains a failed call: when, which variable and why, with the worst residual.
     fn failure(&mut self, flag: c_int) -> Failure {
-        let (n, w) = (self.data.program.n, self.data.program.width());
-        let (mut time, mut step) = (0.0, 0.0);
-        let mut state = None;
-        if let (Ok(errors), Ok(weights)) = (
-            self.ctx.vector(&vec![0.0; w]),
-            self.ctx.vector(&vec![0.0; w]),
-        ) {
-            // SAFETY: valid IDA memory; the work vectors have the problem's length.
-            unsafe {
-                sun::IDAGetCurrentTime(self.mem, &mut time);
-                sun::IDAGetLastStep(self.mem, &mut step);
-                if sun::IDAGetEstLocalErrors(self.mem, errors.0) >= 0
-                    && sun::IDAGetErrWeights(self.mem, weights.0) >= 0
-                {
-                    state = largest_weighted(&errors.slice()[..n], &weights.slice()[..n]);
-                }
-            }
-        }
+        let (n, w) = (self.data.system.n(), self.data.system.width());
+        let non_finite = self.data.non_finite.clone();
+        let mut failure = self
+            .mem
+            .failure(&self.ctx, flag, w, n, non_finite, |_, _| None);
         let y = self.y.slice().to_vec();
-        let mut g = vec![0.0; self.data.program.m];
-        self.data.program.residuals(time, &y, &mut g);
-        let residual = g
+        let mut g = vec![0.0; self.data.system.m()];
+        self.data.system.residuals(failure.time, &y, &mut g);
+        failure.residual = g
             .iter()
             .enumerate()
             .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
             .map(|(k, v)| (k, *v));
-        let mut point = None;
-        if let Some((t, i, y)) = self.data.non_finite.clone() {
-            point = Some(y.into_boxed_slice());
-            time = t;
-            if i < n {
-                state = Some(i);
-            }
-        }
-        Failure {
-            time,
-            step,
-            flag: name(flag),
-            // A value that was not a number is why, whatever the flag says.
-            cause: if point.is_some() {
-                "a derivative or residual is not a finite number (a division by zero, or a function outside its domain such as the square root of a negative value): the step shrank until the solver gave up".to_string()
-            } else {
-                cause(flag, self.max_steps)
-            },
-            state,
-            residual,
-            point,
-        }
+        failure
     }
 }
 
-fn unsettled(time: f64, u: super::newton::Unsettled) -> Failure {
+fn unsettled(time: f64, u: Unsettled) -> Failure {
     Failure {
         time,
         step: 0.0,
@@ -362,9 +315,9 @@ fn unsettled(time: f64, u: super::newton::Unsettled) -> Failure {
     }
 }
 
-impl Stepper for Ida<'_> {
-    fn program(&mut self) -> &mut Program {
-        self.data.program
+impl<S: HybridSystem> Stepper for Ida<'_, S> {
+    fn system(&mut self) -> &mut dyn HybridSystem {
+        self.data.system
     }
 
     fn y(&self) -> &[f64] {
@@ -379,7 +332,8 @@ impl Stepper for Ida<'_> {
             sun::IDA_NORMAL
         };
         // SAFETY: a fully set-up IDA memory and vectors.
-        let flag = unsafe { sun::IDASolve(self.mem, tout, &mut t, self.y.0, self.yp.0, task) };
+        let flag =
+            unsafe { sun::IDASolve(self.mem.raw(), tout, &mut t, self.y.0, self.yp.0, task) };
         if flag < 0 {
             return Err(self.failure(flag));
         }
@@ -387,7 +341,7 @@ impl Stepper for Ida<'_> {
         // nonlinear algebraic variables: settle those again at the returned states. (The
         // returned vector is IDA's output only; its own history is untouched.)
         let mut y = self.y.slice().to_vec();
-        if settle(self.data.program, t, &mut y).is_ok() {
+        if settle(self.data.system, t, &mut y).is_ok() {
             self.y.slice_mut().copy_from_slice(&y);
         }
         Ok(Step {
@@ -397,39 +351,30 @@ impl Stepper for Ida<'_> {
     }
 
     fn roots(&mut self, found: &mut [i32]) {
-        // SAFETY: `found` has one slot per event function.
-        unsafe { sun::IDAGetRootInfo(self.mem, found.as_mut_ptr()) };
+        self.mem.roots(found)
     }
 
     fn restart(&mut self, t: f64) -> Result<(), Failure> {
         // The algebraic variables may jump at an event: settle them again, then restart
         // from a consistent point.
-        let n = self.data.program.n;
+        let n = self.data.system.n();
         let mut y = self.y.slice().to_vec();
-        settle(self.data.program, t, &mut y).map_err(|u| unsettled(t, u))?;
+        settle(self.data.system, t, &mut y).map_err(|u| unsettled(t, u))?;
         let mut yp = vec![0.0; y.len()];
-        self.data.program.rhs(t, &y, &mut yp[..n]);
+        self.data.system.rhs(t, &y, &mut yp[..n]);
         self.y.slice_mut().copy_from_slice(&y);
         self.yp.slice_mut().copy_from_slice(&yp);
         // SAFETY: valid memory and vectors.
-        check("the restart after an event", unsafe {
-            sun::IDAReInit(self.mem, t, self.y.0, self.yp.0)
+        self.mem.check("the restart after an event", unsafe {
+            sun::IDAReInit(self.mem.raw(), t, self.y.0, self.yp.0)
         })
     }
 
     fn set_stop_time(&mut self, t: f64) -> Result<(), Failure> {
-        // SAFETY: valid IDA memory.
-        check("the stop time", unsafe { sun::IDASetStopTime(self.mem, t) })
+        self.mem.set_stop_time(t)
     }
 
     fn stats(&self) -> Stats {
-        let mut s = Stats::default();
-        // SAFETY: counters of a valid IDA memory, written into locals.
-        unsafe {
-            sun::IDAGetNumSteps(self.mem, &mut s.steps);
-            sun::IDAGetNumResEvals(self.mem, &mut s.rhs_evals);
-            sun::IDAGetNumJacEvals(self.mem, &mut s.jacobian_evals);
-        }
-        s
+        self.mem.stats()
     }
 }

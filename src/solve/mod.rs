@@ -4,12 +4,15 @@
 mod cvode;
 mod driver;
 mod ida;
+mod integrator;
 mod newton;
 mod sparse;
 mod sundials;
+mod system;
 
 use crate::compile::Program;
 pub use sparse::Pattern;
+pub use system::{DaeSystem, HybridSystem, OdeSystem};
 
 /// CVODE's linear multistep method.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -189,42 +192,6 @@ pub fn jacobian_pattern<S: OdeSystem>(system: &mut S) -> Vec<(usize, usize)> {
     let mut entries = Vec::new();
     system.jacobian(0.0, &vec![0.0; n], &mut |i, j, _| entries.push((i, j)));
     entries
-}
-
-/// What CVODE integrates: `der(y) = f(t, y)`, its Jacobian and its event functions. A
-/// model's [`Program`] is one; a benchmark's hand-written equations are another.
-pub trait OdeSystem {
-    fn n(&self) -> usize;
-    /// Writes `f(t, y)`; returns the first component that is not finite.
-    fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize>;
-    /// Calls `set(row, column, value)` for the non-zero entries of `∂f/∂y`.
-    fn jacobian(&mut self, t: f64, y: &[f64], set: &mut dyn FnMut(usize, usize, f64));
-    fn event_count(&self) -> usize {
-        0
-    }
-    fn gaps(&mut self, _t: f64, _y: &[f64], _out: &mut [f64]) {}
-}
-
-impl OdeSystem for Program {
-    fn n(&self) -> usize {
-        self.n
-    }
-
-    fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize> {
-        Program::rhs(self, t, y, out)
-    }
-
-    fn jacobian(&mut self, t: f64, y: &[f64], set: &mut dyn FnMut(usize, usize, f64)) {
-        Program::jacobian(self, t, y, set)
-    }
-
-    fn event_count(&self) -> usize {
-        Program::event_count(self)
-    }
-
-    fn gaps(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
-        Program::gaps(self, t, y, out)
-    }
 }
 
 /// Integrates a system without events to the stop time on CVODE, with a direct linear

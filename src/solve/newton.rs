@@ -1,7 +1,7 @@
 //! Consistent algebraic variables: Newton's method with backtracking on `g(t, x, z) = 0`,
 //! before IDA starts, after every event and at every output time.
 
-use crate::compile::Program;
+use super::system::DaeSystem;
 use nalgebra::{DMatrix, DVector};
 
 const MAX_ITERATIONS: usize = 500;
@@ -27,8 +27,12 @@ fn worst(g: &[f64]) -> Unsettled {
 }
 
 /// Solves for the algebraic part of `y` (after the `n` states), starting from its value.
-pub fn settle(program: &mut Program, t: f64, y: &mut [f64]) -> Result<(), Unsettled> {
-    let (n, m) = (program.n, program.m);
+pub fn settle<S: DaeSystem + ?Sized>(
+    program: &mut S,
+    t: f64,
+    y: &mut [f64],
+) -> Result<(), Unsettled> {
+    let (n, m) = (program.n(), program.m());
     let mut g = vec![0.0; m];
     // Converged when the residuals vanish in the variables' own scale, or when a Newton
     // step no longer moves the variables (a residual in other units, such as a pressure
@@ -47,7 +51,7 @@ pub fn settle(program: &mut Program, t: f64, y: &mut [f64]) -> Result<(), Unsett
             return Err(worst(&g));
         }
         let mut jacobian = DMatrix::<f64>::zeros(m, m);
-        program.residual_jacobian(t, y, |i, j, v| {
+        program.residual_jacobian(t, y, &mut |i, j, v| {
             if j >= n {
                 jacobian[(i, j - n)] = v;
             }

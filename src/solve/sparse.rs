@@ -1,15 +1,13 @@
-//! Sparse Jacobians: their pattern in compressed sparse columns, and a SUNDIALS linear
-//! solver backed by faer's sparse LU. The symbolic factorisation (fill-reducing order and
-//! elimination structure) is computed at the first setup and reused by every later one;
-//! only the numbers are factorised again.
+//! Sparse Jacobians: their pattern in compressed sparse columns, and faer's sparse LU on
+//! them. The symbolic factorisation (fill-reducing order and elimination structure) is
+//! computed at the first setup and reused by every later one; only the numbers are
+//! factorised again. SUNDIALS is not seen here: `sundials.rs` wraps this as its linear
+//! solver.
 
-use super::sundials::guarded;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par};
-use std::ffi::{c_int, c_void};
-use sundials_sys as sun;
 
 /// Where an n×n matrix may be non-zero, column by column, rows sorted. The diagonal is
 /// always in it, so that the solvers' `I − γJ` keeps the pattern.
@@ -61,8 +59,8 @@ impl Pattern {
         SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx)
     }
 
-    /// Whether a SUNDIALS CSC matrix has exactly this pattern.
-    fn matches(&self, col_ptr: &[sun::sunindextype], row_idx: &[sun::sunindextype]) -> bool {
+    /// Whether a CSC matrix with these index arrays has exactly this pattern.
+    fn matches(&self, col_ptr: &[i64], row_idx: &[i64]) -> bool {
         col_ptr.len() == self.col_ptr.len()
             && row_idx.len() == self.row_idx.len()
             && col_ptr
@@ -76,61 +74,8 @@ impl Pattern {
     }
 }
 
-/// A new `SUNSparseMatrix` in CSC form with room for `pattern`.
-///
-/// # Safety
-/// `ctx` must be a valid SUNDIALS context.
-pub unsafe fn matrix(pattern: &Pattern, ctx: sun::SUNContext) -> sun::SUNMatrix {
-    let n = pattern.n as sun::sunindextype;
-    // SAFETY: guaranteed by the caller.
-    unsafe {
-        sun::SUNSparseMatrix(
-            n,
-            n,
-            pattern.nnz() as sun::sunindextype,
-            sun::CSC_MAT as c_int,
-            ctx,
-        )
-    }
-}
-
-/// Writes a Jacobian into a CSC `SUNSparseMatrix`: the pattern, zeros, then
-/// `fill(add)` calls `add(row, column, value)`, adding to the entry; entries outside the
-/// pattern are dropped (the pattern comes from the same expressions, so there are none).
-///
-/// # Safety
-/// `jac` must be a valid CSC sparse matrix made by [`matrix`] for `pattern`.
-pub unsafe fn write(
-    jac: sun::SUNMatrix,
-    pattern: &Pattern,
-    fill: impl FnOnce(&mut dyn FnMut(usize, usize, f64)),
-) {
-    let nnz = pattern.nnz();
-    // SAFETY: guaranteed by the caller: the index pointers have n + 1 slots and the row
-    // indices and values at least nnz (its capacity is the pattern's size).
-    let (col_ptr, row_idx, values) = unsafe {
-        (
-            std::slice::from_raw_parts_mut(sun::SUNSparseMatrix_IndexPointers(jac), pattern.n + 1),
-            std::slice::from_raw_parts_mut(sun::SUNSparseMatrix_IndexValues(jac), nnz),
-            std::slice::from_raw_parts_mut(sun::SUNSparseMatrix_Data(jac), nnz),
-        )
-    };
-    for (to, from) in col_ptr.iter_mut().zip(&pattern.col_ptr) {
-        *to = *from as sun::sunindextype;
-    }
-    for (to, from) in row_idx.iter_mut().zip(&pattern.row_idx) {
-        *to = *from as sun::sunindextype;
-    }
-    values.fill(0.0);
-    fill(&mut |i, j, v| {
-        if let Some(k) = pattern.slot(i, j) {
-            values[k] += v;
-        }
-    });
-}
-
 /// What the linear solver keeps between calls.
-struct FaerLu {
+pub struct FaerLu {
     /// The pattern the symbolic factorisation is for.
     pattern: Pattern,
     symbolic: Option<SymbolicLu<usize>>,
@@ -140,13 +85,23 @@ struct FaerLu {
 }
 
 impl FaerLu {
-    /// Factorises the CSC matrix `a` (its arrays as SUNDIALS holds them).
-    fn setup(
-        &mut self,
-        col_ptr: &[sun::sunindextype],
-        row_idx: &[sun::sunindextype],
-        values: &[f64],
-    ) -> Result<(), ()> {
+    /// A solver for matrices of `pattern`, with nothing factorised yet.
+    pub fn new(pattern: &Pattern) -> FaerLu {
+        FaerLu {
+            pattern: pattern.clone(),
+            symbolic: None,
+            numeric: NumericLu::new(),
+            scratch: MemBuffer::new(StackReq::EMPTY),
+        }
+    }
+
+    pub fn n(&self) -> usize {
+        self.pattern.n
+    }
+
+    /// Factorises the CSC matrix with these arrays (64-bit indices, as SUNDIALS holds
+    /// them); an error when it is singular.
+    pub fn setup(&mut self, col_ptr: &[i64], row_idx: &[i64], values: &[f64]) -> Result<(), ()> {
         if !self.pattern.matches(col_ptr, row_idx) {
             // A solver changed the pattern: start the symbolic work again.
             self.pattern = Pattern {
@@ -183,7 +138,7 @@ impl FaerLu {
     }
 
     /// Solves in place with the last factorisation.
-    fn solve(&mut self, x: &mut [f64]) {
+    pub fn solve(&mut self, x: &mut [f64]) {
         let Some(symbolic) = &self.symbolic else {
             return;
         };
@@ -195,109 +150,6 @@ impl FaerLu {
             MemStack::new(&mut self.scratch),
         );
     }
-}
-
-/// A `SUNLinearSolver` of type "direct" whose setup and solve are faer's sparse LU on
-/// CSC matrices of `pattern`. Freed by `SUNLinSolFree`.
-///
-/// # Safety
-/// `ctx` must be a valid SUNDIALS context.
-pub unsafe fn solver(pattern: &Pattern, ctx: sun::SUNContext) -> sun::SUNLinearSolver {
-    // SAFETY: guaranteed by the caller; checked for null before use.
-    let s = unsafe { sun::SUNLinSolNewEmpty(ctx) };
-    if s.is_null() {
-        return s;
-    }
-    let content = Box::new(FaerLu {
-        pattern: pattern.clone(),
-        symbolic: None,
-        numeric: NumericLu::new(),
-        scratch: MemBuffer::new(StackReq::EMPTY),
-    });
-    // SAFETY: `s` is a fresh solver with an empty operations table; the content is
-    // owned by the solver from here on and released by `free`.
-    unsafe {
-        (*s).content = Box::into_raw(content).cast();
-        let ops = &mut *(*s).ops;
-        ops.gettype = Some(solver_type);
-        ops.setup = Some(setup);
-        ops.solve = Some(solve);
-        ops.free = Some(free);
-    }
-    s
-}
-
-unsafe extern "C" fn solver_type(_: sun::SUNLinearSolver) -> sun::SUNLinearSolver_Type {
-    sun::SUNLinearSolver_Type_SUNLINEARSOLVER_DIRECT
-}
-
-/// The solver's content.
-///
-/// # Safety
-/// `s` must be a solver made by [`solver`] and not yet freed.
-unsafe fn content<'a>(s: sun::SUNLinearSolver) -> &'a mut FaerLu {
-    // SAFETY: guaranteed by the caller.
-    unsafe { &mut *(*s).content.cast::<FaerLu>() }
-}
-
-unsafe extern "C" fn setup(s: sun::SUNLinearSolver, a: sun::SUNMatrix) -> c_int {
-    guarded(|| {
-        // SAFETY: SUNDIALS passes the solver made by `solver` and the CSC matrix given
-        // with it, whose arrays hold n + 1 pointers and `col_ptr[n]` entries.
-        unsafe {
-            let lu = content(s);
-            let n = lu.pattern.n;
-            let col_ptr = std::slice::from_raw_parts(sun::SUNSparseMatrix_IndexPointers(a), n + 1);
-            let nnz = col_ptr[n] as usize;
-            let row_idx = std::slice::from_raw_parts(sun::SUNSparseMatrix_IndexValues(a), nnz);
-            let values = std::slice::from_raw_parts(sun::SUNSparseMatrix_Data(a), nnz);
-            match lu.setup(col_ptr, row_idx, values) {
-                Ok(()) => 0,
-                // Singular: recoverable, the integrator tries a smaller step.
-                Err(()) => sun::SUNLS_LUFACT_FAIL as c_int,
-            }
-        }
-    })
-}
-
-unsafe extern "C" fn solve(
-    s: sun::SUNLinearSolver,
-    _a: sun::SUNMatrix,
-    x: sun::N_Vector,
-    b: sun::N_Vector,
-    _tol: f64,
-) -> c_int {
-    guarded(|| {
-        // SAFETY: SUNDIALS passes the solver made by `solver` and two serial vectors of
-        // the problem's length (possibly the same vector).
-        unsafe {
-            let lu = content(s);
-            let n = lu.pattern.n;
-            let (x, b) = (sun::N_VGetArrayPointer(x), sun::N_VGetArrayPointer(b));
-            if x != b {
-                std::ptr::copy_nonoverlapping(b, x, n);
-            }
-            lu.solve(std::slice::from_raw_parts_mut(x, n));
-            0
-        }
-    })
-}
-
-unsafe extern "C" fn free(s: sun::SUNLinearSolver) -> sun::SUNErrCode {
-    if s.is_null() {
-        return 0;
-    }
-    // SAFETY: the content was made by `Box::into_raw` in `solver` and is released once
-    // here, before the empty solver itself.
-    unsafe {
-        let content = (*s).content;
-        if !content.is_null() {
-            drop(Box::from_raw(content.cast::<FaerLu>()));
-            (*s).content = std::ptr::null_mut::<c_void>();
-        }
-        sun::SUNLinSolFreeEmpty(s);
-    }
-    0
 }
 
 #[cfg(test)]
@@ -319,14 +171,9 @@ mod tests {
     fn solves_a_sparse_system_and_refactorises() {
         // [4 1 0; 0 3 1; 2 0 5] x = b for x = (1, 2, 3).
         let pattern = Pattern::new(3, [(0, 1), (1, 2), (2, 0)]);
-        let mut lu = FaerLu {
-            pattern: pattern.clone(),
-            symbolic: None,
-            numeric: NumericLu::new(),
-            scratch: MemBuffer::new(StackReq::EMPTY),
-        };
-        let ptr: Vec<sun::sunindextype> = pattern.col_ptr.iter().map(|&p| p as _).collect();
-        let rows: Vec<sun::sunindextype> = pattern.row_idx.iter().map(|&i| i as _).collect();
+        let mut lu = FaerLu::new(&pattern);
+        let ptr: Vec<i64> = pattern.col_ptr.iter().map(|&p| p as _).collect();
+        let rows: Vec<i64> = pattern.row_idx.iter().map(|&i| i as _).collect();
         for scale in [1.0, 2.0] {
             // Columns: (0: 4, 2: 2), (0: 1, 1: 3), (1: 1, 2: 5).
             let values: Vec<f64> = [4.0, 2.0, 1.0, 3.0, 1.0, 5.0]

@@ -1,7 +1,9 @@
-//! What CVODE and IDA share: the context and vectors that own SUNDIALS memory, slices over
-//! vectors, flag names and the choice of the state to blame for a failure.
+//! The SUNDIALS objects bgl owns: the context, vectors, matrices and linear solvers (faer's
+//! sparse LU among them, behind SUNDIALS' solver table), each freed on drop; slices over
+//! them; the Jacobian writer; flag names.
 
-use super::{sparse, Failure, Matrix};
+use super::sparse::{FaerLu, Pattern};
+use super::{Failure, Matrix};
 use std::ffi::{c_int, c_long, c_void, CStr};
 use sundials_sys as sun;
 
@@ -58,7 +60,7 @@ impl Context {
             match kind {
                 Matrix::Dense => sun::SUNDenseMatrix(n, n, self.0),
                 Matrix::Band(mu, ml) => sun::SUNBandMatrix(n, *mu as i64, *ml as i64, self.0),
-                Matrix::Sparse(pattern) => sparse::matrix(pattern, self.0),
+                Matrix::Sparse(pattern) => sparse_matrix(pattern, self.0),
             }
         };
         if matrix.is_null() {
@@ -69,7 +71,7 @@ impl Context {
             match kind {
                 Matrix::Dense => sun::SUNLinSol_Dense(y.0, matrix, self.0),
                 Matrix::Band(..) => sun::SUNLinSol_Band(y.0, matrix, self.0),
-                Matrix::Sparse(pattern) => sparse::solver(pattern, self.0),
+                Matrix::Sparse(pattern) => sparse_solver(pattern, self.0),
             }
         };
         let solver = DirectSolver { matrix, linear };
@@ -127,7 +129,7 @@ pub unsafe fn write_jacobian(
             });
         },
         // SAFETY: guaranteed by the caller.
-        Matrix::Sparse(pattern) => unsafe { sparse::write(jac, pattern, fill) },
+        Matrix::Sparse(pattern) => unsafe { write_sparse(jac, pattern, fill) },
         Matrix::Dense => {
             // SAFETY: guaranteed by the caller.
             let data = unsafe { zeroed_dense(jac, n) };
@@ -136,17 +138,148 @@ pub unsafe fn write_jacobian(
     }
 }
 
-/// Turns a negative set-up flag into a failure, named by the solver's flag names.
-pub fn check(
-    what: &str,
-    flag: c_int,
-    name_of: unsafe extern "C" fn(c_long) -> *mut std::ffi::c_char,
-) -> Result<(), Failure> {
-    if flag < 0 {
-        Err(setup_failure(what, flag, Some(flag_name(flag, name_of))))
-    } else {
-        Ok(())
+/// A new `SUNSparseMatrix` in CSC form with room for `pattern`.
+///
+/// # Safety
+/// `ctx` must be a valid SUNDIALS context.
+unsafe fn sparse_matrix(pattern: &Pattern, ctx: sun::SUNContext) -> sun::SUNMatrix {
+    let n = pattern.n as sun::sunindextype;
+    let nnz = pattern.nnz() as sun::sunindextype;
+    // SAFETY: guaranteed by the caller.
+    unsafe { sun::SUNSparseMatrix(n, n, nnz, sun::CSC_MAT as c_int, ctx) }
+}
+
+/// Writes a Jacobian into a CSC `SUNSparseMatrix`: the pattern, zeros, then
+/// `fill(add)`; entries outside the pattern are dropped (the pattern comes from the same
+/// expressions, so there are none).
+///
+/// # Safety
+/// `jac` must be a valid CSC sparse matrix made by [`sparse_matrix`] for `pattern`.
+unsafe fn write_sparse(
+    jac: sun::SUNMatrix,
+    pattern: &Pattern,
+    fill: impl FnOnce(&mut dyn FnMut(usize, usize, f64)),
+) {
+    let nnz = pattern.nnz();
+    // SAFETY: guaranteed by the caller: the index pointers have n + 1 slots and the row
+    // indices and values at least nnz (its capacity is the pattern's size).
+    let (col_ptr, row_idx, values) = unsafe {
+        (
+            std::slice::from_raw_parts_mut(sun::SUNSparseMatrix_IndexPointers(jac), pattern.n + 1),
+            std::slice::from_raw_parts_mut(sun::SUNSparseMatrix_IndexValues(jac), nnz),
+            std::slice::from_raw_parts_mut(sun::SUNSparseMatrix_Data(jac), nnz),
+        )
+    };
+    for (to, from) in col_ptr.iter_mut().zip(&pattern.col_ptr) {
+        *to = *from as sun::sunindextype;
     }
+    for (to, from) in row_idx.iter_mut().zip(&pattern.row_idx) {
+        *to = *from as sun::sunindextype;
+    }
+    values.fill(0.0);
+    fill(&mut |i, j, v| {
+        if let Some(k) = pattern.slot(i, j) {
+            values[k] += v;
+        }
+    });
+}
+
+/// A `SUNLinearSolver` of type "direct" whose setup and solve are faer's sparse LU on
+/// CSC matrices of `pattern`. Freed by `SUNLinSolFree`.
+///
+/// # Safety
+/// `ctx` must be a valid SUNDIALS context.
+unsafe fn sparse_solver(pattern: &Pattern, ctx: sun::SUNContext) -> sun::SUNLinearSolver {
+    // SAFETY: guaranteed by the caller; checked for null before use.
+    let s = unsafe { sun::SUNLinSolNewEmpty(ctx) };
+    if s.is_null() {
+        return s;
+    }
+    let content = Box::new(FaerLu::new(pattern));
+    // SAFETY: `s` is a fresh solver with an empty operations table; the content is
+    // owned by the solver from here on and released by `free_lu`.
+    unsafe {
+        (*s).content = Box::into_raw(content).cast();
+        let ops = &mut *(*s).ops;
+        ops.gettype = Some(lu_type);
+        ops.setup = Some(setup_lu);
+        ops.solve = Some(solve_lu);
+        ops.free = Some(free_lu);
+    }
+    s
+}
+
+unsafe extern "C" fn lu_type(_: sun::SUNLinearSolver) -> sun::SUNLinearSolver_Type {
+    sun::SUNLinearSolver_Type_SUNLINEARSOLVER_DIRECT
+}
+
+/// The sparse solver's content.
+///
+/// # Safety
+/// `s` must be a solver made by [`sparse_solver`] and not yet freed.
+unsafe fn lu<'a>(s: sun::SUNLinearSolver) -> &'a mut FaerLu {
+    // SAFETY: guaranteed by the caller.
+    unsafe { &mut *(*s).content.cast::<FaerLu>() }
+}
+
+unsafe extern "C" fn setup_lu(s: sun::SUNLinearSolver, a: sun::SUNMatrix) -> c_int {
+    guarded(|| {
+        // SAFETY: SUNDIALS passes the solver made by `sparse_solver` and the CSC matrix
+        // given with it, whose arrays hold n + 1 pointers and `col_ptr[n]` entries.
+        unsafe {
+            let lu = lu(s);
+            let n = lu.n();
+            let col_ptr = std::slice::from_raw_parts(sun::SUNSparseMatrix_IndexPointers(a), n + 1);
+            let nnz = col_ptr[n] as usize;
+            let row_idx = std::slice::from_raw_parts(sun::SUNSparseMatrix_IndexValues(a), nnz);
+            let values = std::slice::from_raw_parts(sun::SUNSparseMatrix_Data(a), nnz);
+            match lu.setup(col_ptr, row_idx, values) {
+                Ok(()) => 0,
+                // Singular: recoverable, the integrator tries a smaller step.
+                Err(()) => sun::SUNLS_LUFACT_FAIL as c_int,
+            }
+        }
+    })
+}
+
+unsafe extern "C" fn solve_lu(
+    s: sun::SUNLinearSolver,
+    _a: sun::SUNMatrix,
+    x: sun::N_Vector,
+    b: sun::N_Vector,
+    _tol: f64,
+) -> c_int {
+    guarded(|| {
+        // SAFETY: SUNDIALS passes the solver made by `sparse_solver` and two serial
+        // vectors of the problem's length (possibly the same vector).
+        unsafe {
+            let lu = lu(s);
+            let n = lu.n();
+            let (x, b) = (sun::N_VGetArrayPointer(x), sun::N_VGetArrayPointer(b));
+            if x != b {
+                std::ptr::copy_nonoverlapping(b, x, n);
+            }
+            lu.solve(std::slice::from_raw_parts_mut(x, n));
+            0
+        }
+    })
+}
+
+unsafe extern "C" fn free_lu(s: sun::SUNLinearSolver) -> sun::SUNErrCode {
+    if s.is_null() {
+        return 0;
+    }
+    // SAFETY: the content was made by `Box::into_raw` in `sparse_solver` and is released
+    // once here, before the empty solver itself.
+    unsafe {
+        let content = (*s).content;
+        if !content.is_null() {
+            drop(Box::from_raw(content.cast::<FaerLu>()));
+            (*s).content = std::ptr::null_mut::<c_void>();
+        }
+        sun::SUNLinSolFreeEmpty(s);
+    }
+    0
 }
 
 /// A serial N_Vector and its length, freed on drop.

@@ -1,0 +1,122 @@
+//! What the integrators and their driver ask of a model, as traits: an ODE for CVODE, a
+//! DAE for IDA, and the hybrid parts (outputs, modes, stops, inputs' corners) for the
+//! driver. A compiled [`Program`] is the model's implementation; a benchmark's
+//! hand-written equations implement [`OdeSystem`] alone.
+
+use crate::compile::Program;
+
+/// `der(y) = f(t, y)`, its Jacobian and its event functions.
+pub trait OdeSystem {
+    fn n(&self) -> usize;
+    /// Writes `f(t, y)`; returns the first component that is not finite.
+    fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize>;
+    /// Calls `set(row, column, value)` for the non-zero entries of `∂f/∂y`.
+    fn jacobian(&mut self, t: f64, y: &[f64], set: &mut dyn FnMut(usize, usize, f64));
+    fn event_count(&self) -> usize {
+        0
+    }
+    fn gaps(&mut self, _t: f64, _y: &[f64], _out: &mut [f64]) {}
+}
+
+/// An ODE in the states with algebraic variables after them: `y = [x, z]`,
+/// `x' = f(t, y)`, `0 = g(t, y)`.
+pub trait DaeSystem: OdeSystem {
+    /// How many algebraic variables.
+    fn m(&self) -> usize;
+    fn width(&self) -> usize {
+        self.n() + self.m()
+    }
+    /// Writes `g(t, y)`; returns the first residual that is not finite.
+    fn residuals(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize>;
+    /// Calls `set(row, column, value)` for the non-zero entries of `∂g/∂y`.
+    fn residual_jacobian(&mut self, t: f64, y: &[f64], set: &mut dyn FnMut(usize, usize, f64));
+}
+
+/// What the driver needs besides the equations: outputs, the modes of relations, `stop
+/// when` and where inputs have corners in time.
+pub trait HybridSystem: DaeSystem {
+    fn output_count(&self) -> usize;
+    fn outputs(&mut self, t: f64, y: &[f64], out: &mut [f64]);
+    /// Whether a `stop when` condition holds.
+    fn stopped(&mut self, t: f64, y: &[f64]) -> bool;
+    /// Relation `k` crossed zero in `direction` (±1): its new mode.
+    fn cross(&mut self, k: usize, direction: f64) -> bool;
+    /// Brings modes that disagree with the state back in line; those that changed.
+    fn resync_modes(&mut self, t: f64, y: &[f64]) -> Vec<(usize, bool)>;
+    /// Whether some relation sits exactly on its edge.
+    fn on_edge(&mut self, t: f64, y: &[f64]) -> bool;
+    /// Where inputs have corners in time, in increasing order.
+    fn breakpoints(&self) -> &[f64];
+    /// What relation `k` says, for messages.
+    fn relation(&self, k: usize) -> &str;
+}
+
+impl OdeSystem for Program {
+    fn n(&self) -> usize {
+        self.n
+    }
+
+    fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize> {
+        Program::rhs(self, t, y, out)
+    }
+
+    fn jacobian(&mut self, t: f64, y: &[f64], set: &mut dyn FnMut(usize, usize, f64)) {
+        Program::jacobian(self, t, y, set)
+    }
+
+    fn event_count(&self) -> usize {
+        Program::event_count(self)
+    }
+
+    fn gaps(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        Program::gaps(self, t, y, out)
+    }
+}
+
+impl DaeSystem for Program {
+    fn m(&self) -> usize {
+        self.m
+    }
+
+    fn residuals(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize> {
+        Program::residuals(self, t, y, out)
+    }
+
+    fn residual_jacobian(&mut self, t: f64, y: &[f64], set: &mut dyn FnMut(usize, usize, f64)) {
+        Program::residual_jacobian(self, t, y, set)
+    }
+}
+
+impl HybridSystem for Program {
+    fn output_count(&self) -> usize {
+        Program::output_count(self)
+    }
+
+    fn outputs(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        Program::outputs(self, t, y, out)
+    }
+
+    fn stopped(&mut self, t: f64, y: &[f64]) -> bool {
+        Program::stopped(self, t, y)
+    }
+
+    fn cross(&mut self, k: usize, direction: f64) -> bool {
+        Program::cross(self, k, direction)
+    }
+
+    fn resync_modes(&mut self, t: f64, y: &[f64]) -> Vec<(usize, bool)> {
+        Program::resync_modes(self, t, y)
+    }
+
+    fn on_edge(&mut self, t: f64, y: &[f64]) -> bool {
+        Program::on_edge(self, t, y)
+    }
+
+    fn breakpoints(&self) -> &[f64] {
+        Program::breakpoints(self)
+    }
+
+    fn relation(&self, k: usize) -> &str {
+        Program::relation(self, k)
+    }
+}
