@@ -346,16 +346,23 @@ pub fn closest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) ->
     let limit = (name.chars().count() / 3).max(1);
     candidates
         .into_iter()
-        .map(|c| (distance(name, c), c))
+        .map(|c| (distance(name, c, true), c))
         .filter(|(d, _)| *d <= limit)
-        .min_by_key(|(d, _)| *d)
+        // Between equally close names, the one closer in case too (`r`, not `R`, for `rr`).
+        .min_by_key(|&(d, c)| (d, distance(name, c, false)))
         .map(|(_, c)| c)
 }
 
-/// Levenshtein distance, case-insensitive.
-fn distance(a: &str, b: &str) -> usize {
-    let a: Vec<char> = a.to_lowercase().chars().collect();
-    let b: Vec<char> = b.to_lowercase().chars().collect();
+/// Levenshtein distance, case-insensitive when `fold`.
+fn distance(a: &str, b: &str, fold: bool) -> usize {
+    let chars = |s: &str| -> Vec<char> {
+        if fold {
+            s.to_lowercase().chars().collect()
+        } else {
+            s.chars().collect()
+        }
+    };
+    let (a, b) = (chars(a), chars(b));
     let mut row: Vec<usize> = (0..=b.len()).collect();
     for (i, ca) in a.iter().enumerate() {
         let mut prev = row[0];

@@ -5,7 +5,7 @@
 //! Every front end (the command line, and the REPL, language server, sweeps, exports and
 //! Python module to come) goes through a [`Session`]: it holds the sources, the component
 //! libraries (parsed once), the loaded model and the parameter values set on it. Load a
-//! model, and ask for its equations or a run:
+//! model, change it, and ask for its equations or a run:
 //!
 //! ```
 //! use bgl::pipeline::SimulationOptions;
@@ -39,6 +39,14 @@
 //! let stiffer = session.simulate(&SimulationOptions::default()).expect("a run");
 //! let peak = stiffer.column("spring.q").expect("a state").iter().cloned().fold(0.0, f64::max);
 //! assert!((peak - 0.005).abs() < 1e-4);
+//!
+//! // Declarations added (and removed, by name): a damper in series, ζ = R/(2√(k·m)) =
+//! // 0.25, overshoots the static 1/k by exp(−πζ/√(1−ζ²)) = 44 %.
+//! session.add("R damper(R = 10);  bond v -> damper;").expect("a damper");
+//! let damped = session.simulate(&SimulationOptions::default()).expect("a run");
+//! let peak = damped.column("spring.q").expect("a state").iter().cloned().fold(0.0, f64::max);
+//! assert!((peak - 0.0025 * 1.4443).abs() < 1e-4);
+//! session.remove("damper").expect("the damper and its bond go");
 //!
 //! // Mistakes are diagnostics with a code, spans and a hint, never a panic.
 //! let errors = session.load_text("bad.bgl", "model Bad I m(I = 1); bond m -> nowhere; end Bad;");

@@ -49,7 +49,17 @@ pub fn analyse_file(
     file: FileId,
     libraries: &[(FileId, ast::File)],
 ) -> Result<Analysis> {
-    stages(sources, file, libraries).map_err(|mut diags| {
+    analyse_tree(&parse_file(sources, file)?, file, libraries)
+}
+
+/// Analyses a model file already parsed (`file` is its text's id), with the parsed
+/// component libraries given: a session that edits the tree starts here.
+pub fn analyse_tree(
+    ast: &ast::File,
+    file: FileId,
+    libraries: &[(FileId, ast::File)],
+) -> Result<Analysis> {
+    stages(ast, file, libraries).map_err(|mut diags| {
         // In the order of the file, whichever stage found them.
         // The model's own file first, then the libraries'.
         diags.sort_by_key(|d| {
@@ -62,8 +72,7 @@ pub fn analyse_file(
     })
 }
 
-fn stages(sources: &Sources, file: FileId, libraries: &[(FileId, ast::File)]) -> Result<Analysis> {
-    let ast = parse_file(sources, file)?;
+fn stages(ast: &ast::File, file: FileId, libraries: &[(FileId, ast::File)]) -> Result<Analysis> {
     let mut components = Library::default();
     let mut defined: HashMap<&str, Span> = HashMap::default();
     let mut warnings = Vec::new();
@@ -91,7 +100,7 @@ fn stages(sources: &Sources, file: FileId, libraries: &[(FileId, ast::File)]) ->
         errors.extend(warnings.iter().cloned());
         errors
     };
-    let model = elaborate(&ast, file, &components).map_err(with_warnings)?;
+    let model = elaborate(ast, file, &components).map_err(with_warnings)?;
     let causality = causality::assign(&model.graph).map_err(with_warnings)?;
     let equations = equations::derive(&model, &causality).map_err(with_warnings)?;
     Ok(Analysis {

@@ -10,7 +10,8 @@ use crate::equations::Style;
 use crate::library;
 use crate::pipeline::{self, Analysis, SimulationOptions, Trajectory};
 use crate::source::{FileId, Sources};
-use crate::syntax::ast;
+use crate::syntax::ast::{self, dotted, Statement};
+use crate::syntax::{parse_declarations, parse_file};
 use std::path::{Path, PathBuf};
 
 /// A model being worked on.
@@ -25,6 +26,8 @@ pub struct Session {
 }
 
 struct Loaded {
+    /// The model file's syntax tree, with what was added and removed since it was loaded.
+    tree: ast::File,
     analysis: Analysis,
     /// Compiled at the first run, for every run after it, whatever the parameters.
     compiled: std::cell::OnceCell<pipeline::Compiled>,
@@ -85,14 +88,62 @@ impl Session {
             .unwrap_or(0);
         self.sources.truncate(libraries_end);
         let file = self.sources.add(name, text);
-        let analysis = pipeline::analyse_file(&self.sources, file, &self.libraries)?;
+        let tree = parse_file(&self.sources, file)?;
+        self.analyse(tree, file)
+    }
+
+    /// Analyses `tree` and makes it the loaded model; on errors the session keeps what
+    /// it had.
+    fn analyse(&mut self, tree: ast::File, file: FileId) -> Result<&Analysis> {
+        let analysis = pipeline::analyse_tree(&tree, file, &self.libraries)?;
         self.overrides
             .retain(|(n, _)| analysis.model.parameter(n).is_some());
         let loaded = Loaded {
+            tree,
             analysis,
             compiled: std::cell::OnceCell::new(),
         };
         Ok(&self.model.insert(loaded).analysis)
+    }
+
+    /// Adds declarations to the loaded model: elements, component instances, junctions,
+    /// bonds, parameters, tables, outputs, as in a model file (`R r2(R = 5); bond v ->
+    /// r2;`). The model is analysed again with them; when that finds errors, the model
+    /// stays as it was and the errors point into `text`.
+    pub fn add(&mut self, text: &str) -> Result<&Analysis> {
+        let loaded = self.loaded()?;
+        let (mut tree, file) = (loaded.tree.clone(), loaded.analysis.file);
+        let added = self
+            .sources
+            .add(&format!("<added {}>", self.sources.len()), text);
+        let statements = parse_declarations(&self.sources, added)?;
+        if let Some(model) = tree.models.first_mut() {
+            model.statements.extend(statements);
+        }
+        self.analyse(tree, file)
+    }
+
+    /// Removes a declaration from the loaded model: by its name (an element, component
+    /// instance, junction, parameter, table or output), with every bond that touches it,
+    /// or a bond written as `a -> b`. The model is analysed again without it; when that
+    /// finds errors (something else uses it), the model stays as it was.
+    pub fn remove(&mut self, what: &str) -> Result<&Analysis> {
+        let loaded = self.loaded()?;
+        let (mut tree, file) = (loaded.tree.clone(), loaded.analysis.file);
+        let Some(model) = tree.models.first_mut() else {
+            return Err(vec![nothing_named(what, &[])]);
+        };
+        let removed = match what.split_once("->") {
+            Some((from, to)) => remove_bond(&mut model.statements, from.trim(), to.trim()),
+            None => remove_named(&mut model.statements, what.trim()),
+        };
+        if !removed {
+            return Err(vec![nothing_named(
+                what,
+                &declared_names(&model.statements),
+            )]);
+        }
+        self.analyse(tree, file)
     }
 
     /// The loaded model, analysed.
@@ -236,6 +287,80 @@ impl Session {
     }
 }
 
+/// Removes the bond from `from` to `to` (ends as written); whether there was one.
+fn remove_bond(statements: &mut Vec<Statement>, from: &str, to: &str) -> bool {
+    let before = statements.len();
+    statements.retain(
+        |s| !matches!(s, Statement::Bond(b) if dotted(&b.from) == from && dotted(&b.to) == to),
+    );
+    statements.len() < before
+}
+
+/// Removes the declaration of `name` and every bond to or from it; whether there was one.
+fn remove_named(statements: &mut Vec<Statement>, name: &str) -> bool {
+    let mut removed = false;
+    let is = |i: &ast::Ident| i.name == name;
+    statements.retain_mut(|s| {
+        let keep = match s {
+            Statement::Element(e) => !is(&e.name),
+            Statement::Table(t) => !is(&t.name),
+            Statement::Output(o) => !is(&o.name),
+            Statement::Parameters(ps) => {
+                ps.retain(|p| !is(&p.name));
+                !ps.is_empty()
+            }
+            Statement::Junctions(j) => {
+                let had = j.names.len();
+                j.names.retain(|n| !is(n));
+                removed |= j.names.len() < had;
+                !j.names.is_empty()
+            }
+            _ => true,
+        };
+        removed |= !keep;
+        keep
+    });
+    // Its bonds go too (and only when it was there: a bond is not a declaration).
+    if removed {
+        statements.retain(|s| match s {
+            Statement::Bond(b) => ![&b.from, &b.to]
+                .iter()
+                .any(|end| end.first().is_some_and(is)),
+            _ => true,
+        });
+    }
+    removed
+}
+
+/// The names `remove` can take.
+fn declared_names(statements: &[Statement]) -> Vec<String> {
+    let mut names = Vec::new();
+    for s in statements {
+        match s {
+            Statement::Element(e) => names.push(e.name.name.clone()),
+            Statement::Table(t) => names.push(t.name.name.clone()),
+            Statement::Output(o) => names.push(o.name.name.clone()),
+            Statement::Parameters(ps) => names.extend(ps.iter().map(|p| p.name.name.clone())),
+            Statement::Junctions(j) => names.extend(j.names.iter().map(|n| n.name.clone())),
+            Statement::Bond(b) => names.push(format!("{} -> {}", dotted(&b.from), dotted(&b.to))),
+            _ => {}
+        }
+    }
+    names
+}
+
+fn nothing_named(what: &str, names: &[String]) -> Diagnostic {
+    let hint = match closest(what.trim(), names.iter().map(String::as_str)) {
+        Some(c) => format!("did you mean `{c}`?"),
+        None => "give the name of an element, junction, parameter, table or output, or a bond as `a -> b`".to_string(),
+    };
+    Diagnostic::error(
+        code::USAGE,
+        format!("the model declares nothing called `{}`", what.trim()),
+    )
+    .help(hint)
+}
+
 impl Default for Session {
     fn default() -> Session {
         Session::new()
@@ -298,6 +423,47 @@ mod tests {
         let files = s.sources().len();
         s.load_text("decay.bgl", MODEL).expect("loads");
         assert_eq!(s.sources().len(), files);
+    }
+
+    /// Declarations added and removed: a second resistor in parallel halves the time
+    /// constant (q = exp(−t/(R‖R2 · C0)) = exp(−2) at t = 1), removing it restores it,
+    /// and removing the resistor leaves the charge where it started.
+    #[test]
+    fn declarations_can_be_added_and_removed() {
+        let mut s = Session::new();
+        s.load_text("decay.bgl", MODEL).expect("loads");
+        s.add("R r2(R = 2);  bond n -> r2;").expect("adds");
+        assert!((final_charge(&s) - (-2.0f64).exp()).abs() < 1e-8);
+        s.remove("r2").expect("removes");
+        assert!((final_charge(&s) - (-1.0f64).exp()).abs() < 1e-8);
+        // A bond removed with its far element: the resistor gone, the junction is left
+        // with one bond and the resistor with none; the model stays as it was.
+        let errors = s.remove("n -> r").expect_err("a dangling resistor");
+        assert_eq!(errors[0].code, "E0303", "{errors:?}");
+        s.add("I l(I = 0.02); bond n -> l;").expect("adds");
+        s.remove("r").expect("removes the element and its bond");
+        // C and I alone: q = cos(ωt), ω = 1/√(I·C0) = 10 (1e-6: the run's rtol 1e-10 over
+        // ten radians, with margin).
+        let q = final_charge(&s);
+        assert!((q - 10f64.cos()).abs() < 1e-6, "{q}");
+    }
+
+    #[test]
+    fn a_bad_addition_leaves_the_model_as_it_was() {
+        let mut s = Session::new();
+        s.load_text("decay.bgl", MODEL).expect("loads");
+        let errors = s.add("bond n -> nowhere;").expect_err("no such element");
+        assert_eq!(errors[0].code, "E0301");
+        let span = errors[0].labels[0].span;
+        assert!(s.sources().get(span.file).name.starts_with("<added"));
+        assert!((final_charge(&s) - (-1.0f64).exp()).abs() < 1e-8);
+        let errors = s.add("R r2(R = ;").expect_err("a syntax error");
+        assert!(!errors.is_empty());
+        let d = s.remove("rr").expect_err("no such name");
+        assert_eq!(d[0].help.as_deref(), Some("did you mean `r`?"));
+        // Removing what others use is refused: `R` is the resistor's value.
+        assert!(s.remove("R").is_err());
+        assert_eq!(s.parameters().expect("values").len(), 2);
     }
 
     #[test]

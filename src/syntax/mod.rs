@@ -17,30 +17,38 @@ lalrpop_util::lalrpop_mod!(
 
 /// Parses one file; reports every syntax error it can recover from.
 pub fn parse_file(sources: &Sources, file: FileId) -> crate::diagnostics::Result<ast::File> {
-    let text = &sources.get(file).text;
-    let mut diags = Vec::new();
-    let tokens: Vec<_> = lexer::lex(text)
-        .filter_map(|t| match t {
-            Ok(t) => Some(Ok(t)),
-            Err(e) => {
-                diags.push(lex_diagnostic(file, &e));
-                None
-            }
-        })
-        .collect::<Vec<Result<_, LexError>>>();
-    let result = grammar::FileParser::new().parse(file, &mut diags, tokens);
-    match result {
-        Ok(f) if diags.is_empty() => Ok(f),
-        Ok(_) => Err(diags),
-        Err(e) => {
-            diags.push(parse_diagnostic(file, e, text));
-            Err(diags)
-        }
-    }
+    parse(sources, file, |diags, tokens| {
+        grammar::FileParser::new().parse(file, diags, tokens)
+    })
 }
 
 /// Parses a lone expression (the REPL and tests use it).
 pub fn parse_expr(sources: &Sources, file: FileId) -> crate::diagnostics::Result<Expr> {
+    parse(sources, file, |diags, tokens| {
+        grammar::ExprParser::new().parse(file, diags, tokens)
+    })
+}
+
+/// Parses declarations on their own (`R r2(R = 5); bond v -> r2;`), as a session adds
+/// them to the loaded model.
+pub fn parse_declarations(
+    sources: &Sources,
+    file: FileId,
+) -> crate::diagnostics::Result<Vec<ast::Statement>> {
+    parse(sources, file, |diags, tokens| {
+        grammar::DeclarationsParser::new().parse(file, diags, tokens)
+    })
+}
+
+type Tokens<'s> = Vec<Result<(usize, Token<'s>, usize), LexError>>;
+
+/// Lexes `file` and hands the tokens to one of the grammar's parsers; every lexical and
+/// syntax error it recovers from is reported.
+fn parse<'s, T>(
+    sources: &'s Sources,
+    file: FileId,
+    run: impl FnOnce(&mut Vec<Diagnostic>, Tokens<'s>) -> Result<T, GrammarError<'s>>,
+) -> crate::diagnostics::Result<T> {
     let text = &sources.get(file).text;
     let mut diags = Vec::new();
     let mut tokens = Vec::new();
@@ -50,8 +58,8 @@ pub fn parse_expr(sources: &Sources, file: FileId) -> crate::diagnostics::Result
             Err(e) => diags.push(lex_diagnostic(file, &e)),
         }
     }
-    match grammar::ExprParser::new().parse(file, &mut diags, tokens) {
-        Ok(e) if diags.is_empty() => Ok(e),
+    match run(&mut diags, tokens) {
+        Ok(v) if diags.is_empty() => Ok(v),
         Ok(_) => Err(diags),
         Err(e) => {
             diags.push(parse_diagnostic(file, e, text));
