@@ -115,7 +115,7 @@ impl Session {
         let (mut tree, file) = (loaded.tree.clone(), loaded.analysis.file);
         let added = self
             .sources
-            .add(&format!("<added {}>", self.sources.len()), text);
+            .add(format!("<added {}>", self.sources.len()), text);
         let statements = parse_declarations(&self.sources, added)?;
         if let Some(model) = tree.models.first_mut() {
             model.statements.extend(statements);
