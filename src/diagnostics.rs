@@ -46,6 +46,7 @@ pub mod code {
     pub const ALGEBRAIC_LOOP: Code = Code::model(403);
     pub const INVERSE_LAW: Code = Code::model(404);
     pub const SINGULAR: Code = Code::model(405);
+    pub const VANISHING_DIVISOR: Code = Code::warning(406);
 
     pub const SOLVER_FAILURE: Code = Code::model(501);
     pub const NON_FINITE: Code = Code::model(502);

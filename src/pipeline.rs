@@ -49,7 +49,8 @@ pub fn analyse_file(
     file: FileId,
     libraries: &[(FileId, ast::File)],
 ) -> Result<Analysis> {
-    analyse_tree(&parse_file(sources, file)?, file, libraries)
+    let tree = parse_file(sources, file).map_err(|d| in_file_order(d, file))?;
+    analyse_tree(&tree, file, libraries)
 }
 
 /// Analyses a model file already parsed (`file` is its text's id), with the parsed
@@ -59,17 +60,19 @@ pub fn analyse_tree(
     file: FileId,
     libraries: &[(FileId, ast::File)],
 ) -> Result<Analysis> {
-    stages(ast, file, libraries).map_err(|mut diags| {
-        // In the order of the file, whichever stage found them.
-        // The model's own file first, then the libraries'.
-        diags.sort_by_key(|d| {
-            d.labels
-                .iter()
-                .find(|l| l.primary)
-                .map(|l| (l.span.file != file, l.span.file, l.span.start))
-        });
-        diags
-    })
+    stages(ast, file, libraries).map_err(|d| in_file_order(d, file))
+}
+
+/// In the order of the text, whichever stage found them: the model's own file first,
+/// then the others'.
+fn in_file_order(mut diags: Vec<Diagnostic>, file: FileId) -> Vec<Diagnostic> {
+    diags.sort_by_key(|d| {
+        d.labels
+            .iter()
+            .find(|l| l.primary)
+            .map(|l| (l.span.file != file, l.span.file, l.span.start))
+    });
+    diags
 }
 
 fn stages(ast: &ast::File, file: FileId, libraries: &[(FileId, ast::File)]) -> Result<Analysis> {
@@ -101,8 +104,28 @@ fn stages(ast: &ast::File, file: FileId, libraries: &[(FileId, ast::File)]) -> R
         errors
     };
     let model = elaborate(ast, file, &components).map_err(with_warnings)?;
-    let causality = causality::assign(&model.graph).map_err(with_warnings)?;
-    let equations = equations::derive(&model, &causality).map_err(with_warnings)?;
+    let mut causality = causality::assign(&model.graph).map_err(with_warnings)?;
+    let mut equations = equations::derive(&model, &causality).map_err(with_warnings)?;
+    // A dependent state found by dividing by something that can vanish (a crank-slider's
+    // crank at a dead centre): offer those elements integral causality first, and keep
+    // that choice when it divides by less.
+    let mut risky = equations::vanishing_divisors(&model, &equations);
+    if !risky.is_empty() {
+        let first: Vec<_> = risky.iter().map(|(n, _)| *n).collect();
+        if let Ok(other) = causality::assign_preferring(&model.graph, &first) {
+            if let Ok(derived) = equations::derive(&model, &other) {
+                let left = equations::vanishing_divisors(&model, &derived);
+                if left.len() < risky.len() {
+                    (causality, equations, risky) = (other, derived, left);
+                }
+            }
+        }
+    }
+    for (n, divisor) in &risky {
+        warnings.push(equations::divisor_warning(
+            &model, &equations, &causality, *n, divisor,
+        ));
+    }
     Ok(Analysis {
         file,
         warnings,

@@ -62,6 +62,12 @@ impl Causality {
 
 /// Assigns causality to every bond; conflicts and derivative causality are errors here.
 pub fn assign(graph: &BondGraph) -> Result<Causality> {
+    assign_preferring(graph, &[])
+}
+
+/// The same, offering integral causality to the storage elements in `first` before any
+/// other.
+pub fn assign_preferring(graph: &BondGraph, first: &[NodeIndex]) -> Result<Causality> {
     let mut scap = Scap {
         graph,
         strokes: vec![
@@ -109,10 +115,11 @@ pub fn assign(graph: &BondGraph) -> Result<Causality> {
     // have its state solved from its law, which a linear modulus always allows.
     let mut storage: Vec<(NodeIndex, ElementKind)> = elements.clone();
     storage.sort_by_key(|&(n, _)| {
-        graph
+        let own_law = !graph
             .node(n)
             .law()
-            .is_some_and(|l| l.form == LawForm::Modulus)
+            .is_some_and(|l| l.form == LawForm::Modulus);
+        (!first.contains(&n), !own_law)
     });
     for &(n, kind) in &storage {
         let Some(p) = first_port(n) else { continue };

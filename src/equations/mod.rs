@@ -2,6 +2,7 @@
 //! the one node that outputs it, the definitions are ordered by their dependencies and
 //! substituted, and storage elements give the state derivatives.
 
+mod divisors;
 mod naming;
 mod resolve;
 
@@ -16,6 +17,7 @@ use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 pub use resolve::{Algebraic, LoopSolution, SolvedLoop};
 
+pub use divisors::{vanishing as vanishing_divisors, warning as divisor_warning};
 pub use naming::{derivative as derivative_name, name as naming_of, Style};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

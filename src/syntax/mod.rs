@@ -59,13 +59,13 @@ fn parse<'s, T>(
         }
     }
     match run(&mut diags, tokens) {
-        Ok(v) if diags.is_empty() => Ok(v),
-        Ok(_) => Err(diags),
-        Err(e) => {
-            diags.push(parse_diagnostic(file, e, text));
-            Err(diags)
-        }
+        Ok(v) if diags.is_empty() => return Ok(v),
+        Ok(_) => {}
+        Err(e) => diags.push(parse_diagnostic(file, e, text)),
     }
+    // Lexical errors were found first: report everything in the order of the text.
+    diags.sort_by_key(|d| d.labels.iter().find(|l| l.primary).map(|l| l.span.start));
+    Err(diags)
 }
 
 fn lex_diagnostic(file: FileId, e: &LexError) -> Diagnostic {

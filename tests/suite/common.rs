@@ -156,3 +156,31 @@ pub fn rk4(rate: impl Fn(f64) -> f64, x0: f64, h: f64, steps: usize, outputs: us
     }
     out
 }
+
+/// The same for a system `x' = rate(x)`: the state at each output time, the start included.
+pub fn rk4_system(
+    rate: impl Fn(&[f64]) -> Vec<f64>,
+    x0: &[f64],
+    h: f64,
+    steps: usize,
+    outputs: usize,
+) -> Vec<Vec<f64>> {
+    let along = |x: &[f64], k: &[f64], s: f64| -> Vec<f64> {
+        x.iter().zip(k).map(|(x, k)| x + s * k).collect()
+    };
+    let mut x = x0.to_vec();
+    let mut out = vec![x.clone()];
+    for _ in 1..outputs {
+        for _ in 0..steps {
+            let k1 = rate(&x);
+            let k2 = rate(&along(&x, &k1, h / 2.0));
+            let k3 = rate(&along(&x, &k2, h / 2.0));
+            let k4 = rate(&along(&x, &k3, h));
+            for i in 0..x.len() {
+                x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+        }
+        out.push(x.clone());
+    }
+    out
+}

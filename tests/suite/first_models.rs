@@ -748,3 +748,104 @@ fn a_pump_fills_a_tank_that_drains_through_an_orifice() {
         "{last} against {steady}"
     );
 }
+
+/// A crank (inertia J, driven by a unit torque) and a slider (mass M, damped by R) joined
+/// by the linkage's modulus m = r·sin θ. Whichever is declared first, the slider is the
+/// dependent inertia (p_s = M·m·ω, a product), never the crank (ω = v/m, which divides by
+/// zero at every dead centre and before gave a different, wrong, answer without a word).
+fn crank_slider(slider_first: bool) -> String {
+    let (crank, slider) = ("I crank(I = 0.01);", "I slider(I = 2);");
+    let (a, b) = if slider_first {
+        (slider, crank)
+    } else {
+        (crank, slider)
+    };
+    format!(
+        "model CrankSlider
+  parameter Real r = 0.1;
+  state Real theta(start = 0.3);
+  Se motor(e = 1);
+  {a}  {b}
+  1 w;  MTF link(m = r*sin(theta));  1 v;  R friction(R = 0.5);
+  bond motor -> w;  bond w -> crank;  bond w -> link;  bond link -> v;
+  bond v -> slider;  bond v -> friction;
+  der(theta) = crank.f;
+  experiment(stop = 3, interval = 0.01);
+end CrankSlider;"
+    )
+}
+
+/// Against Lagrange's equation, written here and integrated by RK4 (h = 2.5e-5):
+/// (J + M m²) ω' + M m m' ω² = τ − R m² ω, θ' = ω, m = r sin θ, m' = r cos θ.
+/// Tolerance 1e-6 of each range: RK4 agrees with itself at h = 1e-4 to 1e-9; bgl at
+/// rtol 1e-12 (at 1e-10 its global error is 4e-6 of range: the crank turns thirty times,
+/// and each pass of a dead centre amplifies the phase error).
+#[test]
+fn a_crank_slider_never_divides_by_its_moment_arm_whatever_the_order() {
+    let (j, m_s, r, damping) = (0.01, 2.0, 0.1, 0.5);
+    let rate = |x: &[f64]| {
+        let (theta, omega) = (x[0], x[1]);
+        let (m, dm) = (r * theta.sin(), r * theta.cos());
+        let accel =
+            (1.0 - damping * m * m * omega - m_s * m * dm * omega * omega) / (j + m_s * m * m);
+        vec![omega, accel]
+    };
+    let reference = common::rk4_system(rate, &[0.3, 0.0], 2.5e-5, 400, 301);
+    let theta: Vec<f64> = reference.iter().map(|x| x[0]).collect();
+    let momentum: Vec<f64> = reference.iter().map(|x| j * x[1]).collect();
+    for slider_first in [false, true] {
+        let a = common::analyse_text("crank.bgl", &crank_slider(slider_first));
+        let dependent: Vec<&str> = a
+            .equations
+            .dependent
+            .iter()
+            .map(|(n, _, _)| a.model.graph.node(*n).name.as_str())
+            .collect();
+        assert_eq!(dependent, ["slider"], "slider first: {slider_first}");
+        assert!(a.warnings.is_empty(), "{:?}", a.warnings);
+        let options = SimulationOptions {
+            rtol: Some(1e-12),
+            atol: Some(1e-14),
+            ..SimulationOptions::default()
+        };
+        let run = common::simulate(&a, &options);
+        let got_theta = run.column("theta").expect("theta");
+        let got_p = run.column("crank.p").expect("crank.p");
+        assert!(common::relative_to_range(&got_theta, &theta) < 1e-6);
+        assert!(common::relative_to_range(&got_p, &momentum) < 1e-6);
+    }
+}
+
+/// Where no choice of causality avoids it — a flow source fixes an inertia through a
+/// modulus that passes through zero — the division is said, with the element's span.
+#[test]
+fn a_divisor_that_can_vanish_is_warned_of() {
+    let a = common::analyse_text(
+        "fixed.bgl",
+        "model Fixed
+  state Real theta(start = 1);
+  Sf drive(f = 1);  I mass(I = 1);  1 a;  1 b;  MTF link(m = sin(theta));
+  bond a -> mass;  bond a -> link;  bond link -> b;  bond drive -> b;
+  der(theta) = 1;
+end Fixed;",
+    );
+    let w: Vec<_> = a
+        .warnings
+        .iter()
+        .filter(|w| w.code == code::VANISHING_DIVISOR)
+        .collect();
+    assert_eq!(w.len(), 1, "{:?}", a.warnings);
+    assert!(w[0].message.contains("`sin(theta)`"), "{}", w[0].message);
+    assert!(w[0].message.contains("`mass`"), "{}", w[0].message);
+    // A divisor that cannot vanish is not warned of: the modulus 2 + sin θ.
+    let safe = common::analyse_text(
+        "safe.bgl",
+        "model Safe
+  state Real theta(start = 1);
+  Sf drive(f = 1);  I mass(I = 1);  1 a;  1 b;  MTF link(m = 2 + sin(theta)^2);
+  bond a -> mass;  bond a -> link;  bond link -> b;  bond drive -> b;
+  der(theta) = 1;
+end Safe;",
+    );
+    assert!(safe.warnings.is_empty(), "{:?}", safe.warnings);
+}
