@@ -1,8 +1,9 @@
 //! How symbols are named in printed equations.
 
-use crate::graph::ElementKind;
+use crate::graph::{ElementKind, JunctionKind};
 use crate::model::{Model, SymKind, Symbols};
 use crate::symbolic::Sym;
+use petgraph::stable_graph::EdgeIndex;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Style {
@@ -17,7 +18,12 @@ pub enum Style {
 pub fn name(model: &Model, symbols: &Symbols, style: Style, s: Sym) -> String {
     let kind = symbols.kind(s);
     if style == Style::Element {
-        return symbols.name(s).to_string();
+        return match kind {
+            SymKind::Effort(b) => bond_variable(model, b, true),
+            SymKind::Flow(b) => bond_variable(model, b, false),
+            _ => None,
+        }
+        .unwrap_or_else(|| symbols.name(s).to_string());
     }
     match kind {
         SymKind::State(n) => {
@@ -34,6 +40,42 @@ pub fn name(model: &Model, symbols: &Symbols, style: Style, s: Sym) -> String {
         }
         _ => symbols.name(s).to_string(),
     }
+}
+
+/// A bond's effort or flow (an algebraic unknown, say) as the language writes it: the
+/// variable of the one-port element at one of its ends (its flow only where the bond
+/// points into it, so that the sign is the same), else the junction's common variable,
+/// else `bond[n].e`. None for a bond that simplification took out of the graph.
+fn bond_variable(model: &Model, b: EdgeIndex, effort: bool) -> Option<String> {
+    let g = &model.graph;
+    let (from, to) = g.graph.edge_endpoints(b)?;
+    let element = [to, from]
+        .into_iter()
+        .find(|&n| g.node(n).element().is_some_and(|k| k.ports() == 1) && (effort || n == to));
+    if let Some(n) = element {
+        return Some(format!(
+            "{}.{}",
+            g.node(n).name,
+            if effort { "e" } else { "f" }
+        ));
+    }
+    let common = if effort {
+        JunctionKind::Zero
+    } else {
+        JunctionKind::One
+    };
+    if let Some(n) = [from, to]
+        .into_iter()
+        .find(|&n| g.node(n).junction() == Some(common))
+    {
+        return Some(format!(
+            "{}.{}",
+            g.node(n).name,
+            if effort { "e" } else { "f" }
+        ));
+    }
+    let number = g.bond(b).number;
+    Some(format!("bond[{number}].{}", if effort { "e" } else { "f" }))
 }
 
 fn first_bond(model: &Model, n: petgraph::stable_graph::NodeIndex) -> u32 {

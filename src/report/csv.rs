@@ -4,36 +4,91 @@ use std::path::{Path, PathBuf};
 
 /// A value with 12 significant digits, as `%.12g` would print it.
 pub fn format_value(v: f64) -> String {
+    let mut s = String::new();
+    push_value(&mut s, v);
+    s
+}
+
+/// The same, appended to `out` without allocating: one exact formatting in exponent
+/// form, whose digits are then placed as `%g` places them.
+pub fn push_value(out: &mut String, v: f64) {
+    use std::fmt::Write;
     // Zero has no sign worth printing (`-0` from a product with a negative factor).
     if v == 0.0 {
-        return "0".to_string();
+        out.push('0');
+        return;
     }
     if !v.is_finite() {
-        return format!("{v}");
+        let _ = write!(out, "{v}");
+        return;
     }
-    let exponent = v.abs().log10().floor() as i32;
-    if (-5..12).contains(&exponent) {
-        let decimals = (11 - exponent).max(0) as usize;
-        let s = format!("{v:.decimals$}");
-        let s = if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.')
-        } else {
-            &s
-        };
-        s.to_string()
-    } else {
-        let s = format!("{v:.11e}");
-        match s.split_once('e') {
-            Some((mantissa, exp)) => {
-                let m = if mantissa.contains('.') {
-                    mantissa.trim_end_matches('0').trim_end_matches('.')
-                } else {
-                    mantissa
-                };
-                format!("{m}e{exp}")
+    let mut buf = Digits::default();
+    let _ = write!(buf, "{:.11e}", v.abs());
+    let text = &buf.bytes[..buf.len];
+    let e_at = text.iter().position(|&c| c == b'e').unwrap_or(text.len());
+    let exponent: i32 = std::str::from_utf8(&text[e_at + 1..])
+        .ok()
+        .and_then(|e| e.parse().ok())
+        .unwrap_or(0);
+    // The twelve significant digits, without the point, and the last that is not 0.
+    let digits: Vec<u8> = text[..e_at]
+        .iter()
+        .copied()
+        .filter(|c| *c != b'.')
+        .collect();
+    let last = digits.iter().rposition(|&c| c != b'0').unwrap_or(0);
+    let push = |out: &mut String, d: &[u8]| d.iter().for_each(|&c| out.push(c as char));
+    if v < 0.0 {
+        out.push('-');
+    }
+    // Fixed from 1e-4 up to 12 digits before the point, as C's `%g` chooses.
+    if (-4..12).contains(&exponent) {
+        if exponent >= 0 {
+            let point = exponent as usize + 1;
+            push(out, &digits[..point]);
+            if last >= point {
+                out.push('.');
+                push(out, &digits[point..=last]);
             }
-            None => s,
+        } else {
+            out.push_str("0.");
+            (1..-exponent).for_each(|_| out.push('0'));
+            push(out, &digits[..=last]);
         }
+    } else {
+        push(out, &digits[..1]);
+        if last >= 1 {
+            out.push('.');
+            push(out, &digits[1..=last]);
+        }
+        let _ = write!(out, "e{exponent}");
+    }
+}
+
+/// A formatted number on the stack: `{:.11e}` of a double is at most 19 bytes.
+struct Digits {
+    bytes: [u8; 32],
+    len: usize,
+}
+
+impl Default for Digits {
+    fn default() -> Digits {
+        Digits {
+            bytes: [0; 32],
+            len: 0,
+        }
+    }
+}
+
+impl std::fmt::Write for Digits {
+    fn write_str(&mut self, s: &str) -> std::fmt::Result {
+        let end = self.len + s.len();
+        if end > self.bytes.len() {
+            return Err(std::fmt::Error);
+        }
+        self.bytes[self.len..end].copy_from_slice(s.as_bytes());
+        self.len = end;
+        Ok(())
     }
 }
 
@@ -84,10 +139,10 @@ impl CsvWriter {
             return false;
         }
         self.line.clear();
-        self.line.push_str(&format_value(time));
+        push_value(&mut self.line, time);
         for v in values {
             self.line.push(',');
-            self.line.push_str(&format_value(*v));
+            push_value(&mut self.line, *v);
         }
         self.line.push('\n');
         match self.out.write_all(self.line.as_bytes()) {
@@ -136,10 +191,10 @@ pub fn trajectory_csv(t: &Trajectory) -> String {
     }
     out.push('\n');
     for (time, row) in t.times.iter().zip(&t.rows) {
-        out.push_str(&format_value(*time));
+        push_value(&mut out, *time);
         for v in row {
             out.push(',');
-            out.push_str(&format_value(*v));
+            push_value(&mut out, *v);
         }
         out.push('\n');
     }
@@ -158,5 +213,11 @@ mod tests {
         assert_eq!(format_value(1.5e-9), "1.5e-9");
         assert_eq!(format_value(0.0), "0");
         assert_eq!(format_value(2.0e13), "2e13");
+        // Rounding that carries into the next power of ten changes the form, as in C.
+        assert_eq!(format_value(999_999_999_999.9), "1e12");
+        assert_eq!(format_value(0.000099999999999999), "0.0001");
+        assert_eq!(format_value(-123456.0), "-123456");
+        assert_eq!(format_value(f64::MAX), "1.79769313486e308");
+        assert_eq!(format_value(-5e-324), "-4.94065645841e-324");
     }
 }

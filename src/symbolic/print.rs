@@ -129,8 +129,14 @@ impl<'a> Printer<'a> {
 
     fn plain(&self, e: &Expr) -> (String, u8) {
         match e {
-            Expr::Num(v) if *v < 0.0 => (format_number(*v), UNARY),
-            Expr::Num(v) => (format_number(*v), ATOM),
+            // A lone constant that is a simple fraction reads as one: `2/3`, not
+            // `0.6666666666666666` (a quotient, so it binds as a product does).
+            Expr::Num(v) => match as_fraction(*v) {
+                Some((p, q)) if p < 0 => (format!("{p}/{q}"), SUM),
+                Some((p, q)) => (format!("{p}/{q}"), PRODUCT),
+                None if *v < 0.0 => (format_number(*v), UNARY),
+                None => (format_number(*v), ATOM),
+            },
             Expr::Sym(s) => ((self.name)(*s), ATOM),
             Expr::Call(f, args) => {
                 let args: Vec<String> = args.iter().map(|a| self.text(a)).collect();
@@ -376,5 +382,16 @@ mod tests {
         }
         assert_eq!(format_number(1e-8), "1e-8");
         assert_eq!(format_number(0.01), "0.01");
+    }
+
+    #[test]
+    fn lone_fractions_read_as_fractions() {
+        assert_eq!(show(&Expr::Num(2.0 / 3.0)), "2/3");
+        assert_eq!(show(&Expr::Num(0.1)), "0.1");
+        assert_eq!(show(&(Expr::Num(4.0 / 3.0) + s(0))), "4/3 + x");
+        let power = Expr::pow(Expr::Num(2.0 / 3.0), s(0));
+        assert_eq!(show(&power), "(2/3)^x");
+        let negative = Expr::pow(Expr::Num(-2.0 / 3.0), s(0));
+        assert_eq!(show(&negative), "(-2/3)^x");
     }
 }

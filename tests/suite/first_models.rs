@@ -521,7 +521,8 @@ fn every_example_s_json_reads_in_sympy() {
                 .map(|i| bgl::symbolic::Sym(i as u32))
                 .filter(|s| at[s.0 as usize].is_finite())
                 .filter_map(|s| {
-                    let id = id_of.get(eqs.symbols.name(s))?;
+                    let name = bgl::equations::naming_of(&a.model, &eqs.symbols, style, s);
+                    let id = id_of.get(name.as_str())?;
                     Some((id.to_string(), serde_json::json!(at[s.0 as usize])))
                 })
                 .collect();

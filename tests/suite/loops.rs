@@ -324,6 +324,9 @@ fn a_ladder_with_a_nonlinear_shunt_keeps_one_unknown() {
         "{:?}",
         a.equations.algebraic
     );
+    // Named after its element, as the language writes it, not after a bond number.
+    let text = bgl::report::equations_text(&a, bgl::equations::Style::Element);
+    assert!(text.contains("(algebraic, solves shunt.f)"), "{text}");
     let t = common::simulate(&a, &common::tight());
     let q = t.column("c.q").expect("c.q");
     // (2 − ea)/1 = ea + ea³ + (ea − eb)/2, decreasing in ea: bisection.

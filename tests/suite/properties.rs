@@ -247,3 +247,34 @@ proptest! {
         }
     }
 }
+
+/// CSV numbers against C's own `%.12g`, through the C library: random doubles of every
+/// exponent, and as many of the sizes a model's variables have (1e-7 to 1e15), where the
+/// choice between fixed and exponent form and rounding's carries happen.
+#[test]
+fn csv_numbers_are_printfs_twelve_digits() {
+    extern "C" {
+        fn snprintf(buf: *mut std::ffi::c_char, n: usize, fmt: *const std::ffi::c_char, ...)
+            -> i32;
+    }
+    let mut x = 0x9e37_79b9_7f4a_7c15_u64;
+    for _ in 0..20_000 {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        let size = 10f64.powi((x % 23) as i32 - 7) * (x >> 11) as f64 / (1u64 << 53) as f64;
+        for v in [f64::from_bits(x), size, -size, (size * 1e6).round() / 1e6] {
+            if !v.is_finite() || v == 0.0 {
+                continue;
+            }
+            let mut buf = [0 as std::ffi::c_char; 64];
+            // SAFETY: a 64-byte buffer, its size given; `%.12g` of one double.
+            unsafe { snprintf(buf.as_mut_ptr(), 64, c"%.12g".as_ptr(), v) };
+            // SAFETY: snprintf wrote a NUL-terminated string into `buf`.
+            let c = unsafe { std::ffi::CStr::from_ptr(buf.as_ptr()) }.to_string_lossy();
+            // C writes the exponent with a sign and two digits at least.
+            let c = c.replace("e+", "e").replace("e-0", "e-").replace("e0", "e");
+            assert_eq!(bgl::report::format_value(v), c, "{v:e}");
+        }
+    }
+}
