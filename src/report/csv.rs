@@ -66,18 +66,10 @@ pub fn push_value(out: &mut String, v: f64) {
 }
 
 /// A formatted number on the stack: `{:.11e}` of a double is at most 19 bytes.
+#[derive(Default)]
 struct Digits {
     bytes: [u8; 32],
     len: usize,
-}
-
-impl Default for Digits {
-    fn default() -> Digits {
-        Digits {
-            bytes: [0; 32],
-            len: 0,
-        }
-    }
 }
 
 impl std::fmt::Write for Digits {
