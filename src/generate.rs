@@ -24,6 +24,102 @@ pub fn star(n: usize) -> String {
     s
 }
 
+/// A resistor ladder between an effort source and a capacitor: `n` series resistors on
+/// 1-junctions and `n` shunt resistors on 0-junctions, all of free causality, so that
+/// the whole ladder is one linear algebraic loop.
+pub fn ladder(n: usize) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "model Ladder{n} \"a linear loop of {} resistors\"",
+        2 * n
+    );
+    let _ = writeln!(s, "  Se s(e = 1);  C c(C = 1);  1 s0;  bond s -> s0;");
+    for i in 1..=n {
+        let prev = if i == 1 {
+            "s0".to_string()
+        } else {
+            format!("s{}", i - 1)
+        };
+        let _ = writeln!(
+            s,
+            "  0 p{i};  1 s{i};  R a{i}(R = 1);  R b{i}(R = 2);  bond {prev} -> p{i};  bond p{i} -> b{i};  bond p{i} -> s{i};  bond s{i} -> a{i};"
+        );
+    }
+    let _ = writeln!(s, "  bond s{n} -> c;");
+    let _ = writeln!(s, "end Ladder{n};");
+    s
+}
+
+/// Components nested `depth` deep: each level wraps the one below around a resistor.
+pub fn nested(depth: usize) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "component Level0\n  port a;  R r(R = 1);  bond a -> r;\nend Level0;"
+    );
+    for k in 1..depth {
+        let _ = writeln!(
+            s,
+            "component Level{k}\n  port a;  0 j;  Level{} inner;  R r(R = 1);  bond a -> j;  bond j -> inner.a;  bond j -> r;\nend Level{k};",
+            k - 1
+        );
+    }
+    let _ = writeln!(
+        s,
+        "model Nested{depth}\n  Se s(e = 1);  I m(I = 1);  1 j;  Level{} top;\n  bond s -> j;  bond j -> m;  bond j -> top.a;\nend Nested{depth};",
+        depth - 1
+    );
+    s
+}
+
+/// A binary tree of components, `depth` levels: 2^depth resistors in parallel.
+pub fn tree(depth: usize) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "component Tree0\n  port a;  R r(R = 1);  bond a -> r;\nend Tree0;"
+    );
+    for k in 1..=depth {
+        let _ = writeln!(
+            s,
+            "component Tree{k}\n  port a;  0 j;  Tree{0} left;  Tree{0} right;  bond a -> j;  bond j -> left.a;  bond j -> right.a;\nend Tree{k};",
+            k - 1
+        );
+    }
+    let _ = writeln!(
+        s,
+        "model Tree\n  Sf s(f = 1);  C c(C = 1);  0 j;  Tree{depth} top;\n  bond s -> j;  bond j -> c;  bond j -> top.a;\nend Tree;"
+    );
+    s
+}
+
+/// A source whose law is `n` nested `if … then … else`.
+pub fn nested_if(n: usize) -> String {
+    let mut law = String::new();
+    for k in 1..=n {
+        let _ = write!(law, "if time < {k} then {k} else ");
+    }
+    law.push('0');
+    format!(
+        "model NestedIf{n}\n  Se s(e = {law});  I m(I = 1);  R r(R = 1);  1 j;\n  bond s -> j;  bond j -> m;  bond j -> r;\nend NestedIf{n};\n"
+    )
+}
+
+/// A model with `n` parameters, the last one used.
+pub fn parameters(n: usize) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "model Parameters{n}");
+    for k in 1..=n {
+        let _ = writeln!(s, "  parameter Real p{k} = {k};");
+    }
+    let _ = writeln!(
+        s,
+        "  Se s(e = p{n});  I m(I = 1);  R r(R = 1);  1 j;\n  bond s -> j;  bond j -> m;  bond j -> r;\nend Parameters{n};"
+    );
+    s
+}
+
 /// The chain as model text.
 pub fn chain(n: usize) -> String {
     let mut s = String::new();

@@ -16,9 +16,14 @@ fn main() {
         .nth(1)
         .and_then(|a| a.parse().ok())
         .unwrap_or(1000);
-    // `compile N star` for the star shape (bgl::generate::star).
+    // `compile N SHAPE` for the other shapes of `bgl::generate`.
     let text = match std::env::args().nth(2).as_deref() {
         Some("star") => bgl::generate::star(n),
+        Some("ladder") => bgl::generate::ladder(n),
+        Some("nested") => bgl::generate::nested(n),
+        Some("tree") => bgl::generate::tree(n),
+        Some("if") => bgl::generate::nested_if(n),
+        Some("parameters") => bgl::generate::parameters(n),
         _ => bgl::generate::chain(n),
     };
     let start = Instant::now();

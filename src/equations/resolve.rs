@@ -139,7 +139,20 @@ pub fn resolve(
                 r.kept.extend(kept);
                 LoopSolution::Symbolic
             }
-            (Err(Unsolvable::Nonlinear), _) | (_, Err(Unsolvable::Nonlinear))
+            // Too large to keep CAMP-G's law symbols in: the kept form takes the values.
+            (Ok(full), Err(Unsolvable::TooLarge)) => {
+                for (u, value) in &full {
+                    if !definitions[u].kept {
+                        r.kept.insert(*u, value.clone());
+                    }
+                }
+                r.full.extend(full);
+                LoopSolution::Symbolic
+            }
+            // Nonlinear, or linear with coefficients that multiply out past any use: the
+            // loop is torn and its torn unknowns solved numerically, by IDA.
+            (Err(Unsolvable::Nonlinear | Unsolvable::TooLarge), _)
+            | (_, Err(Unsolvable::Nonlinear))
                 if !differentiates_unknown(&syms, definitions) =>
             {
                 // The loop's linear part is solved in the few unknowns that must stay
@@ -226,7 +239,7 @@ fn tear(
             .collect();
         match solve_linear_system(&others, &equations) {
             Ok(values) => return Some((tears, others.into_iter().zip(values).collect())),
-            Err(Unsolvable::Singular) => return None,
+            Err(Unsolvable::Singular | Unsolvable::TooLarge) => return None,
             Err(Unsolvable::Nonlinear) => {
                 // The first equation that is not linear in the others: its unknown is torn.
                 let k = equations.iter().position(|e| {
@@ -446,7 +459,7 @@ fn algebraic_loop(
             .join(", "),
     };
     let mut d = match why {
-                Unsolvable::Nonlinear => Diagnostic::error(code::ALGEBRAIC_LOOP, format!("a storage element in derivative causality on a nonlinear loop through {place}"))
+                Unsolvable::Nonlinear | Unsolvable::TooLarge => Diagnostic::error(code::ALGEBRAIC_LOOP, format!("a storage element in derivative causality on a nonlinear or very large loop through {place}"))
             .note("its state would have to be differentiated through the loop: a DAE of index above one, which bgl does not reduce yet")
             .help("a compliance or resistance between the storage element and what fixes it removes the derivative causality"),
         Unsolvable::Singular if structurally_regular(vars, definitions) => Diagnostic::error(code::SINGULAR, format!("the equations through {place} are singular for these parameter values: they do not determine their unknowns"))

@@ -1,8 +1,12 @@
-//! Symbolic solution of linear systems, by Gaussian elimination on expressions.
+//! Symbolic solution of linear systems by sparse Gaussian elimination on expressions: the
+//! pivot is always the shortest equation left (Markowitz's rule), so that a ladder or a
+//! tree of resistors is eliminated from its ends inwards with no fill-in, in time that
+//! grows with the system's size, not its cube.
 
 use super::diff::diff;
 use super::expr::{Expr, Sym};
 use super::simplify::{simplify, simplify_substituted};
+use std::collections::{BTreeMap, BTreeSet};
 
 /// Why a system could not be solved.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -11,6 +15,18 @@ pub enum Unsolvable {
     Nonlinear,
     /// The equations do not determine the unknowns.
     Singular,
+    /// The solution's expressions grow past [`MAX_TERM_SIZE`]: symbolic coefficients
+    /// that elimination multiplies out. Solve such a system numerically.
+    TooLarge,
+}
+
+/// The largest expression (in nodes) a coefficient or solution may grow to.
+pub const MAX_TERM_SIZE: usize = 20_000;
+
+/// One equation `Σ coefficient·u = rhs`, by the unknowns' indices.
+struct Row {
+    coefficients: BTreeMap<usize, Expr>,
+    rhs: Expr,
 }
 
 /// Solves `equations[i] = 0` for `unknowns`, when every equation is linear in them (its
@@ -20,47 +36,139 @@ pub fn solve_linear_system(unknowns: &[Sym], equations: &[Expr]) -> Result<Vec<E
     if equations.len() != k {
         return Err(Unsolvable::Singular);
     }
-    let zero_all = |e: &Expr| simplify_substituted(e, &|s| unknowns.contains(&s).then(Expr::zero));
-    // Rows [a_0 … a_{k-1} | b] of a·u = b.
-    let mut rows: Vec<Vec<Expr>> = Vec::with_capacity(k);
-    for eq in equations {
-        let mut row = Vec::with_capacity(k + 1);
-        for &u in unknowns {
-            let a = diff(eq, u);
-            if unknowns.iter().any(|&v| a.depends_on(v)) {
-                return Err(Unsolvable::Nonlinear);
+    let index: BTreeMap<Sym, usize> = unknowns.iter().enumerate().map(|(i, s)| (*s, i)).collect();
+    let zero_all = |e: &Expr| simplify_substituted(e, &|s| index.contains_key(&s).then(Expr::zero));
+    let mut rows: Vec<Option<Row>> = Vec::with_capacity(k);
+    // Which rows each unknown appears in.
+    let mut appears: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); k];
+    for (r, eq) in equations.iter().enumerate() {
+        let mut used = BTreeSet::new();
+        eq.for_each_sym(&mut |s| {
+            if let Some(&i) = index.get(&s) {
+                used.insert(i);
             }
-            row.push(a);
-        }
-        row.push(simplify(&-zero_all(eq)));
-        rows.push(row);
-    }
-    for col in 0..k {
-        let pivot = (col..k)
-            .find(|&r| !rows[r][col].is_zero())
-            .ok_or(Unsolvable::Singular)?;
-        rows.swap(col, pivot);
-        for r in col + 1..k {
-            if rows[r][col].is_zero() {
+        });
+        let mut coefficients = BTreeMap::new();
+        for i in used {
+            let a = diff(eq, unknowns[i]);
+            if a.is_zero() {
                 continue;
             }
-            let (above, below) = rows.split_at_mut(r);
-            let (pivot_row, row) = (&above[col], &mut below[0]);
-            let factor = simplify(&(row[col].clone() / pivot_row[col].clone()));
-            for (x, p) in row.iter_mut().zip(pivot_row).skip(col) {
-                *x = simplify(&(x.clone() - factor.clone() * p.clone()));
+            if a.symbols().iter().any(|s| index.contains_key(s)) {
+                return Err(Unsolvable::Nonlinear);
+            }
+            appears[i].insert(r);
+            coefficients.insert(i, a);
+        }
+        rows.push(Some(Row {
+            coefficients,
+            rhs: simplify(&-zero_all(eq)),
+        }));
+    }
+    // Rows by length, the shortest first; stale entries are skipped.
+    let mut queue: BTreeSet<(usize, usize)> = rows
+        .iter()
+        .enumerate()
+        .filter_map(|(r, row)| row.as_ref().map(|row| (row.coefficients.len(), r)))
+        .collect();
+    // (pivot unknown, its row), in the order eliminated.
+    let mut eliminated: Vec<(usize, Row)> = Vec::with_capacity(k);
+    while let Some((len, p)) = queue.pop_first() {
+        let Some(row) = rows[p].as_ref() else {
+            continue;
+        };
+        if row.coefficients.len() != len {
+            continue;
+        }
+        // Of the row's unknowns, the one in the fewest other rows; a numeric coefficient
+        // is preferred, as it cannot vanish for some parameter values.
+        let Some(&j) = row
+            .coefficients
+            .iter()
+            .min_by_key(|(i, a)| (a.as_num().is_none(), appears[**i].len()))
+            .map(|(i, _)| i)
+        else {
+            return Err(Unsolvable::Singular);
+        };
+        let pivot = rows[p].take().expect("a live row");
+        let a = pivot.coefficients[&j].clone();
+        for &i in pivot.coefficients.keys() {
+            appears[i].remove(&p);
+        }
+        let others: Vec<usize> = appears[j].iter().copied().collect();
+        for r in others {
+            let row = rows[r].as_mut().expect("a live row");
+            let Some(c) = row.coefficients.remove(&j) else {
+                continue;
+            };
+            appears[j].remove(&r);
+            let factor = simplify(&(c / a.clone()));
+            for (&i, coefficient) in &pivot.coefficients {
+                if i == j {
+                    continue;
+                }
+                let old = row.coefficients.remove(&i).unwrap_or_else(Expr::zero);
+                let new = simplify(&(old - factor.clone() * coefficient.clone()));
+                if exceeds(&new, MAX_TERM_SIZE) {
+                    return Err(Unsolvable::TooLarge);
+                }
+                if new.is_zero() {
+                    appears[i].remove(&r);
+                } else {
+                    appears[i].insert(r);
+                    row.coefficients.insert(i, new);
+                }
+            }
+            row.rhs = simplify(&(row.rhs.clone() - factor * pivot.rhs.clone()));
+            if exceeds(&row.rhs, MAX_TERM_SIZE) {
+                return Err(Unsolvable::TooLarge);
+            }
+            queue.insert((row.coefficients.len(), r));
+        }
+        eliminated.push((j, pivot));
+    }
+    if eliminated.len() < k {
+        return Err(Unsolvable::Singular);
+    }
+    // Back-substitution, the last eliminated first: its row holds only itself.
+    let mut solution: Vec<Option<Expr>> = vec![None; k];
+    for (j, row) in eliminated.into_iter().rev() {
+        let mut rest = row.rhs;
+        let mut a = Expr::one();
+        for (i, coefficient) in row.coefficients {
+            if i == j {
+                a = coefficient;
+            } else {
+                let value = solution[i].clone().ok_or(Unsolvable::Singular)?;
+                rest = rest - coefficient * value;
             }
         }
-    }
-    let mut solution = vec![Expr::zero(); k];
-    for row in (0..k).rev() {
-        let mut rest = rows[row][k].clone();
-        for c in row + 1..k {
-            rest = rest - rows[row][c].clone() * solution[c].clone();
+        let value = simplify(&(rest / a));
+        if exceeds(&value, MAX_TERM_SIZE) {
+            return Err(Unsolvable::TooLarge);
         }
-        solution[row] = simplify(&(rest / rows[row][row].clone()));
+        solution[j] = Some(value);
     }
-    Ok(solution)
+    solution
+        .into_iter()
+        .map(|v| v.ok_or(Unsolvable::Singular))
+        .collect()
+}
+
+/// Whether `e` has more than `limit` nodes (shared ones counted each time they are
+/// reached, as printing and compiling reach them), counting no further than that.
+pub fn exceeds(e: &Expr, limit: usize) -> bool {
+    fn count(e: &Expr, left: &mut usize) -> bool {
+        if *left == 0 {
+            return true;
+        }
+        *left -= 1;
+        let mut over = false;
+        e.for_each_child(&mut |c| over = over || count(c, left));
+        over
+    }
+    let mut left = limit;
+    count(e, &mut left)
 }
 
 #[cfg(test)]
@@ -81,6 +189,35 @@ mod tests {
             let values = [0.0, 0.0, av, bv];
             assert!((sol[1].eval(&values) - av / (1.0 + bv)).abs() < 1e-12);
             assert!((sol[0].eval(&values) - av * bv / (1.0 + bv)).abs() < 1e-12);
+        }
+    }
+
+    /// A tridiagonal system of 2,000 unknowns (u_{i-1} − 3u_i + u_{i+1} = −1, u at both
+    /// ends 0) solves in a moment and matches the numeric solution.
+    #[test]
+    fn a_long_sparse_system_solves_without_fill_in() {
+        let k = 2000u32;
+        let u = |i: u32| s(i);
+        let eqs: Vec<Expr> = (0..k)
+            .map(|i| {
+                let mut e = Expr::Num(-3.0) * u(i) + Expr::Num(1.0);
+                if i > 0 {
+                    e = e + u(i - 1);
+                }
+                if i + 1 < k {
+                    e = e + u(i + 1);
+                }
+                e
+            })
+            .collect();
+        let unknowns: Vec<Sym> = (0..k).map(Sym).collect();
+        let sol = solve_linear_system(&unknowns, &eqs).expect("solves");
+        // Far from the ends the solution is the fixed point u = 1.
+        let middle = sol[1000].as_num().expect("a number");
+        assert!((middle - 1.0).abs() < 1e-12, "{middle}");
+        for (i, e) in eqs.iter().enumerate().step_by(97) {
+            let values: Vec<f64> = sol.iter().map(|v| v.as_num().expect("number")).collect();
+            assert!(e.eval(&values).abs() < 1e-9, "equation {i}");
         }
     }
 

@@ -352,3 +352,65 @@ fn a_ladder_with_a_nonlinear_shunt_keeps_one_unknown() {
     let error = common::relative_to_range(&q, &reference);
     assert!(error < 1e-6, "{error:e} of range");
 }
+
+/// The Thevenin source the capacitor of `bgl::generate::ladder(n)` sees: 1 V behind the
+/// ladder of series and shunt resistors, reduced section by section (the first shunt
+/// sits on the source and does nothing).
+fn ladder_thevenin(n: usize, series: f64, shunt: f64) -> (f64, f64) {
+    let (mut v, mut r) = (1.0, series);
+    for _ in 1..n {
+        (v, r) = (v * shunt / (r + shunt), r * shunt / (r + shunt));
+        r += series;
+    }
+    (v, r)
+}
+
+/// A resistor ladder is one linear algebraic loop of 2N resistors. Solved by dense
+/// elimination on expressions, six sections took 3 GB and were killed; eliminated
+/// sparsely, 300 sections (1,201 bonds) solve at once, and the capacitor (C = 1, from
+/// empty) charges as the Thevenin reduction says: q = V (1 − exp(−t/R)). Series 0.01 Ω
+/// and shunt 1 kΩ, so that the source is not attenuated to nothing.
+#[test]
+fn a_long_resistor_ladder_is_solved_as_the_thevenin_reduction_says() {
+    let n = 300;
+    let text = bgl::generate::ladder(n)
+        .replace("R = 1)", "R = 0.01)")
+        .replace("R = 2)", "R = 1000)");
+    let a = common::analyse_text("ladder.bgl", &text);
+    assert!(a.equations.algebraic.is_empty(), "solved symbolically");
+    let (v, r) = ladder_thevenin(n, 0.01, 1000.0);
+    let options = SimulationOptions {
+        stop: Some(5.0),
+        interval: Some(0.05),
+        ..common::tight()
+    };
+    let t = common::simulate(&a, &options);
+    let q = t.column("c.q").expect("c.q");
+    let exact: Vec<f64> = t.times.iter().map(|t| v * (1.0 - (-t / r).exp())).collect();
+    // rtol 1e-10 on a single exponential: 1e-8 of the range is ample.
+    assert!(common::relative_to_range(&q, &exact) < 1e-8);
+}
+
+/// With its resistances as parameters the ladder's coefficients multiply out (a sum of
+/// products of Ra and Rb that grows with every section): past a size the loop is left to
+/// IDA instead, and the answer is the same.
+#[test]
+fn a_ladder_of_symbolic_resistances_too_large_to_expand_is_solved_numerically() {
+    let n = 50;
+    let text = bgl::generate::ladder(n)
+        .replace("R = 1)", "R = Ra)")
+        .replace("R = 2)", "R = Rb)")
+        .replace("  Se s(", "  parameter Real Ra = 0.01, Rb = 1000;\n  Se s(");
+    let a = common::analyse_text("ladder.bgl", &text);
+    assert!(!a.equations.algebraic.is_empty(), "left to IDA");
+    let (v, r) = ladder_thevenin(n, 0.01, 1000.0);
+    let options = SimulationOptions {
+        stop: Some(5.0),
+        interval: Some(0.05),
+        ..common::tight()
+    };
+    let t = common::simulate(&a, &options);
+    let q = t.column("c.q").expect("c.q");
+    let exact: Vec<f64> = t.times.iter().map(|t| v * (1.0 - (-t / r).exp())).collect();
+    assert!(common::relative_to_range(&q, &exact) < 1e-7);
+}
