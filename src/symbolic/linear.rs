@@ -23,10 +23,48 @@ pub enum Unsolvable {
 /// The largest expression (in nodes) a coefficient or solution may grow to.
 pub const MAX_TERM_SIZE: usize = 20_000;
 
+/// A coefficient as elimination builds it: what eliminations add to it is gathered and
+/// simplified once, when it is used, so that a row that takes a term from each of n
+/// eliminations (n resistors in parallel) costs n, not n². Numbers add at once.
+#[derive(Clone)]
+struct Coefficient {
+    value: Expr,
+    pending: Vec<Expr>,
+}
+
+impl Coefficient {
+    fn new(value: Expr) -> Coefficient {
+        Coefficient {
+            value,
+            pending: Vec::new(),
+        }
+    }
+
+    fn add(&mut self, delta: Expr) {
+        match (&self.value, delta.as_num(), self.pending.is_empty()) {
+            (Expr::Num(v), Some(d), true) => self.value = Expr::Num(v + d),
+            _ => self.pending.push(delta),
+        }
+    }
+
+    /// The value, simplified; an error when it has grown past the budget.
+    fn get(&mut self) -> Result<&Expr, Unsolvable> {
+        if !self.pending.is_empty() {
+            let mut terms = std::mem::take(&mut self.pending);
+            terms.push(self.value.clone());
+            self.value = simplify(&Expr::add(terms));
+            if exceeds(&self.value, MAX_TERM_SIZE) {
+                return Err(Unsolvable::TooLarge);
+            }
+        }
+        Ok(&self.value)
+    }
+}
+
 /// One equation `Σ coefficient·u = rhs`, by the unknowns' indices.
 struct Row {
-    coefficients: BTreeMap<usize, Expr>,
-    rhs: Expr,
+    coefficients: BTreeMap<usize, Coefficient>,
+    rhs: Coefficient,
 }
 
 /// Solves `equations[i] = 0` for `unknowns`, when every equation is linear in them (its
@@ -39,7 +77,7 @@ pub fn solve_linear_system(unknowns: &[Sym], equations: &[Expr]) -> Result<Vec<E
     let index: BTreeMap<Sym, usize> = unknowns.iter().enumerate().map(|(i, s)| (*s, i)).collect();
     let zero_all = |e: &Expr| simplify_substituted(e, &|s| index.contains_key(&s).then(Expr::zero));
     let mut rows: Vec<Option<Row>> = Vec::with_capacity(k);
-    // Which rows each unknown appears in.
+    // Which rows each unknown may appear in (a gathered coefficient may turn out 0).
     let mut appears: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); k];
     for (r, eq) in equations.iter().enumerate() {
         let mut used = BTreeSet::new();
@@ -58,11 +96,11 @@ pub fn solve_linear_system(unknowns: &[Sym], equations: &[Expr]) -> Result<Vec<E
                 return Err(Unsolvable::Nonlinear);
             }
             appears[i].insert(r);
-            coefficients.insert(i, a);
+            coefficients.insert(i, Coefficient::new(a));
         }
         rows.push(Some(Row {
             coefficients,
-            rhs: simplify(&-zero_all(eq)),
+            rhs: Coefficient::new(simplify(&-zero_all(eq))),
         }));
     }
     // Rows by length, the shortest first; stale entries are skipped.
@@ -74,10 +112,25 @@ pub fn solve_linear_system(unknowns: &[Sym], equations: &[Expr]) -> Result<Vec<E
     // (pivot unknown, its row), in the order eliminated.
     let mut eliminated: Vec<(usize, Row)> = Vec::with_capacity(k);
     while let Some((len, p)) = queue.pop_first() {
-        let Some(row) = rows[p].as_ref() else {
+        let Some(row) = rows[p].as_mut() else {
             continue;
         };
         if row.coefficients.len() != len {
+            continue;
+        }
+        // Gathered coefficients that came to 0 leave the row: it is queued again shorter.
+        let mut zeros = Vec::new();
+        for (&i, c) in row.coefficients.iter_mut() {
+            if c.get()?.is_zero() {
+                zeros.push(i);
+            }
+        }
+        if !zeros.is_empty() {
+            for i in zeros {
+                row.coefficients.remove(&i);
+                appears[i].remove(&p);
+            }
+            queue.insert((row.coefficients.len(), p));
             continue;
         }
         // Of the row's unknowns, the one in the fewest other rows; a numeric coefficient
@@ -85,44 +138,40 @@ pub fn solve_linear_system(unknowns: &[Sym], equations: &[Expr]) -> Result<Vec<E
         let Some(&j) = row
             .coefficients
             .iter()
-            .min_by_key(|(i, a)| (a.as_num().is_none(), appears[**i].len()))
+            .min_by_key(|(i, a)| (a.value.as_num().is_none(), appears[**i].len()))
             .map(|(i, _)| i)
         else {
             return Err(Unsolvable::Singular);
         };
-        let pivot = rows[p].take().expect("a live row");
-        let a = pivot.coefficients[&j].clone();
+        let mut pivot = rows[p].take().expect("a live row");
+        pivot.rhs.get()?;
+        let a = pivot.coefficients[&j].value.clone();
         for &i in pivot.coefficients.keys() {
             appears[i].remove(&p);
         }
         let others: Vec<usize> = appears[j].iter().copied().collect();
         for r in others {
             let row = rows[r].as_mut().expect("a live row");
-            let Some(c) = row.coefficients.remove(&j) else {
+            let Some(mut c) = row.coefficients.remove(&j) else {
                 continue;
             };
             appears[j].remove(&r);
-            let factor = simplify(&(c / a.clone()));
+            let factor = simplify(&(c.get()?.clone() / a.clone()));
             for (&i, coefficient) in &pivot.coefficients {
                 if i == j {
                     continue;
                 }
-                let old = row.coefficients.remove(&i).unwrap_or_else(Expr::zero);
-                let new = simplify(&(old - factor.clone() * coefficient.clone()));
-                if exceeds(&new, MAX_TERM_SIZE) {
-                    return Err(Unsolvable::TooLarge);
-                }
-                if new.is_zero() {
-                    appears[i].remove(&r);
-                } else {
-                    appears[i].insert(r);
-                    row.coefficients.insert(i, new);
-                }
+                let delta = match (factor.as_num(), coefficient.value.as_num()) {
+                    (Some(f), Some(v)) => Expr::Num(-f * v),
+                    _ => -(factor.clone() * coefficient.value.clone()),
+                };
+                appears[i].insert(r);
+                row.coefficients
+                    .entry(i)
+                    .or_insert_with(|| Coefficient::new(Expr::zero()))
+                    .add(delta);
             }
-            row.rhs = simplify(&(row.rhs.clone() - factor * pivot.rhs.clone()));
-            if exceeds(&row.rhs, MAX_TERM_SIZE) {
-                return Err(Unsolvable::TooLarge);
-            }
+            row.rhs.add(-(factor * pivot.rhs.value.clone()));
             queue.insert((row.coefficients.len(), r));
         }
         eliminated.push((j, pivot));
@@ -133,14 +182,14 @@ pub fn solve_linear_system(unknowns: &[Sym], equations: &[Expr]) -> Result<Vec<E
     // Back-substitution, the last eliminated first: its row holds only itself.
     let mut solution: Vec<Option<Expr>> = vec![None; k];
     for (j, row) in eliminated.into_iter().rev() {
-        let mut rest = row.rhs;
+        let mut rest = row.rhs.value;
         let mut a = Expr::one();
         for (i, coefficient) in row.coefficients {
             if i == j {
-                a = coefficient;
+                a = coefficient.value;
             } else {
                 let value = solution[i].clone().ok_or(Unsolvable::Singular)?;
-                rest = rest - coefficient * value;
+                rest = rest - coefficient.value * value;
             }
         }
         let value = simplify(&(rest / a));

@@ -3,6 +3,7 @@
 
 use super::expr::{CmpOp, Expr, Sym};
 use super::tidy::tidy;
+use std::fmt::Write;
 
 /// A number in a short form that reads back to the same f64: `3e12`, not
 /// `3000000000000`; `0.005`, not `5e-3`.
@@ -171,15 +172,23 @@ impl<'a> Printer<'a> {
             Expr::And(xs) => (self.joined(xs, " and ", NOT), AND),
             Expr::Or(xs) => (self.joined(xs, " or ", AND), OR),
             Expr::Not(x) => (format!("not {}", self.wrapped(x, CMP)), NOT),
-            Expr::If(c, a, b) => (
-                format!(
-                    "if {} then {} else {}",
-                    self.wrapped(c, OR),
-                    self.wrapped(a, OR),
-                    self.wrapped(b, IF)
-                ),
-                IF,
-            ),
+            Expr::If(..) => {
+                // An `else if` chain is written in one pass: formatting each branch
+                // around the text of the rest would copy the rest once per level.
+                let mut out = String::new();
+                let mut e = e;
+                while let Expr::If(c, a, b) = e {
+                    let _ = write!(
+                        out,
+                        "if {} then {} else ",
+                        self.wrapped(c, OR),
+                        self.wrapped(a, OR)
+                    );
+                    e = b;
+                }
+                out.push_str(&self.wrapped(e, IF));
+                (out, IF)
+            }
             Expr::Table(t, x) => (format!("interp({}, {})", t.name, self.text(x)), ATOM),
             Expr::Add(ts) => {
                 // Positive terms first, then those subtracted: `x/y - 2*z`.
@@ -232,15 +241,17 @@ impl<'a> Printer<'a> {
             Expr::And(xs) => call("And", &xs.iter().collect::<Vec<_>>()),
             Expr::Or(xs) => call("Or", &xs.iter().collect::<Vec<_>>()),
             Expr::Not(x) => call("Not", &[x]),
-            Expr::If(c, a, b) => (
-                format!(
-                    "Piecewise(({}, {}), ({}, True))",
-                    self.text(a),
-                    self.text(c),
-                    self.text(b)
-                ),
-                ATOM,
-            ),
+            Expr::If(..) => {
+                // One Piecewise for a whole `else if` chain, in one pass.
+                let mut out = String::from("Piecewise(");
+                let mut e = e;
+                while let Expr::If(c, a, b) = e {
+                    let _ = write!(out, "({}, {}), ", self.text(a), self.text(c));
+                    e = b;
+                }
+                let _ = write!(out, "({}, True))", self.text(e));
+                (out, ATOM)
+            }
             Expr::Table(t, x) => call(&format!("interp_{}", sympy_id(&t.name)), &[x]),
             _ => self.plain(e),
         }
@@ -382,6 +393,24 @@ mod tests {
         }
         assert_eq!(format_number(1e-8), "1e-8");
         assert_eq!(format_number(0.01), "0.01");
+    }
+
+    /// An `else if` chain prints in one pass (100,000 levels took 22 s when each level
+    /// copied the text of the rest), and is one Piecewise for sympy.
+    #[test]
+    fn else_if_chains_print_flat() {
+        let gt = |i: u32| Expr::cmp(CmpOp::Gt, s(i), Expr::zero());
+        let chain = Expr::if_then_else(
+            gt(0),
+            Expr::Num(1.0),
+            Expr::if_then_else(gt(1), Expr::Num(2.0), Expr::Num(3.0)),
+        );
+        assert_eq!(show(&chain), "if x > 0 then 1 else if y > 0 then 2 else 3");
+        let names = |s: Sym| ["x", "y", "z"][s.0 as usize].to_string();
+        assert_eq!(
+            Printer::sympy(&names).print(&chain),
+            "Piecewise((1, Gt(x, 0)), (2, Gt(y, 0)), (3, True))"
+        );
     }
 
     #[test]
