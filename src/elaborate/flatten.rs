@@ -147,15 +147,18 @@ impl Expander<'_, '_> {
             check_outside(e, &qualified, component, &ends, &mut self.errors);
             self.stack.push((qualified.clone(), e.span));
             let inside = qualified.rsplit_once('.').map_or("", |(p, _)| p);
-            let inner = self.expand(&component.statements, inside);
-            self.stack.pop();
-            out.extend(instantiate(
+            // Renamed first, then expanded: each statement is renamed once, with its
+            // whole prefix, however deep it sits (renaming each level's expansion again
+            // at every level above it cost the cube of the depth).
+            let renamed = instantiate(
                 e,
                 &qualified,
                 component,
-                inner,
+                component.statements.clone(),
                 &mut self.errors,
-            ));
+            );
+            out.extend(self.expand(&renamed, inside));
+            self.stack.pop();
         }
         out
     }

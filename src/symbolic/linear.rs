@@ -22,6 +22,8 @@ pub enum Unsolvable {
 
 /// The largest expression (in nodes) a coefficient or solution may grow to.
 pub const MAX_TERM_SIZE: usize = 20_000;
+/// Solutions from this size on are shared by the others that use them, not copied in.
+const SHARED_FROM: usize = 64;
 
 /// A coefficient as elimination builds it: what eliminations add to it is gathered and
 /// simplified once, when it is used, so that a row that takes a term from each of n
@@ -80,15 +82,25 @@ pub fn solve_linear_system(unknowns: &[Sym], equations: &[Expr]) -> Result<Vec<E
     // Which rows each unknown may appear in (a gathered coefficient may turn out 0).
     let mut appears: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); k];
     for (r, eq) in equations.iter().enumerate() {
-        let mut used = BTreeSet::new();
-        eq.for_each_sym(&mut |s| {
-            if let Some(&i) = index.get(&s) {
-                used.insert(i);
+        // Differentiated term by term, each for the unknowns it uses: a junction's sum of
+        // n flows costs n, not n² (differentiating the whole sum for each of them).
+        let mut terms = Vec::new();
+        sum_terms(eq, None, &mut terms);
+        let mut parts: BTreeMap<usize, Vec<Expr>> = BTreeMap::new();
+        for term in &terms {
+            let mut used = BTreeSet::new();
+            term.for_each_sym(&mut |s| {
+                if let Some(&i) = index.get(&s) {
+                    used.insert(i);
+                }
+            });
+            for i in used {
+                parts.entry(i).or_default().push(diff(term, unknowns[i]));
             }
-        });
+        }
         let mut coefficients = BTreeMap::new();
-        for i in used {
-            let a = diff(eq, unknowns[i]);
+        for (i, part) in parts {
+            let a = simplify(&Expr::add(part));
             if a.is_zero() {
                 continue;
             }
@@ -179,29 +191,69 @@ pub fn solve_linear_system(unknowns: &[Sym], equations: &[Expr]) -> Result<Vec<E
     if eliminated.len() < k {
         return Err(Unsolvable::Singular);
     }
-    // Back-substitution, the last eliminated first: its row holds only itself.
+    // Back-substitution, the last eliminated first: its row holds only itself. A large
+    // value found already enters the others as a stand-in symbol, replaced after they are
+    // simplified, so that it is shared rather than simplified again for each of them
+    // (n resistors in parallel share one effort of n terms).
+    let stand_in = |i: usize| Sym(u32::MAX - i as u32);
     let mut solution: Vec<Option<Expr>> = vec![None; k];
     for (j, row) in eliminated.into_iter().rev() {
         let mut rest = row.rhs.value;
         let mut a = Expr::one();
+        let mut shared = Vec::new();
         for (i, coefficient) in row.coefficients {
             if i == j {
                 a = coefficient.value;
-            } else {
-                let value = solution[i].clone().ok_or(Unsolvable::Singular)?;
-                rest = rest - coefficient.value * value;
+                continue;
             }
+            let value = solution[i].as_ref().ok_or(Unsolvable::Singular)?;
+            let value = if exceeds(value, SHARED_FROM) {
+                shared.push(i);
+                Expr::Sym(stand_in(i))
+            } else {
+                value.clone()
+            };
+            rest = rest - coefficient.value * value;
         }
         let value = simplify(&(rest / a));
         if exceeds(&value, MAX_TERM_SIZE) {
             return Err(Unsolvable::TooLarge);
         }
+        let value = if shared.is_empty() {
+            value
+        } else {
+            value.substitute(&|s| {
+                shared
+                    .iter()
+                    .find(|&&i| stand_in(i) == s)
+                    .and_then(|&i| solution[i].clone())
+            })
+        };
         solution[j] = Some(value);
     }
     solution
         .into_iter()
         .map(|v| v.ok_or(Unsolvable::Singular))
         .collect()
+}
+
+/// The terms of a sum, nested sums and numeric multiples of sums opened (`u − (a + b)`
+/// is `u − a − b`), each times `scale`.
+fn sum_terms(e: &Expr, scale: Option<f64>, out: &mut Vec<Expr>) {
+    let scaled = |t: &Expr| match scale {
+        Some(c) => Expr::mul(vec![Expr::Num(c), t.clone()]),
+        None => t.clone(),
+    };
+    match e {
+        Expr::Add(ts) => ts.iter().for_each(|t| sum_terms(t, scale, out)),
+        Expr::Mul(fs) => match (&fs[..], scale) {
+            ([Expr::Num(c), inner @ Expr::Add(_)], s) => {
+                sum_terms(inner, Some(c * s.unwrap_or(1.0)), out)
+            }
+            _ => out.push(scaled(e)),
+        },
+        _ => out.push(scaled(e)),
+    }
 }
 
 /// Whether `e` has more than `limit` nodes (shared ones counted each time they are

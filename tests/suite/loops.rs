@@ -414,3 +414,31 @@ fn a_ladder_of_symbolic_resistances_too_large_to_expand_is_solved_numerically() 
     let exact: Vec<f64> = t.times.iter().map(|t| v * (1.0 - (-t / r).exp())).collect();
     assert!(common::relative_to_range(&q, &exact) < 1e-7);
 }
+
+/// n equal resistors in parallel behind an inertia (unit source, I = 1): R = 1/n, so
+/// p = n·(1 − exp(−t/n)). As one 0-junction of 2,000 resistors, and as components nested
+/// 300 deep, each adding a resistor in parallel. Before, the loop's solution was
+/// simplified again for each resistor (4,000 took 21 s and gigabytes) and each level of
+/// nesting renamed everything below it again (1,000 levels took 6 s).
+#[test]
+fn resistors_in_parallel_flat_or_nested_deep_reduce_to_one() {
+    let mut flat = String::from(
+        "model Parallel\n  Se s(e = 1);  I m(I = 1);  1 j;  0 p;\n  bond s -> j;  bond j -> m;  bond j -> p;\n",
+    );
+    for i in 0..2000 {
+        flat.push_str(&format!("  R r{i}(R = 1);  bond p -> r{i};\n"));
+    }
+    flat.push_str("  experiment(stop = 2, interval = 0.1);\nend Parallel;\n");
+    for (n, text) in [(2000.0, flat), (300.0, bgl::generate::nested(300))] {
+        let a = common::analyse_text("parallel.bgl", &text);
+        let options = SimulationOptions {
+            stop: Some(2.0),
+            interval: Some(0.1),
+            ..common::tight()
+        };
+        let t = common::simulate(&a, &options);
+        let p = t.column("m.p").expect("m.p");
+        let exact: Vec<f64> = t.times.iter().map(|t| n * (1.0 - (-t / n).exp())).collect();
+        assert!(common::relative_to_range(&p, &exact) < 1e-8, "n = {n}");
+    }
+}
