@@ -12,6 +12,15 @@ use std::time::Instant;
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn main() {
+    // As `bgl` itself does: deeply nested models recurse deeply.
+    let worker = std::thread::Builder::new()
+        .stack_size(bgl::cli::STACK_BYTES)
+        .spawn(run)
+        .expect("a thread");
+    let _ = worker.join();
+}
+
+fn run() {
     let n: usize = std::env::args()
         .nth(1)
         .and_then(|a| a.parse().ok())

@@ -92,7 +92,9 @@ impl From<StyleArg> for Style {
     }
 }
 
-const STACK_BYTES: usize = 512 << 20;
+/// The stack the command runs on (front ends that analyse arbitrary models should do the
+/// same): expressions and components are walked recursively.
+pub const STACK_BYTES: usize = 512 << 20;
 
 /// How a command ended.
 enum Outcome {

@@ -89,9 +89,14 @@ pub fn resolve(
         index.insert(s, deps.add_node(s));
     }
     for &s in &keys {
+        // Each dependency once: `update_edge` would scan the node's edges every time,
+        // quadratic in a junction of many bonds.
+        let mut seen = rustc_hash::FxHashSet::default();
         let mut edge = |used: Sym| {
             if let Some(&u) = index.get(&used) {
-                deps.update_edge(u, index[&s], ());
+                if seen.insert(u) {
+                    deps.add_edge(u, index[&s], ());
+                }
             }
         };
         match &definitions[&s].rule {
