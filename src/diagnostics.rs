@@ -52,6 +52,7 @@ pub mod code {
     pub const NON_FINITE: Code = Code::model(502);
     pub const STOP_NEVER: Code = Code::warning(503);
     pub const START_IGNORED: Code = Code::warning(504);
+    pub const ALIASED_EVENTS: Code = Code::warning(505);
 
     pub const NO_STEADY_STATE: Code = Code::model(701);
     pub const UNKNOWN_SIGNAL: Code = Code::usage(702);

@@ -210,6 +210,11 @@ pub fn too_many_rows(rows: f64) -> Diagnostic {
     .help("give a longer --interval or an earlier --stop")
 }
 
+/// A number for a message: three significant digits.
+fn three_digits(v: f64) -> String {
+    format_number(format!("{v:.2e}").parse().unwrap_or(v))
+}
+
 /// The default absolute tolerance, relative to the relative one, for a variable still at 0.
 pub const ATOL_FLOOR: f64 = 1e-3;
 
@@ -415,6 +420,28 @@ pub fn simulate_with(
                         .primary(stop.span, "never true during the run")
                         .help("the run went on to the stop time; check the condition or give a later --stop"),
                 );
+            }
+            // A condition that switches faster than the steps go misses crossings.
+            let end = run.stopped.unwrap_or(settings.stop);
+            if let Some((k, every)) = program.fastest_switching() {
+                let mean_step = (end - settings.start) / run.stats.steps.max(1) as f64;
+                if run.stats.steps > 0 && mean_step > every {
+                    warnings.push(
+                        Diagnostic::warning(
+                            code::ALIASED_EVENTS,
+                            format!(
+                                "`{}` can switch every {} s, but the solver's steps averaged {} s: it steps over crossings, and the run follows only some of them",
+                                program.relation(k),
+                                three_digits(every),
+                                three_digits(mean_step)
+                            ),
+                        )
+                        .help(format!(
+                            "give --max-step {} (a fifth of that interval) to see every switch, or smooth the condition if its average is what matters",
+                            three_digits(every / 5.0)
+                        )),
+                    );
+                }
             }
             if let Some(t) = run.interrupted {
                 return Err(vec![Diagnostic::error(

@@ -11,7 +11,7 @@ pub use ordering::{bandwidths, reverse_cuthill_mckee};
 pub use tape::Tape;
 
 use crate::symbolic::{
-    diff, simplify, simplify_substituted, solve_linear, CmpOp, Expr, Printer, Sym,
+    diff, simplify, simplify_substituted, solve_linear, CmpOp, Expr, Func, Printer, Sym,
 };
 use rustc_hash::FxHashMap as HashMap;
 use std::collections::BTreeMap;
@@ -59,6 +59,13 @@ pub struct Program {
     /// Each table read at `a·time + c`: its points, and `a`, `c` in `corners`.
     corner_tables: Vec<Vec<f64>>,
     corners: Tape,
+    /// For each relation with a sine, cosine or tangent of `a·time + …` in it, `a`
+    /// (in `rates`, one per entry): how fast it can switch.
+    rate_relations: Vec<usize>,
+    rates: Tape,
+    /// The relation that can switch fastest and the time between its switches, for
+    /// these parameters.
+    fastest: Option<(usize, f64)>,
     /// The model's symbol of each parameter slot, from `first_parameter` on.
     parameters: Vec<Sym>,
     first_parameter: usize,
@@ -169,6 +176,8 @@ impl Program {
         let live: Vec<Expr> = relations.iter().map(|r| r.live.clone()).collect();
         let (corner_tables, corner_exprs) =
             time_tables(rhs.iter().chain(&residuals), Sym(width as u32), first_mode);
+        let (rate_relations, rate_exprs) =
+            switching_rates(&relations, Sym(width as u32), first_mode);
         let mut program = Program {
             n,
             m,
@@ -191,6 +200,9 @@ impl Program {
             breakpoints: Vec::new(),
             corner_tables,
             corners: tape(&corner_exprs),
+            rate_relations,
+            rates: tape(&rate_exprs),
+            fastest: None,
             parameters: src.parameters.to_vec(),
             first_parameter,
             first_mode,
@@ -218,9 +230,19 @@ impl Program {
             &mut self.gaps,
             &mut self.live,
             &mut self.corners,
+            &mut self.rates,
         ] {
             tape.set_parameters(slots);
         }
+        // The fastest switching, for these parameters: half a period of `sin(a·time)`.
+        self.rates.run(slots);
+        self.fastest = self
+            .rate_relations
+            .iter()
+            .enumerate()
+            .map(|(i, &k)| (k, std::f64::consts::PI / self.rates.result(i).abs()))
+            .filter(|(_, h)| h.is_finite() && *h > 0.0)
+            .min_by(|a, b| a.1.total_cmp(&b.1));
         // The tables' corners in time, for these parameters.
         self.corners.run(slots);
         let mut times = Vec::new();
@@ -234,6 +256,12 @@ impl Program {
         times.sort_by(f64::total_cmp);
         times.dedup();
         self.breakpoints = times;
+    }
+
+    /// The relation that can switch fastest (its condition holds a sine, cosine or
+    /// tangent of `a·time + …`), and the time between two of its switches, π/|a|.
+    pub fn fastest_switching(&self) -> Option<(usize, f64)> {
+        self.fastest
     }
 
     /// Where inputs read from tables in time have their corners, in increasing order.
@@ -477,6 +505,28 @@ fn time_tables<'a>(
         });
     }
     (tables, coefficients)
+}
+
+/// The rate in time of every sine, cosine and tangent argument in each relation's gap,
+/// where it depends on parameters alone: `(relation, a)` for `sin(a·time + c)`.
+fn switching_rates(relations: &[Frozen], time: Sym, first_mode: usize) -> (Vec<usize>, Vec<Expr>) {
+    let parameter = |s: &Sym| s.0 > time.0 && (s.0 as usize) < first_mode;
+    let (mut which, mut rates) = (Vec::new(), Vec::new());
+    for (k, r) in relations.iter().enumerate() {
+        r.gap.for_each_node(&mut |node| {
+            let Expr::Call(Func::Sin | Func::Cos | Func::Tan, args) = node else {
+                return;
+            };
+            let Some((a, _)) = solve_linear(&args[0], time) else {
+                return;
+            };
+            if !a.is_zero() && a.symbols().iter().all(parameter) {
+                which.push(k);
+                rates.push(a);
+            }
+        });
+    }
+    (which, rates)
 }
 
 /// A relation while compiling.

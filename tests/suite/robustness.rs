@@ -3,6 +3,7 @@
 
 use crate::common;
 
+use bgl::diagnostics::code;
 use bgl::pipeline::{self, SimulationOptions};
 use bgl::source::Sources;
 
@@ -139,4 +140,44 @@ fn mutated_models_never_panic() {
         passed > 100 && rejected > 100,
         "{passed} passed, {rejected} rejected"
     );
+}
+
+/// A condition that switches faster than the solver steps is stepped over (here it holds
+/// 0.45 % of the time, so the mean of `m.p` should be about 0.0045; the run gives 1e-7):
+/// that is said, with the interval and a step that resolves it. A slow condition is not.
+#[test]
+fn conditions_switching_faster_than_the_steps_are_warned_of() {
+    let model = |law: &str| {
+        format!(
+            "model Alias
+  Se s(e = {law});  I m(I = 1);  R r(R = 1);  1 j;
+  bond s -> j;  bond j -> m;  bond j -> r;
+  experiment(stop = 10, interval = 0.1);
+end Alias;"
+        )
+    };
+    let fast = common::analyse_text(
+        "alias.bgl",
+        &model("if sin(1e5*time) > 0.9999 then 1 else 0"),
+    );
+    let run = common::simulate(&fast, &SimulationOptions::default());
+    let w: Vec<_> = run
+        .warnings
+        .iter()
+        .filter(|w| w.code == code::ALIASED_EVENTS)
+        .collect();
+    assert_eq!(w.len(), 1, "{:?}", run.warnings);
+    assert!(
+        w[0].message.contains("every 0.0000314 s"),
+        "{}",
+        w[0].message
+    );
+    assert!(w[0]
+        .help
+        .as_deref()
+        .unwrap_or("")
+        .contains("--max-step 0.00000628"));
+    let slow = common::analyse_text("slow.bgl", &model("if sin(time) > 0.5 then 1 else 0"));
+    let run = common::simulate(&slow, &SimulationOptions::default());
+    assert!(run.warnings.is_empty(), "{:?}", run.warnings);
 }
