@@ -517,7 +517,9 @@ fn non_finite_note(
     }
     values[analysis.model.time.0 as usize] = f.time;
     let culprit = first_non_finite(eqs.rhs_full.get(i)?, &values)?;
-    let name = |s: Sym| eqs.symbols.name(s).to_string();
+    let name = |s: Sym| {
+        equations::naming_of(&analysis.model, &eqs.symbols, equations::Style::Element, s)
+    };
     let read: Vec<String> = culprit
         .symbols()
         .iter()
@@ -573,7 +575,7 @@ fn loop_residual(analysis: &Analysis, k: usize, value: f64) -> String {
     format!(
         "the algebraic loop through {} is furthest off at `{}`: residual {}",
         elements.join(", "),
-        eqs.symbols.name(sym),
+        equations::naming_of(&analysis.model, &eqs.symbols, equations::Style::Element, sym),
         format_number(value)
     )
 }
