@@ -517,9 +517,8 @@ fn non_finite_note(
     }
     values[analysis.model.time.0 as usize] = f.time;
     let culprit = first_non_finite(eqs.rhs_full.get(i)?, &values)?;
-    let name = |s: Sym| {
-        equations::naming_of(&analysis.model, &eqs.symbols, equations::Style::Element, s)
-    };
+    let name =
+        |s: Sym| equations::naming_of(&analysis.model, &eqs.symbols, equations::Style::Element, s);
     let read: Vec<String> = culprit
         .symbols()
         .iter()
@@ -575,7 +574,12 @@ fn loop_residual(analysis: &Analysis, k: usize, value: f64) -> String {
     format!(
         "the algebraic loop through {} is furthest off at `{}`: residual {}",
         elements.join(", "),
-        equations::naming_of(&analysis.model, &eqs.symbols, equations::Style::Element, sym),
+        equations::naming_of(
+            &analysis.model,
+            &eqs.symbols,
+            equations::Style::Element,
+            sym
+        ),
         format_number(value)
     )
 }

@@ -378,17 +378,23 @@ fn a_long_resistor_ladder_is_solved_as_the_thevenin_reduction_says() {
         .replace("R = 2)", "R = 1000)");
     let a = common::analyse_text("ladder.bgl", &text);
     assert!(a.equations.algebraic.is_empty(), "solved symbolically");
+    // rtol 1e-10 on a single exponential: 1e-8 of the range is ample.
+    assert_charges_as_thevenin(&a, n, 1e-8);
+}
+
+/// The ladder's capacitor (C = 1, from empty) against q = V (1 − exp(−t/R)) of the
+/// Thevenin reduction of 0.01 Ω series and 1 kΩ shunt sections, to `tolerance` of range.
+fn assert_charges_as_thevenin(a: &bgl::pipeline::Analysis, n: usize, tolerance: f64) {
     let (v, r) = ladder_thevenin(n, 0.01, 1000.0);
     let options = SimulationOptions {
         stop: Some(5.0),
         interval: Some(0.05),
         ..common::tight()
     };
-    let t = common::simulate(&a, &options);
+    let t = common::simulate(a, &options);
     let q = t.column("c.q").expect("c.q");
     let exact: Vec<f64> = t.times.iter().map(|t| v * (1.0 - (-t / r).exp())).collect();
-    // rtol 1e-10 on a single exponential: 1e-8 of the range is ample.
-    assert!(common::relative_to_range(&q, &exact) < 1e-8);
+    assert!(common::relative_to_range(&q, &exact) < tolerance);
 }
 
 /// With its resistances as parameters the ladder's coefficients multiply out (a sum of
@@ -403,16 +409,7 @@ fn a_ladder_of_symbolic_resistances_too_large_to_expand_is_solved_numerically() 
         .replace("  Se s(", "  parameter Real Ra = 0.01, Rb = 1000;\n  Se s(");
     let a = common::analyse_text("ladder.bgl", &text);
     assert!(!a.equations.algebraic.is_empty(), "left to IDA");
-    let (v, r) = ladder_thevenin(n, 0.01, 1000.0);
-    let options = SimulationOptions {
-        stop: Some(5.0),
-        interval: Some(0.05),
-        ..common::tight()
-    };
-    let t = common::simulate(&a, &options);
-    let q = t.column("c.q").expect("c.q");
-    let exact: Vec<f64> = t.times.iter().map(|t| v * (1.0 - (-t / r).exp())).collect();
-    assert!(common::relative_to_range(&q, &exact) < 1e-7);
+    assert_charges_as_thevenin(&a, n, 1e-7);
 }
 
 /// n equal resistors in parallel behind an inertia (unit source, I = 1): R = 1/n, so
