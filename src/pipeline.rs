@@ -482,8 +482,10 @@ pub fn simulate_with(
                 d = d.note(loop_residual(analysis, k, value));
             }
             d = match (f.state, f.residual) {
-                (Some(i), _) => d.primary(
-                    state_span(analysis, i),
+                (Some(i), _) => blame_state(
+                    d,
+                    analysis,
+                    i,
                     format!("the solver struggles with `{}` here", state_names[i]),
                 ),
                 (None, Some((k, _))) => match loop_span(analysis, k) {
@@ -612,6 +614,20 @@ fn loop_span(analysis: &Analysis, k: usize) -> Option<Span> {
         .iter()
         .find(|n| g.node(**n).element().is_some())
         .map(|n| g.node(*n).name_span)
+}
+
+/// Points at a state: at its element, or, for one inside a component, at the instance
+/// the user declared (the element inside it a secondary label).
+fn blame_state(d: Diagnostic, analysis: &Analysis, i: usize, message: String) -> Diagnostic {
+    let instance = analysis.equations.states[i]
+        .node
+        .and_then(|n| analysis.model.graph.node(n).instance);
+    match instance {
+        Some(at) => d
+            .primary(at, format!("{message}, inside this instance"))
+            .secondary(state_span(analysis, i), "the element, in the component"),
+        None => d.primary(state_span(analysis, i), message),
+    }
 }
 
 /// Where a state is declared.

@@ -417,6 +417,14 @@ fn instantiate(
             }),
             other => renamer.statement(other),
         })
+        .map(|st| match st {
+            // Where messages about what is inside point: the instance the user wrote.
+            Statement::Element(inner) => Statement::Element(ast::ElementDecl {
+                instance: Some(e.instance.unwrap_or(e.span)),
+                ..inner
+            }),
+            other => other,
+        })
         .collect()
 }
 

@@ -257,6 +257,7 @@ impl Elaborator {
                         span: e.span,
                         name_span: e.name.span,
                         port: false,
+                        instance: e.instance,
                     });
                     if !self.declare_name(&e.name, Named::Node(node)) {
                         d.unnamed.push(node);
@@ -271,6 +272,7 @@ impl Elaborator {
                             span: j.span,
                             name_span: name.span,
                             port: j.port,
+                            instance: None,
                         });
                         if !self.declare_name(name, Named::Node(node)) {
                             d.unnamed.push(node);

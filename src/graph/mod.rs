@@ -201,6 +201,8 @@ pub struct Node {
     pub name_span: Span,
     /// A component's port: a junction of one bond inside and one outside.
     pub port: bool,
+    /// Flattened from a component: the outermost instance's declaration in the model.
+    pub instance: Option<Span>,
 }
 
 impl Node {

@@ -127,6 +127,9 @@ pub struct ElementDecl {
     pub args: Vec<Argument>,
     pub doc: Option<Doc>,
     pub span: Span,
+    /// Flattened from a component: the declaration of the outermost instance, in the
+    /// model's own file, where messages about it point.
+    pub instance: Option<Span>,
 }
 
 #[derive(Clone, Debug, PartialEq)]

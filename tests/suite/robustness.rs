@@ -181,3 +181,42 @@ end Alias;"
     let run = common::simulate(&slow, &SimulationOptions::default());
     assert!(run.warnings.is_empty(), "{:?}", run.warnings);
 }
+
+/// A run that fails inside a component is blamed where the user wrote it: the instance
+/// in the model's own file, with the element in the library as a secondary label, and
+/// the law that went wrong (the user's spring, infinite) in a note.
+#[test]
+fn a_failure_inside_a_component_points_at_the_users_instance() {
+    let text = "model CompBlow
+  import Mechanical.*;
+  Mass cart(m = 1, v0 = 1);
+  C spring(e = -1e3*q^3);  1 v;
+  bond v -> cart.a;  bond v -> spring;
+  experiment(stop = 10);
+end CompBlow;";
+    let mut sources = Sources::new();
+    let a = pipeline::analyse(&mut sources, "blow.bgl", text).expect("analyses");
+    let d = pipeline::simulate(&a, &SimulationOptions::default()).expect_err("blows up");
+    let primary = d[0]
+        .labels
+        .iter()
+        .find(|l| l.primary)
+        .expect("a primary label");
+    assert_eq!(primary.span.file, a.file, "{:?}", d[0]);
+    assert!(
+        primary.message.contains("cart.mass.p"),
+        "{}",
+        primary.message
+    );
+    let secondary = d[0]
+        .labels
+        .iter()
+        .find(|l| !l.primary)
+        .expect("the element");
+    assert_ne!(secondary.span.file, a.file);
+    assert!(
+        d[0].notes.iter().any(|n| n.contains("spring.q")),
+        "{:?}",
+        d[0].notes
+    );
+}
