@@ -2,6 +2,7 @@
 
 pub mod ast;
 pub mod lexer;
+pub mod print;
 
 use crate::diagnostics::{code, Diagnostic};
 use crate::source::{FileId, Sources, Span};

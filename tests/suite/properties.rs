@@ -278,3 +278,129 @@ fn csv_numbers_are_printfs_twelve_digits() {
         }
     }
 }
+
+/// An expression's structure with no spans, written independently of the printer under
+/// test: what "the same tree" means below.
+fn shape(e: &bgl::syntax::ast::Expr) -> String {
+    use bgl::syntax::ast::ExprKind::*;
+    match &e.kind {
+        Number(v) => format!("N{}", v.to_bits()),
+        Name(p) => format!("V{}", bgl::syntax::ast::dotted(p)),
+        Neg(x) => format!("Neg[{}]", shape(x)),
+        Not(x) => format!("Not[{}]", shape(x)),
+        Binary(op, a, b) => format!("{op:?}[{},{}]", shape(a), shape(b)),
+        Call(f, args) => format!(
+            "C{}[{}]",
+            f.name,
+            args.iter().map(shape).collect::<Vec<_>>().join(",")
+        ),
+        If(c, a, b) => format!("If[{},{},{}]", shape(c), shape(a), shape(b)),
+        BondVar(n, v) => format!("B{n}.{}", v.name),
+    }
+}
+
+/// Expression text as a person writes it: few parentheses, any precedence.
+fn expression_text() -> impl Strategy<Value = String> {
+    let leaf = prop_oneof![
+        (0u32..1000).prop_map(|n| n.to_string()),
+        (1e-300f64..1e300).prop_map(|v| format!("{v:e}")),
+        Just("x".to_string()),
+        Just("m.p".to_string()),
+        Just("time".to_string()),
+        Just("bond[3].e".to_string()),
+    ];
+    leaf.prop_recursive(5, 40, 3, |inner| {
+        prop_oneof![
+            (
+                inner.clone(),
+                prop::sample::select(vec![
+                    "+", "-", "*", "/", "^", "<", ">=", "==", "<>", "and", "or"
+                ]),
+                inner.clone()
+            )
+                .prop_map(|(a, op, b)| format!("{a} {op} {b}")),
+            inner.clone().prop_map(|a| format!("-{a}")),
+            inner.clone().prop_map(|a| format!("({a})")),
+            inner.clone().prop_map(|a| format!("not ({a})")),
+            inner.clone().prop_map(|a| format!("sin({a})")),
+            (inner.clone(), inner.clone()).prop_map(|(a, b)| format!("atan2({a}, {b})")),
+            (inner.clone(), inner.clone(), inner)
+                .prop_map(|(c, a, b)| format!("(if {c} then {a} else {b})")),
+        ]
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 500, ..ProptestConfig::default() })]
+
+    /// Printing a parsed expression and parsing it again gives the same tree.
+    #[test]
+    fn printed_expressions_parse_to_the_same_tree(text in expression_text()) {
+        let mut sources = Sources::new();
+        let file = sources.add("e", &text);
+        let parsed = bgl::syntax::parse_expr(&sources, file);
+        // Text the grammar refuses (`a < b < c`) is the parser tests' business; too many
+        // refusals fail the test, so that it cannot pass on nothing.
+        prop_assume!(parsed.is_ok());
+        let first = parsed.expect("parsed");
+        let printed = bgl::syntax::print::expr_text(&first);
+        let again = sources.add("printed", &printed);
+        let second = bgl::syntax::parse_expr(&sources, again)
+            .map_err(|d| TestCaseError::fail(format!("`{printed}` does not parse: {d:?}")))?;
+        prop_assert_eq!(shape(&first), shape(&second), "`{}` printed as `{}`", text, printed);
+    }
+
+    /// Printing a random bond graph's model and parsing it again gives the same model:
+    /// the same state equations, symbol for symbol.
+    #[test]
+    fn printed_models_analyse_to_the_same_equations(g in graph()) {
+        let text = model(&g);
+        let mut sources = Sources::new();
+        let Ok(a) = pipeline::analyse(&mut sources, "random.bgl", &text) else {
+            return Ok(());
+        };
+        let file = sources.add("parsed.bgl", &text);
+        let tree = bgl::syntax::parse_file(&sources, file).expect("parses");
+        let printed = bgl::syntax::print::model_text(&tree.models[0], "model");
+        let b = pipeline::analyse(&mut sources, "printed.bgl", &printed).expect("the printed model analyses");
+        let style = bgl::equations::Style::Element;
+        prop_assert_eq!(
+            bgl::report::equations_text(&a, style),
+            bgl::report::equations_text(&b, style),
+            "printed as\n{}", printed
+        );
+    }
+}
+
+/// Every example model (those without components of their own) printed and parsed again
+/// gives the same state equations.
+#[test]
+fn every_example_printed_analyses_to_the_same_equations() {
+    let dir = crate::common::root().join("examples");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(dir).expect("examples") {
+        let path = entry.expect("entry").path();
+        if path.extension().is_none_or(|x| x != "bgl") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).expect("reads");
+        let mut sources = Sources::new();
+        let file = sources.add("example.bgl", &text);
+        let tree = bgl::syntax::parse_file(&sources, file).expect("parses");
+        if !tree.components.is_empty() {
+            continue;
+        }
+        let a = crate::common::analyse_text("example.bgl", &text);
+        let printed = bgl::syntax::print::model_text(&tree.models[0], "model");
+        let b = crate::common::analyse_text("printed.bgl", &printed);
+        let style = bgl::equations::Style::Element;
+        assert_eq!(
+            bgl::report::equations_text(&a, style),
+            bgl::report::equations_text(&b, style),
+            "{}",
+            path.display()
+        );
+        checked += 1;
+    }
+    assert!(checked >= 5, "only {checked} examples without components");
+}
