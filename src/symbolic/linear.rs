@@ -15,7 +15,7 @@ pub enum Unsolvable {
     Nonlinear,
     /// The equations do not determine the unknowns.
     Singular,
-    /// The solution's expressions grow past [`MAX_TERM_SIZE`]: symbolic coefficients
+    /// The solution's expressions grow past 20,000 nodes: symbolic coefficients
     /// that elimination multiplies out. Solve such a system numerically.
     TooLarge,
 }
