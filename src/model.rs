@@ -26,6 +26,8 @@ pub enum SymKind {
     AuxState(usize),
     /// An `output`, by index into [`Model::outputs`].
     Output(usize),
+    /// An `input`, by index into [`Model::inputs`].
+    Input(usize),
     /// An element's own variable inside its law: `q` in `C c(e = q/C0)`.
     Own(OwnVar),
     /// The effort or flow of a bond, while equations are being derived.
@@ -162,6 +164,8 @@ pub struct Model {
     /// The effort and flow symbols of every bond.
     pub bond_vars: HashMap<EdgeIndex, (Sym, Sym)>,
     pub outputs: Vec<Output>,
+    /// Named inputs (`input Real road = …;`): signals linear analysis takes as inputs.
+    pub inputs: Vec<Output>,
     pub aux_states: Vec<AuxState>,
     pub stops: Vec<StopWhen>,
     pub experiment: Experiment,

@@ -77,15 +77,15 @@ pub fn linearize(a: &Analysis, style: Style) -> Result<Linear> {
         .laws
         .keys()
         .copied()
-        .filter(|s| matches!(eqs.symbols.kind(*s), SymKind::Source(_)))
+        .filter(|s| matches!(eqs.symbols.kind(*s), SymKind::Source(_) | SymKind::Input(_)))
         .filter(|s| !depends_on_state(&eqs.laws[s]))
         .collect();
     input_syms.sort();
     // The moduli (and state-dependent sources) become their laws in element style.
     let keep = |s: Sym| match eqs.symbols.kind(s) {
-        SymKind::Source(_) if input_syms.contains(&s) => false,
+        SymKind::Source(_) | SymKind::Input(_) if input_syms.contains(&s) => false,
         SymKind::Modulus(_) => style == Style::Element,
-        SymKind::Source(_) => true,
+        SymKind::Source(_) | SymKind::Input(_) => true,
         _ => false,
     };
     let substitute = |e: &Expr| {

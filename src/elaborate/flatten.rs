@@ -297,7 +297,7 @@ fn declared(statements: &[Statement]) -> HashSet<String> {
             Statement::Table(t) => {
                 names.insert(t.name.name.clone());
             }
-            Statement::Output(o) => {
+            Statement::Output(o) | Statement::Input(o) => {
                 names.insert(o.name.name.clone());
             }
             Statement::State(s) => {
@@ -517,6 +517,11 @@ impl Renamer<'_> {
                 ..t
             }),
             Statement::Output(o) => Statement::Output(ast::OutputDecl {
+                name: self.ident(&o.name),
+                value: self.expr(&o.value),
+                doc: o.doc,
+            }),
+            Statement::Input(o) => Statement::Input(ast::OutputDecl {
                 name: self.ident(&o.name),
                 value: self.expr(&o.value),
                 doc: o.doc,

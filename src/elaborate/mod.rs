@@ -78,6 +78,7 @@ struct Declarations<'a> {
     untyped: Vec<&'a ast::ElementDecl>,
     tables: Vec<Rc<Table>>,
     outputs: Vec<(&'a ast::OutputDecl, Sym)>,
+    inputs: Vec<(&'a ast::OutputDecl, Sym)>,
     states: Vec<(&'a ast::StateDecl, Sym)>,
     bonds: Vec<&'a ast::BondDecl>,
     ders: Vec<&'a ast::DerDecl>,
@@ -173,17 +174,15 @@ impl Elaborator {
                 lowering.lower(&arg.value, Context::Signal, errors);
             }
         }
-        let outputs: Vec<Output> = d
-            .outputs
-            .iter()
-            .map(|(o, sym)| Output {
-                name: o.name.name.clone(),
-                sym: *sym,
-                value: lowering.lower(&o.value, Context::Signal, errors),
-                doc: o.doc.as_ref().map(|d| d.text.clone()),
-                span: o.name.span,
-            })
-            .collect();
+        let signal = |(o, sym): &(&ast::OutputDecl, Sym), errors: &mut Vec<Diagnostic>| Output {
+            name: o.name.name.clone(),
+            sym: *sym,
+            value: lowering.lower(&o.value, Context::Signal, errors),
+            doc: o.doc.as_ref().map(|d| d.text.clone()),
+            span: o.name.span,
+        };
+        let outputs: Vec<Output> = d.outputs.iter().map(|o| signal(o, errors)).collect();
+        let inputs: Vec<Output> = d.inputs.iter().map(|o| signal(o, errors)).collect();
         let aux_states = aux_states(&lowering, &d, errors);
         let stops = d
             .stops
@@ -215,6 +214,7 @@ impl Elaborator {
             storage,
             bond_vars,
             outputs,
+            inputs,
             aux_states,
             stops,
             experiment,
@@ -295,6 +295,13 @@ impl Elaborator {
                         .add(&o.name.name, SymKind::Output(d.outputs.len()));
                     self.declare_name(&o.name, Named::Signal(sym));
                     d.outputs.push((o, sym));
+                }
+                Statement::Input(o) => {
+                    let sym = self
+                        .symbols
+                        .add(&o.name.name, SymKind::Input(d.inputs.len()));
+                    self.declare_name(&o.name, Named::Signal(sym));
+                    d.inputs.push((o, sym));
                 }
                 Statement::State(s) => {
                     let sym = self

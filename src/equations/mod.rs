@@ -336,6 +336,11 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
             }
         }
     }
+    // Named inputs stay symbols in CAMP-G's form, as source values do: linear analysis
+    // takes them as inputs.
+    for i in &model.inputs {
+        definitions.insert(i.sym, value(i.value.clone(), None, true));
+    }
     for o in &model.outputs {
         definitions.insert(o.sym, value(o.value.clone(), None, false));
     }
@@ -346,7 +351,11 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
     let resolution = resolve(model, &symbols, &definitions, &state_syms, &rates)?;
     let (kept, full) = (&resolution.kept, &resolution.full);
     let in_full = |x: &Expr| simplify_substituted(x, &|s| full.get(&s).cloned());
-    let laws = law_sym.values().map(|s| (*s, full[s].clone())).collect();
+    let laws = law_sym
+        .values()
+        .chain(model.inputs.iter().map(|i| &i.sym))
+        .map(|s| (*s, full[s].clone()))
+        .collect();
     Ok(Equations {
         rhs: rates.iter().map(|r| kept[r].clone()).collect(),
         rhs_full: rates.iter().map(|r| full[r].clone()).collect(),

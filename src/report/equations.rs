@@ -125,7 +125,7 @@ pub fn equations_json(a: &Analysis, style: Style, values: &[f64]) -> Value {
     let law_value = |s: Sym| a.equations.laws.get(&s).cloned();
     let input_syms: Vec<Sym> = (0..symbols.len() as u32)
         .map(Sym)
-        .filter(|s| matches!(symbols.kind(*s), SymKind::Source(_)))
+        .filter(|s| matches!(symbols.kind(*s), SymKind::Source(_) | SymKind::Input(_)))
         .collect();
     let input_laws: Vec<Expr> = input_syms
         .iter()
@@ -166,17 +166,21 @@ pub fn equations_json(a: &Analysis, style: Style, values: &[f64]) -> Value {
         .iter()
         .zip(&input_laws)
         .map(|(&s, law)| {
-            let SymKind::Source(n) = symbols.kind(s) else {
-                unreachable!("filtered to sources")
+            // A source's element, or a named input (`input Real road = …;`) itself.
+            let (element, kind) = match symbols.kind(s) {
+                SymKind::Source(n) => {
+                    let node = a.model.graph.node(n);
+                    (node.name.clone(), node.kind_name())
+                }
+                _ => (symbols.name(s).to_string(), "input"),
             };
-            let node = a.model.graph.node(n);
             // The law in the model's own names, whatever the style.
             let element_name = |s: Sym| symbols.name(s).to_string();
             json!({
                 "name": name(s),
                 "id": id(s),
-                "element": node.name,
-                "kind": node.kind_name(),
+                "element": element,
+                "kind": kind,
                 "expr": Printer::new(&element_name).print(law),
                 "sympy": sympy.print(law),
                 "constant": !law.depends_on(a.model.time),

@@ -94,6 +94,9 @@ pub enum Statement {
     Table(TableDecl),
     /// `output Real theta = atan2(x, h) "doc";`
     Output(OutputDecl),
+    /// `input Real road = interp(profile, time) "doc";`: a signal that linear analysis
+    /// takes as an input.
+    Input(OutputDecl),
     /// `state Real x(start = 0) "doc";`
     State(StateDecl),
     /// `der(x) = plane.f;`

@@ -32,6 +32,8 @@ pub enum Token<'s> {
     Table,
     #[token("output")]
     Output,
+    #[token("input")]
+    Input,
     #[token("state")]
     State,
     #[token("der")]
@@ -134,6 +136,7 @@ fn token_text(t: &Token) -> &'static str {
         Token::Import => "import",
         Token::Table => "table",
         Token::Output => "output",
+        Token::Input => "input",
         Token::State => "state",
         Token::Der => "der",
         Token::When => "when",

@@ -88,6 +88,12 @@ pub fn statement_text(st: &Statement) -> Option<String> {
             expr_text(&o.value),
             doc(&o.doc)
         ),
+        Statement::Input(o) => format!(
+            "input Real {} = {}{};",
+            o.name.name,
+            expr_text(&o.value),
+            doc(&o.doc)
+        ),
         Statement::State(s) => {
             let a = if s.args.is_empty() {
                 String::new()

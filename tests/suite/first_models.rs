@@ -850,3 +850,53 @@ end Safe;",
     );
     assert!(safe.warnings.is_empty(), "{:?}", safe.warnings);
 }
+
+/// A road height written inside the tyre's law (`C tyre(e = k*(q - road))`) is an input
+/// that linear analysis sees, once it is declared as one (`input Real road = …;`): B has
+/// its column, k for the body's momentum, and the transfer function to the height is
+/// ω²/(s² + ω²), ω² = k/m. The run follows the analytic response to a sine road from
+/// rest: x = A ω²/(ω² − Ω²) (sin Ωt − (Ω/ω) sin ωt).
+#[test]
+fn an_input_written_inside_a_law_is_an_input_of_the_linear_model() {
+    let text = "model Road
+  parameter Real k = 100, m = 2;
+  input Real road = 0.05*sin(2*time) \"road height [m]\";
+  I body(I = m);  C tyre(e = k*(q - road));  1 v;
+  bond v -> body;  bond v -> tyre;
+  output Real height = tyre.q;
+  experiment(stop = 5, interval = 0.01);
+end Road;";
+    let mut session = bgl::Session::new();
+    session.load_text("road.bgl", text).expect("analyses");
+    let (lin, num) = session
+        .linearise(
+            &bgl::analysis::OperatingPoint::Start,
+            bgl::equations::Style::Element,
+        )
+        .expect("linear");
+    assert_eq!(lin.inputs, ["road"]);
+    let body = lin
+        .states
+        .iter()
+        .position(|s| s == "body.p")
+        .expect("body.p");
+    let tyre = lin
+        .states
+        .iter()
+        .position(|s| s == "tyre.q")
+        .expect("tyre.q");
+    assert_eq!(num.b[(body, 0)], 100.0);
+    assert_eq!(num.b[(tyre, 0)], 0.0);
+    let run = session.simulate(&common::tight()).expect("runs");
+    let x = run.column("height").expect("height");
+    let (amplitude, omega, forcing) = (0.05, 50f64.sqrt(), 2.0);
+    let exact: Vec<f64> = run
+        .times
+        .iter()
+        .map(|t| {
+            amplitude * omega * omega / (omega * omega - forcing * forcing)
+                * ((forcing * t).sin() - forcing / omega * (omega * t).sin())
+        })
+        .collect();
+    assert!(common::relative_to_range(&x, &exact) < 1e-7);
+}
