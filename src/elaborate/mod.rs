@@ -133,6 +133,8 @@ impl Elaborator {
             bond_vars.insert(b, (effort, flow));
         }
 
+        let inputs: HashMap<Sym, &ast::Expr> =
+            d.inputs.iter().map(|(o, sym)| (*sym, &o.value)).collect();
         let lowering = Lowering {
             scope: &self.scope,
             graph: &graph,
@@ -141,6 +143,7 @@ impl Elaborator {
             bond_numbers: &bond_numbers,
             tables: &d.tables,
             own: &own,
+            inputs: &inputs,
         };
         let errors = &mut self.errors;
         let parameters: Vec<Parameter> = d

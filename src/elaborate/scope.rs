@@ -115,6 +115,8 @@ pub struct Lowering<'a> {
     pub bond_numbers: &'a HashMap<u32, EdgeIndex>,
     pub tables: &'a [Rc<Table>],
     pub own: &'a [Sym; 4],
+    /// The named inputs' expressions, for `der(road)`.
+    pub inputs: &'a HashMap<Sym, &'a ast::Expr>,
 }
 
 impl Lowering<'_> {
@@ -243,6 +245,19 @@ impl Lowering<'_> {
         errors: &mut Vec<Diagnostic>,
     ) -> Expr {
         if let [x] = args {
+            // An input's rate is the rate of its expression (followed through inputs
+            // named by inputs, as many as there are: a cycle stops there).
+            let mut x = x;
+            for _ in 0..=self.inputs.len() {
+                let ExprKind::Name(p) = &x.kind else { break };
+                let Some(Named::Signal(s)) = self.scope.get(&ast::dotted(p)) else {
+                    break;
+                };
+                let Some(value) = self.inputs.get(&s) else {
+                    break;
+                };
+                x = value;
+            }
             if !matches!(&x.kind, ExprKind::Name(p) if p.len() >= 2) && self.time_only(x) {
                 let Some(Named::Time(time)) = self.scope.get("time") else {
                     return Expr::zero();

@@ -900,3 +900,22 @@ end Road;";
         .collect();
     assert!(common::relative_to_range(&x, &exact) < 1e-7);
 }
+
+/// `der(road)` of a named input is the rate of its expression: a shaker that moves the
+/// spring's end as `road` does leaves the spring stretched by exactly `road` (from 0).
+#[test]
+fn der_of_a_named_input_is_its_rate() {
+    let a = common::analyse_text(
+        "shaker.bgl",
+        "model Shaker
+  input Real road = 0.01*sin(20*time);
+  Sf shaker(f = der(road));  C spring(C = 0.001);  R damper(R = 10);  1 j;
+  bond shaker -> j;  bond j -> spring;  bond j -> damper;
+  experiment(stop = 1, interval = 0.01);
+end Shaker;",
+    );
+    let run = common::simulate(&a, &common::tight());
+    let q = run.column("spring.q").expect("spring.q");
+    let exact: Vec<f64> = run.times.iter().map(|t| 0.01 * (20.0 * t).sin()).collect();
+    assert!(common::relative_to_range(&q, &exact) < 1e-8);
+}
