@@ -461,6 +461,10 @@ mod tests {
         assert!(!errors.is_empty());
         let d = s.remove("rr").expect_err("no such name");
         assert_eq!(d[0].help.as_deref(), Some("did you mean `r`?"));
+        assert!(s.remove("").is_err());
+        assert!(s.remove(" -> ").is_err());
+        assert!(s.add("model M end M;").is_err());
+        assert!(s.add("").is_ok(), "nothing added is no change");
         // Removing what others use is refused: `R` is the resistor's value.
         assert!(s.remove("R").is_err());
         assert_eq!(s.parameters().expect("values").len(), 2);

@@ -155,7 +155,9 @@ pub fn solve_linear_system(unknowns: &[Sym], equations: &[Expr]) -> Result<Vec<E
         else {
             return Err(Unsolvable::Singular);
         };
-        let mut pivot = rows[p].take().expect("a live row");
+        let Some(mut pivot) = rows[p].take() else {
+            continue;
+        };
         pivot.rhs.get()?;
         let a = pivot.coefficients[&j].value.clone();
         for &i in pivot.coefficients.keys() {
@@ -163,7 +165,10 @@ pub fn solve_linear_system(unknowns: &[Sym], equations: &[Expr]) -> Result<Vec<E
         }
         let others: Vec<usize> = appears[j].iter().copied().collect();
         for r in others {
-            let row = rows[r].as_mut().expect("a live row");
+            // Only live rows are listed; one that is not is skipped, never a panic.
+            let Some(row) = rows[r].as_mut() else {
+                continue;
+            };
             let Some(mut c) = row.coefficients.remove(&j) else {
                 continue;
             };

@@ -3,7 +3,7 @@
 //! printing and parsing agree. Every operation is parenthesised, so that the text needs
 //! no precedence to read back; numbers are written so that they parse to the same double.
 
-use super::ast::{BinOp, Expr, ExprKind, JunctionKind, Model, ParameterDecl, Statement};
+use super::ast::{Expr, ExprKind, JunctionKind, Model, ParameterDecl, Statement};
 use std::fmt::Write;
 
 /// A model (or, with `keyword` "component", a component) as text.
@@ -128,7 +128,7 @@ pub fn expr_text(e: &Expr) -> String {
         ExprKind::Neg(x) => format!("(-{})", expr_text(x)),
         ExprKind::Not(x) => format!("(not {})", expr_text(x)),
         ExprKind::Binary(op, a, b) => {
-            format!("({} {} {})", expr_text(a), op_text(*op), expr_text(b))
+            format!("({} {} {})", expr_text(a), op.text(), expr_text(b))
         }
         ExprKind::Call(f, args) => format!(
             "{}({})",
@@ -154,23 +154,5 @@ fn number_text(v: f64) -> String {
         exponent
     } else {
         plain
-    }
-}
-
-fn op_text(op: BinOp) -> &'static str {
-    match op {
-        BinOp::Add => "+",
-        BinOp::Sub => "-",
-        BinOp::Mul => "*",
-        BinOp::Div => "/",
-        BinOp::Pow => "^",
-        BinOp::Lt => "<",
-        BinOp::Le => "<=",
-        BinOp::Gt => ">",
-        BinOp::Ge => ">=",
-        BinOp::Eq => "==",
-        BinOp::Ne => "<>",
-        BinOp::And => "and",
-        BinOp::Or => "or",
     }
 }

@@ -1,7 +1,7 @@
 //! The parser over every construct of the language.
 
 use bgl::source::Sources;
-use bgl::syntax::ast::{self, BinOp, ExprKind, JunctionKind, Statement};
+use bgl::syntax::ast::{self, ExprKind, JunctionKind, Statement};
 use bgl::syntax::{parse_expr, parse_file};
 
 fn parse(text: &str) -> ast::Model {
@@ -24,21 +24,7 @@ fn shape(text: &str) -> String {
             ExprKind::Name(p) => ast::dotted(p),
             ExprKind::Neg(x) => format!("(neg {})", go(x)),
             ExprKind::Binary(op, a, b) => {
-                let op = match op {
-                    BinOp::Add => "+",
-                    BinOp::Sub => "-",
-                    BinOp::Mul => "*",
-                    BinOp::Div => "/",
-                    BinOp::Pow => "^",
-                    BinOp::Lt => "<",
-                    BinOp::Le => "<=",
-                    BinOp::Gt => ">",
-                    BinOp::Ge => ">=",
-                    BinOp::Eq => "==",
-                    BinOp::Ne => "<>",
-                    BinOp::And => "and",
-                    BinOp::Or => "or",
-                };
+                let op = op.text();
                 format!("({op} {} {})", go(a), go(b))
             }
             ExprKind::Call(f, args) => format!(
