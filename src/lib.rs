@@ -75,6 +75,7 @@ pub mod graph;
 pub mod library;
 pub mod model;
 pub mod pipeline;
+pub mod repl;
 pub mod report;
 pub mod session;
 pub mod solve;

@@ -23,6 +23,12 @@ pub struct Session {
     /// Parameter values set on the session, by name: they survive a reload where the
     /// name still exists.
     overrides: Vec<(String, f64)>,
+    /// The model's syntax trees before each change since it was loaded, for
+    /// [`Session::undo`].
+    history: Vec<ast::File>,
+    /// A change that left the model with errors (an element not bonded yet): the tree as
+    /// it now stands and its errors; the next change builds on it.
+    draft: Option<(ast::File, Vec<Diagnostic>)>,
 }
 
 struct Loaded {
@@ -41,6 +47,8 @@ impl Session {
             libraries: Vec::new(),
             model: None,
             overrides: Vec::new(),
+            history: Vec::new(),
+            draft: None,
         })
     }
 
@@ -55,6 +63,8 @@ impl Session {
             libraries,
             model: None,
             overrides: Vec::new(),
+            history: Vec::new(),
+            draft: None,
         })
     }
 
@@ -79,6 +89,8 @@ impl Session {
     /// set earlier stay where the new model has a parameter of that name.
     pub fn load_text(&mut self, name: &str, text: &str) -> Result<&Analysis> {
         self.model = None;
+        self.history.clear();
+        self.draft = None;
         // The model's text replaces the one before it: the libraries stay.
         let libraries_end = self
             .libraries
@@ -96,6 +108,11 @@ impl Session {
     /// it had.
     fn analyse(&mut self, tree: ast::File, file: FileId) -> Result<&Analysis> {
         let analysis = pipeline::analyse_tree(&tree, file, &self.libraries)?;
+        Ok(self.install(tree, analysis))
+    }
+
+    /// Makes an analysed tree the loaded model.
+    fn install(&mut self, tree: ast::File, analysis: Analysis) -> &Analysis {
         self.overrides
             .retain(|(n, _)| analysis.model.parameter(n).is_some());
         let loaded = Loaded {
@@ -103,16 +120,17 @@ impl Session {
             analysis,
             compiled: std::cell::OnceCell::new(),
         };
-        Ok(&self.model.insert(loaded).analysis)
+        &self.model.insert(loaded).analysis
     }
 
     /// Adds declarations to the loaded model: elements, component instances, junctions,
     /// bonds, parameters, tables, outputs, as in a model file (`R r2(R = 5); bond v ->
-    /// r2;`). The model is analysed again with them; when that finds errors, the model
-    /// stays as it was and the errors point into `text`.
+    /// r2;`). The model is analysed again with them. When that finds errors (they point
+    /// into `text`), the model stays as it was and the change is kept as a draft that the
+    /// next change builds on (an element added before its bond), until a change makes it
+    /// whole or [`Session::undo`] drops it; text that does not parse changes nothing.
     pub fn add(&mut self, text: &str) -> Result<&Analysis> {
-        let loaded = self.loaded()?;
-        let (mut tree, file) = (loaded.tree.clone(), loaded.analysis.file);
+        let (mut tree, file) = self.current()?;
         let added = self
             .sources
             .add(format!("<added {}>", self.sources.len()), text);
@@ -120,16 +138,16 @@ impl Session {
         if let Some(model) = tree.models.first_mut() {
             model.statements.extend(statements);
         }
-        self.analyse(tree, file)
+        self.change(tree, file)
     }
 
     /// Removes a declaration from the loaded model: by its name (an element, component
     /// instance, junction, parameter, table or output), with every bond that touches it,
     /// or a bond written as `a -> b`. The model is analysed again without it; when that
-    /// finds errors (something else uses it), the model stays as it was.
+    /// finds errors (something else uses it), the model stays as it was and the change
+    /// is a draft, as with [`Session::add`].
     pub fn remove(&mut self, what: &str) -> Result<&Analysis> {
-        let loaded = self.loaded()?;
-        let (mut tree, file) = (loaded.tree.clone(), loaded.analysis.file);
+        let (mut tree, file) = self.current()?;
         let Some(model) = tree.models.first_mut() else {
             return Err(vec![nothing_named(what, &[])]);
         };
@@ -143,7 +161,100 @@ impl Session {
                 &declared_names(&model.statements),
             )]);
         }
+        self.change(tree, file)
+    }
+
+    /// The tree that changes apply to: the draft's, else the loaded model's.
+    fn current(&self) -> Result<(ast::File, FileId)> {
+        let loaded = self.loaded()?;
+        let tree = self.draft.as_ref().map_or(&loaded.tree, |(t, _)| t);
+        Ok((tree.clone(), loaded.analysis.file))
+    }
+
+    /// The model changed to `tree`, the one before it kept for [`Session::undo`]. A tree
+    /// with errors becomes the draft, which later changes build on, and the loaded model
+    /// stays as it was.
+    fn change(&mut self, tree: ast::File, file: FileId) -> Result<&Analysis> {
+        let before = self.loaded()?.tree.clone();
+        match pipeline::analyse_tree(&tree, file, &self.libraries) {
+            Ok(analysis) => {
+                self.draft = None;
+                self.history.push(before);
+                Ok(self.install(tree, analysis))
+            }
+            Err(errors) => {
+                self.draft = Some((tree, errors.clone()));
+                Err(errors)
+            }
+        }
+    }
+
+    /// The errors of the changes made since the model last analysed (`None` when there
+    /// is no such draft): what the model as it now stands still lacks.
+    pub fn draft_errors(&self) -> Option<&[Diagnostic]> {
+        self.draft.as_ref().map(|(_, e)| e.as_slice())
+    }
+
+    /// Takes back the draft (changes that left errors), else the last addition or
+    /// removal since the model was loaded.
+    pub fn undo(&mut self) -> Result<&Analysis> {
+        if self.draft.take().is_some() {
+            return self.analysis();
+        }
+        let file = self.loaded()?.analysis.file;
+        let Some(tree) = self.history.pop() else {
+            return Err(vec![Diagnostic::error(code::USAGE, "nothing to undo")
+                .help(
+                    "additions and removals since the model was loaded can be undone",
+                )]);
+        };
         self.analyse(tree, file)
+    }
+
+    /// The loaded model as it now stands, as the text of a `.bgl` file (its components
+    /// first) that loads again to the same equations.
+    pub fn model_text(&self) -> Result<String> {
+        let tree = &self.loaded()?.tree;
+        let mut text = String::new();
+        for (name, component) in &tree.components {
+            // Packages were unfolded: a component in one is written under its full name.
+            let mut c = component.clone();
+            c.name.name = name.clone();
+            text.push_str(&crate::syntax::print::model_text(&c, "component"));
+        }
+        for model in &tree.models {
+            text.push_str(&crate::syntax::print::model_text(model, "model"));
+        }
+        Ok(text)
+    }
+
+    /// Parses an expression typed by the user (errors point into it).
+    pub fn parse_expression(&mut self, text: &str) -> Result<ast::Expr> {
+        let typed = self
+            .sources
+            .add(format!("<typed {}>", self.sources.len()), text);
+        crate::syntax::parse_expr(&self.sources, typed)
+    }
+
+    /// The names a user may type about the loaded model: its elements, junctions,
+    /// parameters, tables and outputs, the run's columns, and the libraries' components.
+    pub fn names(&self) -> Vec<String> {
+        let mut names: Vec<String> = self
+            .libraries
+            .iter()
+            .flat_map(|(_, f)| f.components.iter().map(|(n, _)| n.clone()))
+            .collect();
+        if let Ok(loaded) = self.loaded() {
+            if let Some(model) = loaded.tree.models.first() {
+                names.extend(
+                    declared_names(&model.statements)
+                        .into_iter()
+                        .filter(|n| !n.contains(" -> ")),
+                );
+            }
+            names.extend(pipeline::column_names(&loaded.analysis));
+        }
+        names
     }
 
     /// The loaded model, analysed.
@@ -440,6 +551,11 @@ mod tests {
         // with one bond and the resistor with none; the model stays as it was.
         let errors = s.remove("n -> r").expect_err("a dangling resistor");
         assert_eq!(errors[0].code, "E0303", "{errors:?}");
+        assert!(s.draft_errors().is_some());
+        assert!((final_charge(&s) - (-1.0f64).exp()).abs() < 1e-8);
+        // The draft dropped, changes apply to the model again.
+        s.undo().expect("the draft goes");
+        assert!(s.draft_errors().is_none());
         s.add("I l(I = 0.02); bond n -> l;").expect("adds");
         s.remove("r").expect("removes the element and its bond");
         // C and I alone: q = cos(ωt), ω = 1/√(I·C0) = 10 (1e-6: the run's rtol 1e-10 over
@@ -456,6 +572,11 @@ mod tests {
         assert_eq!(errors[0].code, "E0301");
         let span = errors[0].labels[0].span;
         assert!(s.sources().get(span.file).name.starts_with("<added"));
+        assert!((final_charge(&s) - (-1.0f64).exp()).abs() < 1e-8);
+        // Kept as a draft that a later change can complete: declaring the end does.
+        s.add("R nowhere(R = 1);").expect("the draft is whole");
+        assert!(s.draft_errors().is_none());
+        s.undo().expect("back to the model as loaded");
         assert!((final_charge(&s) - (-1.0f64).exp()).abs() < 1e-8);
         let errors = s.add("R r2(R = ;").expect_err("a syntax error");
         assert!(!errors.is_empty());

@@ -7,6 +7,7 @@ mod check;
 mod equations;
 mod linear;
 mod output;
+mod repl;
 mod simulate;
 
 use crate::diagnostics::{code, Diagnostic};
@@ -36,6 +37,7 @@ Examples:
   bgl check my_model.bgl --lib my_components/
   bgl simulate examples/landing_gear.bgl -o out/landing_gear.csv --plot out/landing_gear.svg
   bgl simulate examples/landing_gear.bgl --stop 2 --set m1=300 --rtol 1e-8
+  bgl repl examples/arresting_gear.bgl
 
 Exit codes: 0 success, 1 the model has errors (or the solver failed), 2 usage errors.";
 
@@ -69,6 +71,9 @@ enum Command {
     Bode(linear::BodeArgs),
     /// Step response of the linear model (a unit step in the input, from rest)
     Step(linear::StepArgs),
+    /// An interactive session: load, change, simulate and ask (commands on standard
+    /// input run as a script)
+    Repl(repl::Args),
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -210,6 +215,7 @@ fn run(cli: Cli) -> Outcome {
         Command::Modes(args) => linear::modes(args, session),
         Command::Bode(args) => linear::bode(args, session),
         Command::Step(args) => linear::step(args, session),
+        Command::Repl(args) => repl::run(args, session),
     }
 }
 

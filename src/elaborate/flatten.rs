@@ -12,6 +12,7 @@ use crate::syntax::ast::{
     self, Expr, ExprKind, Ident, Import, JunctionDecl, JunctionKind, Model, Statement,
 };
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
+use std::borrow::Cow;
 
 /// Every component a model may use, by qualified name.
 #[derive(Default)]
@@ -59,22 +60,33 @@ impl<'a> Library<'a> {
 }
 
 /// The model with every component instance expanded, and what was wrong on the way
-/// (the rest of the model is still worth checking).
-pub fn flatten(model: &Model, library: &Library) -> (Model, Vec<Diagnostic>) {
+/// (the rest of the model is still worth checking). A model without instances or imports
+/// is its own flat form, and is not copied.
+pub fn flatten<'m>(model: &'m Model, library: &Library) -> (Cow<'m, Model>, Vec<Diagnostic>) {
+    let expands = |st: &Statement| match st {
+        Statement::Element(e) => ElementKind::from_name(&ast::dotted(&e.type_name)).is_none(),
+        Statement::Import(_) => true,
+        _ => false,
+    };
+    if !model.statements.iter().any(expands) {
+        return (Cow::Borrowed(model), Vec::new());
+    }
     let mut expander = Expander {
         library,
         stack: Vec::new(),
         checked: HashSet::default(),
         errors: Vec::new(),
     };
-    let statements = expander.expand(&model.statements, "");
-    (
-        Model {
-            statements,
-            ..model.clone()
-        },
-        expander.errors,
-    )
+    let mut statements = Vec::new();
+    expander.expand(&model.statements, "", &mut statements);
+    let flat = Model {
+        name: model.name.clone(),
+        doc: model.doc.clone(),
+        statements,
+        end_name: model.end_name.clone(),
+        span: model.span,
+    };
+    (Cow::Owned(flat), expander.errors)
 }
 
 fn imports(statements: &[Statement]) -> Vec<&Import> {
@@ -99,10 +111,12 @@ struct Expander<'l, 'a> {
 impl Expander<'_, '_> {
     /// `statements` (of a component in `package`, or of the model when that is empty)
     /// with each instance replaced by its component's expanded statements.
-    fn expand(&mut self, statements: &[Statement], package: &str) -> Vec<Statement> {
+    /// Appends `statements` with each instance replaced by its component's statements,
+    /// expanded in turn: one vector for the whole model, so that a deep instance's
+    /// statements are not copied again at every level above it.
+    fn expand(&mut self, statements: &[Statement], package: &str, out: &mut Vec<Statement>) {
         let imports = imports(statements);
         let ends = bond_ends(statements);
-        let mut out = Vec::new();
         for st in statements {
             let Statement::Element(e) = st else {
                 if !matches!(st, Statement::Import(_)) {
@@ -157,10 +171,9 @@ impl Expander<'_, '_> {
                 component.statements.clone(),
                 &mut self.errors,
             );
-            out.extend(self.expand(&renamed, inside));
+            self.expand(&renamed, inside, out);
             self.stack.pop();
         }
-        out
     }
 }
 

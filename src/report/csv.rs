@@ -9,35 +9,26 @@ pub fn format_value(v: f64) -> String {
     s
 }
 
-/// The same, appended to `out` without allocating: one exact formatting in exponent
-/// form, whose digits are then placed as `%g` places them.
+/// The same, appended to `out` without allocating. The shortest digits that read back as
+/// `v` (zmij), rounded to twelve, are the twelve of the exact value (a normal double's
+/// neighbours are too close for a 13-digit rounding boundary to lie between them) except
+/// when the shortest end in a lone 5 at the thirteenth: then, and for subnormals, the
+/// exact value is formatted.
 pub fn push_value(out: &mut String, v: f64) {
-    use std::fmt::Write;
     // Zero has no sign worth printing (`-0` from a product with a negative factor).
     if v == 0.0 {
         out.push('0');
         return;
     }
     if !v.is_finite() {
+        use std::fmt::Write;
         let _ = write!(out, "{v}");
         return;
     }
-    let mut buf = Digits::default();
-    let _ = write!(buf, "{:.11e}", v.abs());
-    let text = &buf.bytes[..buf.len];
-    let e_at = text.iter().position(|&c| c == b'e').unwrap_or(text.len());
-    let exponent: i32 = std::str::from_utf8(&text[e_at + 1..])
-        .ok()
-        .and_then(|e| e.parse().ok())
-        .unwrap_or(0);
-    // The twelve significant digits, without the point, and the last that is not 0.
-    let digits: Vec<u8> = text[..e_at]
-        .iter()
-        .copied()
-        .filter(|c| *c != b'.')
-        .collect();
+    let (digits, exponent) = twelve_digits(v.abs());
     let last = digits.iter().rposition(|&c| c != b'0').unwrap_or(0);
-    let push = |out: &mut String, d: &[u8]| d.iter().for_each(|&c| out.push(c as char));
+    // ASCII digits only, so each byte is a char.
+    let push = |out: &mut String, d: &[u8]| out.extend(d.iter().map(|&c| c as char));
     if v < 0.0 {
         out.push('-');
     }
@@ -61,15 +52,120 @@ pub fn push_value(out: &mut String, v: f64) {
             out.push('.');
             push(out, &digits[1..=last]);
         }
-        let _ = write!(out, "e{exponent}");
+        out.push('e');
+        if exponent < 0 {
+            out.push('-');
+        }
+        let mut e = itoa::Buffer::new();
+        out.push_str(e.format(exponent.unsigned_abs()));
     }
 }
 
-/// A formatted number on the stack: `{:.11e}` of a double is at most 19 bytes.
+/// The twelve significant digits of a positive finite `v`, correctly rounded, and the
+/// decimal exponent of the first.
+fn twelve_digits(v: f64) -> ([u8; 12], i32) {
+    // A subnormal has fewer than 53 bits: its shortest digits can be fewer than twelve
+    // correct ones (`5e-324` is 4.94065645841e-324).
+    if v < f64::MIN_POSITIVE {
+        return exact_twelve(v);
+    }
+    let (shortest, mut exponent) = digits_of(zmij::Buffer::new().format_finite(v));
+    let mut digits = [b'0'; 12];
+    let n = shortest.len();
+    digits[..n.min(12)].copy_from_slice(&shortest.as_slice()[..n.min(12)]);
+    if n <= 12 {
+        return (digits, exponent);
+    }
+    if n == 13 && shortest.as_slice()[12] == b'5' {
+        return exact_twelve(v);
+    }
+    if shortest.as_slice()[12] >= b'5' {
+        // Round up, carrying; 999… becomes 100… one decade higher.
+        match digits.iter().rposition(|&c| c != b'9') {
+            Some(k) => {
+                digits[k] += 1;
+                digits[k + 1..].fill(b'0');
+            }
+            None => {
+                digits = [b'0'; 12];
+                digits[0] = b'1';
+                exponent += 1;
+            }
+        }
+    }
+    (digits, exponent)
+}
+
+/// The significant digits of a formatted number (`123.45`, `1.5e-7`, `0.001`, `1e16`),
+/// without leading or trailing zeros, and the decimal exponent of the first.
+fn digits_of(text: &str) -> (Digits, i32) {
+    let mut digits = Digits::default();
+    // Digits seen before the point (leading zeros included), and zeros after the point
+    // before the first significant digit.
+    let (mut before_point, mut leading_zeros, mut point) = (0i32, 0i32, false);
+    let mut bytes = text.bytes();
+    let mut e = 0i32;
+    while let Some(c) = bytes.next() {
+        match c {
+            b'.' => point = true,
+            b'0'..=b'9' => {
+                if !point {
+                    before_point += 1;
+                }
+                if digits.len == 0 && c == b'0' {
+                    leading_zeros += 1;
+                } else {
+                    digits.push(c);
+                }
+            }
+            b'e' | b'E' => {
+                let rest = text.get(text.len() - bytes.len()..).unwrap_or("0");
+                e = rest.parse().unwrap_or(0);
+                break;
+            }
+            _ => {}
+        }
+    }
+    while digits.len > 1 && digits.bytes[digits.len - 1] == b'0' {
+        digits.len -= 1;
+    }
+    (digits, before_point - 1 - leading_zeros + e)
+}
+
+/// Twelve digits by exact formatting (`{:.11e}`), for the ties shortest digits cannot tell.
+fn exact_twelve(v: f64) -> ([u8; 12], i32) {
+    use std::fmt::Write;
+    let mut text = Digits::default();
+    let _ = write!(text, "{v:.11e}");
+    let (shortest, exponent) = digits_of(std::str::from_utf8(text.as_slice()).unwrap_or("0"));
+    let mut digits = [b'0'; 12];
+    let n = shortest.len().min(12);
+    digits[..n].copy_from_slice(&shortest.as_slice()[..n]);
+    (digits, exponent)
+}
+
+/// Digits on the stack: a double's shortest form or `{:.11e}` is at most 24 bytes.
 #[derive(Default)]
 struct Digits {
     bytes: [u8; 32],
     len: usize,
+}
+
+impl Digits {
+    fn push(&mut self, c: u8) {
+        if self.len < self.bytes.len() {
+            self.bytes[self.len] = c;
+            self.len += 1;
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.len
+    }
+
+    fn as_slice(&self) -> &[u8] {
+        &self.bytes[..self.len]
+    }
 }
 
 impl std::fmt::Write for Digits {

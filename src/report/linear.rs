@@ -182,14 +182,13 @@ pub fn transfer_text(a: &Analysis, tf: &TransferFunction, style: Style) -> Strin
         let p = |e: &[Expr]| polynomial(&e.iter().map(|x| printer.print(x)).collect::<Vec<_>>());
         out.push_str(&format!("H(s) = [{}] / [{}]\n", p(n), p(d)));
     }
-    out.push_str(&format!(
-        "poles: {}\n",
-        tf.poles.iter().map(complex).collect::<Vec<_>>().join(", ")
-    ));
-    out.push_str(&format!(
-        "zeros: {}\n",
-        tf.zeros.iter().map(complex).collect::<Vec<_>>().join(", ")
-    ));
+    // An empty list says so, rather than ending the line.
+    let list = |roots: &[_]| match roots.iter().map(complex).collect::<Vec<_>>() {
+        r if r.is_empty() => "none".to_string(),
+        r => r.join(", "),
+    };
+    out.push_str(&format!("poles: {}\n", list(&tf.poles)));
+    out.push_str(&format!("zeros: {}\n", list(&tf.zeros)));
     out.push_str(&format!("static gain: {}\n", format_number(tf.gain)));
     out
 }

@@ -41,25 +41,31 @@ pub fn parse_declarations(
     })
 }
 
-type Tokens<'s> = Vec<Result<(usize, Token<'s>, usize), LexError>>;
+type Tokens<'t, 's> = &'t mut dyn Iterator<Item = Result<(usize, Token<'s>, usize), LexError>>;
 
-/// Lexes `file` and hands the tokens to one of the grammar's parsers; every lexical and
-/// syntax error it recovers from is reported.
+/// Lexes `file` as one of the grammar's parsers takes its tokens (streamed: a large
+/// file's tokens are never all held at once); every lexical and syntax error it recovers
+/// from is reported.
 fn parse<'s, T>(
     sources: &'s Sources,
     file: FileId,
-    run: impl FnOnce(&mut Vec<Diagnostic>, Tokens<'s>) -> Result<T, GrammarError<'s>>,
+    run: impl FnOnce(&mut Vec<Diagnostic>, Tokens<'_, 's>) -> Result<T, GrammarError<'s>>,
 ) -> crate::diagnostics::Result<T> {
     let text = &sources.get(file).text;
     let mut diags = Vec::new();
-    let mut tokens = Vec::new();
-    for t in lexer::lex(text) {
-        match t {
-            Ok(t) => tokens.push(Ok(t)),
-            Err(e) => diags.push(lex_diagnostic(file, &e)),
+    let mut lexical = Vec::new();
+    let mut tokens = lexer::lex(text).filter_map(|t| match t {
+        Ok(t) => Some(Ok(t)),
+        Err(e) => {
+            lexical.push(lex_diagnostic(file, &e));
+            None
         }
-    }
-    match run(&mut diags, tokens) {
+    });
+    let parsed = run(&mut diags, &mut tokens);
+    // A parser that gave up early leaves the rest unlexed: its lexical errors count too.
+    tokens.for_each(drop);
+    diags.append(&mut lexical);
+    match parsed {
         Ok(v) if diags.is_empty() => return Ok(v),
         Ok(_) => {}
         Err(e) => diags.push(parse_diagnostic(file, e, text)),

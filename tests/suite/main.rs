@@ -13,4 +13,5 @@ mod multibody;
 mod nonlinear;
 mod parser;
 mod properties;
+mod repl;
 mod robustness;

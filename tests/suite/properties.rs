@@ -263,7 +263,27 @@ fn csv_numbers_are_printfs_twelve_digits() {
         x ^= x >> 7;
         x ^= x << 17;
         let size = 10f64.powi((x % 23) as i32 - 7) * (x >> 11) as f64 / (1u64 << 53) as f64;
-        for v in [f64::from_bits(x), size, -size, (size * 1e6).round() / 1e6] {
+        // Thirteen digits ending in 5, and their neighbours: where rounding shortest
+        // digits to twelve could differ from rounding the exact value.
+        let tie = ((x >> 20) % 9_000_000_000_000 + 1_000_000_000_000) as f64 * 10.0 + 5.0;
+        let tie = tie * 10f64.powi((x % 31) as i32 - 20);
+        let near = [
+            tie,
+            f64::from_bits(tie.to_bits() + 1),
+            f64::from_bits(tie.to_bits() - 1),
+        ];
+        // Carries: 9.99999999999 and more nines.
+        let nines = (1.0 - 10f64.powi(-((x % 5) as i32 + 12))) * 10f64.powi((x % 40) as i32 - 20);
+        for v in [
+            f64::from_bits(x),
+            size,
+            -size,
+            (size * 1e6).round() / 1e6,
+            nines,
+        ]
+        .into_iter()
+        .chain(near)
+        {
             if !v.is_finite() || v == 0.0 {
                 continue;
             }

@@ -1,0 +1,590 @@
+//! The REPL's language, apart from the terminal: each line typed is a command (`:sim 2`),
+//! declarations that change the loaded model (`R leak(R = 1e4);`), or an expression to
+//! evaluate (`k/m`). [`Repl::line`] answers one line with the text to show, so that the
+//! terminal front end (`bgl repl`), scripts and tests drive the same thing. An error never
+//! ends the session: it is a diagnostic with its span in what was typed.
+
+mod evaluate;
+
+use crate::analysis::{self, Needs, OperatingPoint};
+use crate::diagnostics::{closest, code, render, Diagnostic};
+use crate::equations::Style;
+use crate::pipeline::{SimulationOptions, Trajectory};
+use crate::report;
+use crate::Session;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+/// The commands, with their arguments and what they do: `:help` prints this, and
+/// completion offers the names.
+pub const COMMANDS: &[(&str, &str, &str)] = &[
+    (":load", "FILE", "load a model file"),
+    (
+        ":reload",
+        "",
+        "load the file again, keeping parameter values whose names remain",
+    ),
+    (
+        ":check",
+        "",
+        "one line on the model: elements, bonds, states",
+    ),
+    (":eq", "[campg]", "the state equations"),
+    (
+        ":causality",
+        "",
+        "every bond's causal stroke, and the loops",
+    ),
+    (":params", "", "every parameter and its value"),
+    (":set", "NAME = VALUE", "set a parameter for what follows"),
+    (":sim", "[STOP]", "simulate (to STOP), and keep the run"),
+    (
+        ":show",
+        "[VAR…]",
+        "final, minimum and maximum of the last run's columns",
+    ),
+    (":linear", "", "the A, B, C, D matrices at the start"),
+    (":tf", "INPUT OUTPUT", "the transfer function between them"),
+    (":modes", "", "eigenvalues, frequencies and damping"),
+    (
+        ":del",
+        "NAME | A -> B",
+        "remove a declaration (with its bonds), or a bond",
+    ),
+    (":undo", "", "take back the last change to the model"),
+    (
+        ":save",
+        "FILE",
+        "write the model as it now stands to a .bgl file",
+    ),
+    (":help", "[COMMAND]", "this list, or one command"),
+    (":quit", "", "leave (so does Ctrl-D)"),
+];
+
+/// Said when a command needs the whole model and the changes since it last analysed
+/// left errors.
+const DRAFT: &str =
+    "the model is not complete since the last change: go on changing it, or `:undo`\n";
+
+/// What a line gave: the text to show, and whether the session ends.
+#[derive(Debug, Default, PartialEq)]
+pub struct Reply {
+    pub text: String,
+    pub quit: bool,
+}
+
+impl Reply {
+    fn text(text: impl Into<String>) -> Reply {
+        Reply {
+            text: text.into(),
+            quit: false,
+        }
+    }
+}
+
+/// A REPL session: the model session, the file it came from, the last run, and a
+/// declaration still being typed.
+pub struct Repl {
+    session: Session,
+    file: Option<PathBuf>,
+    last_run: Option<Trajectory>,
+    /// Lines of a declaration that is not complete yet (no `;` at its end).
+    pending: String,
+    /// Colours in diagnostics (a terminal).
+    pub color: bool,
+    /// Set (by Ctrl-C) to stop the run under way.
+    pub cancel: Arc<AtomicBool>,
+}
+
+impl Repl {
+    pub fn new(session: Session) -> Repl {
+        Repl {
+            session,
+            file: None,
+            last_run: None,
+            pending: String::new(),
+            color: false,
+            cancel: Arc::new(AtomicBool::new(false)),
+        }
+    }
+
+    pub fn session(&self) -> &Session {
+        &self.session
+    }
+
+    /// The prompt: `bgl> `, or `...> ` while a declaration continues.
+    pub fn prompt(&self) -> &'static str {
+        if self.pending.is_empty() {
+            "bgl> "
+        } else {
+            "...> "
+        }
+    }
+
+    /// Answers one line.
+    pub fn line(&mut self, line: &str) -> Reply {
+        if !self.pending.is_empty() {
+            self.pending.push('\n');
+            self.pending.push_str(line);
+            if !ends_declaration(&self.pending) {
+                return Reply::default();
+            }
+            let text = std::mem::take(&mut self.pending);
+            return self.declarations(&text);
+        }
+        let trimmed = line.trim();
+        if trimmed.is_empty() || trimmed.starts_with("//") {
+            return Reply::default();
+        }
+        if let Some(command) = trimmed.strip_prefix(':') {
+            return self.command(command);
+        }
+        if looks_like_declaration(trimmed) {
+            if !ends_declaration(trimmed) {
+                self.pending = line.to_string();
+                return Reply::default();
+            }
+            return self.declarations(line);
+        }
+        self.expression(trimmed)
+    }
+
+    /// Loads a model file, as `:load` does.
+    pub fn load(&mut self, path: &Path) -> Reply {
+        self.last_run = None;
+        let warnings = self.session.load_file(path).map(|a| a.warnings.clone());
+        match warnings {
+            Ok(warnings) => {
+                self.file = Some(path.to_path_buf());
+                let mut text = self.warnings(&warnings);
+                text.push_str(&self.summary());
+                Reply::text(text)
+            }
+            Err(d) => Reply::text(self.errors(&d)),
+        }
+    }
+
+    fn command(&mut self, command: &str) -> Reply {
+        let (name, rest) = command
+            .split_once(char::is_whitespace)
+            .map_or((command, ""), |(n, r)| (n, r.trim()));
+        match name {
+            "load" | "l" if !rest.is_empty() => self.load(Path::new(rest)),
+            "reload" | "r" => match self.file.clone() {
+                Some(f) => self.load(&f),
+                None => self.usage("no file was loaded", "load one with `:load FILE`"),
+            },
+            "check" | "c" => self.with_model(|r| r.summary()),
+            "eq" | "equations" => {
+                let style = match rest {
+                    "campg" => Style::Campg,
+                    "" | "element" => Style::Element,
+                    _ => {
+                        return self.usage(
+                            format!("`:eq {rest}`: no such style"),
+                            "write `:eq` or `:eq campg`",
+                        )
+                    }
+                };
+                self.answer(self.session.equations_text(style))
+            }
+            "causality" => {
+                let a = self.session.analysis().map(report::causality_text);
+                self.answer(a)
+            }
+            "params" | "p" => self.answer(self.session.parameters().map(|ps| {
+                ps.iter()
+                    .map(|(n, v)| format!("{n} = {}\n", report::format_value(*v)))
+                    .collect()
+            })),
+            "set" | "s" => self.set(rest),
+            "sim" | "simulate" => self.simulate(rest),
+            "show" => self.show(rest),
+            "linear" => self.linear(),
+            "tf" => self.transfer(rest),
+            "modes" => self.modes(),
+            "del" | "delete" | "remove" if !rest.is_empty() => {
+                let removed = self.session.remove(rest).map(|_| ());
+                self.changed(removed)
+            }
+            "undo" => {
+                let undone = self.session.undo().map(|_| ());
+                self.changed(undone)
+            }
+            "save" if !rest.is_empty() => self.save(Path::new(rest)),
+            "help" | "h" | "?" => Reply::text(help(rest)),
+            "quit" | "q" | "exit" => Reply {
+                text: String::new(),
+                quit: true,
+            },
+            _ => {
+                let known = COMMANDS.iter().map(|(c, _, _)| &c[1..]);
+                match COMMANDS.iter().find(|(c, _, _)| &c[1..] == name) {
+                    // Known, but its argument is missing.
+                    Some((c, args, _)) => {
+                        self.usage(format!("`{c}` needs {args}"), format!("write `{c} {args}`"))
+                    }
+                    None => {
+                        let hint = match closest(name, known) {
+                            Some(c) => format!("did you mean `:{c}`? `:help` lists the commands"),
+                            None => "`:help` lists the commands".to_string(),
+                        };
+                        self.usage(format!("`:{name}` is not a command"), hint)
+                    }
+                }
+            }
+        }
+    }
+
+    /// Declarations typed at the prompt, added to the model.
+    fn declarations(&mut self, text: &str) -> Reply {
+        let added = self.session.add(text).map(|_| ());
+        self.changed(added)
+    }
+
+    /// After a change to the model: its summary, or why it was refused.
+    fn changed(&mut self, result: crate::diagnostics::Result<()>) -> Reply {
+        match result {
+            Ok(()) => {
+                self.last_run = None;
+                self.with_model(|r| r.summary())
+            }
+            Err(d) => {
+                let mut text = self.errors(&d);
+                if self.session.draft_errors().is_some() {
+                    text.push_str("the model is not complete yet: go on changing it, or `:undo`\n");
+                }
+                Reply::text(text)
+            }
+        }
+    }
+
+    fn set(&mut self, rest: &str) -> Reply {
+        let Some((name, value)) = rest.split_once('=') else {
+            return self.usage(
+                format!("`:set {rest}` sets nothing"),
+                "write `:set NAME = VALUE`",
+            );
+        };
+        let (name, value) = (name.trim(), value.trim());
+        let Ok(v) = self.evaluate_text(value) else {
+            return self.usage(
+                format!("`{value}` is not a value"),
+                "give a number or an expression of the parameters",
+            );
+        };
+        match self.session.set(name, v) {
+            Ok(()) => Reply::text(format!("{name} = {}\n", report::format_value(v))),
+            Err(d) => Reply::text(self.errors(&[d])),
+        }
+    }
+
+    fn simulate(&mut self, rest: &str) -> Reply {
+        let stop = match rest {
+            "" => None,
+            s => match s.parse::<f64>() {
+                Ok(t) if t.is_finite() => Some(t),
+                _ => {
+                    return self.usage(
+                        format!("`:sim {s}`: the stop time is not a number"),
+                        "write `:sim` or `:sim 2.5`",
+                    )
+                }
+            },
+        };
+        if let Some(d) = self.session.draft_errors() {
+            return Reply::text(self.errors(d) + DRAFT);
+        }
+        self.cancel
+            .store(false, std::sync::atomic::Ordering::SeqCst);
+        let options = SimulationOptions {
+            stop,
+            cancel: Some(self.cancel.clone()),
+            ..SimulationOptions::default()
+        };
+        match self.session.simulate(&options) {
+            Ok(run) => {
+                let mut text = self.warnings(&run.warnings);
+                let (first, last) = (run.times.first(), run.times.last());
+                if let (Some(a), Some(b)) = (first, last) {
+                    text.push_str(&format!(
+                        "t = {} … {}: {} rows, {} steps, {} events ({}); `:show` for the values\n",
+                        report::format_value(*a),
+                        report::format_value(*b),
+                        run.times.len(),
+                        run.stats.steps,
+                        run.events.len(),
+                        run.solver
+                    ));
+                }
+                self.last_run = Some(run);
+                Reply::text(text)
+            }
+            Err(d) => Reply::text(self.errors(&d)),
+        }
+    }
+
+    fn show(&self, rest: &str) -> Reply {
+        let Some(run) = &self.last_run else {
+            return self.usage("there is no run to show", "simulate first with `:sim`");
+        };
+        let summary = report::summarise(run);
+        let wanted: Vec<&str> = rest.split_whitespace().collect();
+        for w in &wanted {
+            if !summary.iter().any(|(n, _)| n == w) {
+                let hint = match closest(w, summary.iter().map(|(n, _)| n.as_str())) {
+                    Some(c) => format!("did you mean `{c}`?"),
+                    None => "`:show` alone lists every column".to_string(),
+                };
+                return self.usage(format!("`{w}` is not a column of the run"), hint);
+            }
+        }
+        let rows: Vec<_> = summary
+            .into_iter()
+            .filter(|(n, _)| wanted.is_empty() || wanted.contains(&n.as_str()))
+            .collect();
+        Reply::text(report::summary_text(&rows))
+    }
+
+    fn linear(&self) -> Reply {
+        self.linearised(Needs::All, |a, lin, num| {
+            report::linear_text(a, lin, Some(num), Style::Element)
+        })
+    }
+
+    fn modes(&self) -> Reply {
+        self.linearised(Needs::Dynamics, |_, lin, num| {
+            report::modes_text(lin, &analysis::modes(&num.a))
+        })
+    }
+
+    fn transfer(&self, rest: &str) -> Reply {
+        let [input, output] = rest.split_whitespace().collect::<Vec<_>>()[..] else {
+            return self.usage(
+                "`:tf` needs an input and an output",
+                "write `:tf INPUT OUTPUT`, as `:linear` names them",
+            );
+        };
+        let lin = match self
+            .session
+            .linearise(&OperatingPoint::Start, Style::Element)
+        {
+            Ok((lin, _)) => lin,
+            Err(d) => return Reply::text(self.errors(&d)),
+        };
+        let (Some(i), Some(o)) = (lin.input(input), lin.output(output)) else {
+            return self.usage(
+                format!("`{input}` → `{output}` is not a channel of the linear model"),
+                format!(
+                    "the inputs are {}; the outputs {}",
+                    lin.inputs.join(", "),
+                    lin.outputs.join(", ")
+                ),
+            );
+        };
+        self.linearised(Needs::Channel(i, o), |a, lin, num| {
+            let tf = analysis::transfer_function(lin, num, i, o, false);
+            report::transfer_text(a, &tf, Style::Element)
+        })
+    }
+
+    /// The model linearised at its start, checked for what `needs` reads, then shown.
+    fn linearised(
+        &self,
+        needs: Needs,
+        show: impl FnOnce(&crate::pipeline::Analysis, &analysis::Linear, &analysis::Numeric) -> String,
+    ) -> Reply {
+        if let Some(d) = self.session.draft_errors() {
+            return Reply::text(self.errors(d) + DRAFT);
+        }
+        let result = self.session.analysis().and_then(|a| {
+            let (lin, num) = self
+                .session
+                .linearise(&OperatingPoint::Start, Style::Element)?;
+            analysis::finite(a, &lin, &num, needs)?;
+            Ok(show(a, &lin, &num))
+        });
+        self.answer(result)
+    }
+
+    fn save(&self, path: &Path) -> Reply {
+        match self.session.model_text() {
+            Ok(text) => match report::write_atomic(path, text.as_bytes()) {
+                Ok(()) => Reply::text(format!("saved {}\n", path.display())),
+                Err(e) => self.usage(
+                    format!("cannot write `{}`: {e}", path.display()),
+                    "give a path in a folder that exists and can be written",
+                ),
+            },
+            Err(d) => Reply::text(self.errors(&d)),
+        }
+    }
+
+    /// A bare expression: its value from the parameters and the end of the last run.
+    fn expression(&mut self, text: &str) -> Reply {
+        match self.evaluate_text(text) {
+            Ok(v) => Reply::text(format!("{}\n", report::format_value(v))),
+            Err(d) => Reply::text(self.errors(&d)),
+        }
+    }
+
+    fn evaluate_text(&mut self, text: &str) -> crate::diagnostics::Result<f64> {
+        let mut names: Vec<(String, f64)> = self.session.parameters().unwrap_or_default();
+        if let Some(run) = &self.last_run {
+            if let (Some(t), Some(row)) = (run.times.last(), run.rows.last()) {
+                names.push(("time".to_string(), *t));
+                names.extend(run.names.iter().cloned().zip(row.iter().copied()));
+            }
+        }
+        let expr = self.session.parse_expression(text)?;
+        evaluate::evaluate(&expr, &names).map_err(|d| vec![d])
+    }
+
+    fn with_model(&self, f: impl FnOnce(&Repl) -> String) -> Reply {
+        if let Some(d) = self.session.draft_errors() {
+            return Reply::text(self.errors(d) + DRAFT);
+        }
+        match self.session.analysis() {
+            Ok(_) => Reply::text(f(self)),
+            Err(d) => Reply::text(self.errors(&d)),
+        }
+    }
+
+    fn summary(&self) -> String {
+        self.session
+            .analysis()
+            .map(|a| report::model_summary(a) + "\n")
+            .unwrap_or_default()
+    }
+
+    fn answer(&self, result: crate::diagnostics::Result<String>) -> Reply {
+        if let Some(d) = self.session.draft_errors() {
+            return Reply::text(self.errors(d) + DRAFT);
+        }
+        match result {
+            Ok(text) => Reply::text(text),
+            Err(d) => Reply::text(self.errors(&d)),
+        }
+    }
+
+    fn usage(&self, message: impl Into<String>, help: impl Into<String>) -> Reply {
+        Reply::text(self.errors(&[Diagnostic::error(code::USAGE, message).help(help)]))
+    }
+
+    fn errors(&self, d: &[Diagnostic]) -> String {
+        render(d, self.session.sources(), self.color)
+    }
+
+    fn warnings(&self, d: &[Diagnostic]) -> String {
+        if d.is_empty() {
+            String::new()
+        } else {
+            render(d, self.session.sources(), self.color)
+        }
+    }
+
+    /// Completions for the word before `pos`: commands after a `:`, else the model's
+    /// names (elements, parameters, columns) and the library's components.
+    pub fn complete(&self, line: &str, pos: usize) -> (usize, Vec<String>) {
+        let before = &line[..pos.min(line.len())];
+        let start = before
+            .rfind(|c: char| !(c.is_alphanumeric() || c == '_' || c == '.' || c == ':'))
+            .map_or(0, |i| i + 1);
+        let word = &before[start..];
+        let candidates: Vec<String> = if word.starts_with(':') {
+            COMMANDS.iter().map(|(c, _, _)| c.to_string()).collect()
+        } else {
+            self.session.names()
+        };
+        let mut found: Vec<String> = candidates
+            .into_iter()
+            .filter(|c| c.starts_with(word))
+            .collect();
+        found.sort();
+        found.dedup();
+        (start, found)
+    }
+}
+
+/// `:help`, or one command's line.
+fn help(command: &str) -> String {
+    let line =
+        |(c, args, what): &(&str, &str, &str)| format!("  {:<28} {what}\n", format!("{c} {args}"));
+    if !command.is_empty() {
+        let name = command.trim_start_matches(':');
+        if let Some(c) = COMMANDS.iter().find(|(c, _, _)| &c[1..] == name) {
+            return line(c);
+        }
+    }
+    let mut out = String::from("Commands:\n");
+    COMMANDS.iter().for_each(|c| out.push_str(&line(c)));
+    out.push_str(
+        "Declarations change the model: `R leak(R = 1e4);`, `bond v -> leak;`.\n\
+         An expression is evaluated: `k/m`, or `mass.p/m` at the end of the last run.\n",
+    );
+    out
+}
+
+/// Whether a line starts a declaration rather than an expression: a keyword, or a type
+/// and a name (`R leak(…)`, `Mechanical.Mass cart;`, `0 j;`).
+fn looks_like_declaration(line: &str) -> bool {
+    const KEYWORDS: &[&str] = &[
+        "parameter",
+        "bond",
+        "table",
+        "output",
+        "input",
+        "state",
+        "der",
+        "experiment",
+        "import",
+        "port",
+    ];
+    let mut words = line.split_whitespace();
+    let first = words.next().unwrap_or("");
+    let first_word = first
+        .split(|c: char| !(c.is_alphanumeric() || c == '_' || c == '.'))
+        .next()
+        .unwrap_or("");
+    if KEYWORDS.contains(&first_word) {
+        return true;
+    }
+    if matches!(first_word, "if" | "not") {
+        return false;
+    }
+    // `Type name…` (or a junction, `0 j;`): a type and then a name.
+    let second = words.next().unwrap_or("");
+    let is_name = |w: &str| {
+        w.chars()
+            .next()
+            .is_some_and(|c| c.is_alphabetic() || c == '_')
+    };
+    if first == "0" || first == "1" {
+        return is_name(second);
+    }
+    is_name(first)
+        && first
+            .chars()
+            .all(|c| c.is_alphanumeric() || c == '_' || c == '.')
+        && is_name(second)
+        && !matches!(second, "and" | "or" | "then" | "else")
+}
+
+/// Whether declarations end here: the last thing typed is a `;` outside parentheses and
+/// strings.
+fn ends_declaration(text: &str) -> bool {
+    let (mut depth, mut quoted, mut last) = (0i32, false, ' ');
+    for c in text.chars() {
+        match c {
+            '"' => quoted = !quoted,
+            '(' | '[' if !quoted => depth += 1,
+            ')' | ']' if !quoted => depth -= 1,
+            _ => {}
+        }
+        if !c.is_whitespace() {
+            last = c;
+        }
+    }
+    !quoted && depth <= 0 && last == ';'
+}

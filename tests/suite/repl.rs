@@ -1,0 +1,173 @@
+//! The REPL driven as its users drive it, line by line, checked against the oscillator's
+//! analytic response: m q'' + R q' + q/C = F, with a unit step force from rest.
+
+use bgl::repl::Repl;
+use bgl::Session;
+
+const OSCILLATOR: &str = "model Oscillator
+  parameter Real k = 100, m = 1;
+  Se push(e = 1);  I mass(I = m);  C spring(C = 1/k);  1 v;
+  bond push -> v;  bond v -> mass;  bond v -> spring;
+  experiment(stop = 1, interval = 0.01);
+end Oscillator;
+";
+
+fn repl_with(model: &str) -> (Repl, tempfile_path::Dir) {
+    let dir = tempfile_path::Dir::new();
+    let path = dir.0.join("oscillator.bgl");
+    std::fs::write(&path, model).expect("write the model");
+    let mut repl = Repl::new(Session::new());
+    let loaded = repl.load(&path).text;
+    assert!(loaded.contains("2 states"), "{loaded}");
+    (repl, dir)
+}
+
+/// The number a line printed alone (an expression's value).
+fn value(repl: &mut Repl, line: &str) -> f64 {
+    let text = repl.line(line).text;
+    text.trim()
+        .parse()
+        .unwrap_or_else(|_| panic!("`{line}` gave {text}"))
+}
+
+/// A folder of its own for each test, removed after it.
+mod tempfile_path {
+    pub struct Dir(pub std::path::PathBuf);
+    impl Dir {
+        pub fn new() -> Dir {
+            static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+            let n = N.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            let d = std::env::temp_dir().join(format!("bgl-repl-{}-{n}", std::process::id()));
+            std::fs::create_dir_all(&d).expect("a temporary folder");
+            Dir(d)
+        }
+    }
+    impl Drop for Dir {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+#[test]
+fn a_parameter_set_at_the_prompt_changes_the_next_run() {
+    let (mut repl, _dir) = repl_with(OSCILLATOR);
+    assert_eq!(value(&mut repl, "k/m"), 100.0);
+    assert_eq!(repl.line(":set k = 4*100").text, "k = 400\n");
+    assert!(repl.line(":sim 1").text.contains("101 rows"));
+    // q(1) = (1 − cos(ω)) / k with ω = √(k/m) = 20; the run's tolerance (rtol 1e-6) over
+    // three periods leaves a phase error of about 1e-4 of the range 2/k.
+    let q = value(&mut repl, "spring.q");
+    let exact = (1.0 - 20f64.cos()) / 400.0;
+    assert!(
+        (q - exact).abs() < 1e-4 * 2.0 / 400.0,
+        "{q} against {exact}"
+    );
+    // `:show` gives the largest stretch, 2/k, at the first peak π/ω or a later one.
+    let shown = repl.line(":show spring.q").text;
+    let max: f64 = shown
+        .lines()
+        .nth(1)
+        .and_then(|l| l.split_whitespace().nth(4))
+        .and_then(|v| v.parse().ok())
+        .expect(&shown);
+    assert!((max - 2.0 / 400.0).abs() < 1e-6, "{shown}");
+}
+
+#[test]
+fn declarations_over_several_lines_and_changes_build_a_model() {
+    let (mut repl, dir) = repl_with(OSCILLATOR);
+    // An element typed before its bond: the model is incomplete, not refused.
+    assert_eq!(repl.line("R damper(").text, "");
+    assert_eq!(repl.prompt(), "...> ");
+    let incomplete = repl.line("  R = 10);").text;
+    assert!(
+        incomplete.contains("E0303") && incomplete.contains("not complete"),
+        "{incomplete}"
+    );
+    assert!(repl.line(":sim").text.contains("not complete"));
+    assert!(repl.line("bond v -> damper;").text.contains("4 elements"));
+    repl.line(":sim 1");
+    // ζ = R/(2√(km)) = 0.5, ω = 10 at k = 100: q = (1 − e^(−ζωt)(cos ω_d t + ζ/√(1−ζ²)
+    // sin ω_d t))/k, whose largest value on the output grid `:show` reports (to the
+    // run's tolerance, 1e-5 of it here).
+    let shown = repl.line(":show spring.q").text;
+    let max: f64 = shown
+        .lines()
+        .nth(1)
+        .and_then(|l| l.split_whitespace().nth(4))
+        .and_then(|v| v.parse().ok())
+        .expect(&shown);
+    let (zeta, omega) = (0.5f64, 10.0f64);
+    let wd = omega * (1.0 - zeta * zeta).sqrt();
+    let q = |t: f64| {
+        (1.0 - (-zeta * omega * t).exp()
+            * ((wd * t).cos() + zeta / (1.0 - zeta * zeta).sqrt() * (wd * t).sin()))
+            / 100.0
+    };
+    let peak = (0..=100).map(|i| q(i as f64 * 0.01)).fold(0.0, f64::max);
+    assert!((max - peak).abs() < 1e-5 * peak, "{max} against {peak}");
+    // Saved, the model loads again to the same equations.
+    let equations = repl.line(":eq").text;
+    let saved = dir.0.join("saved.bgl");
+    assert!(repl
+        .line(&format!(":save {}", saved.display()))
+        .text
+        .starts_with("saved"));
+    let mut again = Repl::new(Session::new());
+    again.load(&saved);
+    assert_eq!(again.line(":eq").text, equations);
+    // Undone, the damper is gone.
+    assert!(repl.line(":undo").text.contains("3 elements"));
+    assert!(repl.line(":del damper").text.contains("nothing called"));
+}
+
+#[test]
+fn mistakes_are_diagnostics_and_the_session_goes_on() {
+    let (mut repl, _dir) = repl_with(OSCILLATOR);
+    for (line, code) in [
+        (":frobnicate", "E0601"),
+        (":set nosuch = 1", "E0601"),
+        (":show", "E0601"),
+        ("nosuch + 1", "E0201"),
+        ("sin(1, 2)", "E0208"),
+        ("1 +", "E0102"),
+        (":tf push.e nowhere", "E0601"),
+        (":sim -1", "E0601"),
+    ] {
+        let text = repl.line(line).text;
+        assert!(text.contains(code), "`{line}` gave {text}");
+    }
+    // Printed to twelve digits.
+    let pi = value(&mut repl, "if k > 50 then atan2(1, 1)*4 else 0");
+    assert!((pi - std::f64::consts::PI).abs() < 1e-11, "{pi}");
+    assert!(repl.line(":quit").quit);
+}
+
+#[test]
+fn the_command_runs_a_script_from_standard_input() {
+    use std::io::Write;
+    let dir = tempfile_path::Dir::new();
+    let path = dir.0.join("oscillator.bgl");
+    std::fs::write(&path, OSCILLATOR).expect("write the model");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_bgl"))
+        .arg("repl")
+        .arg(&path)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("bgl runs");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(b":params\n:eq campg\nk*2\n")
+        .expect("the script");
+    let out = child.wait_with_output().expect("bgl ends");
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("k = 100\nm = 1\n") && text.contains("\n200\n"),
+        "{text}"
+    );
+}
