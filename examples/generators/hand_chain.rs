@@ -28,7 +28,10 @@ fn main() {
     let pattern = jacobian_pattern(&mut chain);
     let matrix = matrix_for(2 * n, &pattern, LinearSolver::Auto);
     match solve::integrate(&mut chain, &vec![0.0; 2 * n], &settings, &matrix) {
-        Ok((y, stats)) => println!("p1 = {}, {} steps", y[0], stats.steps),
+        Ok((y, stats)) => println!(
+            "p1 = {}, {} steps, {} rhs evaluations, {} Jacobians",
+            y[0], stats.steps, stats.rhs_evals, stats.jacobian_evals
+        ),
         Err(f) => {
             eprintln!("failed at t = {}: {}", f.time, f.flag);
             std::process::exit(1);

@@ -53,10 +53,24 @@ pub struct Tape {
     /// The input slots that are parameters.
     parameters: Range<usize>,
     /// What runs at every evaluation, specialised to the parameters' values (a product
-    /// with a parameter that is 1 is its other factor): each with the register it writes.
-    run_code: Vec<(Reg, Op<Reg>)>,
+    /// with a parameter that is 1 is its other factor, sums of terms scaled by known
+    /// values are one step): each with the register it writes.
+    run_code: Vec<(Reg, Step)>,
+    /// The terms of the run's linear combinations: a coefficient and a register.
+    terms: Vec<(f64, Reg)>,
     run_results: Vec<Reg>,
 }
+
+/// One step of the specialised run.
+#[derive(Clone, Copy, Debug)]
+enum Step {
+    Op(Op<Reg>),
+    /// `Σ c·r[x]` over `terms[start..end]`.
+    Lin(u32, u32),
+}
+
+/// The most terms one linear combination takes: past it, the sum is left in steps.
+const MAX_TERMS: usize = 32;
 
 impl Tape {
     /// Compiles `exprs`, whose symbols `Sym(i)` are input slot `i` (`i < inputs`).
@@ -120,6 +134,7 @@ impl Tape {
             results: results.into_iter().map(reg).collect(),
             parameters,
             run_code: Vec::new(),
+            terms: Vec::new(),
             run_results: Vec::new(),
         };
         // What depends on constants alone (a NaN left to run time) is right from here on.
@@ -149,7 +164,7 @@ impl Tape {
             fixed.then(|| self.registers[x])
         };
         let mut alias: Vec<Reg> = (0..self.registers.len() as Reg).collect();
-        self.run_code.clear();
+        let mut code: Vec<(Reg, Op<Reg>)> = Vec::new();
         for (k, op) in self.code.iter().enumerate().skip(self.prologue) {
             let dest = (first + k) as Reg;
             let op = op.map(|x| alias[x as usize]);
@@ -164,10 +179,13 @@ impl Tape {
             };
             match same {
                 Some(x) => alias[dest as usize] = x,
-                None => self.run_code.push((dest, op)),
+                None => code.push((dest, op)),
             }
         }
         self.run_results = self.results.iter().map(|&x| alias[x as usize]).collect();
+        let (run_code, terms) = combine(&code, &self.run_results, self.registers.len(), known);
+        self.run_code = run_code;
+        self.terms = terms;
     }
 
     pub fn len(&self) -> usize {
@@ -188,8 +206,13 @@ impl Tape {
     pub fn run(&mut self, inputs: &[f64]) {
         self.registers[..self.inputs].copy_from_slice(&inputs[..self.inputs]);
         let r = &mut self.registers;
-        for &(dest, op) in &self.run_code {
-            let v = op.eval(|i| r[i as usize], &self.tables);
+        for &(dest, step) in &self.run_code {
+            let v = match step {
+                Step::Op(op) => op.eval(|i| r[i as usize], &self.tables),
+                Step::Lin(start, end) => self.terms[start as usize..end as usize]
+                    .iter()
+                    .fold(0.0, |acc, &(c, x)| acc + c * r[x as usize]),
+            };
             r[dest as usize] = v;
         }
     }
@@ -212,6 +235,88 @@ impl Tape {
         }
         bad
     }
+}
+
+/// Sums, differences and products by known values folded into linear combinations
+/// (`k*x1 + b*x2/m - k*x3` is one step of three terms, not six instructions): each sum
+/// takes in the terms of the linear steps it uses that nothing else uses, and of every
+/// known multiple of one register. What is taken in everywhere it is used is not run.
+fn combine(
+    code: &[(Reg, Op<Reg>)],
+    results: &[Reg],
+    registers: usize,
+    known: impl Fn(Reg) -> Option<f64>,
+) -> (Vec<(Reg, Step)>, Vec<(f64, Reg)>) {
+    let mut uses = vec![0u32; registers];
+    for (_, op) in code {
+        op.map(|x| uses[x as usize] += 1);
+    }
+    results.iter().for_each(|&x| uses[x as usize] += 1);
+    let mut form: Vec<Option<Vec<(f64, Reg)>>> = vec![None; registers];
+    let inlined = |x: Reg, form: &[Option<Vec<(f64, Reg)>>]| {
+        form[x as usize]
+            .as_ref()
+            .filter(|f| uses[x as usize] == 1 || f.len() == 1)
+            .is_some()
+    };
+    let scaled = |c: f64, x: Reg, form: &[Option<Vec<(f64, Reg)>>]| -> Vec<(f64, Reg)> {
+        match &form[x as usize] {
+            Some(f) if inlined(x, form) => f.iter().map(|&(d, y)| (c * d, y)).collect(),
+            _ => vec![(c, x)],
+        }
+    };
+    for &(dest, op) in code {
+        let terms = match op {
+            Op::Add(a, b) => Some([scaled(1.0, a, &form), scaled(1.0, b, &form)].concat()),
+            Op::Sub(a, b) => Some([scaled(1.0, a, &form), scaled(-1.0, b, &form)].concat()),
+            Op::Neg(a) => Some(scaled(-1.0, a, &form)),
+            Op::Mul(a, b) => match (known(a), known(b)) {
+                (Some(c), _) if c.is_finite() => Some(scaled(c, b, &form)),
+                (_, Some(c)) if c.is_finite() => Some(scaled(c, a, &form)),
+                _ => None,
+            },
+            // A quotient by a known value is a product by its reciprocal (within an ulp).
+            Op::Div(a, b) => match known(b) {
+                Some(c) if c.is_finite() && c != 0.0 => Some(scaled(1.0 / c, a, &form)),
+                _ => None,
+            },
+            _ => None,
+        };
+        form[dest as usize] = terms.filter(|t| t.len() <= MAX_TERMS);
+    }
+    // A register is run when something reads it as a register: a result, an instruction
+    // that is not linear, or a sum that could not take in its terms.
+    let mut needed = vec![false; registers];
+    results.iter().for_each(|&x| needed[x as usize] = true);
+    for &(dest, op) in code {
+        let linear = form[dest as usize].is_some();
+        op.map(|x| {
+            if !(linear && inlined(x, &form)) {
+                needed[x as usize] = true;
+            }
+        });
+    }
+    let takes_in = |op: Op<Reg>, form: &[Option<Vec<(f64, Reg)>>]| {
+        let mut any = false;
+        op.map(|x| any |= inlined(x, form));
+        any
+    };
+    let mut steps = Vec::new();
+    let mut terms = Vec::new();
+    for &(dest, op) in code {
+        match &form[dest as usize] {
+            None => steps.push((dest, Step::Op(op))),
+            Some(_) if !needed[dest as usize] => {}
+            // Nothing taken in: the instruction itself is as fast.
+            Some(_) if !takes_in(op, &form) => steps.push((dest, Step::Op(op))),
+            Some(f) => {
+                let start = terms.len() as u32;
+                terms.extend_from_slice(f);
+                steps.push((dest, Step::Lin(start, terms.len() as u32)));
+            }
+        }
+    }
+    (steps, terms)
 }
 
 impl<R: Copy> Op<R> {
@@ -581,23 +686,63 @@ mod tests {
 
     #[test]
     fn parameters_run_before_and_specialise_the_rest() {
-        // x·m/k + c, parameters m, k, c in slots 1, 2, 3: 1/k is the prologue's.
+        // x·m/k + c, parameters m, k, c in slots 1, 2, 3: m/k is known once they are
+        // set, so the run is one linear combination, (m/k)·x + c.
         let exprs = vec![s(0) * s(1) * Expr::recip(s(2)) + s(3)];
         let mut tape = Tape::with_parameters(&exprs, 4, 1..4);
         let mut out = [0.0];
         tape.set_parameters(&[0.0, 3.0, 2.0, 1.0]);
         tape.run_into(&[5.0, 3.0, 2.0, 1.0], &mut out);
         assert_eq!(out[0], 5.0 * 3.0 / 2.0 + 1.0);
-        let general = tape.instructions();
-        // m = 1 and c = 0: the product with m and the sum with c are gone.
+        assert_eq!(tape.instructions(), 1);
+        // m = 1 and c = 0: the product with m and the sum with c are gone, x/k is left.
         tape.set_parameters(&[0.0, 1.0, 2.0, 0.0]);
-        assert_eq!(tape.instructions(), general - 2);
+        assert_eq!(tape.instructions(), 1);
         tape.run_into(&[5.0, 1.0, 2.0, 0.0], &mut out);
         assert_eq!(out[0], 2.5);
         // And back, with other values.
         tape.set_parameters(&[0.0, 4.0, 2.0, -1.0]);
-        assert_eq!(tape.instructions(), general);
         tape.run_into(&[5.0, 4.0, 2.0, -1.0], &mut out);
         assert_eq!(out[0], 9.0);
+    }
+
+    /// A chain's rows, `k·q1 + b·v1/m − k·q2` and the like over shared products: one
+    /// linear combination a row, equal to the tree's value to rounding.
+    #[test]
+    fn sums_of_known_multiples_are_one_step() {
+        let (k, b, m) = (s(3), s(4), s(5));
+        let force = |q: u32, v: u32| k.clone() * s(q) + b.clone() * s(v) * Expr::recip(m.clone());
+        let exprs = vec![
+            force(0, 1) - k.clone() * s(2),
+            k.clone() * s(2) - b.clone() * s(1) * Expr::recip(m.clone()),
+            Expr::call(Func::Sin, vec![force(0, 2)]),
+        ];
+        let mut tape = Tape::with_parameters(&exprs, 6, 3..6);
+        let mut x = 0x2545_f491_4f6c_dd1d_u64;
+        for _ in 0..100 {
+            let mut point = [0.0; 6];
+            for p in &mut point {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                *p = (x >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0;
+            }
+            point[5] += 3.0;
+            tape.set_parameters(&point);
+            // Two rows of one step each; the sine's argument is a third, then the sine.
+            assert_eq!(tape.instructions(), 4);
+            tape.run(&point);
+            for (i, e) in exprs.iter().enumerate() {
+                let (want, got) = (e.eval(&point), tape.result(i));
+                assert!(
+                    (want - got).abs() <= 1e-14 * 8.0,
+                    "row {i} at {point:?}: {want} against {got}"
+                );
+            }
+        }
+        // A non-finite value still shows: 0·∞ is NaN in a combination too.
+        tape.set_parameters(&[0.0, 0.0, 0.0, 0.0, 1.0, 1.0]);
+        tape.run(&[0.0, 1.0, f64::INFINITY, 0.0, 1.0, 1.0]);
+        assert!(tape.result(0).is_nan());
     }
 }

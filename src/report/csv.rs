@@ -1,6 +1,8 @@
 use crate::pipeline::Trajectory;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{sync_channel, SyncSender};
+use std::thread::JoinHandle;
 
 /// A value with 12 significant digits, as `%.12g` would print it.
 pub fn format_value(v: f64) -> String {
@@ -182,20 +184,24 @@ impl std::fmt::Write for Digits {
 
 /// A CSV written row by row as a run streams: to a temporary file beside the target,
 /// renamed when [`CsvWriter::finish`] is called (a failed or stopped run leaves nothing
-/// behind), or to standard output.
+/// behind), or to standard output. Rows are formatted and written on a thread of their
+/// own, while the solver goes on; a bounded queue keeps memory flat.
 pub struct CsvWriter {
-    out: BufWriter<Box<dyn Write>>,
+    rows: Option<SyncSender<(f64, Vec<f64>)>>,
+    worker: Option<JoinHandle<io::Result<()>>>,
     /// The temporary file and the target it becomes.
     rename: Option<(PathBuf, PathBuf)>,
     /// The first write that failed; the run stops there.
     pub error: Option<io::Error>,
-    line: String,
 }
+
+/// At most this many bytes of rows wait for the writer.
+const QUEUED_BYTES: usize = 4 << 20;
 
 impl CsvWriter {
     /// Starts the file (or standard output) with its header, `time,<names…>`.
     pub fn create(path: Option<&Path>, names: &[String]) -> io::Result<CsvWriter> {
-        let (file, rename): (Box<dyn Write>, _) = match path {
+        let (file, rename): (Box<dyn Write + Send>, _) = match path {
             None => (Box::new(io::stdout()), None),
             Some(p) => match super::temporary(p)? {
                 Some(tmp) => {
@@ -208,46 +214,66 @@ impl CsvWriter {
                 ),
             },
         };
-        let mut w = CsvWriter {
-            out: BufWriter::with_capacity(1 << 16, file),
+        let mut out = BufWriter::with_capacity(1 << 16, file);
+        let header = format!("time,{}\n", names.join(","));
+        let capacity = (QUEUED_BYTES / (8 * (names.len() + 1))).clamp(2, 1024);
+        let (rows, queue) = sync_channel::<(f64, Vec<f64>)>(capacity);
+        let worker = std::thread::Builder::new()
+            .name("csv".into())
+            .spawn(move || {
+                out.write_all(header.as_bytes())?;
+                let mut line = String::new();
+                for (time, values) in queue {
+                    line.clear();
+                    push_value(&mut line, time);
+                    for v in values {
+                        line.push(',');
+                        push_value(&mut line, v);
+                    }
+                    line.push('\n');
+                    out.write_all(line.as_bytes())?;
+                }
+                out.flush()
+            })?;
+        Ok(CsvWriter {
+            rows: Some(rows),
+            worker: Some(worker),
             rename,
             error: None,
-            line: String::new(),
-        };
-        let header = format!("time,{}\n", names.join(","));
-        if let Err(e) = w.out.write_all(header.as_bytes()) {
-            w.error = Some(e);
-        }
-        Ok(w)
+        })
     }
 
-    /// Writes one row; `false` once a write has failed.
+    /// Queues one row; `false` once a write has failed.
     pub fn row(&mut self, time: f64, values: &[f64]) -> bool {
-        if self.error.is_some() {
-            return false;
+        let sent = self
+            .rows
+            .as_ref()
+            .is_some_and(|r| r.send((time, values.to_vec())).is_ok());
+        if !sent {
+            // The writer stopped: at its first failed write.
+            self.join();
         }
-        self.line.clear();
-        push_value(&mut self.line, time);
-        for v in values {
-            self.line.push(',');
-            push_value(&mut self.line, *v);
-        }
-        self.line.push('\n');
-        match self.out.write_all(self.line.as_bytes()) {
-            Ok(()) => true,
-            Err(e) => {
-                self.error = Some(e);
-                false
-            }
+        sent
+    }
+
+    /// Waits for the writer; what it failed at becomes [`CsvWriter::error`].
+    fn join(&mut self) {
+        self.rows = None;
+        let outcome = self.worker.take().map(|w| {
+            w.join()
+                .unwrap_or_else(|_| Err(io::Error::other("the CSV writer stopped")))
+        });
+        if let Some(Err(e)) = outcome {
+            self.error.get_or_insert(e);
         }
     }
 
-    /// Flushes, and gives the file its name.
+    /// Writes what is queued, flushes, and gives the file its name.
     pub fn finish(mut self) -> io::Result<()> {
+        self.join();
         if let Some(e) = self.error.take() {
             return Err(e);
         }
-        self.out.flush()?;
         if let Some((tmp, target)) = self.rename.take() {
             let renamed = std::fs::rename(&tmp, &target);
             if renamed.is_err() {
@@ -261,8 +287,9 @@ impl CsvWriter {
 }
 
 impl Drop for CsvWriter {
-    /// Not finished: the temporary file goes.
+    /// Not finished: the temporary file goes, once the writer has let go of it.
     fn drop(&mut self) {
+        self.join();
         if let Some((tmp, _)) = self.rename.take() {
             let _ = std::fs::remove_file(&tmp);
             super::settled(&tmp);
