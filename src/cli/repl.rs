@@ -57,10 +57,7 @@ fn script(repl: &mut Repl) -> Outcome {
 }
 
 /// Completion from the names the REPL knows when the line is read.
-struct Names {
-    commands: Vec<String>,
-    names: Vec<String>,
-}
+struct Names(Vec<String>);
 
 impl Completer for Names {
     type Candidate = Pair;
@@ -70,25 +67,15 @@ impl Completer for Names {
         pos: usize,
         _: &rustyline::Context<'_>,
     ) -> rustyline::Result<(usize, Vec<Pair>)> {
-        let before = &line[..pos.min(line.len())];
-        let start = before
-            .rfind(|c: char| !(c.is_alphanumeric() || "_.:".contains(c)))
-            .map_or(0, |i| i + 1);
-        let word = &before[start..];
-        let pool = if word.starts_with(':') {
-            &self.commands
-        } else {
-            &self.names
-        };
-        let found = pool
-            .iter()
-            .filter(|c| c.starts_with(word))
+        let (start, found) = crate::repl::completions(line, pos, &self.0);
+        let pairs = found
+            .into_iter()
             .map(|c| Pair {
                 display: c.clone(),
-                replacement: c.clone(),
+                replacement: c,
             })
             .collect();
-        Ok((start, found))
+        Ok((start, pairs))
     }
 }
 
@@ -108,14 +95,7 @@ fn interactive(repl: &mut Repl) -> Outcome {
     else {
         return script(repl);
     };
-    let commands = crate::repl::COMMANDS
-        .iter()
-        .map(|(c, _, _)| c.to_string())
-        .collect();
-    editor.set_helper(Some(Names {
-        commands,
-        names: Vec::new(),
-    }));
+    editor.set_helper(Some(Names(Vec::new())));
     let history = history_file();
     if let Some(h) = &history {
         let _ = editor.load_history(h);
@@ -126,7 +106,7 @@ fn interactive(repl: &mut Repl) -> Outcome {
     );
     loop {
         if let Some(h) = editor.helper_mut() {
-            h.names = repl.session().names();
+            h.0 = repl.session().names();
         }
         match editor.readline(repl.prompt()) {
             Ok(line) => {

@@ -57,9 +57,12 @@ pub struct Tape {
     /// values are one step): each with the register it writes.
     run_code: Vec<(Reg, Step)>,
     /// The terms of the run's linear combinations: a coefficient and a register.
-    terms: Vec<(f64, Reg)>,
+    terms: Terms,
     run_results: Vec<Reg>,
 }
+
+/// Coefficients and the registers they multiply.
+type Terms = Vec<(f64, Reg)>;
 
 /// One step of the specialised run.
 #[derive(Clone, Copy, Debug)]
@@ -246,20 +249,20 @@ fn combine(
     results: &[Reg],
     registers: usize,
     known: impl Fn(Reg) -> Option<f64>,
-) -> (Vec<(Reg, Step)>, Vec<(f64, Reg)>) {
+) -> (Vec<(Reg, Step)>, Terms) {
     let mut uses = vec![0u32; registers];
     for (_, op) in code {
         op.map(|x| uses[x as usize] += 1);
     }
     results.iter().for_each(|&x| uses[x as usize] += 1);
-    let mut form: Vec<Option<Vec<(f64, Reg)>>> = vec![None; registers];
-    let inlined = |x: Reg, form: &[Option<Vec<(f64, Reg)>>]| {
+    let mut form: Vec<Option<Terms>> = vec![None; registers];
+    let inlined = |x: Reg, form: &[Option<Terms>]| {
         form[x as usize]
             .as_ref()
             .filter(|f| uses[x as usize] == 1 || f.len() == 1)
             .is_some()
     };
-    let scaled = |c: f64, x: Reg, form: &[Option<Vec<(f64, Reg)>>]| -> Vec<(f64, Reg)> {
+    let scaled = |c: f64, x: Reg, form: &[Option<Terms>]| -> Terms {
         match &form[x as usize] {
             Some(f) if inlined(x, form) => f.iter().map(|&(d, y)| (c * d, y)).collect(),
             _ => vec![(c, x)],
@@ -296,7 +299,7 @@ fn combine(
             }
         });
     }
-    let takes_in = |op: Op<Reg>, form: &[Option<Vec<(f64, Reg)>>]| {
+    let takes_in = |op: Op<Reg>, form: &[Option<Terms>]| {
         let mut any = false;
         op.map(|x| any |= inlined(x, form));
         any

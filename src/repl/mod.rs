@@ -483,28 +483,37 @@ impl Repl {
             render(d, self.session.sources(), self.color)
         }
     }
+}
 
-    /// Completions for the word before `pos`: commands after a `:`, else the model's
-    /// names (elements, parameters, columns) and the library's components.
-    pub fn complete(&self, line: &str, pos: usize) -> (usize, Vec<String>) {
-        let before = &line[..pos.min(line.len())];
-        let start = before
-            .rfind(|c: char| !(c.is_alphanumeric() || c == '_' || c == '.' || c == ':'))
-            .map_or(0, |i| i + 1);
-        let word = &before[start..];
-        let candidates: Vec<String> = if word.starts_with(':') {
-            COMMANDS.iter().map(|(c, _, _)| c.to_string()).collect()
-        } else {
-            self.session.names()
-        };
-        let mut found: Vec<String> = candidates
-            .into_iter()
+/// Completions for the word before `pos` in `line`: the commands after a `:`, else those
+/// of `names` (what [`Session::names`] gives) that it begins; with where the word starts.
+pub fn completions(line: &str, pos: usize, names: &[String]) -> (usize, Vec<String>) {
+    let before = line.get(..pos).unwrap_or(line);
+    let start = before
+        .rfind(|c: char| !(c.is_alphanumeric() || "_.:".contains(c)))
+        .map_or(0, |i| i + c_len(before, i));
+    let word = &before[start..];
+    let mut found: Vec<String> = if word.starts_with(':') {
+        COMMANDS
+            .iter()
+            .map(|(c, _, _)| c.to_string())
             .filter(|c| c.starts_with(word))
-            .collect();
-        found.sort();
-        found.dedup();
-        (start, found)
-    }
+            .collect()
+    } else {
+        names
+            .iter()
+            .filter(|c| c.starts_with(word))
+            .cloned()
+            .collect()
+    };
+    found.sort();
+    found.dedup();
+    (start, found)
+}
+
+/// The length of the character at byte `i`.
+fn c_len(text: &str, i: usize) -> usize {
+    text[i..].chars().next().map_or(1, char::len_utf8)
 }
 
 /// `:help`, or one command's line.

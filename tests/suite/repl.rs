@@ -30,6 +30,17 @@ fn value(repl: &mut Repl, line: &str) -> f64 {
         .unwrap_or_else(|_| panic!("`{line}` gave {text}"))
 }
 
+/// The largest value of one column of the last run, as `:show` prints it.
+fn shown_max(repl: &mut Repl, column: &str) -> f64 {
+    let shown = repl.line(&format!(":show {column}")).text;
+    shown
+        .lines()
+        .nth(1)
+        .and_then(|l| l.split_whitespace().nth(4))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{shown}"))
+}
+
 /// A folder of its own for each test, removed after it.
 mod tempfile_path {
     pub struct Dir(pub std::path::PathBuf);
@@ -142,6 +153,22 @@ fn mistakes_are_diagnostics_and_the_session_goes_on() {
     let pi = value(&mut repl, "if k > 50 then atan2(1, 1)*4 else 0");
     assert!((pi - std::f64::consts::PI).abs() < 1e-11, "{pi}");
     assert!(repl.line(":quit").quit);
+}
+
+#[test]
+fn completion_offers_commands_and_the_models_names() {
+    let (repl, _dir) = repl_with(OSCILLATOR);
+    let names = repl.session().names();
+    assert_eq!(
+        bgl::repl::completions(":si", 3, &names),
+        (0, vec![":sim".to_string()])
+    );
+    let (start, found) = bgl::repl::completions(":set spr", 8, &names);
+    assert_eq!(start, 5);
+    assert_eq!(found, vec!["spring".to_string(), "spring.q".to_string()]);
+    // The library's components, by qualified name.
+    let (_, found) = bgl::repl::completions("Mechanical.Ma", 13, &names);
+    assert!(found.iter().any(|c| c == "Mechanical.Mass"), "{found:?}");
 }
 
 #[test]
