@@ -75,14 +75,8 @@ fn a_parameter_set_at_the_prompt_changes_the_next_run() {
         "{q} against {exact}"
     );
     // `:show` gives the largest stretch, 2/k, at the first peak π/ω or a later one.
-    let shown = repl.line(":show spring.q").text;
-    let max: f64 = shown
-        .lines()
-        .nth(1)
-        .and_then(|l| l.split_whitespace().nth(4))
-        .and_then(|v| v.parse().ok())
-        .expect(&shown);
-    assert!((max - 2.0 / 400.0).abs() < 1e-6, "{shown}");
+    let max = shown_max(&mut repl, "spring.q");
+    assert!((max - 2.0 / 400.0).abs() < 1e-6, "{max}");
 }
 
 #[test]
@@ -102,13 +96,7 @@ fn declarations_over_several_lines_and_changes_build_a_model() {
     // ζ = R/(2√(km)) = 0.5, ω = 10 at k = 100: q = (1 − e^(−ζωt)(cos ω_d t + ζ/√(1−ζ²)
     // sin ω_d t))/k, whose largest value on the output grid `:show` reports (to the
     // run's tolerance, 1e-5 of it here).
-    let shown = repl.line(":show spring.q").text;
-    let max: f64 = shown
-        .lines()
-        .nth(1)
-        .and_then(|l| l.split_whitespace().nth(4))
-        .and_then(|v| v.parse().ok())
-        .expect(&shown);
+    let max = shown_max(&mut repl, "spring.q");
     let (zeta, omega) = (0.5f64, 10.0f64);
     let wd = omega * (1.0 - zeta * zeta).sqrt();
     let q = |t: f64| {
