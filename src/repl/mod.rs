@@ -44,6 +44,11 @@ pub const COMMANDS: &[(&str, &str, &str)] = &[
         "[VAR…]",
         "final, minimum and maximum of the last run's columns",
     ),
+    (
+        ":plot",
+        "[VAR…] [to FILE.svg]",
+        "the last run's columns against time, here or to an SVG file",
+    ),
     (":linear", "", "the A, B, C, D matrices at the start"),
     (":tf", "INPUT OUTPUT", "the transfer function between them"),
     (":modes", "", "eigenvalues, frequencies and damping"),
@@ -201,6 +206,7 @@ impl Repl {
             "set" | "s" => self.set(rest),
             "sim" | "simulate" => self.simulate(rest),
             "show" => self.show(rest),
+            "plot" => self.plot(rest),
             "linear" => self.linear(),
             "tf" => self.transfer(rest),
             "modes" => self.modes(),
@@ -326,25 +332,86 @@ impl Repl {
     }
 
     fn show(&self, rest: &str) -> Reply {
-        let Some(run) = &self.last_run else {
-            return self.usage("there is no run to show", "simulate first with `:sim`");
+        let (run, wanted) = match self.columns_of_run(rest, ":show") {
+            Ok(x) => x,
+            Err(reply) => return reply,
         };
-        let summary = report::summarise(run);
-        let wanted: Vec<&str> = rest.split_whitespace().collect();
-        for w in &wanted {
-            if !summary.iter().any(|(n, _)| n == w) {
-                let hint = match closest(w, summary.iter().map(|(n, _)| n.as_str())) {
-                    Some(c) => format!("did you mean `{c}`?"),
-                    None => "`:show` alone lists every column".to_string(),
-                };
-                return self.usage(format!("`{w}` is not a column of the run"), hint);
-            }
-        }
-        let rows: Vec<_> = summary
+        let rows: Vec<_> = report::summarise(run)
             .into_iter()
             .filter(|(n, _)| wanted.is_empty() || wanted.contains(&n.as_str()))
             .collect();
         Reply::text(report::summary_text(&rows))
+    }
+
+    fn plot(&self, rest: &str) -> Reply {
+        let (names, file) = match rest.rsplit_once(" to ") {
+            Some((names, file)) => (names, Some(Path::new(file.trim()))),
+            None => match rest.strip_prefix("to ") {
+                Some(file) => ("", Some(Path::new(file.trim()))),
+                None => (rest, None),
+            },
+        };
+        let (run, wanted) = match self.columns_of_run(names, ":plot") {
+            Ok(x) => x,
+            Err(reply) => return reply,
+        };
+        let wanted: Vec<&str> = if wanted.is_empty() {
+            run.names.iter().map(String::as_str).collect()
+        } else {
+            wanted
+        };
+        let columns: Vec<(&str, Vec<f64>)> = wanted
+            .iter()
+            .filter_map(|n| run.column(n).map(|c| (*n, c)))
+            .collect();
+        let Some(path) = file else {
+            return Reply::text(report::text_plot(&run.times, &columns));
+        };
+        let mut chosen = run.clone();
+        chosen.names = columns.iter().map(|(n, _)| n.to_string()).collect();
+        chosen.rows = (0..run.times.len())
+            .map(|i| columns.iter().map(|(_, c)| c[i]).collect())
+            .collect();
+        let title = self
+            .session
+            .analysis()
+            .map_or(String::new(), |a| a.model.name.clone());
+        let written = report::trajectory_svg(&chosen, &title)
+            .map_err(std::io::Error::other)
+            .and_then(|svg| report::write_atomic(path, svg.as_bytes()));
+        match written {
+            Ok(()) => Reply::text(format!(
+                "plotted {} to {}\n",
+                chosen.names.join(", "),
+                path.display()
+            )),
+            Err(e) => self.usage(
+                format!("cannot write `{}`: {e}", path.display()),
+                "give a path in a folder that exists and can be written",
+            ),
+        }
+    }
+
+    /// The last run and the columns named in `rest` (none: all), each checked.
+    fn columns_of_run<'a>(
+        &self,
+        rest: &'a str,
+        command: &str,
+    ) -> Result<(&Trajectory, Vec<&'a str>), Reply> {
+        let Some(run) = &self.last_run else {
+            return Err(self.usage("there is no run yet", "simulate first with `:sim`"));
+        };
+        let wanted: Vec<&str> = rest.split_whitespace().collect();
+        for w in &wanted {
+            if !run.names.iter().any(|n| n == w) {
+                let hint = match closest(w, run.names.iter().map(String::as_str)) {
+                    Some(c) => format!("did you mean `{c}`?"),
+                    None => format!("`{command}` alone takes every column"),
+                };
+                return Err(self.usage(format!("`{w}` is not a column of the run"), hint));
+            }
+        }
+        Ok((run, wanted))
     }
 
     fn linear(&self) -> Reply {

@@ -7,6 +7,7 @@ mod linear;
 mod plot;
 mod run;
 mod summary;
+mod text_plot;
 
 pub use causality::{causality_json, causality_text};
 pub use csv::{format_value, trajectory_csv, CsvWriter};
@@ -17,6 +18,7 @@ pub use linear::{
 pub use plot::{bode_svg, trajectory_svg};
 pub use run::{model_summary, run_report, step_csv};
 pub use summary::{summarise, summary_json, summary_text, ColumnSummary, Summary};
+pub use text_plot::text_plot;
 
 use std::io;
 use std::path::{Path, PathBuf};

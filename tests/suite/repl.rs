@@ -116,6 +116,19 @@ fn declarations_over_several_lines_and_changes_build_a_model() {
     let mut again = Repl::new(Session::new());
     again.load(&saved);
     assert_eq!(again.line(":eq").text, equations);
+    // Plotted in the terminal, and to an SVG file with the column named in it.
+    let plot = repl.line(":plot spring.q").text;
+    assert!(
+        plot.contains("* spring.q") && plot.lines().count() > 16,
+        "{plot}"
+    );
+    let svg = dir.0.join("q.svg");
+    let said = repl
+        .line(&format!(":plot spring.q to {}", svg.display()))
+        .text;
+    assert!(said.starts_with("plotted spring.q"), "{said}");
+    let drawn = std::fs::read_to_string(&svg).expect("the plot");
+    assert!(drawn.starts_with("<svg") && drawn.contains("spring.q"));
     // Undone, the damper is gone.
     assert!(repl.line(":undo").text.contains("3 elements"));
     assert!(repl.line(":del damper").text.contains("nothing called"));
@@ -185,4 +198,34 @@ fn the_command_runs_a_script_from_standard_input() {
         text.contains("k = 100\nm = 1\n") && text.contains("\n200\n"),
         "{text}"
     );
+}
+
+/// A whole session as a person sees it (the snapshot was read line by line: each value
+/// is checked above or follows from the model by hand).
+#[test]
+fn a_session_transcript() {
+    let (mut repl, _dir) = repl_with(OSCILLATOR);
+    let script = [
+        ":help set",
+        ":params",
+        "k/m",
+        ":eq",
+        ":set m = 4",
+        ":modes",
+        "0 far;",
+        ":undo",
+        "R damper(R = 40); bond v -> damper;",
+        ":tf push.e spring.q",
+        ":del v -> damper",
+        ":undo",
+        ":sim 1",
+        ":show spring.q",
+        "sqrt(k/m)",
+    ];
+    let mut transcript = String::new();
+    for line in script {
+        transcript.push_str(&format!("{}{line}\n", repl.prompt()));
+        transcript.push_str(&repl.line(line).text);
+    }
+    insta::assert_snapshot!(transcript);
 }
