@@ -174,15 +174,23 @@ pub fn main() -> ExitCode {
     // from overflowing it.
     let worker = std::thread::Builder::new()
         .stack_size(STACK_BYTES)
-        .spawn(move || run(cli));
-    match worker.map(|w| w.join()) {
-        Ok(Ok(Outcome::Ok)) => ExitCode::SUCCESS,
-        Ok(Ok(Outcome::ModelError)) => ExitCode::from(1),
-        Ok(Ok(Outcome::UsageError)) => ExitCode::from(2),
-        Ok(Ok(Outcome::Interrupted)) => ExitCode::from(130),
-        // A panic has printed its message; it is a bug, not a model error.
-        _ => ExitCode::from(101),
-    }
+        .spawn(move || {
+            let code = match run(cli) {
+                Outcome::Ok => 0,
+                Outcome::ModelError => 1,
+                Outcome::UsageError => 2,
+                Outcome::Interrupted => 130,
+            };
+            // The process ends here: tearing down this thread's heap of a large model
+            // one page at a time would only delay it.
+            use std::io::Write;
+            let _ = std::io::stdout().flush();
+            std::process::exit(code)
+        });
+    // Only a panic comes back: it has printed its message, and is a bug, not a model
+    // error.
+    let _ = worker.map(|w| w.join());
+    ExitCode::from(101)
 }
 
 /// The library folders: those of `BGL_PATH` (separated by `:`, empty entries skipped),

@@ -1,7 +1,7 @@
 use crate::pipeline::Trajectory;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{sync_channel, SyncSender};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::thread::JoinHandle;
 
 /// A value with 12 significant digits, as `%.12g` would print it.
@@ -188,6 +188,9 @@ impl std::fmt::Write for Digits {
 /// own, while the solver goes on; a bounded queue keeps memory flat.
 pub struct CsvWriter {
     rows: Option<SyncSender<(f64, Vec<f64>)>>,
+    /// Rows the writer is done with, to be filled again (no allocation per row, and
+    /// none freed on the other thread).
+    spare: Receiver<Vec<f64>>,
     worker: Option<JoinHandle<io::Result<()>>>,
     /// The temporary file and the target it becomes.
     rename: Option<(PathBuf, PathBuf)>,
@@ -218,6 +221,7 @@ impl CsvWriter {
         let header = format!("time,{}\n", names.join(","));
         let capacity = (QUEUED_BYTES / (8 * (names.len() + 1))).clamp(2, 1024);
         let (rows, queue) = sync_channel::<(f64, Vec<f64>)>(capacity);
+        let (done, spare) = sync_channel::<Vec<f64>>(capacity + 1);
         let worker = std::thread::Builder::new()
             .name("csv".into())
             .spawn(move || {
@@ -226,17 +230,19 @@ impl CsvWriter {
                 for (time, values) in queue {
                     line.clear();
                     push_value(&mut line, time);
-                    for v in values {
+                    for v in &values {
                         line.push(',');
-                        push_value(&mut line, v);
+                        push_value(&mut line, *v);
                     }
                     line.push('\n');
                     out.write_all(line.as_bytes())?;
+                    let _ = done.try_send(values);
                 }
                 out.flush()
             })?;
         Ok(CsvWriter {
             rows: Some(rows),
+            spare,
             worker: Some(worker),
             rename,
             error: None,
@@ -245,10 +251,13 @@ impl CsvWriter {
 
     /// Queues one row; `false` once a write has failed.
     pub fn row(&mut self, time: f64, values: &[f64]) -> bool {
+        let mut row = self.spare.try_recv().unwrap_or_default();
+        row.clear();
+        row.extend_from_slice(values);
         let sent = self
             .rows
             .as_ref()
-            .is_some_and(|r| r.send((time, values.to_vec())).is_ok());
+            .is_some_and(|r| r.send((time, row)).is_ok());
         if !sent {
             // The writer stopped: at its first failed write.
             self.join();
