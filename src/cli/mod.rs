@@ -38,6 +38,7 @@ Examples:
   bgl simulate examples/landing_gear.bgl -o out/landing_gear.csv --plot out/landing_gear.svg
   bgl simulate examples/landing_gear.bgl --stop 2 --set m1=300 --rtol 1e-8
   bgl repl examples/arresting_gear.bgl
+  bgl completions bash > ~/.local/share/bash-completion/completions/bgl
 
 Exit codes: 0 success, 1 the model has errors (or the solver failed), 2 usage errors.";
 
@@ -74,6 +75,11 @@ enum Command {
     /// An interactive session: load, change, simulate and ask (commands on standard
     /// input run as a script)
     Repl(repl::Args),
+    /// Print a completion script for a shell: `bgl completions bash > ~/.bash_completion.d/bgl`
+    Completions {
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+    },
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -224,6 +230,12 @@ fn run(cli: Cli) -> Outcome {
         Command::Bode(args) => linear::bode(args, session),
         Command::Step(args) => linear::step(args, session),
         Command::Repl(args) => repl::run(args, session),
+        Command::Completions { shell } => {
+            use clap::CommandFactory;
+            let mut out = Vec::new();
+            clap_complete::generate(*shell, &mut Cli::command(), "bgl", &mut out);
+            output::write_output(None, &String::from_utf8_lossy(&out))
+        }
     }
 }
 

@@ -822,3 +822,29 @@ fn a_value_that_is_not_a_number_is_named_with_what_it_read() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("below what floating point resolves"));
 }
+
+/// The completion scripts load in their shells: bash registers `bgl` and offers the
+/// commands (zsh and fish are not on every machine; their scripts must name them too).
+#[test]
+fn completion_scripts_name_every_command() {
+    for shell in ["bash", "zsh", "fish"] {
+        let out = bgl(&["completions", shell]);
+        assert!(out.status.success(), "{shell}");
+        let script = String::from_utf8_lossy(&out.stdout);
+        for command in ["check", "simulate", "repl", "bode", "completions"] {
+            assert!(script.contains(command), "{shell} lacks {command}");
+        }
+    }
+    let dir = std::env::temp_dir().join(format!("bgl-completion-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a folder");
+    let script = dir.join("bgl.bash");
+    std::fs::write(&script, bgl(&["completions", "bash"]).stdout).expect("the script");
+    // What bash would offer after `bgl si`.
+    let probe = format!(
+        "source {}; COMP_WORDS=(bgl si); COMP_CWORD=1; _bgl bgl si bgl; echo ${{COMPREPLY[@]}}",
+        script.display()
+    );
+    let offered = Command::new("bash").args(["-c", &probe]).output().expect("bash runs");
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(String::from_utf8_lossy(&offered.stdout).trim(), "simulate");
+}
