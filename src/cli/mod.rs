@@ -5,6 +5,7 @@
 mod causality;
 mod check;
 mod equations;
+mod graph;
 mod linear;
 mod output;
 mod repl;
@@ -30,6 +31,7 @@ Examples:
   bgl equations examples/landing_gear.bgl --style campg
   bgl equations examples/landing_gear.bgl --format json
   bgl causality examples/resistive_bridge.bgl
+  bgl graph examples/landing_gear.bgl | dot -Tsvg > landing_gear.svg
   bgl linear examples/landing_gear.bgl --symbolic --style campg
   bgl tf examples/mass_spring_damper.bgl --input force.e --output spring.q --symbolic
   bgl bode examples/parallel_rlc.bgl --input source.f --output capacitor.q --plot bode.svg
@@ -60,6 +62,8 @@ enum Command {
     Causality(causality::Args),
     /// Print the state equations, one line per state
     Equations(equations::Args),
+    /// The bond graph with its causal strokes as Graphviz's DOT (`| dot -Tsvg > g.svg`)
+    Graph(graph::Args),
     /// Simulate (CVODE, or IDA for a DAE) and write CSV: time, every state, every output
     Simulate(simulate::Args),
     /// State-space matrices A, B, C, D (symbolic, or at an operating point)
@@ -223,6 +227,7 @@ fn run(cli: Cli) -> Outcome {
         Command::Check(args) => check::run(args, session),
         Command::Causality(args) => causality::run(args, session),
         Command::Equations(args) => equations::run(args, session),
+        Command::Graph(args) => graph::run(args, session),
         Command::Simulate(args) => simulate::run(args, session),
         Command::Linear(args) => linear::linear(args, session),
         Command::Tf(args) => linear::tf(args, session),

@@ -3,6 +3,7 @@
 mod causality;
 mod csv;
 pub(crate) mod equations;
+mod graph;
 mod linear;
 mod plot;
 mod run;
@@ -12,6 +13,7 @@ mod text_plot;
 pub use causality::{causality_json, causality_text};
 pub use csv::{format_value, trajectory_csv, CsvWriter};
 pub use equations::{equations_json, equations_text};
+pub use graph::graph_dot;
 pub use linear::{
     bode_csv, linear_json, linear_matlab, linear_text, modes_text, transfer_json, transfer_text,
 };

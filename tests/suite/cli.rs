@@ -844,7 +844,88 @@ fn completion_scripts_name_every_command() {
         "source {}; COMP_WORDS=(bgl si); COMP_CWORD=1; _bgl bgl si bgl; echo ${{COMPREPLY[@]}}",
         script.display()
     );
-    let offered = Command::new("bash").args(["-c", &probe]).output().expect("bash runs");
+    let offered = Command::new("bash")
+        .args(["-c", &probe])
+        .output()
+        .expect("bash runs");
     let _ = std::fs::remove_dir_all(&dir);
     assert_eq!(String::from_utf8_lossy(&offered.stdout).trim(), "simulate");
+}
+
+/// `bgl graph` on every example: Graphviz reads it and draws every element and bond
+/// number, and each bond's bar sits where `bgl causality` says effort is received.
+#[test]
+fn every_example_draws_as_a_graph_graphviz_reads() {
+    let mut count = 0;
+    for entry in std::fs::read_dir(common::root().join("examples")).expect("examples") {
+        let p = entry.expect("entry").path();
+        if p.extension().and_then(|e| e.to_str()) != Some("bgl") {
+            continue;
+        }
+        let rel = format!(
+            "examples/{}",
+            p.file_name().and_then(|n| n.to_str()).unwrap_or_default()
+        );
+        let o = bgl(&["graph", &rel]);
+        assert_eq!(o.status.code(), Some(0), "{rel}: {}", stderr(&o));
+        let dot = stdout(&o);
+        let causality = bgl(&["causality", &rel, "--format", "json"]);
+        let json: serde_json::Value = serde_json::from_str(&stdout(&causality)).expect("JSON");
+        let bonds = json["bonds"].as_array().expect("bonds");
+        // Each bond an edge, its number its label, its bar where effort is received.
+        let edges: Vec<&str> = dot.lines().filter(|l| l.contains(" -> ")).collect();
+        assert_eq!(edges.len(), bonds.len(), "{rel}");
+        let label = |n: &str| {
+            dot.lines()
+                .find(|l| l.trim_start().starts_with(&format!("{n} [label=")))
+                .map(|l| l.to_string())
+                .unwrap_or_default()
+        };
+        for b in bonds {
+            let number = b["number"].as_u64().expect("a number");
+            let edge = edges
+                .iter()
+                .find(|e| e.contains(&format!("[label=\"{number}\"")))
+                .unwrap_or_else(|| panic!("{rel}: bond {number} is not drawn"));
+            let (tail, head) = edge.trim().split_once(" -> ").expect("an edge");
+            let head = head.split_whitespace().next().unwrap_or_default();
+            let stroke = b["stroke"].as_str().expect("a stroke");
+            let at = if edge.contains("arrowtail=tee") {
+                tail
+            } else {
+                head
+            };
+            assert!(
+                label(at).ends_with(&format!("{stroke}\"];"))
+                    || label(at).contains(&format!("{stroke}\",")),
+                "{rel}: bond {number}'s bar at {} where bgl causality puts it at {stroke}",
+                label(at)
+            );
+        }
+        let mut dot_tool = Command::new("dot")
+            .arg("-Tsvg")
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .expect("Graphviz's dot (scripts/deps installs it)");
+        use std::io::Write;
+        dot_tool
+            .stdin
+            .take()
+            .expect("stdin")
+            .write_all(dot.as_bytes())
+            .expect("the graph");
+        let drawn = dot_tool.wait_with_output().expect("dot ends");
+        assert!(drawn.status.success(), "{rel}: dot refused it: {dot}");
+        let svg = String::from_utf8_lossy(&drawn.stdout);
+        for b in bonds {
+            let number = b["number"].as_u64().expect("a number");
+            assert!(
+                svg.contains(&format!(">{number}</text>")),
+                "{rel}: bond {number} not in the drawing"
+            );
+        }
+        count += 1;
+    }
+    assert!(count >= 5, "only {count} examples");
 }
