@@ -2,10 +2,10 @@
 //!
 //! # A session
 //!
-//! Every front end (the command line, and the REPL, language server, sweeps, exports and
-//! Python module to come) goes through a [`Session`]: it holds the sources, the component
-//! libraries (parsed once), the loaded model and the parameter values set on it. Load a
-//! model, change it, and ask for its equations or a run:
+//! Every front end (the command line and the REPL, and the language server, sweeps,
+//! exports and Python module to come) goes through a [`Session`]: it holds the sources,
+//! the component libraries (parsed once), the loaded model and the parameter values set on
+//! it. Load a model, change it, and ask for its equations or a run:
 //!
 //! ```
 //! use bgl::pipeline::SimulationOptions;
@@ -61,7 +61,8 @@
 //! [`model::Model`] with its [`graph::BondGraph`]), [`causality`] (SCAP), [`equations`]
 //! (state equations), [`compile`] (numeric programs, parameters as inputs), [`solve`]
 //! (CVODE and IDA), [`report`] (CSV, JSON, plots), [`analysis`] (linear analysis).
-//! [`pipeline`] strings them together; [`session`] holds what they computed.
+//! [`pipeline`] strings them together; [`session`] holds what they computed; [`repl`] is
+//! the REPL's language, apart from any terminal.
 
 pub mod analysis;
 pub mod causality;

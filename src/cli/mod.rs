@@ -57,27 +57,56 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Check a model and print a one-line summary (elements, bonds, states)
+    #[command(after_help = "Example:
+  $ bgl check examples/landing_gear.bgl
+  LandingGear: 8 elements, 5 junctions, 12 bonds, 4 states (C2.q, I5.p, C9.q, I12.p)")]
     Check(check::Args),
     /// Print every bond's causal stroke, each storage element's causality and the loops
+    #[command(after_help = "Example:
+  bgl causality examples/resistive_bridge.bgl --format json")]
     Causality(causality::Args),
     /// Print the state equations, one line per state
+    #[command(after_help = "Examples:
+  bgl equations examples/landing_gear.bgl --style campg   (CAMP-G's form, as the seed's (12)-(15))
+  bgl equations examples/landing_gear.bgl --format json")]
     Equations(equations::Args),
     /// The bond graph with its causal strokes as Graphviz's DOT (`| dot -Tsvg > g.svg`)
+    #[command(after_help = "Example:
+  bgl graph examples/landing_gear.bgl -o lg.dot && dot -Tsvg lg.dot -o lg.svg")]
     Graph(graph::Args),
     /// Simulate (CVODE, or IDA for a DAE) and write CSV: time, every state, every output
+    #[command(after_help = "Examples:
+  bgl simulate examples/arresting_gear.bgl --set v0=250 --summary
+  bgl simulate examples/landing_gear.bgl --stop 2 -o out.csv --plot out.svg")]
     Simulate(simulate::Args),
     /// State-space matrices A, B, C, D (symbolic, or at an operating point)
+    #[command(after_help = "Example:
+  bgl linear examples/landing_gear.bgl --symbolic --style campg   (the seed's matrix (17))")]
     Linear(linear::LinearArgs),
     /// Transfer function from one input to one output, with poles, zeros and gain
+    #[command(after_help = "Example:
+  bgl tf examples/mass_spring_damper.bgl --input force.e --output spring.q --symbolic")]
     Tf(linear::TfArgs),
     /// Eigenvalues, natural frequencies, damping ratios and the states in each mode
+    #[command(after_help = "Example:
+  bgl modes examples/landing_gear.bgl")]
     Modes(linear::ModesArgs),
     /// Frequency response: magnitude [dB] and unwrapped phase [deg] on a log grid
+    #[command(after_help = "Example:
+  bgl bode examples/parallel_rlc.bgl --input source.f --output capacitor.q --plot bode.svg")]
     Bode(linear::BodeArgs),
     /// Step response of the linear model (a unit step in the input, from rest)
+    #[command(after_help = "Example:
+  bgl step examples/mass_spring_damper.bgl --input force.e --output spring.q --stop 5")]
     Step(linear::StepArgs),
     /// An interactive session: load, change, simulate and ask (commands on standard
     /// input run as a script)
+    #[command(after_help = "Example:
+  $ bgl repl examples/mass_spring_damper.bgl
+  bgl> :set k = 400
+  bgl> :sim 2
+  bgl> :show spring.q
+  bgl> :help")]
     Repl(repl::Args),
     /// Print a completion script for a shell: `bgl completions bash > ~/.bash_completion.d/bgl`
     Completions {

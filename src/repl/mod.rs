@@ -49,6 +49,11 @@ pub const COMMANDS: &[(&str, &str, &str)] = &[
         "[VAR…] [to FILE.svg]",
         "the last run's columns against time, here or to an SVG file",
     ),
+    (
+        ":graph",
+        "[to FILE.dot]",
+        "the bond graph with its causal strokes, as Graphviz's DOT",
+    ),
     (":linear", "", "the A, B, C, D matrices at the start"),
     (":tf", "INPUT OUTPUT", "the transfer function between them"),
     (":modes", "", "eigenvalues, frequencies and damping"),
@@ -207,6 +212,7 @@ impl Repl {
             "sim" | "simulate" => self.simulate(rest),
             "show" => self.show(rest),
             "plot" => self.plot(rest),
+            "graph" => self.graph(rest),
             "linear" => self.linear(),
             "tf" => self.transfer(rest),
             "modes" => self.modes(),
@@ -341,6 +347,29 @@ impl Repl {
             .filter(|(n, _)| wanted.is_empty() || wanted.contains(&n.as_str()))
             .collect();
         Reply::text(report::summary_text(&rows))
+    }
+
+    fn graph(&self, rest: &str) -> Reply {
+        let dot = match self.session.analysis() {
+            Ok(a) => report::graph_dot(a),
+            Err(d) => return self.answer(Err(d)),
+        };
+        match rest.strip_prefix("to ").map(str::trim) {
+            None if rest.is_empty() => self.answer(Ok(dot)),
+            None => self.usage(
+                format!("`:graph {rest}`: write `:graph` or `:graph to FILE.dot`"),
+                "`dot -Tsvg FILE.dot -o FILE.svg` draws the file",
+            ),
+            Some(file) => match report::write_atomic(Path::new(file), dot.as_bytes()) {
+                Ok(()) => Reply::text(format!(
+                    "wrote {file}: `dot -Tsvg {file} -o graph.svg` draws it\n"
+                )),
+                Err(e) => self.usage(
+                    format!("cannot write `{file}`: {e}"),
+                    "give a path in a folder that exists and can be written",
+                ),
+            },
+        }
     }
 
     fn plot(&self, rest: &str) -> Reply {

@@ -929,3 +929,60 @@ fn every_example_draws_as_a_graph_graphviz_reads() {
     }
     assert!(count >= 5, "only {count} examples");
 }
+
+/// Every command's `--help` ends with a worked example, and the example runs (in a
+/// folder of its own, for the files it writes).
+#[test]
+fn every_commands_help_has_an_example_that_runs() {
+    let dir = std::env::temp_dir().join(format!("bgl-help-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a folder");
+    let root = common::root();
+    for command in [
+        "check",
+        "causality",
+        "equations",
+        "graph",
+        "simulate",
+        "linear",
+        "tf",
+        "modes",
+        "bode",
+        "step",
+        "repl",
+    ] {
+        let help = stdout(&bgl(&[command, "--help"]));
+        assert!(
+            help.contains("Example"),
+            "`bgl {command} --help` has no example"
+        );
+        let examples: Vec<&str> = help
+            .lines()
+            .map(str::trim)
+            .filter_map(|l| l.strip_prefix("$ bgl ").or_else(|| l.strip_prefix("bgl ")))
+            .filter(|l| !l.starts_with("repl"))
+            .collect();
+        assert!(
+            !examples.is_empty() || command == "repl",
+            "{command}: {help}"
+        );
+        for example in examples {
+            // What the shell would run of it: up to `&&` or an explanation in brackets.
+            let line = example.split("&&").next().unwrap_or(example);
+            let line = line.split("  (").next().unwrap_or(line);
+            let args: Vec<String> = line
+                .split_whitespace()
+                .map(|a| match a.strip_prefix("examples/") {
+                    Some(f) => root.join("examples").join(f).display().to_string(),
+                    None => a.to_string(),
+                })
+                .collect();
+            let o = Command::new(env!("CARGO_BIN_EXE_bgl"))
+                .args(&args)
+                .current_dir(&dir)
+                .output()
+                .expect("bgl runs");
+            assert_eq!(o.status.code(), Some(0), "`bgl {line}`: {}", stderr(&o));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

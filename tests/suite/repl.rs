@@ -129,6 +129,14 @@ fn declarations_over_several_lines_and_changes_build_a_model() {
     assert!(said.starts_with("plotted spring.q"), "{said}");
     let drawn = std::fs::read_to_string(&svg).expect("the plot");
     assert!(drawn.starts_with("<svg") && drawn.contains("spring.q"));
+    // The graph, with the damper's bond: four bonds, strokes included.
+    let graph = repl.line(":graph").text;
+    assert_eq!(
+        graph.lines().filter(|l| l.contains(" -> ")).count(),
+        4,
+        "{graph}"
+    );
+    assert!(graph.contains("R: damper"));
     // Undone, the damper is gone.
     assert!(repl.line(":undo").text.contains("3 elements"));
     assert!(repl.line(":del damper").text.contains("nothing called"));
