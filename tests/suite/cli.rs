@@ -262,26 +262,33 @@ fn help_shows_examples() {
     assert!(stdout(&o).contains("bgl simulate examples/landing_gear.bgl"));
 }
 
+/// The example models, as paths from the project's root.
+fn example_files() -> Vec<String> {
+    let mut found: Vec<String> = std::fs::read_dir(common::root().join("examples"))
+        .expect("examples")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().and_then(|e| e.to_str()) == Some("bgl"))
+        .filter_map(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .map(|n| format!("examples/{n}"))
+        })
+        .collect();
+    found.sort();
+    assert!(found.len() >= 5, "only {} examples", found.len());
+    found
+}
+
 #[test]
 fn every_example_checks_and_simulates() {
-    let mut count = 0;
-    for entry in std::fs::read_dir(common::root().join("examples")).expect("examples") {
-        let p = entry.expect("entry").path();
-        if p.extension().and_then(|e| e.to_str()) != Some("bgl") {
-            continue;
-        }
-        let rel = format!(
-            "examples/{}",
-            p.file_name().and_then(|n| n.to_str()).unwrap_or_default()
-        );
+    let examples = example_files();
+    for rel in &examples {
         let o = bgl(&["check", &rel]);
         assert_eq!(o.status.code(), Some(0), "{rel}: {}", stderr(&o));
         let o = bgl(&["simulate", &rel]);
         assert_eq!(o.status.code(), Some(0), "{rel}: {}", stderr(&o));
         assert!(stdout(&o).lines().count() > 2, "{rel} wrote no rows");
-        count += 1;
     }
-    assert!(count >= 5, "only {count} examples");
 }
 
 #[test]
@@ -856,16 +863,8 @@ fn completion_scripts_name_every_command() {
 /// number, and each bond's bar sits where `bgl causality` says effort is received.
 #[test]
 fn every_example_draws_as_a_graph_graphviz_reads() {
-    let mut count = 0;
-    for entry in std::fs::read_dir(common::root().join("examples")).expect("examples") {
-        let p = entry.expect("entry").path();
-        if p.extension().and_then(|e| e.to_str()) != Some("bgl") {
-            continue;
-        }
-        let rel = format!(
-            "examples/{}",
-            p.file_name().and_then(|n| n.to_str()).unwrap_or_default()
-        );
+    let examples = example_files();
+    for rel in &examples {
         let o = bgl(&["graph", &rel]);
         assert_eq!(o.status.code(), Some(0), "{rel}: {}", stderr(&o));
         let dot = stdout(&o);
@@ -925,9 +924,7 @@ fn every_example_draws_as_a_graph_graphviz_reads() {
                 "{rel}: bond {number} not in the drawing"
             );
         }
-        count += 1;
     }
-    assert!(count >= 5, "only {count} examples");
 }
 
 /// Every command's `--help` ends with a worked example, and the example runs (in a
