@@ -283,9 +283,9 @@ fn example_files() -> Vec<String> {
 fn every_example_checks_and_simulates() {
     let examples = example_files();
     for rel in &examples {
-        let o = bgl(&["check", &rel]);
+        let o = bgl(&["check", rel]);
         assert_eq!(o.status.code(), Some(0), "{rel}: {}", stderr(&o));
-        let o = bgl(&["simulate", &rel]);
+        let o = bgl(&["simulate", rel]);
         assert_eq!(o.status.code(), Some(0), "{rel}: {}", stderr(&o));
         assert!(stdout(&o).lines().count() > 2, "{rel} wrote no rows");
     }
@@ -865,10 +865,10 @@ fn completion_scripts_name_every_command() {
 fn every_example_draws_as_a_graph_graphviz_reads() {
     let examples = example_files();
     for rel in &examples {
-        let o = bgl(&["graph", &rel]);
+        let o = bgl(&["graph", rel]);
         assert_eq!(o.status.code(), Some(0), "{rel}: {}", stderr(&o));
         let dot = stdout(&o);
-        let causality = bgl(&["causality", &rel, "--format", "json"]);
+        let causality = bgl(&["causality", rel, "--format", "json"]);
         let json: serde_json::Value = serde_json::from_str(&stdout(&causality)).expect("JSON");
         let bonds = json["bonds"].as_array().expect("bonds");
         // Each bond an edge, its number its label, its bar where effort is received.
