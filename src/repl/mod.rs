@@ -526,6 +526,8 @@ impl Repl {
     }
 
     fn evaluate_text(&mut self, text: &str) -> crate::diagnostics::Result<f64> {
+        // `k/m;` as a declaration would end: the `;` is not part of the value.
+        let text = text.trim().trim_end_matches(';');
         let mut names: Vec<(String, f64)> = self.session.parameters().unwrap_or_default();
         if let Some(run) = &self.last_run {
             if let (Some(t), Some(row)) = (run.times.last(), run.rows.last()) {

@@ -64,6 +64,7 @@ mod tempfile_path {
 fn a_parameter_set_at_the_prompt_changes_the_next_run() {
     let (mut repl, _dir) = repl_with(OSCILLATOR);
     assert_eq!(value(&mut repl, "k/m"), 100.0);
+    assert_eq!(value(&mut repl, "k/m;"), 100.0);
     assert_eq!(repl.line(":set k = 4*100").text, "k = 400\n");
     assert!(repl.line(":sim 1").text.contains("101 rows"));
     // q(1) = (1 − cos(ω)) / k with ω = √(k/m) = 20; the run's tolerance (rtol 1e-6) over
