@@ -184,6 +184,19 @@ impl Trajectory {
         let i = self.names.iter().position(|n| n == name)?;
         Some(self.rows.iter().map(|r| r[i]).collect())
     }
+
+    /// The same run with only the columns at `columns` (indices into `names`).
+    pub fn only(&self, columns: &[usize]) -> Trajectory {
+        Trajectory {
+            names: columns.iter().map(|&i| self.names[i].clone()).collect(),
+            rows: self
+                .rows
+                .iter()
+                .map(|r| columns.iter().map(|&i| r[i]).collect())
+                .collect(),
+            ..self.clone()
+        }
+    }
 }
 
 /// The default stop time when neither `experiment` nor the command line gives one.

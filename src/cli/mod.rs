@@ -76,7 +76,7 @@ enum Command {
     Graph(graph::Args),
     /// Simulate (CVODE, or IDA for a DAE) and write CSV: time, every state, every output
     #[command(after_help = "Examples:
-  bgl simulate examples/arresting_gear.bgl --set v0=250 --summary
+  bgl simulate examples/arresting_gear.bgl --set v0=250 --vars E4,E9,E13 --summary
   bgl simulate examples/landing_gear.bgl --stop 2 -o out.csv --plot out.svg")]
     Simulate(simulate::Args),
     /// State-space matrices A, B, C, D (symbolic, or at an operating point)

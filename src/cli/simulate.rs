@@ -38,6 +38,10 @@ pub struct Args {
     /// Also draw every column against time as SVG
     #[arg(long, value_name = "OUT.svg")]
     plot: Option<PathBuf>,
+    /// Only these columns in the CSV, the summary and the plot: names or patterns
+    /// (`cable.*`, `*.q`), repeatable or separated by commas
+    #[arg(long, value_name = "PATTERN")]
+    vars: Vec<String>,
     /// Print solver statistics and every event to standard error
     #[arg(short, long)]
     verbose: bool,
@@ -130,10 +134,16 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
 /// Rows written as the run makes them: the CSV (to its file, renamed at the end, or to
 /// standard output) and the summary.
 fn streamed(args: &Args, session: &mut Session) -> Outcome {
-    let names = match session.columns() {
+    let all = match session.columns() {
         Ok(n) => n,
         Err(d) => return fail(&d, session.sources()),
     };
+    let chosen = match report::select_columns(&all, &args.vars) {
+        Ok(c) => c,
+        Err(d) => return usage(d),
+    };
+    let names: Vec<String> = chosen.iter().map(|&i| all[i].clone()).collect();
+    let mut picked = Vec::with_capacity(names.len());
     let to_csv = !args.summary || args.output.is_some();
     let mut csv = None;
     if to_csv {
@@ -145,8 +155,10 @@ fn streamed(args: &Args, session: &mut Session) -> Outcome {
     let mut summary = report::Summary::new(names.len());
     let run = super::while_running(|| {
         session.simulate_with(&args.options(), &mut |t, row| {
-            summary.add(t, row);
-            csv.as_mut().is_none_or(|w| w.row(t, row))
+            picked.clear();
+            picked.extend(chosen.iter().map(|&i| row[i]));
+            summary.add(t, &picked);
+            csv.as_mut().is_none_or(|w| w.row(t, &picked))
         })
     });
     // A closed pipe (`| head`) ends the run quietly.
@@ -176,8 +188,16 @@ fn streamed(args: &Args, session: &mut Session) -> Outcome {
 
 /// The whole run in memory, for the plot.
 fn collected(args: &Args, session: &mut Session) -> Outcome {
+    let all = match session.columns() {
+        Ok(n) => n,
+        Err(d) => return fail(&d, session.sources()),
+    };
+    let chosen = match report::select_columns(&all, &args.vars) {
+        Ok(c) => c,
+        Err(d) => return usage(d),
+    };
     let trajectory = match super::while_running(|| session.simulate(&args.options())) {
-        Ok(t) => t,
+        Ok(t) => t.only(&chosen),
         Err(d) => return super::stopped_or_failed(&d, session.sources()),
     };
     let Ok(a) = session.analysis() else {

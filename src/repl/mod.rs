@@ -396,11 +396,11 @@ impl Repl {
         let Some(path) = file else {
             return Reply::text(report::text_plot(&run.times, &columns));
         };
-        let mut chosen = run.clone();
-        chosen.names = columns.iter().map(|(n, _)| n.to_string()).collect();
-        chosen.rows = (0..run.times.len())
-            .map(|i| columns.iter().map(|(_, c)| c[i]).collect())
+        let indices: Vec<usize> = columns
+            .iter()
+            .filter_map(|(n, _)| run.names.iter().position(|m| m == n))
             .collect();
+        let chosen = run.only(&indices);
         let title = self
             .session
             .analysis()

@@ -7,6 +7,7 @@ mod graph;
 mod linear;
 mod plot;
 mod run;
+mod select;
 mod summary;
 mod text_plot;
 
@@ -19,6 +20,7 @@ pub use linear::{
 };
 pub use plot::{bode_svg, trajectory_svg};
 pub use run::{model_summary, run_report, step_csv};
+pub use select::select_columns;
 pub use summary::{summarise, summary_json, summary_text, ColumnSummary, Summary};
 pub use text_plot::text_plot;
 

@@ -983,3 +983,66 @@ fn every_commands_help_has_an_example_that_runs() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--vars` keeps the columns asked for, in the run's order, with the values of the whole
+/// run; a pattern that matches nothing is a usage error.
+#[test]
+fn vars_choose_the_columns_of_the_csv_and_the_summary() {
+    let all = stdout(&bgl(&[
+        "simulate",
+        "examples/landing_gear.bgl",
+        "--stop",
+        "0.5",
+    ]));
+    let some = bgl(&[
+        "simulate",
+        "examples/landing_gear.bgl",
+        "--stop",
+        "0.5",
+        "--vars",
+        "I12.p,*.q",
+    ]);
+    assert_eq!(some.status.code(), Some(0), "{}", stderr(&some));
+    let some = stdout(&some);
+    let header = |csv: &str| -> Vec<String> {
+        csv.lines()
+            .next()
+            .unwrap_or_default()
+            .split(',')
+            .map(String::from)
+            .collect()
+    };
+    let (full, chosen) = (header(&all), header(&some));
+    assert_eq!(chosen, ["time", "C2.q", "C9.q", "I12.p"]);
+    for (row_all, row_some) in all.lines().zip(some.lines()).skip(1) {
+        let a: Vec<&str> = row_all.split(',').collect();
+        let s: Vec<&str> = row_some.split(',').collect();
+        for (k, name) in chosen.iter().enumerate() {
+            let j = full
+                .iter()
+                .position(|n| n == name)
+                .expect("a column of the whole run");
+            assert_eq!(s[k], a[j], "{name}");
+        }
+    }
+    let summary = stdout(&bgl(&[
+        "simulate",
+        "examples/arresting_gear.bgl",
+        "--vars",
+        "E*",
+        "--summary",
+    ]));
+    let rows: Vec<&str> = summary
+        .lines()
+        .skip(1)
+        .map(|l| l.split_whitespace().next().unwrap_or(""))
+        .collect();
+    assert_eq!(rows, ["E4", "E9", "E13"]);
+    let o = bgl(&["simulate", "examples/landing_gear.bgl", "--vars", "C2.x"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("did you mean `C2.q`?"),
+        "{}",
+        stderr(&o)
+    );
+}
