@@ -43,7 +43,8 @@ pub fn trajectory_svg(t: &Trajectory, title: &str) -> Result<String, String> {
             chart
                 .configure_mesh()
                 .x_desc("time")
-                .y_label_formatter(&|v| format!("{v:.3e}"))
+                .x_label_formatter(&|v| tick(*v))
+                .y_label_formatter(&|v| tick(*v))
                 .draw()
                 .map_err(|e| e.to_string())?;
             chart
@@ -56,6 +57,36 @@ pub fn trajectory_svg(t: &Trajectory, title: &str) -> Result<String, String> {
         root.present().map_err(|e| e.to_string())?;
     }
     Ok(svg)
+}
+
+/// A tick's label as a person writes it: `0.018`, `2500`, `-1.5`, and `1.2e-7` only
+/// for the very small and the very large; four significant digits at most.
+fn tick(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || !v.is_finite() {
+        return if v.is_finite() {
+            "0".into()
+        } else {
+            v.to_string()
+        };
+    }
+    let trim = |s: String| {
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    };
+    if (1e-3..1e5).contains(&a) {
+        let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
+        trim(format!("{v:.decimals$}"))
+    } else {
+        let text = format!("{v:.3e}");
+        match text.split_once('e') {
+            Some((m, e)) => format!("{}e{e}", trim(m.to_string())),
+            None => text,
+        }
+    }
 }
 
 /// Which value of a Bode point a panel shows.
@@ -101,6 +132,8 @@ pub fn bode_svg(points: &[crate::analysis::BodePoint], title: &str) -> Result<St
             chart
                 .configure_mesh()
                 .x_desc("omega [rad/s]")
+                .x_label_formatter(&|v| tick(*v))
+                .y_label_formatter(&|v| tick(*v))
                 .draw()
                 .map_err(|e| e.to_string())?;
             chart
@@ -116,4 +149,25 @@ pub fn bode_svg(points: &[crate::analysis::BodePoint], title: &str) -> Result<St
         root.present().map_err(|e| e.to_string())?;
     }
     Ok(svg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tick;
+
+    #[test]
+    fn ticks_read_as_people_write_them() {
+        for (v, label) in [
+            (0.018, "0.018"),
+            (0.0, "0"),
+            (2500.0, "2500"),
+            (-1.5, "-1.5"),
+            (1.2e-7, "1.2e-7"),
+            (3.0e6, "3e6"),
+            (0.1 + 0.2, "0.3"),
+            (99999.0, "99999"),
+        ] {
+            assert_eq!(tick(v), label, "{v}");
+        }
+    }
 }

@@ -1046,3 +1046,36 @@ fn vars_choose_the_columns_of_the_csv_and_the_summary() {
         stderr(&o)
     );
 }
+
+/// A plot's tick labels read as numbers are written (`0.018`, not `1.800e-2`), and each
+/// panel is named after its column.
+#[test]
+fn plots_label_their_ticks_readably() {
+    let dir = std::env::temp_dir().join(format!("bgl-plot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a folder");
+    let svg = dir.join("lg.svg");
+    let csv = dir.join("lg.csv");
+    let o = bgl(&[
+        "simulate",
+        "examples/landing_gear.bgl",
+        "--vars",
+        "C2.q,I12.p",
+        "-o",
+        &csv.display().to_string(),
+        "--plot",
+        &svg.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&svg).expect("the plot");
+    let _ = std::fs::remove_dir_all(&dir);
+    let labels: Vec<&str> = text
+        .split("<text")
+        .skip(1)
+        .filter_map(|t| t.split_once('>').and_then(|(_, r)| r.split_once("</text>")))
+        .map(|(l, _)| l.trim())
+        .collect();
+    for wanted in ["C2.q", "I12.p", "time", "0.018", "-150", "10"] {
+        assert!(labels.contains(&wanted), "no `{wanted}` in {labels:?}");
+    }
+    assert!(!labels.iter().any(|l| l.contains("e-")), "{labels:?}");
+}
