@@ -144,7 +144,7 @@ impl Repl {
             return self.declarations(&text);
         }
         let trimmed = line.trim();
-        if trimmed.is_empty() || trimmed.starts_with("//") {
+        if trimmed.trim_matches(';').trim().is_empty() || trimmed.starts_with("//") {
             return Reply::default();
         }
         if let Some(command) = trimmed.strip_prefix(':') {

@@ -162,6 +162,14 @@ fn mistakes_are_diagnostics_and_the_session_goes_on() {
     // Printed to twelve digits.
     let pi = value(&mut repl, "if k > 50 then atan2(1, 1)*4 else 0");
     assert!((pi - std::f64::consts::PI).abs() < 1e-11, "{pi}");
+    // Nothing to do is no error.
+    for nothing in ["", "  ", ";", " ; ", "// a comment"] {
+        assert_eq!(
+            repl.line(nothing),
+            bgl::repl::Reply::default(),
+            "`{nothing}`"
+        );
+    }
     assert!(repl.line(":quit").quit);
 }
 
