@@ -117,8 +117,12 @@ fn interactive(repl: &mut Repl) -> Outcome {
                     break;
                 }
             }
-            // Ctrl-C at the prompt drops what was typed; Ctrl-D leaves.
-            Err(ReadlineError::Interrupted) => continue,
+            // Ctrl-C at the prompt drops what was typed, and a declaration under way;
+            // Ctrl-D leaves.
+            Err(ReadlineError::Interrupted) => {
+                repl.clear_pending();
+                continue;
+            }
             Err(_) => break,
         }
     }

@@ -132,8 +132,20 @@ impl Repl {
         }
     }
 
+    /// Drops a declaration still being typed (Ctrl-C at the prompt); whether there was one.
+    pub fn clear_pending(&mut self) -> bool {
+        !std::mem::take(&mut self.pending).is_empty()
+    }
+
     /// Answers one line.
     pub fn line(&mut self, line: &str) -> Reply {
+        // A command ends an unfinished declaration, which is dropped.
+        if !self.pending.is_empty() && line.trim_start().starts_with(':') {
+            self.pending.clear();
+            let mut reply = self.line(line);
+            reply.text = format!("(the unfinished declaration was dropped)\n{}", reply.text);
+            return reply;
+        }
         if !self.pending.is_empty() {
             self.pending.push('\n');
             self.pending.push_str(line);

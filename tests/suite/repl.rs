@@ -162,6 +162,16 @@ fn mistakes_are_diagnostics_and_the_session_goes_on() {
     // Printed to twelve digits.
     let pi = value(&mut repl, "if k > 50 then atan2(1, 1)*4 else 0");
     assert!((pi - std::f64::consts::PI).abs() < 1e-11, "{pi}");
+    // A command ends a declaration left unfinished, which is dropped; so does Ctrl-C.
+    assert_eq!(repl.line("R leak(R = "), bgl::repl::Reply::default());
+    let said = repl.line(":params").text;
+    assert!(
+        said.starts_with("(the unfinished declaration was dropped)\nk = 100"),
+        "{said}"
+    );
+    assert_eq!(repl.prompt(), "bgl> ");
+    repl.line("R leak(");
+    assert!(repl.clear_pending() && !repl.clear_pending());
     // Nothing to do is no error.
     for nothing in ["", "  ", ";", " ; ", "// a comment"] {
         assert_eq!(
