@@ -131,18 +131,20 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
     }
 }
 
+/// The columns `--vars` asks for: their names, and their indices in the run's.
+fn chosen_columns(args: &Args, session: &Session) -> Result<(Vec<String>, Vec<usize>), Outcome> {
+    let all = session.columns().map_err(|d| fail(&d, session.sources()))?;
+    let chosen = report::select_columns(&all, &args.vars).map_err(usage)?;
+    Ok((chosen.iter().map(|&i| all[i].clone()).collect(), chosen))
+}
+
 /// Rows written as the run makes them: the CSV (to its file, renamed at the end, or to
 /// standard output) and the summary.
 fn streamed(args: &Args, session: &mut Session) -> Outcome {
-    let all = match session.columns() {
-        Ok(n) => n,
-        Err(d) => return fail(&d, session.sources()),
-    };
-    let chosen = match report::select_columns(&all, &args.vars) {
+    let (names, chosen) = match chosen_columns(args, session) {
         Ok(c) => c,
-        Err(d) => return usage(d),
+        Err(o) => return o,
     };
-    let names: Vec<String> = chosen.iter().map(|&i| all[i].clone()).collect();
     let mut picked = Vec::with_capacity(names.len());
     let to_csv = !args.summary || args.output.is_some();
     let mut csv = None;
@@ -188,13 +190,9 @@ fn streamed(args: &Args, session: &mut Session) -> Outcome {
 
 /// The whole run in memory, for the plot.
 fn collected(args: &Args, session: &mut Session) -> Outcome {
-    let all = match session.columns() {
-        Ok(n) => n,
-        Err(d) => return fail(&d, session.sources()),
-    };
-    let chosen = match report::select_columns(&all, &args.vars) {
-        Ok(c) => c,
-        Err(d) => return usage(d),
+    let chosen = match chosen_columns(args, session) {
+        Ok((_, c)) => c,
+        Err(o) => return o,
     };
     let trajectory = match super::while_running(|| session.simulate(&args.options())) {
         Ok(t) => t.only(&chosen),
