@@ -222,7 +222,9 @@ impl Lowering<'_> {
             }
             // `wheel.mass.p`: a variable of the element or junction the path leads to.
             ExprKind::Name(path) if path.len() >= 2 => {
-                let (var, owner) = path.split_last().expect("two or more parts");
+                let Some((var, owner)) = path.split_last() else {
+                    return Expr::zero();
+                };
                 let owner = ast::Ident {
                     name: ast::dotted(owner),
                     span: ast::path_span(owner),
@@ -303,16 +305,20 @@ impl Lowering<'_> {
                 return Expr::zero();
             }
         };
-        let (_, owner) = path.split_last().expect("two or more parts");
-        let mut variable = path.to_vec();
-        if let Some(last) = variable.last_mut() {
-            last.name = rate.to_string();
-        }
+        // Two or more parts, checked above: the owner, then the state renamed its rate.
+        let Some((state_var, owner)) = path.split_last() else {
+            return Expr::zero();
+        };
+        let var = ast::Ident {
+            name: rate.to_string(),
+            span: state_var.span,
+        };
+        let mut variable = owner.to_vec();
+        variable.push(var.clone());
         let owner = ast::Ident {
             name: ast::dotted(owner),
             span: ast::path_span(owner),
         };
-        let var = variable.last().expect("two or more parts").clone();
         self.element_variable(e.span, &variable, &owner, &var, context, errors)
     }
 

@@ -456,15 +456,17 @@ impl Repl {
     }
 
     fn linear(&self) -> Reply {
-        self.linearised(Needs::All, |a, lin, num| {
-            report::linear_text(a, lin, Some(num), Style::Element)
-        })
+        self.linearised(
+            |_| Ok(Needs::All),
+            |a, lin, num, _| report::linear_text(a, lin, Some(num), Style::Element),
+        )
     }
 
     fn modes(&self) -> Reply {
-        self.linearised(Needs::Dynamics, |_, lin, num| {
-            report::modes_text(lin, &analysis::modes(&num.a))
-        })
+        self.linearised(
+            |_| Ok(Needs::Dynamics),
+            |_, lin, num, _| report::modes_text(lin, &analysis::modes(&num.a)),
+        )
     }
 
     fn transfer(&self, rest: &str) -> Reply {
@@ -474,34 +476,38 @@ impl Repl {
                 "write `:tf INPUT OUTPUT`, as `:linear` names them",
             );
         };
-        let lin = match self
-            .session
-            .linearise(&OperatingPoint::Start, Style::Element)
-        {
-            Ok((lin, _)) => lin,
-            Err(d) => return Reply::text(self.errors(&d)),
-        };
-        let (Some(i), Some(o)) = (lin.input(input), lin.output(output)) else {
-            return self.usage(
+        let channel = |lin: &analysis::Linear| match (lin.input(input), lin.output(output)) {
+            (Some(i), Some(o)) => Ok(Needs::Channel(i, o)),
+            _ => Err(Diagnostic::error(
+                code::USAGE,
                 format!("`{input}` → `{output}` is not a channel of the linear model"),
-                format!(
-                    "the inputs are {}; the outputs {}",
-                    lin.inputs.join(", "),
-                    lin.outputs.join(", ")
-                ),
-            );
+            )
+            .help(format!(
+                "the inputs are {}; the outputs {}",
+                lin.inputs.join(", "),
+                lin.outputs.join(", ")
+            ))),
         };
-        self.linearised(Needs::Channel(i, o), |a, lin, num| {
-            let tf = analysis::transfer_function(lin, num, i, o, false);
-            report::transfer_text(a, &tf, Style::Element)
+        self.linearised(channel, |a, lin, num, needs| match needs {
+            Needs::Channel(i, o) => {
+                let tf = analysis::transfer_function(lin, num, i, o, false);
+                report::transfer_text(a, &tf, Style::Element)
+            }
+            _ => String::new(),
         })
     }
 
-    /// The model linearised at its start, checked for what `needs` reads, then shown.
+    /// The model linearised once at its start; `needs` says (from the linear model) what
+    /// the answer reads, which is checked to be finite, then shown.
     fn linearised(
         &self,
-        needs: Needs,
-        show: impl FnOnce(&crate::pipeline::Analysis, &analysis::Linear, &analysis::Numeric) -> String,
+        needs: impl FnOnce(&analysis::Linear) -> Result<Needs, Diagnostic>,
+        show: impl FnOnce(
+            &crate::pipeline::Analysis,
+            &analysis::Linear,
+            &analysis::Numeric,
+            Needs,
+        ) -> String,
     ) -> Reply {
         if let Some(d) = self.session.draft_errors() {
             return Reply::text(self.errors(d) + DRAFT);
@@ -510,8 +516,9 @@ impl Repl {
             let (lin, num) = self
                 .session
                 .linearise(&OperatingPoint::Start, Style::Element)?;
+            let needs = needs(&lin).map_err(|d| vec![d])?;
             analysis::finite(a, &lin, &num, needs)?;
-            Ok(show(a, &lin, &num))
+            Ok(show(a, &lin, &num, needs))
         });
         self.answer(result)
     }
