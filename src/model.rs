@@ -121,6 +121,7 @@ pub struct AuxState {
     pub sym: Sym,
     pub start: Expr,
     pub derivative: Expr,
+    pub doc: Option<String>,
     pub span: Span,
 }
 

@@ -151,6 +151,22 @@ pub struct SimulationOptions {
     pub method: Method,
     pub solver: Solver,
     pub linear: LinearSolver,
+    /// Told at each output time how far the run has come, from 0 to 1.
+    pub progress: Progress,
+}
+
+/// A function told how far a run has come (a front end's progress bar), or none.
+#[derive(Clone, Default)]
+pub struct Progress(pub Option<std::sync::Arc<dyn Fn(f64) + Send + Sync>>);
+
+impl std::fmt::Debug for Progress {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.is_some() {
+            "Progress(..)"
+        } else {
+            "Progress(none)"
+        })
+    }
 }
 
 /// A relation that changed at an event, in the model's names.
@@ -401,6 +417,9 @@ pub fn simulate_with(
         original.extend_from_slice(row);
         for (k, &old) in order.iter().enumerate() {
             original[old] = row[k];
+        }
+        if let Some(progress) = &options.progress.0 {
+            progress((t - settings.start) / (settings.stop - settings.start));
         }
         !cancelled() && sink(t, &original)
     });

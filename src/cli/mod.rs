@@ -8,6 +8,7 @@ mod equations;
 mod graph;
 mod linear;
 mod output;
+mod progress;
 mod repl;
 mod simulate;
 
@@ -31,7 +32,7 @@ Examples:
   bgl equations examples/landing_gear.bgl --style campg
   bgl equations examples/landing_gear.bgl --format json
   bgl causality examples/resistive_bridge.bgl
-  bgl graph examples/landing_gear.bgl | dot -Tsvg > landing_gear.svg
+  bgl graph examples/arresting_gear.bgl -o arresting_gear.svg
   bgl linear examples/landing_gear.bgl --symbolic --style campg
   bgl tf examples/mass_spring_damper.bgl --input force.e --output spring.q --symbolic
   bgl bode examples/parallel_rlc.bgl --input source.f --output capacitor.q --plot bode.svg
@@ -70,14 +71,17 @@ enum Command {
   bgl equations examples/landing_gear.bgl --style campg   (CAMP-G's form, as the seed's (12)-(15))
   bgl equations examples/landing_gear.bgl --format json")]
     Equations(equations::Args),
-    /// The bond graph with its causal strokes as Graphviz's DOT (`| dot -Tsvg > g.svg`)
-    #[command(after_help = "Example:
+    /// Draw the bond graph with its causal strokes: SVG (bgl's own layout) or Graphviz's DOT
+    #[command(after_help = "Examples:
+  bgl graph examples/arresting_gear.bgl -o arresting_gear.svg
+  bgl graph examples/landing_gear_components.bgl --expand -o lg.svg
   bgl graph examples/landing_gear.bgl -o lg.dot && dot -Tsvg lg.dot -o lg.svg")]
     Graph(graph::Args),
     /// Simulate (CVODE, or IDA for a DAE) and write CSV: time, every state, every output
     #[command(after_help = "Examples:
   bgl simulate examples/arresting_gear.bgl --set v0=250 --vars E4,E9,E13 --summary
-  bgl simulate examples/landing_gear.bgl --stop 2 -o out.csv --plot out.svg")]
+  bgl simulate examples/landing_gear.bgl --stop 2 -o out.csv --plot out.svg
+  bgl simulate examples/arresting_gear.bgl --vars THETA,Q4+Q9 --plot fig9.svg --summary")]
     Simulate(simulate::Args),
     /// State-space matrices A, B, C, D (symbolic, or at an operating point)
     #[command(after_help = "Example:

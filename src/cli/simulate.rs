@@ -1,6 +1,7 @@
 //! `bgl simulate`: integrate the model and write its trajectory, a plot or a summary.
 
 use super::output::{distinct_outputs, fail, print_diagnostics, usage, write_output};
+use super::progress::Bar;
 use super::{apply_set, load, Format, Outcome};
 use crate::diagnostics::{code, Diagnostic};
 use crate::pipeline::SimulationOptions;
@@ -39,12 +40,16 @@ pub struct Args {
     #[arg(long, value_name = "OUT.svg")]
     plot: Option<PathBuf>,
     /// Only these columns in the CSV, the summary and the plot: names or patterns
-    /// (`cable.*`, `*.q`), repeatable or separated by commas
+    /// (`cable.*`, `*.q`), repeatable or separated by commas; `+` joins columns into one
+    /// panel of the plot (`Q4+Q9`)
     #[arg(long, value_name = "PATTERN")]
     vars: Vec<String>,
     /// Print solver statistics and every event to standard error
     #[arg(short, long)]
     verbose: bool,
+    /// No progress bar (drawn on a terminal for runs longer than a second)
+    #[arg(short, long)]
+    quiet: bool,
     /// Print the final value, minimum and maximum of every column instead of the CSV
     #[arg(long)]
     summary: bool,
@@ -85,8 +90,9 @@ enum MethodArg {
 }
 
 impl Args {
-    fn options(&self) -> SimulationOptions {
+    fn options(&self, bar: &Bar) -> SimulationOptions {
         SimulationOptions {
+            progress: bar.progress(),
             stop: self.stop,
             interval: self.interval,
             rtol: self.rtol,
@@ -155,14 +161,16 @@ fn streamed(args: &Args, session: &mut Session) -> Outcome {
         }
     }
     let mut summary = report::Summary::new(names.len());
+    let bar = Bar::new(args.quiet);
     let run = super::while_running(|| {
-        session.simulate_with(&args.options(), &mut |t, row| {
+        session.simulate_with(&args.options(&bar), &mut |t, row| {
             picked.clear();
             picked.extend(chosen.iter().map(|&i| row[i]));
             summary.add(t, &picked);
             csv.as_mut().is_none_or(|w| w.row(t, &picked))
         })
     });
+    drop(bar);
     // A closed pipe (`| head`) ends the run quietly.
     let broken_pipe = csv
         .as_ref()
@@ -194,7 +202,10 @@ fn collected(args: &Args, session: &mut Session) -> Outcome {
         Ok((_, c)) => c,
         Err(o) => return o,
     };
-    let trajectory = match super::while_running(|| session.simulate(&args.options())) {
+    let bar = Bar::new(args.quiet);
+    let run = super::while_running(|| session.simulate(&args.options(&bar)));
+    drop(bar);
+    let trajectory = match run {
         Ok(t) => t.only(&chosen),
         Err(d) => return super::stopped_or_failed(&d, session.sources()),
     };
@@ -202,7 +213,9 @@ fn collected(args: &Args, session: &mut Session) -> Outcome {
         return Outcome::ModelError;
     };
     if let Some(p) = &args.plot {
-        let svg = match report::trajectory_svg(&trajectory, &a.model.name) {
+        let panels = report::select_panels(&trajectory.names, &args.vars);
+        let units = report::column_units(&a.model);
+        let svg = match report::trajectory_svg(&trajectory, &a.model.name, &panels, &units) {
             Ok(svg) => svg,
             Err(e) => {
                 return usage(

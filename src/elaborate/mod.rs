@@ -613,6 +613,7 @@ fn aux_states(
                 sym: *sym,
                 start,
                 derivative,
+                doc: s.doc.as_ref().map(|d| d.text.clone()),
                 span: s.name.span,
             }
         })

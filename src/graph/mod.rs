@@ -25,6 +25,16 @@ impl From<crate::syntax::ast::JunctionKind> for JunctionKind {
     }
 }
 
+impl JunctionKind {
+    /// `0` or `1`, as drawn and as written.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            JunctionKind::Zero => "0",
+            JunctionKind::One => "1",
+        }
+    }
+}
+
 /// The variables an element's law may be written in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum OwnVar {

@@ -51,8 +51,8 @@ pub const COMMANDS: &[(&str, &str, &str)] = &[
     ),
     (
         ":graph",
-        "[to FILE.dot]",
-        "the bond graph with its causal strokes, as Graphviz's DOT",
+        "[to FILE.svg|FILE.dot]",
+        "the bond graph with its causal strokes: DOT here, or drawn to an SVG file",
     ),
     (":linear", "", "the A, B, C, D matrices at the start"),
     (":tf", "INPUT OUTPUT", "the transfer function between them"),
@@ -105,6 +105,11 @@ pub struct Repl {
     pub color: bool,
     /// Set (by Ctrl-C) to stop the run under way.
     pub cancel: Arc<AtomicBool>,
+}
+
+/// The columns of `run` that `items` choose, checked already.
+fn columns(run: &Trajectory, items: &[String]) -> Vec<usize> {
+    report::select_columns(&run.names, items).unwrap_or_default()
 }
 
 impl Repl {
@@ -350,37 +355,46 @@ impl Repl {
     }
 
     fn show(&self, rest: &str) -> Reply {
-        let (run, wanted) = match self.columns_of_run(rest, ":show") {
+        let (run, items) = match self.columns_of_run(rest) {
             Ok(x) => x,
             Err(reply) => return reply,
         };
+        let chosen = columns(run, &items);
         let rows: Vec<_> = report::summarise(run)
             .into_iter()
-            .filter(|(n, _)| wanted.is_empty() || wanted.contains(&n.as_str()))
+            .enumerate()
+            .filter(|(i, _)| chosen.contains(i))
+            .map(|(_, row)| row)
             .collect();
         Reply::text(report::summary_text(&rows))
     }
 
     fn graph(&self, rest: &str) -> Reply {
-        let dot = match self.session.analysis() {
-            Ok(a) => report::graph_dot(a),
+        let a = match self.session.analysis() {
+            Ok(a) => a,
             Err(d) => return self.answer(Err(d)),
         };
-        match rest.strip_prefix("to ").map(str::trim) {
-            None if rest.is_empty() => self.answer(Ok(dot)),
-            None => self.usage(
-                format!("`:graph {rest}`: write `:graph` or `:graph to FILE.dot`"),
-                "`dot -Tsvg FILE.dot -o FILE.svg` draws the file",
-            ),
-            Some(file) => match report::write_atomic(Path::new(file), dot.as_bytes()) {
-                Ok(()) => Reply::text(format!(
-                    "wrote {file}: `dot -Tsvg {file} -o graph.svg` draws it\n"
-                )),
-                Err(e) => self.usage(
-                    format!("cannot write `{file}`: {e}"),
-                    "give a path in a folder that exists and can be written",
+        let file = match rest.strip_prefix("to ").map(str::trim) {
+            None if rest.is_empty() => return self.answer(Ok(report::graph_dot(a))),
+            Some(file) if file.ends_with(".svg") || file.ends_with(".dot") => file,
+            _ => return self.usage(
+                format!(
+                    "`:graph {rest}`: write `:graph`, `:graph to FILE.svg` or `:graph to FILE.dot`"
                 ),
-            },
+                "bgl draws the graph in an .svg file; Graphviz draws a .dot file",
+            ),
+        };
+        let text = if file.ends_with(".svg") {
+            report::graph_svg(a, false)
+        } else {
+            report::graph_dot(a)
+        };
+        match report::write_atomic(Path::new(file), text.as_bytes()) {
+            Ok(()) => Reply::text(format!("wrote {file}\n")),
+            Err(e) => self.usage(
+                format!("cannot write `{file}`: {e}"),
+                "give a path in a folder that exists and can be written",
+            ),
         }
     }
 
@@ -392,32 +406,27 @@ impl Repl {
                 None => (rest, None),
             },
         };
-        let (run, wanted) = match self.columns_of_run(names, ":plot") {
+        let (run, items) = match self.columns_of_run(names) {
             Ok(x) => x,
             Err(reply) => return reply,
         };
-        let wanted: Vec<&str> = if wanted.is_empty() {
-            run.names.iter().map(String::as_str).collect()
-        } else {
-            wanted
-        };
-        let columns: Vec<(&str, Vec<f64>)> = wanted
-            .iter()
-            .filter_map(|n| run.column(n).map(|c| (*n, c)))
-            .collect();
+        let chosen = run.only(&columns(run, &items));
         let Some(path) = file else {
-            return Reply::text(report::text_plot(&run.times, &columns));
+            let columns: Vec<(&str, Vec<f64>)> = (0..chosen.names.len())
+                .filter_map(|i| {
+                    chosen
+                        .column(&chosen.names[i])
+                        .map(|c| (chosen.names[i].as_str(), c))
+                })
+                .collect();
+            return Reply::text(report::text_plot(&chosen.times, &columns));
         };
-        let indices: Vec<usize> = columns
-            .iter()
-            .filter_map(|(n, _)| run.names.iter().position(|m| m == n))
-            .collect();
-        let chosen = run.only(&indices);
-        let title = self
-            .session
-            .analysis()
-            .map_or(String::new(), |a| a.model.name.clone());
-        let written = report::trajectory_svg(&chosen, &title)
+        let panels = report::select_panels(&chosen.names, &items);
+        let (title, units) = match self.session.analysis() {
+            Ok(a) => (a.model.name.clone(), report::column_units(&a.model)),
+            Err(_) => Default::default(),
+        };
+        let written = report::trajectory_svg(&chosen, &title, &panels, &units)
             .map_err(std::io::Error::other)
             .and_then(|svg| report::write_atomic(path, svg.as_bytes()));
         match written {
@@ -433,26 +442,17 @@ impl Repl {
         }
     }
 
-    /// The last run and the columns named in `rest` (none: all), each checked.
-    fn columns_of_run<'a>(
-        &self,
-        rest: &'a str,
-        command: &str,
-    ) -> Result<(&Trajectory, Vec<&'a str>), Reply> {
+    /// The last run and what `rest` asks of it: names or patterns, `+` joining columns
+    /// into one panel, as `--vars` takes them; each checked against the run's columns.
+    fn columns_of_run(&self, rest: &str) -> Result<(&Trajectory, Vec<String>), Reply> {
         let Some(run) = &self.last_run else {
             return Err(self.usage("there is no run yet", "simulate first with `:sim`"));
         };
-        let wanted: Vec<&str> = rest.split_whitespace().collect();
-        for w in &wanted {
-            if !run.names.iter().any(|n| n == w) {
-                let hint = match closest(w, run.names.iter().map(String::as_str)) {
-                    Some(c) => format!("did you mean `{c}`?"),
-                    None => format!("`{command}` alone takes every column"),
-                };
-                return Err(self.usage(format!("`{w}` is not a column of the run"), hint));
-            }
+        let items: Vec<String> = rest.split_whitespace().map(String::from).collect();
+        match report::select_columns(&run.names, &items) {
+            Ok(_) => Ok((run, items)),
+            Err(d) => Err(Reply::text(self.errors(&[d]))),
         }
-        Ok((run, wanted))
     }
 
     fn linear(&self) -> Reply {

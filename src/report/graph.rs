@@ -33,7 +33,7 @@ pub fn graph_dot(a: &Analysis) -> String {
     for n in g.nodes() {
         let node = g.node(n);
         let label = match node.junction() {
-            Some(_) => format!("{}\\n{}", &node.kind_name()[..1], node.name),
+            Some(j) => format!("{}\\n{}", j.symbol(), node.name),
             None => format!("{}: {}", node.kind_name(), node.name),
         };
         let colour = if derivative.contains(&n) {

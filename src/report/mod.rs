@@ -4,6 +4,8 @@ mod causality;
 mod csv;
 pub(crate) mod equations;
 mod graph;
+mod graph_svg;
+mod layout;
 mod linear;
 mod plot;
 mod run;
@@ -15,12 +17,13 @@ pub use causality::{causality_json, causality_text};
 pub use csv::{format_value, trajectory_csv, CsvWriter};
 pub use equations::{equations_json, equations_text};
 pub use graph::graph_dot;
+pub use graph_svg::graph_svg;
 pub use linear::{
     bode_csv, linear_json, linear_matlab, linear_text, modes_text, transfer_json, transfer_text,
 };
-pub use plot::{bode_svg, trajectory_svg};
+pub use plot::{bode_svg, column_units, trajectory_svg};
 pub use run::{model_summary, run_report, step_csv};
-pub use select::select_columns;
+pub use select::{select_columns, select_panels};
 pub use summary::{summarise, summary_json, summary_text, ColumnSummary, Summary};
 pub use text_plot::text_plot;
 

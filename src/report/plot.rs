@@ -1,16 +1,56 @@
+use crate::model::Model;
 use crate::pipeline::Trajectory;
 use plotters::prelude::*;
+use std::collections::HashMap;
 
-/// The most columns drawn; a larger model draws its first ones.
+/// The most panels drawn; a larger model draws its first ones.
 const MAX_PANELS: usize = 12;
 
-/// One panel per column against time, stacked, as SVG.
-pub fn trajectory_svg(t: &Trajectory, title: &str) -> Result<String, String> {
-    let panels = t.names.len().clamp(1, MAX_PANELS);
+/// Colours that stand apart on white (Tableau's ten, less its grey and olive).
+const COLOURS: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+];
+
+/// The unit of each output and state whose documentation string gives one in brackets,
+/// as Modelica's and the seed's models write them: `"pendant tension [lb]"`.
+pub fn column_units(model: &Model) -> HashMap<String, String> {
+    let outputs = model.outputs.iter().map(|o| (&o.name, &o.doc));
+    let states = model.aux_states.iter().map(|s| (&s.name, &s.doc));
+    outputs
+        .chain(states)
+        .filter_map(|(name, doc)| Some((name.clone(), unit(doc.as_deref()?)?)))
+        .collect()
+}
+
+/// The last bracketed word of a documentation string.
+fn unit(doc: &str) -> Option<String> {
+    let open = doc.rfind('[')?;
+    let close = open + doc[open..].find(']')?;
+    let unit = doc[open + 1..close].trim();
+    (!unit.is_empty()).then(|| unit.to_string())
+}
+
+/// The panels of columns against time, stacked, as SVG: each panel a list of column
+/// indices, its lines in distinct colours with a legend when there are several, and the
+/// axis labelled with the unit when its columns share one.
+pub fn trajectory_svg(
+    t: &Trajectory,
+    title: &str,
+    panels: &[Vec<usize>],
+    units: &HashMap<String, String>,
+) -> Result<String, String> {
+    let panels = &panels[..panels.len().min(MAX_PANELS)];
     let mut svg = String::new();
     {
-        let root =
-            SVGBackend::with_string(&mut svg, (900, 40 + 220 * panels as u32)).into_drawing_area();
+        let height = 40 + 240 * panels.len().max(1) as u32;
+        let root = SVGBackend::with_string(&mut svg, (900, height)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let root = root
             .titled(title, ("sans-serif", 22))
@@ -19,40 +59,73 @@ pub fn trajectory_svg(t: &Trajectory, title: &str) -> Result<String, String> {
             t.times.first().copied().unwrap_or(0.0),
             t.times.last().copied().unwrap_or(1.0),
         );
-        for (i, area) in root.split_evenly((panels, 1)).iter().enumerate() {
-            let Some(name) = t.names.get(i) else { break };
-            let ys: Vec<f64> = t.rows.iter().map(|r| r[i]).collect();
-            let (lo, hi) = ys
+        let areas = root.split_evenly((panels.len().max(1), 1));
+        for (area, columns) in areas.iter().zip(panels) {
+            let unit_of = |i: usize| units.get(&t.names[i]).map(String::as_str);
+            let shared =
+                unit_of(columns[0]).filter(|u| columns.iter().all(|&i| unit_of(i) == Some(u)));
+            let (lo, hi) = columns
                 .iter()
+                .flat_map(|&i| t.rows.iter().map(move |r| r[i]))
+                .filter(|y| y.is_finite())
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
-                    (a.min(*y), b.max(*y))
+                    (a.min(y), b.max(y))
                 });
+            let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 0.0) };
             let pad = if hi > lo {
                 0.05 * (hi - lo)
             } else {
                 lo.abs().max(1.0) * 0.05
             };
+            let caption: Vec<&str> = columns.iter().map(|&i| t.names[i].as_str()).collect();
+            let caption = match shared {
+                Some(u) => format!("{} [{u}]", caption.join(", ")),
+                None => caption.join(", "),
+            };
             let mut chart = ChartBuilder::on(area)
                 .margin(8)
                 .margin_right(24)
-                .x_label_area_size(30)
-                .y_label_area_size(80)
-                .caption(name, ("sans-serif", 16))
+                .x_label_area_size(36)
+                .y_label_area_size(84)
+                .caption(caption, ("sans-serif", 16))
                 .build_cartesian_2d(t0..t1.max(t0 + f64::EPSILON), (lo - pad)..(hi + pad))
                 .map_err(|e| e.to_string())?;
             chart
                 .configure_mesh()
                 .x_desc("time")
+                .y_desc(shared.unwrap_or(""))
                 .x_label_formatter(&|v| tick(*v))
                 .y_label_formatter(&|v| tick(*v))
+                .light_line_style(RGBColor(235, 235, 235))
                 .draw()
                 .map_err(|e| e.to_string())?;
-            chart
-                .draw_series(LineSeries::new(
-                    t.times.iter().copied().zip(ys),
-                    &Palette99::pick(i),
-                ))
-                .map_err(|e| e.to_string())?;
+            for (k, &i) in columns.iter().enumerate() {
+                let colour = COLOURS[k % COLOURS.len()];
+                let label = match (shared, unit_of(i)) {
+                    (None, Some(u)) => format!("{} [{u}]", t.names[i]),
+                    _ => t.names[i].clone(),
+                };
+                chart
+                    .draw_series(LineSeries::new(
+                        t.times.iter().zip(&t.rows).map(|(&x, r)| (x, r[i])),
+                        colour.stroke_width(2),
+                    ))
+                    .map_err(|e| e.to_string())?
+                    .label(label)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                    });
+            }
+            if columns.len() > 1 {
+                chart
+                    .configure_series_labels()
+                    .position(SeriesLabelPosition::UpperRight)
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(RGBColor(200, 200, 200))
+                    .label_font(("sans-serif", 13))
+                    .draw()
+                    .map_err(|e| e.to_string())?;
+            }
         }
         root.present().map_err(|e| e.to_string())?;
     }
@@ -142,7 +215,7 @@ pub fn bode_svg(points: &[crate::analysis::BodePoint], title: &str) -> Result<St
                         .iter()
                         .map(|p| (p.omega, get(p)))
                         .filter(|(_, y)| y.is_finite()),
-                    &Palette99::pick(i),
+                    COLOURS[i].stroke_width(2),
                 ))
                 .map_err(|e| e.to_string())?;
         }

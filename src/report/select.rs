@@ -1,14 +1,14 @@
 //! Which columns of a run a user asked for: names and patterns (`cable.*`, `*.q`,
-//! `m?.p`), in the order of the run.
+//! `m?.p`), in the order of the run; `+` joins columns into one panel of a plot
+//! (`Q4+Q9`).
 
 use crate::diagnostics::{closest, code, Diagnostic};
 
 /// The indices of `names` that some pattern matches, in their order; a pattern that
 /// matches nothing is a usage error naming the closest column.
 pub fn select_columns(names: &[String], patterns: &[String]) -> Result<Vec<usize>, Diagnostic> {
-    let patterns: Vec<&str> = patterns
-        .iter()
-        .flat_map(|p| p.split(','))
+    let patterns: Vec<&str> = items(patterns)
+        .flat_map(|i| i.split('+'))
         .map(str::trim)
         .filter(|p| !p.is_empty())
         .collect();
@@ -31,6 +31,43 @@ pub fn select_columns(names: &[String], patterns: &[String]) -> Result<Vec<usize
     Ok((0..names.len())
         .filter(|&i| patterns.iter().any(|p| matches(p, &names[i])))
         .collect())
+}
+
+/// The items of `--vars`: separated by commas, or given one by one.
+fn items(patterns: &[String]) -> impl Iterator<Item = &str> {
+    patterns
+        .iter()
+        .flat_map(|p| p.split(','))
+        .map(str::trim)
+        .filter(|p| !p.is_empty())
+}
+
+/// The panels of a plot of `names`, each a list of indices: an item joined with `+`
+/// (`Q4+Q9`, `cable.*+pendant.q`) is one panel of every column it matches, any other item
+/// a panel for each. Without items, a panel for each column. Call it on the columns
+/// [`select_columns`] chose, so that every item matches.
+pub fn select_panels(names: &[String], patterns: &[String]) -> Vec<Vec<usize>> {
+    let mut panels = Vec::new();
+    for item in items(patterns) {
+        let parts: Vec<&str> = item
+            .split('+')
+            .map(str::trim)
+            .filter(|p| !p.is_empty())
+            .collect();
+        let matched = (0..names.len()).filter(|&i| parts.iter().any(|p| matches(p, &names[i])));
+        if item.contains('+') {
+            let panel: Vec<usize> = matched.collect();
+            if !panel.is_empty() {
+                panels.push(panel);
+            }
+        } else {
+            panels.extend(matched.map(|i| vec![i]));
+        }
+    }
+    if panels.is_empty() {
+        panels = (0..names.len()).map(|i| vec![i]).collect();
+    }
+    panels
 }
 
 /// Whether `name` matches `pattern`, where `*` stands for any characters and `?` for one.
@@ -91,7 +128,26 @@ mod tests {
             Some(vec![1, 2])
         );
         assert_eq!(select_columns(&names, &[]).ok(), Some(vec![0, 1, 2]));
+        assert_eq!(
+            select_columns(&names, &["spring.q+m1.p".into()]).ok(),
+            Some(vec![0, 2])
+        );
         let d = select_columns(&names, &["spring.x".into()]).expect_err("no such column");
         assert!(d.help.as_deref().unwrap_or("").contains("spring.q"));
+    }
+
+    #[test]
+    fn plus_joins_columns_into_one_panel() {
+        let names: Vec<String> = ["m1.p", "m2.p", "spring.q"].map(String::from).to_vec();
+        assert_eq!(select_panels(&names, &[]), [vec![0], vec![1], vec![2]]);
+        assert_eq!(select_panels(&names, &["*.p".into()]), [vec![0], vec![1]]);
+        assert_eq!(
+            select_panels(&names, &["spring.q".into(), "*.p+".into()]),
+            [vec![2], vec![0, 1]]
+        );
+        assert_eq!(
+            select_panels(&names, &["m2.p+spring.q,m1.p".into()]),
+            [vec![1, 2], vec![0]]
+        );
     }
 }

@@ -927,6 +927,124 @@ fn every_example_draws_as_a_graph_graphviz_reads() {
     }
 }
 
+/// `bgl graph -o g.svg` on every example, components as boxes and expanded: every bond
+/// drawn once with its power line, half-arrow and causal bar, the bar at the node `bgl
+/// causality` names, every node labelled, no two labels on each other (their extents
+/// estimated at 0.6 of the font size a character, a sans-serif's mean advance), and
+/// everything inside the picture.
+#[test]
+fn every_example_draws_as_an_svg_bond_graph() {
+    let dir = std::env::temp_dir().join(format!("bgl-graph-svg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a folder");
+    for rel in &example_files() {
+        let causality = bgl(&["causality", rel, "--format", "json"]);
+        let json: serde_json::Value = serde_json::from_str(&stdout(&causality)).expect("JSON");
+        let bonds = json["bonds"].as_array().expect("bonds");
+        for expand in [true, false] {
+            let out = dir.join("g.svg");
+            let mut args = vec!["graph", rel, "-o", out.to_str().expect("a path")];
+            if expand {
+                args.push("--expand");
+            }
+            let o = bgl(&args);
+            assert_eq!(o.status.code(), Some(0), "{rel}: {}", stderr(&o));
+            let text = std::fs::read_to_string(&out).expect("the SVG");
+            let svg = roxmltree::Document::parse(&text).expect("well-formed SVG");
+            let root = svg.root_element();
+            let number = |n: roxmltree::Node, a: &str| -> f64 {
+                n.attribute(a)
+                    .and_then(|v| v.parse().ok())
+                    .unwrap_or(f64::NAN)
+            };
+            let (width, height) = (number(root, "width"), number(root, "height"));
+            let drawn: Vec<roxmltree::Node> = svg
+                .descendants()
+                .filter(|n| n.attribute("class") == Some("bond"))
+                .collect();
+            // A bond inside a component's box is not drawn when it is folded.
+            let names: std::collections::HashSet<&str> = svg
+                .descendants()
+                .filter_map(|n| n.attribute("data-name"))
+                .collect();
+            let folded = |name: &str| {
+                names
+                    .iter()
+                    .find(|&&d| d == name || name.starts_with(&format!("{d}.")))
+                    .copied()
+            };
+            for b in bonds {
+                let n = b["number"].as_u64().expect("a number").to_string();
+                let (from, to) = (
+                    b["from"].as_str().expect("from"),
+                    b["to"].as_str().expect("to"),
+                );
+                let (from, to) = (folded(from), folded(to));
+                assert!(
+                    from.is_some() && to.is_some(),
+                    "{rel}: bond {n}'s nodes are not drawn"
+                );
+                let shown: Vec<_> = drawn
+                    .iter()
+                    .filter(|g| g.attribute("data-bond") == Some(n.as_str()))
+                    .collect();
+                if expand || from != to {
+                    assert_eq!(shown.len(), 1, "{rel} (expand {expand}): bond {n}");
+                } else {
+                    assert!(shown.is_empty(), "{rel}: bond {n} inside a box is drawn");
+                    continue;
+                }
+                let g = shown[0];
+                let classes: Vec<&str> =
+                    g.children().filter_map(|c| c.attribute("class")).collect();
+                assert_eq!(
+                    classes,
+                    ["power", "half-arrow", "stroke", "bond-number"],
+                    "{rel}: bond {n}"
+                );
+                let bar = g
+                    .children()
+                    .find(|c| c.attribute("class") == Some("stroke"))
+                    .and_then(|c| c.attribute("data-end"));
+                let at = match bar {
+                    Some("tail") => g.attribute("data-tail"),
+                    Some("head") => g.attribute("data-head"),
+                    _ => None,
+                };
+                let stroke = b["stroke"].as_str().expect("a stroke");
+                assert_eq!(at, folded(stroke), "{rel}: bond {n}'s bar");
+            }
+            // Labels: node names and bond numbers, as rectangles around their anchors.
+            let labels: Vec<(f64, f64, f64, f64, String)> = svg
+                .descendants()
+                .filter(|n| n.has_tag_name("text"))
+                .filter(|n| !matches!(n.attribute("class"), Some("title" | "legend")))
+                .map(|t| {
+                    let size = number(t, "font-size");
+                    let body = t.text().unwrap_or_default().to_string();
+                    let w = body.chars().count() as f64 * 0.6 * size;
+                    (number(t, "x"), number(t, "y"), w, size, body)
+                })
+                .collect();
+            for (i, a) in labels.iter().enumerate() {
+                assert!(
+                    a.0 - a.2 / 2.0 >= 0.0
+                        && a.0 + a.2 / 2.0 <= width
+                        && a.1 >= 0.0
+                        && a.1 <= height,
+                    "{rel}: `{}` outside the picture",
+                    a.4
+                );
+                for b in &labels[..i] {
+                    let apart = (a.0 - b.0).abs() >= (a.2 + b.2) / 2.0
+                        || (a.1 - b.1).abs() >= (a.3 + b.3) / 2.0;
+                    assert!(apart, "{rel} (expand {expand}): `{}` on `{}`", a.4, b.4);
+                }
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Every command's `--help` ends with a worked example, and the example runs (in a
 /// folder of its own, for the files it writes).
 #[test]
@@ -1078,4 +1196,114 @@ fn plots_label_their_ticks_readably() {
         assert!(labels.contains(&wanted), "no `{wanted}` in {labels:?}");
     }
     assert!(!labels.iter().any(|l| l.contains("e-")), "{labels:?}");
+}
+
+/// The seed's figure 9 from one command: the pendant angle in one panel, the two cable
+/// stretches together in another, each axis in its unit from the documentation strings,
+/// the shared panel with a legend, every line in its own colour through every row.
+#[test]
+fn plots_put_joined_columns_in_one_panel_with_units_and_a_legend() {
+    let dir = std::env::temp_dir().join(format!("bgl-panels-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a folder");
+    let (svg, csv) = (dir.join("fig9.svg"), dir.join("fig9.csv"));
+    let o = bgl(&[
+        "simulate",
+        "examples/arresting_gear.bgl",
+        "--vars",
+        "THETA,Q4+Q9",
+        "--plot",
+        &svg.display().to_string(),
+        "-o",
+        &csv.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&svg).expect("the plot");
+    let rows = std::fs::read_to_string(&csv)
+        .expect("the CSV")
+        .lines()
+        .count()
+        - 1;
+    let _ = std::fs::remove_dir_all(&dir);
+    let doc = roxmltree::Document::parse(&text).expect("well-formed SVG");
+    let labels: Vec<&str> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter_map(|n| n.text())
+        .map(str::trim)
+        .collect();
+    for wanted in [
+        "THETA [deg]",
+        "Q4, Q9 [ft]",
+        "deg",
+        "ft",
+        "Q4",
+        "Q9",
+        "time",
+    ] {
+        assert!(labels.contains(&wanted), "no `{wanted}` in {labels:?}");
+    }
+    // The data lines: those with as many points as the run has rows.
+    let lines: Vec<&str> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("polyline"))
+        .filter(|n| {
+            n.attribute("points")
+                .is_some_and(|p| p.split_whitespace().count() == rows)
+        })
+        .filter_map(|n| n.attribute("stroke"))
+        .collect();
+    assert_eq!(lines.len(), 3, "{lines:?}");
+    assert_ne!(lines[1], lines[2], "the shared panel's lines in one colour");
+}
+
+/// On a terminal (a pseudo-terminal from `script`), a run longer than a second draws a
+/// progress bar on standard error, and `-q` silences it; off a terminal there is none.
+#[test]
+fn a_long_run_shows_progress_on_a_terminal_unless_quiet() {
+    let dir = std::env::temp_dir().join(format!("bgl-progress-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a folder");
+    let model = dir.join("chain.bgl");
+    std::fs::write(&model, bgl::generate::chain(1000)).expect("the model");
+    let run = |quiet: bool| {
+        let command = format!(
+            "{} simulate {} --stop 30 -o /dev/null{}",
+            env!("CARGO_BIN_EXE_bgl"),
+            model.display(),
+            if quiet { " -q" } else { "" }
+        );
+        let o = Command::new("script")
+            .args(["-qec", &command, "/dev/null"])
+            .output()
+            .expect("script (util-linux) runs");
+        assert!(o.status.success(), "{}", stderr(&o));
+        stdout(&o)
+    };
+    let (drawn, quiet) = (run(false), run(true));
+    let plain = bgl(&[
+        "simulate",
+        &model.display().to_string(),
+        "--stop",
+        "30",
+        "-o",
+        "/dev/null",
+    ]);
+    let _ = std::fs::remove_dir_all(&dir);
+    // The bar redraws at most 20 times a second, so its last frame may be short of 100 %.
+    assert!(drawn.contains("%  ") && drawn.contains('█'), "{drawn:?}");
+    assert!(!quiet.contains('%'), "{quiet:?}");
+    assert!(stderr(&plain).is_empty(), "{}", stderr(&plain));
+}
+
+/// The README's picture of the arresting gear is what `bgl graph` draws today (it was
+/// looked at when committed; regenerate it with the command the README shows).
+#[test]
+fn the_readmes_bond_graph_picture_is_current() {
+    let o = bgl(&["graph", "examples/arresting_gear.bgl", "--format", "svg"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let committed = std::fs::read_to_string(common::root().join("docs/figures/arresting_gear.svg"))
+        .expect("docs/figures/arresting_gear.svg");
+    assert!(
+        stdout(&o) == committed,
+        "regenerate it: bgl graph examples/arresting_gear.bgl -o docs/figures/arresting_gear.svg"
+    );
 }

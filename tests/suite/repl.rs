@@ -138,6 +138,12 @@ fn declarations_over_several_lines_and_changes_build_a_model() {
         "{graph}"
     );
     assert!(graph.contains("R: damper"));
+    let picture = dir.0.join("g.svg");
+    let said = repl.line(&format!(":graph to {}", picture.display())).text;
+    assert!(said.starts_with("wrote"), "{said}");
+    let drawn = std::fs::read_to_string(&picture).expect("the drawing");
+    assert_eq!(drawn.matches("class=\"bond\"").count(), 4, "{drawn}");
+    assert!(drawn.contains(">R: damper</text>"), "{drawn}");
     // Undone, the damper is gone.
     assert!(repl.line(":undo").text.contains("3 elements"));
     assert!(repl.line(":del damper").text.contains("nothing called"));
