@@ -377,12 +377,11 @@ impl Repl {
         let file = match rest.strip_prefix("to ").map(str::trim) {
             None if rest.is_empty() => return self.answer(Ok(report::graph_dot(a))),
             Some(file) if file.ends_with(".svg") || file.ends_with(".dot") => file,
-            _ => return self.usage(
-                format!(
-                    "`:graph {rest}`: write `:graph`, `:graph to FILE.svg` or `:graph to FILE.dot`"
-                ),
-                "bgl draws the graph in an .svg file; Graphviz draws a .dot file",
-            ),
+            _ => {
+                let message = format!("`:graph {rest}`: write `:graph` or `:graph to FILE`");
+                let help = "FILE.svg: bgl draws the graph; FILE.dot: Graphviz draws it";
+                return self.usage(message, help);
+            }
         };
         let text = if file.ends_with(".svg") {
             report::graph_svg(a, false)
