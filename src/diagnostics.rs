@@ -53,6 +53,7 @@ pub mod code {
     pub const STOP_NEVER: Code = Code::warning(503);
     pub const START_IGNORED: Code = Code::warning(504);
     pub const ALIASED_EVENTS: Code = Code::warning(505);
+    pub const LIMIT_FAILED: Code = Code::warning(506);
 
     pub const NO_STEADY_STATE: Code = Code::model(701);
     pub const UNKNOWN_SIGNAL: Code = Code::usage(702);

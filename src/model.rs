@@ -132,6 +132,16 @@ pub struct StopWhen {
     pub span: Span,
 }
 
+/// `assert condition "message";`: a limit that should hold for the whole run.
+#[derive(Clone, Debug)]
+pub struct Limit {
+    pub condition: Expr,
+    /// The condition as written.
+    pub text: String,
+    pub message: Option<String>,
+    pub span: Span,
+}
+
 /// A setting of `experiment(…)`, kept as an expression until parameters are known.
 #[derive(Clone, Debug)]
 pub struct Setting {
@@ -169,6 +179,7 @@ pub struct Model {
     pub inputs: Vec<Output>,
     pub aux_states: Vec<AuxState>,
     pub stops: Vec<StopWhen>,
+    pub limits: Vec<Limit>,
     pub experiment: Experiment,
     /// How many junctions simplification took out (graph::simplify).
     pub simplified: usize,

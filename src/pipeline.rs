@@ -153,6 +153,9 @@ pub struct SimulationOptions {
     pub linear: LinearSolver,
     /// Told at each output time how far the run has come, from 0 to 1.
     pub progress: Progress,
+    /// A failed limit (`assert`) ends the run, as Modelica's error level does; by
+    /// default it is recorded and the run goes on.
+    pub stop_on_limit: bool,
 }
 
 /// A function told how far a run has come (a front end's progress bar), or none.
@@ -193,6 +196,22 @@ pub struct Trajectory {
     /// Things worth knowing that did not stop the run.
     pub warnings: Vec<Diagnostic>,
     pub settings: Settings,
+    /// Each limit (`assert`) of the model, held or failed.
+    pub limits: Vec<LimitVerdict>,
+}
+
+/// A limit (`assert`) over a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LimitVerdict {
+    /// The condition as written.
+    pub condition: String,
+    pub message: Option<String>,
+    /// When it first failed (located by root finding, like every event); `None`: held.
+    pub failed: Option<f64>,
+    /// The least margin (what the condition compares, `b - a` for `a < b`), negative
+    /// where it failed, and when, over the output times and events.
+    pub worst: f64,
+    pub worst_time: f64,
 }
 
 impl Trajectory {
@@ -298,6 +317,8 @@ pub fn compile(analysis: &Analysis) -> Result<Compiled> {
         residuals: &residuals,
         outputs: &eqs.outputs,
         stops: &eqs.stops,
+        limits: &eqs.limits,
+        margins: &eqs.margins,
         values: &values,
         parameters: &parameters,
         parameter_names: &parameter_names,
@@ -475,6 +496,28 @@ pub fn simulate_with(
                     );
                 }
             }
+            let limits: Vec<LimitVerdict> = model
+                .limits
+                .iter()
+                .zip(&run.limits)
+                .map(|(l, r)| LimitVerdict {
+                    condition: l.text.clone(),
+                    message: l.message.clone(),
+                    failed: r.failed,
+                    worst: r.worst,
+                    worst_time: r.worst_time,
+                })
+                .collect();
+            for (l, v) in model.limits.iter().zip(&limits) {
+                if let Some(t) = v.failed {
+                    warnings.push(limit_warning(
+                        l,
+                        v,
+                        t,
+                        run.stopped == Some(t) && settings.stop_on_limit,
+                    ));
+                }
+            }
             if let Some(t) = run.interrupted {
                 return Err(vec![Diagnostic::error(
                     code::INTERRUPTED,
@@ -492,6 +535,7 @@ pub fn simulate_with(
                 stopped: run.stopped,
                 warnings,
                 settings,
+                limits,
             })
         }
         Err(f) => {
@@ -810,6 +854,28 @@ fn dependent_starts(
     warnings
 }
 
+/// A limit failed: when, by how much at worst, and whether the run ended there.
+fn limit_warning(limit: &crate::model::Limit, v: &LimitVerdict, t: f64, ended: bool) -> Diagnostic {
+    let what = match &limit.message {
+        Some(m) => format!("`{}` ({m})", limit.text),
+        None => format!("`{}`", limit.text),
+    };
+    let message = format!(
+        "the limit {what} fails at t = {}; its worst margin is {} at t = {}",
+        format_number(t),
+        format_number(v.worst),
+        format_number(v.worst_time)
+    );
+    let help = if ended {
+        "the run ended there (--stop-on-limit); leave it out to see the whole run"
+    } else {
+        "the run went on; --stop-on-limit ends a run where a limit fails"
+    };
+    Diagnostic::warning(code::LIMIT_FAILED, message)
+        .primary(limit.span, "this limit")
+        .help(help)
+}
+
 fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> Result<Settings> {
     let x = &model.experiment;
     let eval = |s: &Option<Setting>| s.as_ref().map(|s| (s.value.eval(values), s.span));
@@ -915,5 +981,6 @@ fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> Resul
         scaled_atol: options.atol.is_none(),
         max_steps: MAX_STEPS,
         max_step,
+        stop_on_limit: options.stop_on_limit,
     })
 }

@@ -24,6 +24,7 @@ fn main() {
         scaled_atol: true,
         max_steps: 100_000,
         max_step: None,
+        stop_on_limit: false,
     };
     let pattern = jacobian_pattern(&mut chain);
     let matrix = matrix_for(2 * n, &pattern, LinearSolver::Auto);

@@ -39,6 +39,8 @@ pub fn step_response(
         residuals: &[],
         outputs: std::slice::from_ref(&y),
         stops: &[],
+        limits: &[],
+        margins: &[],
         values: &[],
         parameters: &[],
         parameter_names: &[],
@@ -58,6 +60,7 @@ pub fn step_response(
         scaled_atol: false,
         max_steps: 100_000,
         max_step: None,
+        stop_on_limit: false,
     };
     let mut out = Vec::new();
     solve::run(&mut program, &vec![0.0; n], &settings, |t, row| {

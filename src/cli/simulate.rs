@@ -47,6 +47,10 @@ pub struct Args {
     /// Print solver statistics and every event to standard error
     #[arg(short, long)]
     verbose: bool,
+    /// End the run where a limit (`assert`) first fails, rather than recording it and
+    /// going on
+    #[arg(long)]
+    stop_on_limit: bool,
     /// No progress bar (drawn on a terminal for runs longer than a second)
     #[arg(short, long)]
     quiet: bool,
@@ -93,6 +97,7 @@ impl Args {
     fn options(&self, bar: &Bar) -> SimulationOptions {
         SimulationOptions {
             progress: bar.progress(),
+            stop_on_limit: self.stop_on_limit,
             stop: self.stop,
             interval: self.interval,
             rtol: self.rtol,
@@ -254,9 +259,19 @@ fn finish(
     if !args.summary {
         return Outcome::Ok;
     }
+    let limits = &trajectory.limits;
     match args.format {
-        Format::Text => write_output(None, &report::summary_text(summary)),
-        Format::Json => write_output(None, &format!("{}\n", report::summary_json(summary))),
+        Format::Text => write_output(
+            None,
+            &(report::summary_text(summary) + &report::limits_text(limits)),
+        ),
+        Format::Json => {
+            let both = serde_json::json!({
+                "columns": report::summary_json(summary),
+                "limits": report::limits_json(limits),
+            });
+            write_output(None, &format!("{both}\n"))
+        }
     }
 }
 

@@ -46,6 +46,8 @@ pub struct Program {
     residual_jacobian: Entries,
     outputs: Tape,
     stops: Tape,
+    /// Each limit's condition, then each one's margin.
+    limits: Tape,
     relations: Vec<Relation>,
     /// Each relation's `a - b` of `a op b`: the event functions.
     gaps: Tape,
@@ -80,6 +82,9 @@ pub struct Source<'a> {
     pub residuals: &'a [Expr],
     pub outputs: &'a [Expr],
     pub stops: &'a [Expr],
+    /// `assert` conditions and their margins, one for one.
+    pub limits: &'a [Expr],
+    pub margins: &'a [Expr],
     /// The value of every constant symbol (NaN for the others), parameters included:
     /// parameters are inputs of the program, set again with [`Program::set_parameters`].
     pub values: &'a [f64],
@@ -166,6 +171,12 @@ impl Program {
         let residuals: Vec<Expr> = src.residuals.iter().map(&mut freeze).collect();
         let outputs: Vec<Expr> = src.outputs.iter().map(&mut freeze).collect();
         let stops: Vec<Expr> = src.stops.iter().map(&mut freeze).collect();
+        let limits: Vec<Expr> = src
+            .limits
+            .iter()
+            .chain(src.margins)
+            .map(&mut freeze)
+            .collect();
         let relations = freezer.relations;
         let inputs = first_mode + relations.len();
         let fixed = first_parameter..first_mode;
@@ -187,6 +198,7 @@ impl Program {
             residual_jacobian,
             outputs: tape(&outputs),
             stops: tape(&stops),
+            limits: tape(&limits),
             relations: relations
                 .into_iter()
                 .map(|r| Relation {
@@ -227,6 +239,7 @@ impl Program {
             &mut self.residual_jacobian.values,
             &mut self.outputs,
             &mut self.stops,
+            &mut self.limits,
             &mut self.gaps,
             &mut self.live,
             &mut self.corners,
@@ -351,6 +364,17 @@ impl Program {
         self.load(t, y);
         self.stops.run(&self.slots);
         (0..self.stops.len()).any(|k| self.stops.result(k) != 0.0)
+    }
+
+    pub fn limit_count(&self) -> usize {
+        self.limits.len() / 2
+    }
+
+    /// Each limit's condition (1 where it holds, 0 where it fails), then each one's
+    /// margin: `out` has twice [`Program::limit_count`] places.
+    pub fn limits(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        self.load(t, y);
+        self.limits.run_into(&self.slots, out);
     }
 
     /// Relation `k` crossed zero in `direction` (±1): its new mode.

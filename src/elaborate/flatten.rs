@@ -553,6 +553,11 @@ impl Renamer<'_> {
                 condition: self.expr(&s.condition),
                 span: s.span,
             }),
+            Statement::Assert(a) => Statement::Assert(ast::AssertDecl {
+                condition: self.expr(&a.condition),
+                message: a.message.clone(),
+                span: a.span,
+            }),
             // A component's experiment is not the model's.
             Statement::Experiment(x) => Statement::Invalid(x.span),
             other => other,

@@ -9,7 +9,7 @@ use crate::diagnostics::{code, Diagnostic, Result};
 use crate::graph::simplify::{self, Change};
 use crate::graph::{BondGraph, ElementKind, Law, LawForm, Node, NodeKind};
 use crate::model::{
-    AuxState, Experiment, Model, Output, Parameter, Setting, StopWhen, SymKind, Symbols,
+    AuxState, Experiment, Limit, Model, Output, Parameter, Setting, StopWhen, SymKind, Symbols,
 };
 use crate::source::{FileId, Span};
 use crate::symbolic::{Expr, Sym, Table};
@@ -83,6 +83,7 @@ struct Declarations<'a> {
     bonds: Vec<&'a ast::BondDecl>,
     ders: Vec<&'a ast::DerDecl>,
     stops: Vec<&'a ast::StopDecl>,
+    limits: Vec<&'a ast::AssertDecl>,
     /// Nodes whose name was declared already: no bond can reach them, and that is not
     /// worth a second error.
     unnamed: Vec<NodeIndex>,
@@ -195,6 +196,16 @@ impl Elaborator {
                 span: s.span,
             })
             .collect();
+        let limits = d
+            .limits
+            .iter()
+            .map(|a| Limit {
+                condition: lowering.lower(&a.condition, Context::Signal, errors),
+                text: crate::syntax::print::readable(&a.condition),
+                message: a.message.as_ref().map(|m| m.text.clone()),
+                span: a.span,
+            })
+            .collect();
         let experiment = experiment(&lowering, m, errors);
         for (n, law) in laws {
             if let NodeKind::Element(_, slot) = &mut graph.graph[n].kind {
@@ -220,6 +231,7 @@ impl Elaborator {
             inputs,
             aux_states,
             stops,
+            limits,
             experiment,
             simplified: 0,
         };
@@ -316,6 +328,7 @@ impl Elaborator {
                 Statement::Bond(b) => d.bonds.push(b),
                 Statement::Der(x) => d.ders.push(x),
                 Statement::StopWhen(s) => d.stops.push(s),
+                Statement::Assert(a) => d.limits.push(a),
                 Statement::Ports(p) => self.errors.push(
                     Diagnostic::error(code::PORT, "a model has no ports")
                         .primary(p.span, "ports belong to components")
@@ -761,6 +774,7 @@ fn simplify_junctions(model: &mut Model) {
         visit(&s.derivative);
     }
     model.stops.iter().for_each(|s| visit(&s.condition));
+    model.limits.iter().for_each(|l| visit(&l.condition));
     let read: HashSet<EdgeIndex> = model
         .bond_vars
         .iter()

@@ -55,6 +55,10 @@ pub struct Equations {
     pub outputs_kept: Vec<Expr>,
     /// `stop when` conditions, fully substituted.
     pub stops: Vec<Expr>,
+    /// `assert` conditions, fully substituted, and how far each is from failing (see
+    /// [`margin`]).
+    pub limits: Vec<Expr>,
+    pub margins: Vec<Expr>,
     /// The value of every kept modulus and source symbol, fully substituted.
     pub laws: HashMap<Sym, Expr>,
     /// Storage in derivative causality: its state, eliminated, and its value.
@@ -362,6 +366,12 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
         outputs: model.outputs.iter().map(|o| full[&o.sym].clone()).collect(),
         outputs_kept: model.outputs.iter().map(|o| kept[&o.sym].clone()).collect(),
         stops: model.stops.iter().map(|s| in_full(&s.condition)).collect(),
+        limits: model.limits.iter().map(|l| in_full(&l.condition)).collect(),
+        margins: model
+            .limits
+            .iter()
+            .map(|l| in_full(&margin(&l.condition)))
+            .collect(),
         starts,
         dependent: dependent
             .iter()
@@ -394,4 +404,29 @@ fn dependent_law(model: &Model, causality: &Causality, n: NodeIndex) -> Diagnost
         .secondary(node.name_span, crate::causality::derivative_cause(&model.graph, causality, n))
         .note("a storage element in derivative causality needs its state from the imposed variable; bgl solves laws that are linear in it, or one-to-one compositions of odd powers, x*abs(x), exp, log, sinh and tanh")
         .help("give a linear law (`I = …` or `C = …`), or put a compliance or resistance between it and what fixes it")
+}
+
+/// How far a condition is from failing, in the units of what it compares: `b - a` for
+/// `a < b`, `a - b` for `a > b`, the least of `and`'s parts and the greatest of `or`'s;
+/// negative where the condition fails. Any other truth value is 1 or -1.
+pub fn margin(condition: &Expr) -> Expr {
+    use crate::symbolic::{CmpOp, Func};
+    match condition {
+        Expr::Cmp(CmpOp::Lt | CmpOp::Le, a, b) => (**b).clone() - (**a).clone(),
+        Expr::Cmp(CmpOp::Gt | CmpOp::Ge, a, b) => (**a).clone() - (**b).clone(),
+        Expr::Cmp(CmpOp::Eq, a, b) => -Expr::call(Func::Abs, vec![(**a).clone() - (**b).clone()]),
+        Expr::Cmp(CmpOp::Ne, a, b) => Expr::call(Func::Abs, vec![(**a).clone() - (**b).clone()]),
+        Expr::Not(x) => -margin(x),
+        Expr::And(xs) | Expr::Or(xs) => {
+            let f = if matches!(condition, Expr::And(_)) {
+                Func::Min
+            } else {
+                Func::Max
+            };
+            let mut parts = xs.iter().map(margin);
+            let first = parts.next().unwrap_or_else(Expr::one);
+            parts.fold(first, |m, x| Expr::call(f, vec![m, x]))
+        }
+        other => Expr::if_then_else(other.clone(), Expr::one(), -Expr::one()),
+    }
 }

@@ -24,7 +24,9 @@ pub use linear::{
 pub use plot::{bode_svg, column_units, trajectory_svg};
 pub use run::{model_summary, run_report, step_csv};
 pub use select::{select_columns, select_panels};
-pub use summary::{summarise, summary_json, summary_text, ColumnSummary, Summary};
+pub use summary::{
+    limits_json, limits_text, summarise, summary_json, summary_text, ColumnSummary, Summary,
+};
 pub use text_plot::text_plot;
 
 use std::io;

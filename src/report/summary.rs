@@ -1,4 +1,4 @@
-use crate::pipeline::Trajectory;
+use crate::pipeline::{LimitVerdict, Trajectory};
 use crate::report::format_value;
 use serde_json::{json, Map, Value};
 
@@ -82,6 +82,74 @@ pub fn summary_text(rows: &[(String, ColumnSummary)]) -> String {
         ));
     }
     out
+}
+
+/// The limits (`assert`) of a run, a line each: held or failed, when first, and the
+/// worst margin with its time. Empty for a model without limits.
+pub fn limits_text(limits: &[LimitVerdict]) -> String {
+    if limits.is_empty() {
+        return String::new();
+    }
+    let described: Vec<String> = limits.iter().map(described).collect();
+    let width = described
+        .iter()
+        .map(|d| d.chars().count())
+        .max()
+        .unwrap_or(5)
+        .max(5);
+    let mut out = format!(
+        "\n{:width$}  {:>7}  {:>16}  {:>16}  {:>10}\n",
+        "limit", "verdict", "first failed", "worst margin", "at"
+    );
+    for (l, d) in limits.iter().zip(&described) {
+        let (verdict, first) = match l.failed {
+            Some(t) => ("FAILED", format_value(t)),
+            None => ("held", "-".to_string()),
+        };
+        out.push_str(&format!(
+            "{d:width$}  {verdict:>7}  {first:>16}  {:>16}  {:>10}\n",
+            format_value(l.worst),
+            format_value(l.worst_time)
+        ));
+    }
+    out
+}
+
+/// `E4 < 45000 (pendant working limit [lb])`
+fn described(l: &LimitVerdict) -> String {
+    match &l.message {
+        Some(m) => format!("{} ({m})", l.condition),
+        None => l.condition.clone(),
+    }
+}
+
+/// The limits as JSON: `[{"condition", "message", "held", "failed_at", "worst_margin",
+/// "worst_at"}, …]`.
+pub fn limits_json(limits: &[LimitVerdict]) -> Value {
+    Value::Array(
+        limits
+            .iter()
+            .map(|l| {
+                json!({
+                    "condition": l.condition,
+                    "message": l.message,
+                    "held": l.failed.is_none(),
+                    "failed_at": l.failed,
+                    "worst_margin": number(l.worst),
+                    "worst_at": number(l.worst_time),
+                })
+            })
+            .collect(),
+    )
+}
+
+/// JSON has no NaN or infinity: `null` for them.
+fn number(v: f64) -> Value {
+    if v.is_finite() {
+        json!(v)
+    } else {
+        Value::Null
+    }
 }
 
 /// `{"NAME": {"final", "min", "t_min", "max", "t_max"}, …}`

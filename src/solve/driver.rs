@@ -2,7 +2,7 @@
 //! them, `stop when`, and relations that start on their edge.
 
 use super::system::HybridSystem;
-use super::{Event, Failure, Run, Settings, Stats};
+use super::{Event, Failure, LimitRecord, Run, Settings, Stats};
 
 /// Where one call to the solver got to.
 pub struct Step {
@@ -50,7 +50,10 @@ pub fn drive(
         return Ok(run);
     }
     let y0 = stepper.y().to_vec();
-    if stepper.system().stopped(start, &y0) {
+    let mut limits = Limits::new(stepper.system().limit_count());
+    let failed = limits.check(stepper.system(), start, &y0);
+    if stepper.system().stopped(start, &y0) || (failed && settings.stop_on_limit) {
+        run.limits = limits.records;
         run.stopped = Some(start);
         return Ok(run);
     }
@@ -126,12 +129,14 @@ pub fn drive(
                 on_edge = false;
                 stepper.set_stop_time(limit(next_break))?;
             }
-            if stepper.system().stopped(t, &y) {
+            let failed = limits.check(stepper.system(), t, &y);
+            if stepper.system().stopped(t, &y) || (failed && settings.stop_on_limit) {
                 if !emit(stepper, t, record) {
                     run.interrupted = Some(t);
                 }
                 run.stopped = Some(t);
                 run.stats = counted + stepper.stats();
+                run.limits = limits.records;
                 return Ok(run);
             }
             if changed {
@@ -143,6 +148,7 @@ pub fn drive(
                 if !emit(stepper, tout, record) {
                     run.interrupted = Some(tout);
                     run.stats = counted + stepper.stats();
+                    run.limits = limits.records;
                     return Ok(run);
                 }
                 break;
@@ -150,7 +156,45 @@ pub fn drive(
         }
     }
     run.stats = counted + stepper.stats();
+    run.limits = limits.records;
     Ok(run)
+}
+
+/// The limits watched over a run.
+struct Limits {
+    records: Vec<LimitRecord>,
+    values: Vec<f64>,
+}
+
+impl Limits {
+    fn new(count: usize) -> Limits {
+        Limits {
+            records: vec![LimitRecord::default(); count],
+            values: vec![0.0; 2 * count],
+        }
+    }
+
+    /// Looks at every limit at `t`: whether one fails here for the first time.
+    fn check(&mut self, system: &mut dyn HybridSystem, t: f64, y: &[f64]) -> bool {
+        if self.records.is_empty() {
+            return false;
+        }
+        system.limits(t, y, &mut self.values);
+        let count = self.records.len();
+        let mut newly = false;
+        for (k, r) in self.records.iter_mut().enumerate() {
+            let (holds, margin) = (self.values[k] != 0.0, self.values[count + k]);
+            if !holds && r.failed.is_none() {
+                r.failed = Some(t);
+                newly = true;
+            }
+            if margin < r.worst || r.worst_time.is_nan() {
+                r.worst = margin;
+                r.worst_time = t;
+            }
+        }
+        newly
+    }
 }
 
 /// Events this many, all within [`CHATTER_SPAN`] of the run, are a law switching back and

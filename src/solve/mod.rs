@@ -86,6 +86,8 @@ pub struct Settings {
     pub max_steps: i64,
     /// The largest step the integrator may take, for inputs it cannot foresee.
     pub max_step: Option<f64>,
+    /// A failed limit (`assert`) ends the run, as Modelica's error level does.
+    pub stop_on_limit: bool,
 }
 
 impl Settings {
@@ -147,6 +149,27 @@ pub struct Run {
     pub stopped: Option<f64>,
     /// When the caller's record callback stopped the run.
     pub interrupted: Option<f64>,
+    /// What became of each limit (`assert`).
+    pub limits: Vec<LimitRecord>,
+}
+
+/// A limit over a run: when it first failed, and its least margin (negative where it
+/// failed), seen at the output times, the events and the solver's stops.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LimitRecord {
+    pub failed: Option<f64>,
+    pub worst: f64,
+    pub worst_time: f64,
+}
+
+impl Default for LimitRecord {
+    fn default() -> LimitRecord {
+        LimitRecord {
+            failed: None,
+            worst: f64::INFINITY,
+            worst_time: f64::NAN,
+        }
+    }
 }
 
 /// Why integration stopped early.

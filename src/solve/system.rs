@@ -39,6 +39,9 @@ pub trait HybridSystem: DaeSystem {
     fn outputs(&mut self, t: f64, y: &[f64], out: &mut [f64]);
     /// Whether a `stop when` condition holds.
     fn stopped(&mut self, t: f64, y: &[f64]) -> bool;
+    fn limit_count(&self) -> usize;
+    /// Each limit's condition (1 holds, 0 fails), then each one's margin.
+    fn limits(&mut self, t: f64, y: &[f64], out: &mut [f64]);
     /// Relation `k` crossed zero in `direction` (±1): its new mode.
     fn cross(&mut self, k: usize, direction: f64) -> bool;
     /// Brings modes that disagree with the state back in line; those that changed.
@@ -98,6 +101,14 @@ impl HybridSystem for Program {
 
     fn stopped(&mut self, t: f64, y: &[f64]) -> bool {
         Program::stopped(self, t, y)
+    }
+
+    fn limit_count(&self) -> usize {
+        Program::limit_count(self)
+    }
+
+    fn limits(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        Program::limits(self, t, y, out)
     }
 
     fn cross(&mut self, k: usize, direction: f64) -> bool {

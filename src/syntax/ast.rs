@@ -103,6 +103,8 @@ pub enum Statement {
     Der(DerDecl),
     /// `stop when plane.f < 0.1;`
     StopWhen(StopDecl),
+    /// `assert E4 < 45000 "pendant working limit [lb]";`: a limit of the run.
+    Assert(AssertDecl),
     /// `port a, b;` in a component: each is one bond to the outside.
     Ports(PortDecl),
     /// `import Mechanical.*;`
@@ -212,6 +214,13 @@ pub struct DerDecl {
 #[derive(Clone, Debug, PartialEq)]
 pub struct StopDecl {
     pub condition: Expr,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct AssertDecl {
+    pub condition: Expr,
+    pub message: Option<Doc>,
     pub span: Span,
 }
 

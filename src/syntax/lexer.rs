@@ -40,6 +40,8 @@ pub enum Token<'s> {
     Der,
     #[token("when")]
     When,
+    #[token("assert")]
+    Assert,
     #[token("if")]
     If,
     #[token("then")]
@@ -140,6 +142,7 @@ fn token_text(t: &Token) -> &'static str {
         Token::State => "state",
         Token::Der => "der",
         Token::When => "when",
+        Token::Assert => "assert",
         Token::If => "if",
         Token::Then => "then",
         Token::Else => "else",

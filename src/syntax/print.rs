@@ -3,7 +3,7 @@
 //! printing and parsing agree. Every operation is parenthesised, so that the text needs
 //! no precedence to read back; numbers are written so that they parse to the same double.
 
-use super::ast::{Expr, ExprKind, JunctionKind, Model, ParameterDecl, Statement};
+use super::ast::{BinOp, Expr, ExprKind, JunctionKind, Model, ParameterDecl, Statement};
 use std::fmt::Write;
 
 /// A model (or, with `keyword` "component", a component) as text.
@@ -104,6 +104,7 @@ pub fn statement_text(st: &Statement) -> Option<String> {
         }
         Statement::Der(d) => format!("der({}) = {};", d.name.name, expr_text(&d.value)),
         Statement::StopWhen(s) => format!("stop when {};", expr_text(&s.condition)),
+        Statement::Assert(a) => format!("assert {}{};", expr_text(&a.condition), doc(&a.message)),
         Statement::Ports(p) => {
             let direction = p
                 .direction
@@ -145,6 +146,79 @@ pub fn expr_text(e: &Expr) -> String {
     }
 }
 
+/// An expression as a person writes it: parentheses only where precedence needs them
+/// (`spring.q < 0.015`, `(a + b)*c`, `-x^2`).
+pub fn readable(e: &Expr) -> String {
+    readable_above(e, 0)
+}
+
+/// How tightly an operator binds: `or` loosest, `^` tightest.
+fn precedence(op: BinOp) -> u8 {
+    match op {
+        BinOp::Or => 1,
+        BinOp::And => 2,
+        BinOp::Lt | BinOp::Le | BinOp::Gt | BinOp::Ge | BinOp::Eq | BinOp::Ne => 4,
+        BinOp::Add | BinOp::Sub => 5,
+        BinOp::Mul | BinOp::Div => 6,
+        BinOp::Pow => 8,
+    }
+}
+
+/// `e` in a place that needs at least `least` precedence, in parentheses if it binds
+/// more loosely.
+fn readable_above(e: &Expr, least: u8) -> String {
+    let (text, own) = match &e.kind {
+        ExprKind::Binary(op, a, b) => {
+            let p = precedence(*op);
+            // Left-associative but for `^`.
+            let (left, right) = if *op == BinOp::Pow {
+                (p + 1, p)
+            } else {
+                (p, p + 1)
+            };
+            let gap = if matches!(op, BinOp::Mul | BinOp::Div | BinOp::Pow) {
+                ""
+            } else {
+                " "
+            };
+            let text = format!(
+                "{}{gap}{}{gap}{}",
+                readable_above(a, left),
+                op.text(),
+                readable_above(b, right)
+            );
+            (text, p)
+        }
+        ExprKind::Neg(x) => (format!("-{}", readable_above(x, 7)), 7),
+        ExprKind::Not(x) => (format!("not {}", readable_above(x, 3)), 3),
+        ExprKind::If(c, a, b) => (
+            format!(
+                "if {} then {} else {}",
+                readable(c),
+                readable(a),
+                readable_above(b, 0)
+            ),
+            0,
+        ),
+        ExprKind::Call(f, args) => (
+            format!(
+                "{}({})",
+                f.name,
+                args.iter().map(readable).collect::<Vec<_>>().join(", ")
+            ),
+            9,
+        ),
+        // Numbers as people write them: 1000 and 0.015, 1e-9 and 3e12.
+        ExprKind::Number(v) if *v == 0.0 || (1e-4..1e7).contains(&v.abs()) => (format!("{v}"), 9),
+        _ => (expr_text(e), 9),
+    };
+    if own < least {
+        format!("({text})")
+    } else {
+        text
+    }
+}
+
 /// A number that reads back as the same double: the shortest decimal, in exponent form
 /// where that is shorter.
 fn number_text(v: f64) -> String {
@@ -154,5 +228,43 @@ fn number_text(v: f64) -> String {
         exponent
     } else {
         plain
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::readable;
+
+    fn parse(text: &str) -> Option<crate::syntax::ast::Expr> {
+        let mut sources = crate::source::Sources::new();
+        let file = sources.add("e", text);
+        crate::syntax::parse_expr(&sources, file).ok()
+    }
+
+    /// Parentheses where precedence needs them and nowhere else; the text parses back to
+    /// the same tree.
+    #[test]
+    fn readable_expressions_keep_only_needed_parentheses() {
+        for (text, wanted) in [
+            ("spring.q < 0.015", "spring.q < 0.015"),
+            ("m.f > -1", "m.f > -1"),
+            ("(a + b)*c", "(a + b)*c"),
+            ("a - (b - c)", "a - (b - c)"),
+            ("(a - b) - c", "a - b - c"),
+            ("-x^2", "-x^2"),
+            ("(-x)^2", "(-x)^2"),
+            ("a^b^c", "a^b^c"),
+            ("(a^b)^c", "(a^b)^c"),
+            ("a < 1 and (b > 2 or c > 3)", "a < 1 and (b > 2 or c > 3)"),
+            ("not (a < 1)", "not a < 1"),
+            ("abs(x - 1)/2", "abs(x - 1)/2"),
+            ("q < 1000 or q > 1e-9", "q < 1000 or q > 1e-9"),
+        ] {
+            let e = parse(text).expect("parses");
+            let shown = readable(&e);
+            assert_eq!(shown, wanted, "{text}");
+            let again = parse(&shown).expect("parses back");
+            assert_eq!(super::expr_text(&again), super::expr_text(&e), "{text}");
+        }
     }
 }

@@ -343,9 +343,9 @@ fn summary_as_text_and_json() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("json");
     for key in ["final", "min", "t_min", "max", "t_max"] {
-        assert!(v["E4"][key].is_number(), "E4 lacks {key}");
+        assert!(v["columns"]["E4"][key].is_number(), "E4 lacks {key}");
     }
-    let e4 = v["E4"]["max"].as_f64().expect("E4 max");
+    let e4 = v["columns"]["E4"]["max"].as_f64().expect("E4 max");
     assert!((e4 - 19793.50).abs() < 20.0, "E4 max {e4}");
     let o = bgl(&["simulate", "examples/bouncing_rope.bgl", "--summary", "-v"]);
     assert!(stdout(&o).starts_with("name"), "{}", stdout(&o));
@@ -1150,12 +1150,15 @@ fn vars_choose_the_columns_of_the_csv_and_the_summary() {
         "E*",
         "--summary",
     ]));
+    // The columns' table, then (after a blank line) the model's limits.
     let rows: Vec<&str> = summary
         .lines()
         .skip(1)
+        .take_while(|l| !l.is_empty())
         .map(|l| l.split_whitespace().next().unwrap_or(""))
         .collect();
     assert_eq!(rows, ["E4", "E9", "E13"]);
+    assert!(summary.contains("\nlimit "), "{summary}");
     let o = bgl(&["simulate", "examples/landing_gear.bgl", "--vars", "C2.x"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(

@@ -15,3 +15,4 @@ mod parser;
 mod properties;
 mod repl;
 mod robustness;
+mod studies;
