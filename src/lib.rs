@@ -81,6 +81,7 @@ pub mod report;
 pub mod session;
 pub mod solve;
 pub mod source;
+pub mod study;
 pub use session::Session;
 pub mod symbolic;
 pub mod syntax;

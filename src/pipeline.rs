@@ -415,8 +415,28 @@ pub fn simulate_with(
     options: &SimulationOptions,
     sink: &mut dyn FnMut(f64, &[f64]) -> bool,
 ) -> Result<Trajectory> {
-    let model = &analysis.model;
-    let eqs = &analysis.equations;
+    let prepared = instantiate(analysis, compiled, options)?;
+    conclude(analysis, options, run_prepared(prepared, options, sink))
+}
+
+/// A run done, before it is explained in the model's terms by [`conclude`].
+pub struct Ran {
+    pub result: std::result::Result<solve::Run, solve::Failure>,
+    pub program: Program,
+    pub settings: Settings,
+    pub order: Vec<usize>,
+    pub state_names: Vec<String>,
+    pub start_warnings: Vec<Diagnostic>,
+}
+
+/// Integrates a prepared program, handing each row to `sink` in the model's order of
+/// states. It needs nothing of the analysis, so that many run at once on other threads
+/// (a sweep), each explained afterwards by [`conclude`].
+pub fn run_prepared(
+    prepared: Prepared,
+    options: &SimulationOptions,
+    sink: &mut dyn FnMut(f64, &[f64]) -> bool,
+) -> Ran {
     let Prepared {
         mut program,
         y0,
@@ -424,7 +444,7 @@ pub fn simulate_with(
         order,
         state_names,
         warnings: start_warnings,
-    } = instantiate(analysis, compiled, options)?;
+    } = prepared;
     let mut original = Vec::new();
     let cancelled = || {
         options
@@ -448,6 +468,29 @@ pub fn simulate_with(
         f.state = f.state.map(|k| order[k]);
         f
     });
+    Ran {
+        result,
+        program,
+        settings,
+        order,
+        state_names,
+        start_warnings,
+    }
+}
+
+/// A run in the model's terms: its events and limits by name, its warnings, or its
+/// failure explained.
+pub fn conclude(analysis: &Analysis, options: &SimulationOptions, ran: Ran) -> Result<Trajectory> {
+    let model = &analysis.model;
+    let eqs = &analysis.equations;
+    let Ran {
+        result,
+        program,
+        settings,
+        order,
+        state_names,
+        start_warnings,
+    } = ran;
     let mut names = state_names.clone();
     names.extend(model.outputs.iter().map(|o| o.name.clone()));
     match result {

@@ -350,6 +350,31 @@ impl Session {
         pipeline::simulate_with(a, self.compiled()?, &self.with_overrides(a, options), sink)
     }
 
+    /// A sweep's plan from its words (see [`crate::study::Plan::new`]).
+    pub fn sweep_plan(
+        &self,
+        sets: &[String],
+        summaries: &[String],
+        shard: Option<&str>,
+    ) -> Result<crate::study::Plan> {
+        crate::study::Plan::new(self.analysis()?, sets, summaries, shard).map_err(|d| vec![d])
+    }
+
+    /// Runs a sweep on `jobs` threads with the session's parameter values under the swept
+    /// ones, one compilation for every run, handing each row to `out` in the plan's order
+    /// (see [`crate::study::sweep`]).
+    pub fn sweep(
+        &self,
+        plan: &crate::study::Plan,
+        options: &SimulationOptions,
+        jobs: usize,
+        out: &mut dyn FnMut(crate::study::SweepRow) -> bool,
+    ) -> Result<()> {
+        let a = self.analysis()?;
+        let options = self.with_overrides(a, options);
+        crate::study::sweep(a, self.compiled()?, &options, plan, jobs, out).map_err(|d| vec![d])
+    }
+
     /// The columns of a run after `time`: every state, then every output.
     pub fn columns(&self) -> Result<Vec<String>> {
         Ok(pipeline::column_names(self.analysis()?))

@@ -10,7 +10,9 @@ mod linear;
 mod output;
 mod progress;
 mod repl;
+mod run_args;
 mod simulate;
+mod sweep;
 
 use crate::diagnostics::{code, Diagnostic};
 use crate::equations::Style;
@@ -37,6 +39,7 @@ Examples:
   bgl tf examples/mass_spring_damper.bgl --input force.e --output spring.q --symbolic
   bgl bode examples/parallel_rlc.bgl --input source.f --output capacitor.q --plot bode.svg
   bgl simulate examples/arresting_gear.bgl --set v0=250 --summary
+  bgl sweep examples/arresting_gear.bgl --set M=120:240:7 --set v0=150:300:7 --plot envelope.svg
   bgl check my_model.bgl --lib my_components/
   bgl simulate examples/landing_gear.bgl -o out/landing_gear.csv --plot out/landing_gear.svg
   bgl simulate examples/landing_gear.bgl --stop 2 --set m1=300 --rtol 1e-8
@@ -83,6 +86,12 @@ enum Command {
   bgl simulate examples/landing_gear.bgl --stop 2 -o out.csv --plot out.svg
   bgl simulate examples/arresting_gear.bgl --vars THETA,Q4+Q9 --plot fig9.svg --summary")]
     Simulate(simulate::Args),
+    /// Run every combination of swept parameter values, in parallel, one row per run:
+    /// the summaries asked for and each limit's verdict
+    #[command(after_help = "Examples:
+  bgl sweep examples/arresting_gear.bgl --set v0=200,250,300 --summary max:E4,max:E9,max:Q11
+  bgl sweep examples/arresting_gear.bgl --set M=120:240:7 --set v0=150:300:7 -o runs.csv --plot envelope.svg")]
+    Sweep(sweep::Args),
     /// State-space matrices A, B, C, D (symbolic, or at an operating point)
     #[command(after_help = "Example:
   bgl linear examples/landing_gear.bgl --symbolic --style campg   (the seed's matrix (17))")]
@@ -262,6 +271,7 @@ fn run(cli: Cli) -> Outcome {
         Command::Equations(args) => equations::run(args, session),
         Command::Graph(args) => graph::run(args, session),
         Command::Simulate(args) => simulate::run(args, session),
+        Command::Sweep(args) => sweep::run(args, session),
         Command::Linear(args) => linear::linear(args, session),
         Command::Tf(args) => linear::tf(args, session),
         Command::Modes(args) => linear::modes(args, session),

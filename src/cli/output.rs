@@ -115,3 +115,14 @@ pub fn write_json(value: &serde_json::Value) -> Outcome {
         ),
     )
 }
+
+/// A failed write of a command's output: nothing of it was kept.
+pub fn cannot_write(output: Option<&Path>, e: &std::io::Error) -> Outcome {
+    let what = output.map_or("standard output".to_string(), |p| {
+        format!("`{}`", p.display())
+    });
+    usage(
+        Diagnostic::error(code::IO, format!("cannot write {what}: {e}"))
+            .help("nothing was kept: free space on the device, or write somewhere else with -o"),
+    )
+}

@@ -1,35 +1,18 @@
 //! `bgl simulate`: integrate the model and write its trajectory, a plot or a summary.
 
-use super::output::{distinct_outputs, fail, print_diagnostics, usage, write_output};
+use super::output::{cannot_write, distinct_outputs, fail, print_diagnostics, usage, write_output};
 use super::progress::Bar;
+use super::run_args::RunArgs;
 use super::{apply_set, load, Format, Outcome};
 use crate::diagnostics::{code, Diagnostic};
 use crate::pipeline::SimulationOptions;
 use crate::report;
-use crate::solve::{LinearSolver, Method, Solver};
 use crate::Session;
-use clap::ValueEnum;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
     file: PathBuf,
-    /// Stop time [default: experiment(stop), else 1]
-    #[arg(long, allow_hyphen_values = true)]
-    stop: Option<f64>,
-    /// Output interval [default: experiment(interval), else (stop - start)/500]
-    #[arg(long, allow_hyphen_values = true)]
-    interval: Option<f64>,
-    /// Relative tolerance [default: experiment(tolerance), else 1e-6]
-    #[arg(long, visible_alias = "tolerance", allow_hyphen_values = true)]
-    rtol: Option<f64>,
-    /// Absolute tolerance [default: rtol times each variable's largest magnitude so far,
-    /// and at least 1e-3 rtol]
-    #[arg(long, allow_hyphen_values = true)]
-    atol: Option<f64>,
-    /// The largest step the integrator may take [default: experiment(maxStep), else none]
-    #[arg(long, allow_hyphen_values = true)]
-    max_step: Option<f64>,
     /// Override a parameter: NAME=VALUE (repeatable)
     #[arg(long = "set", value_name = "NAME=VALUE")]
     set: Vec<String>,
@@ -47,10 +30,6 @@ pub struct Args {
     /// Print solver statistics and every event to standard error
     #[arg(short, long)]
     verbose: bool,
-    /// End the run where a limit (`assert`) first fails, rather than recording it and
-    /// going on
-    #[arg(long)]
-    stop_on_limit: bool,
     /// No progress bar (drawn on a terminal for runs longer than a second)
     #[arg(short, long)]
     quiet: bool,
@@ -60,67 +39,13 @@ pub struct Args {
     /// The form of --summary
     #[arg(long, value_enum, default_value_t = Format::Text)]
     format: Format,
-    /// CVODE's method: bdf for stiff models, adams for smooth non-stiff ones
-    #[arg(long, value_enum, default_value_t = MethodArg::Bdf)]
-    method: MethodArg,
-    /// The solver: auto takes CVODE for an ODE and IDA for a DAE
-    #[arg(long, value_enum, default_value_t = SolverArg::Auto)]
-    solver: SolverArg,
-    /// The Newton iteration's linear solver: auto takes dense below 64 variables, band
-    /// for a narrow Jacobian, sparse (faer's LU) otherwise
-    #[arg(long, value_enum, default_value_t = LinearArg::Auto)]
-    linear_solver: LinearArg,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum LinearArg {
-    Auto,
-    Dense,
-    Band,
-    Sparse,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum SolverArg {
-    Auto,
-    Cvode,
-    Ida,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum MethodArg {
-    Bdf,
-    Adams,
+    #[command(flatten)]
+    run: RunArgs,
 }
 
 impl Args {
     fn options(&self, bar: &Bar) -> SimulationOptions {
-        SimulationOptions {
-            progress: bar.progress(),
-            stop_on_limit: self.stop_on_limit,
-            stop: self.stop,
-            interval: self.interval,
-            rtol: self.rtol,
-            atol: self.atol,
-            max_step: self.max_step,
-            cancel: Some(super::cancel_flag()),
-            overrides: Vec::new(),
-            method: match self.method {
-                MethodArg::Bdf => Method::Bdf,
-                MethodArg::Adams => Method::Adams,
-            },
-            solver: match self.solver {
-                SolverArg::Auto => Solver::Auto,
-                SolverArg::Cvode => Solver::Cvode,
-                SolverArg::Ida => Solver::Ida,
-            },
-            linear: match self.linear_solver {
-                LinearArg::Auto => LinearSolver::Auto,
-                LinearArg::Dense => LinearSolver::Dense,
-                LinearArg::Band => LinearSolver::Band,
-                LinearArg::Sparse => LinearSolver::Sparse,
-            },
-        }
+        self.run.options(bar)
     }
 }
 
@@ -162,7 +87,7 @@ fn streamed(args: &Args, session: &mut Session) -> Outcome {
     if to_csv {
         match report::CsvWriter::create(args.output.as_deref(), &names) {
             Ok(w) => csv = Some(w),
-            Err(e) => return cannot_write(args, &e),
+            Err(e) => return cannot_write(args.output.as_deref(), &e),
         }
     }
     let mut summary = report::Summary::new(names.len());
@@ -186,7 +111,7 @@ fn streamed(args: &Args, session: &mut Session) -> Outcome {
         Err(_) if broken_pipe => return Outcome::Ok,
         Err(d) => {
             if let Some(e) = csv.as_ref().and_then(|w| w.error.as_ref()) {
-                return cannot_write(args, e);
+                return cannot_write(args.output.as_deref(), e);
             }
             // The unfinished file goes with the writer.
             drop(csv);
@@ -195,7 +120,7 @@ fn streamed(args: &Args, session: &mut Session) -> Outcome {
     };
     if let Some(w) = csv {
         if let Err(e) = w.finish() {
-            return cannot_write(args, &e);
+            return cannot_write(args.output.as_deref(), &e);
         }
     }
     finish(args, session, &trajectory, &summary.named(&names))
@@ -273,17 +198,4 @@ fn finish(
             write_output(None, &format!("{both}\n"))
         }
     }
-}
-
-fn cannot_write(args: &Args, e: &std::io::Error) -> Outcome {
-    let what = args
-        .output
-        .as_ref()
-        .map_or("standard output".to_string(), |p| {
-            format!("`{}`", p.display())
-        });
-    usage(
-        Diagnostic::error(code::IO, format!("cannot write {what}: {e}"))
-            .help("nothing was kept: free space on the device, or write somewhere else with -o"),
-    )
 }

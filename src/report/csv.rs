@@ -204,19 +204,7 @@ const QUEUED_BYTES: usize = 4 << 20;
 impl CsvWriter {
     /// Starts the file (or standard output) with its header, `time,<names…>`.
     pub fn create(path: Option<&Path>, names: &[String]) -> io::Result<CsvWriter> {
-        let (file, rename): (Box<dyn Write + Send>, _) = match path {
-            None => (Box::new(io::stdout()), None),
-            Some(p) => match super::temporary(p)? {
-                Some(tmp) => {
-                    let file = std::fs::File::create(&tmp).inspect_err(|_| super::settled(&tmp))?;
-                    (Box::new(file), Some((tmp, p.to_path_buf())))
-                }
-                None => (
-                    Box::new(std::fs::OpenOptions::new().write(true).open(p)?),
-                    None,
-                ),
-            },
-        };
+        let (file, rename) = super::open_target(path)?;
         let mut out = BufWriter::with_capacity(1 << 16, file);
         let header = format!("time,{}\n", names.join(","));
         let capacity = (QUEUED_BYTES / (8 * (names.len() + 1))).clamp(2, 1024);
@@ -283,15 +271,7 @@ impl CsvWriter {
         if let Some(e) = self.error.take() {
             return Err(e);
         }
-        if let Some((tmp, target)) = self.rename.take() {
-            let renamed = std::fs::rename(&tmp, &target);
-            if renamed.is_err() {
-                let _ = std::fs::remove_file(&tmp);
-            }
-            super::settled(&tmp);
-            renamed?;
-        }
-        Ok(())
+        super::settle(self.rename.take(), true)
     }
 }
 
@@ -299,10 +279,7 @@ impl Drop for CsvWriter {
     /// Not finished: the temporary file goes, once the writer has let go of it.
     fn drop(&mut self) {
         self.join();
-        if let Some((tmp, _)) = self.rename.take() {
-            let _ = std::fs::remove_file(&tmp);
-            super::settled(&tmp);
-        }
+        let _ = super::settle(self.rename.take(), false);
     }
 }
 

@@ -2,6 +2,7 @@
 
 mod causality;
 mod csv;
+mod envelope;
 pub(crate) mod equations;
 mod graph;
 mod graph_svg;
@@ -15,6 +16,7 @@ mod text_plot;
 
 pub use causality::{causality_json, causality_text};
 pub use csv::{format_value, trajectory_csv, CsvWriter};
+pub use envelope::envelope_svg;
 pub use equations::{equations_json, equations_text};
 pub use graph::graph_dot;
 pub use graph_svg::graph_svg;
@@ -25,7 +27,8 @@ pub use plot::{bode_svg, column_units, trajectory_svg};
 pub use run::{model_summary, run_report, step_csv};
 pub use select::{select_columns, select_panels};
 pub use summary::{
-    limits_json, limits_text, summarise, summary_json, summary_text, ColumnSummary, Summary,
+    json_number, limits_json, limits_text, summarise, summary_json, summary_text, ColumnSummary,
+    Summary,
 };
 pub use text_plot::text_plot;
 
@@ -73,6 +76,77 @@ fn temporary(path: &Path) -> io::Result<Option<PathBuf>> {
 fn settled(tmp: &Path) {
     if let Ok(mut pending) = PENDING.lock() {
         pending.retain(|p| p != tmp);
+    }
+}
+
+/// A temporary file and the target it becomes.
+type Rename = Option<(PathBuf, PathBuf)>;
+
+/// Where a streamed output goes: standard output without a path, else a temporary file
+/// beside the target (written to directly where the target is no regular file).
+fn open_target(path: Option<&Path>) -> io::Result<(Box<dyn io::Write + Send>, Rename)> {
+    Ok(match path {
+        None => (Box::new(io::stdout()), None),
+        Some(p) => match temporary(p)? {
+            Some(tmp) => {
+                let file = std::fs::File::create(&tmp).inspect_err(|_| settled(&tmp))?;
+                (Box::new(file), Some((tmp, p.to_path_buf())))
+            }
+            None => (
+                Box::new(std::fs::OpenOptions::new().write(true).open(p)?),
+                None,
+            ),
+        },
+    })
+}
+
+/// The temporary file becomes its target (`keep`) or goes.
+fn settle(rename: Rename, keep: bool) -> io::Result<()> {
+    let Some((tmp, target)) = rename else {
+        return Ok(());
+    };
+    let renamed = if keep {
+        std::fs::rename(&tmp, &target)
+    } else {
+        Ok(())
+    };
+    if !keep || renamed.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    settled(&tmp);
+    renamed
+}
+
+/// An output written as it comes, whole or not at all: [`StreamedFile::commit`] gives
+/// the file its name; dropped before that, it is removed.
+pub struct StreamedFile {
+    out: io::BufWriter<Box<dyn io::Write + Send>>,
+    rename: Rename,
+}
+
+impl StreamedFile {
+    /// To `path`, or standard output.
+    pub fn create(path: Option<&Path>) -> io::Result<StreamedFile> {
+        let (file, rename) = open_target(path)?;
+        Ok(StreamedFile {
+            out: io::BufWriter::with_capacity(1 << 16, file),
+            rename,
+        })
+    }
+
+    pub fn write(&mut self, text: &str) -> io::Result<()> {
+        io::Write::write_all(&mut self.out, text.as_bytes())
+    }
+
+    pub fn commit(mut self) -> io::Result<()> {
+        io::Write::flush(&mut self.out)?;
+        settle(self.rename.take(), true)
+    }
+}
+
+impl Drop for StreamedFile {
+    fn drop(&mut self) {
+        let _ = settle(self.rename.take(), false);
     }
 }
 

@@ -30,7 +30,7 @@ pub fn column_units(model: &Model) -> HashMap<String, String> {
 }
 
 /// The last bracketed word of a documentation string.
-fn unit(doc: &str) -> Option<String> {
+pub(crate) fn unit(doc: &str) -> Option<String> {
     let open = doc.rfind('[')?;
     let close = open + doc[open..].find(']')?;
     let unit = doc[open + 1..close].trim();
@@ -134,7 +134,7 @@ pub fn trajectory_svg(
 
 /// A tick's label as a person writes it: `0.018`, `2500`, `-1.5`, and `1.2e-7` only
 /// for the very small and the very large; four significant digits at most.
-fn tick(v: f64) -> String {
+pub(crate) fn tick(v: f64) -> String {
     let a = v.abs();
     if a == 0.0 || !v.is_finite() {
         return if v.is_finite() {

@@ -46,6 +46,10 @@ impl Summary {
         }
     }
 
+    pub fn columns(&self) -> &[ColumnSummary] {
+        &self.columns
+    }
+
     /// The summaries by column name.
     pub fn named(&self, names: &[String]) -> Vec<(String, ColumnSummary)> {
         names
@@ -135,8 +139,8 @@ pub fn limits_json(limits: &[LimitVerdict]) -> Value {
                     "message": l.message,
                     "held": l.failed.is_none(),
                     "failed_at": l.failed,
-                    "worst_margin": number(l.worst),
-                    "worst_at": number(l.worst_time),
+                    "worst_margin": json_number(l.worst),
+                    "worst_at": json_number(l.worst_time),
                 })
             })
             .collect(),
@@ -144,7 +148,7 @@ pub fn limits_json(limits: &[LimitVerdict]) -> Value {
 }
 
 /// JSON has no NaN or infinity: `null` for them.
-fn number(v: f64) -> Value {
+pub fn json_number(v: f64) -> Value {
     if v.is_finite() {
         json!(v)
     } else {

@@ -36,11 +36,14 @@ pub fn drive(
 ) -> Result<Run, Failure> {
     let (n, outputs) = (stepper.system().n(), stepper.system().output_count());
     let mut row = vec![0.0; n + outputs];
+    // The state, copied out of the solver (which the system's calls borrow), reused.
+    let mut state = Vec::new();
     let mut emit =
         |stepper: &mut dyn Stepper, t: f64, record: &mut dyn FnMut(f64, &[f64]) -> bool| {
-            let y = stepper.y().to_vec();
-            row[..n].copy_from_slice(&y[..n]);
-            stepper.system().outputs(t, &y, &mut row[n..]);
+            state.clear();
+            state.extend_from_slice(stepper.y());
+            row[..n].copy_from_slice(&state[..n]);
+            stepper.system().outputs(t, &state, &mut row[n..]);
             record(t, &row)
         };
     let mut run = Run::default();
@@ -81,6 +84,7 @@ pub fn drive(
     // internal step at a time until it leaves it: the solver sees no sign change there.
     let mut on_edge = stepper.system().on_edge(start, &y0);
     let mut chatter = Chatter::new(settings);
+    let mut y = Vec::new();
     for tout in settings.output_times().into_iter().skip(1) {
         loop {
             let corner = limit(next_break);
@@ -89,7 +93,8 @@ pub fn drive(
             }
             let step = stepper.advance(tout.min(corner), on_edge)?;
             let t = step.time;
-            let y = stepper.y().to_vec();
+            y.clear();
+            y.extend_from_slice(stepper.y());
             let mut changed = false;
             if step.root {
                 stepper.roots(&mut found);

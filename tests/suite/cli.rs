@@ -1,26 +1,9 @@
 //! The `bgl` binary as a user runs it: exit codes, output files, formats.
 
-use crate::common;
+use crate::common::{self, bgl, stderr, stdout};
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-fn bgl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bgl"))
-        .args(args)
-        .current_dir(common::root())
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("bgl runs")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// A fresh scratch folder for one test.
 fn scratch(name: &str) -> PathBuf {
@@ -1058,6 +1041,7 @@ fn every_commands_help_has_an_example_that_runs() {
         "equations",
         "graph",
         "simulate",
+        "sweep",
         "linear",
         "tf",
         "modes",
@@ -1297,8 +1281,9 @@ fn a_long_run_shows_progress_on_a_terminal_unless_quiet() {
     assert!(stderr(&plain).is_empty(), "{}", stderr(&plain));
 }
 
-/// The README's picture of the arresting gear is what `bgl graph` draws today (it was
-/// looked at when committed; regenerate it with the command the README shows).
+/// The README's pictures of the arresting gear, its bond graph and its envelope, are what
+/// bgl draws today (they were looked at when committed; regenerate them with the commands
+/// the README shows).
 #[test]
 fn the_readmes_bond_graph_picture_is_current() {
     let o = bgl(&["graph", "examples/arresting_gear.bgl", "--format", "svg"]);
@@ -1308,5 +1293,27 @@ fn the_readmes_bond_graph_picture_is_current() {
     assert!(
         stdout(&o) == committed,
         "regenerate it: bgl graph examples/arresting_gear.bgl -o docs/figures/arresting_gear.svg"
+    );
+    let dir = scratch("envelope");
+    let drawn = dir.join("envelope.svg");
+    let o = bgl(&[
+        "sweep",
+        "examples/arresting_gear.bgl",
+        "--set",
+        "M=120:240:7",
+        "--set",
+        "v0=150:300:7",
+        "-o",
+        &dir.join("runs.csv").display().to_string(),
+        "--plot",
+        &drawn.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let same = std::fs::read(&drawn).ok()
+        == std::fs::read(common::root().join("docs/figures/envelope.svg")).ok();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(
+        same,
+        "regenerate docs/figures/envelope.svg with the README's command"
     );
 }

@@ -1,6 +1,6 @@
 //! Design studies: limits (`assert`) over a run, checked against closed forms.
 
-use crate::common;
+use crate::common::{self, bgl, stderr, stdout};
 use bgl::pipeline::SimulationOptions;
 
 /// A unit mass on a spring of stiffness k, pushed by a unit force from rest: the stretch
@@ -101,4 +101,251 @@ end Two;
     let failed = run.limits[1].failed.expect("the hard spring's limit fails");
     let exact = (-0.875f64).acos() / 500f64.sqrt();
     assert!((failed - exact).abs() < 1e-7, "{failed} against {exact}");
+}
+
+/// A scratch folder for one test, with the pushed spring's model in it.
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("bgl-study-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("a folder");
+    std::fs::write(dir.join("pushed.bgl"), PUSHED_SPRING).expect("the model");
+    dir
+}
+
+fn csv_rows(text: &str) -> Vec<Vec<String>> {
+    text.lines()
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect()
+}
+
+/// Sweeping the stiffness: the greatest stretch is 2/k (the closed form, to the solver's
+/// 1e-6 relative tolerance and the 1 ms output grid: 1e-4 relative is loose), and the
+/// stretch limit fails exactly where 2/k > 0.015, k < 133.3.
+#[test]
+fn a_sweep_of_the_stiffness_matches_the_closed_form_and_the_limit() {
+    let dir = scratch("stiffness");
+    let model = dir.join("pushed.bgl").display().to_string();
+    let o = bgl(&[
+        "sweep",
+        &model,
+        "--set",
+        "k=100:200:5",
+        "--summary",
+        "max:spring.q",
+    ]);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let rows = csv_rows(&stdout(&o));
+    assert_eq!(
+        rows[0],
+        [
+            "k",
+            "max:spring.q",
+            "limit:spring.q < 0.015",
+            "limit:mass.f > -1 and mass.f < 1",
+            "status"
+        ]
+    );
+    assert_eq!(rows.len(), 6, "{rows:?}");
+    for row in &rows[1..] {
+        let k: f64 = row[0].parse().expect("k");
+        let q: f64 = row[1].parse().expect("max q");
+        assert!((q - 2.0 / k).abs() < 1e-4 * 2.0 / k, "k = {k}: {q}");
+        let fails = 2.0 / k > 0.015;
+        assert_eq!(row[2], if fails { "failed" } else { "held" }, "k = {k}");
+        assert_eq!(row[3], "held");
+        assert_eq!(row[4], "ok");
+    }
+}
+
+/// Each row of a sweep is what `bgl simulate --summary` gives for the same values (to
+/// every digit: the same program, run the same way), in the same order whatever the
+/// number of threads; the shards of a sweep concatenate to the whole.
+#[test]
+fn a_sweep_agrees_with_single_runs_in_any_order_of_threads_and_shards() {
+    let sweep = |extra: &[&str]| {
+        let mut args = vec![
+            "sweep",
+            "examples/arresting_gear.bgl",
+            "--set",
+            "M=150,220",
+            "--set",
+            "v0=200:300:3",
+            "--summary",
+            "max:E9,final:Q1",
+        ];
+        args.extend_from_slice(extra);
+        let o = bgl(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        stdout(&o)
+    };
+    let (one, two) = (sweep(&["--jobs", "1"]), sweep(&["--jobs", "2"]));
+    assert_eq!(one, two);
+    let shards: String = (1..=4)
+        .map(|i| sweep(&["--shard", &format!("{i}/4")]))
+        .collect();
+    assert_eq!(shards, one);
+    let rows = csv_rows(&one);
+    assert_eq!(rows.len(), 7);
+    for row in &rows[1..] {
+        let o = bgl(&[
+            "simulate",
+            "examples/arresting_gear.bgl",
+            "--set",
+            &format!("M={}", row[0]),
+            "--set",
+            &format!("v0={}", row[1]),
+            "--vars",
+            "E9,Q1",
+            "--summary",
+            "--format",
+            "json",
+        ]);
+        let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("JSON");
+        let e9 = v["columns"]["E9"]["max"].as_f64().expect("max E9");
+        let q1 = v["columns"]["Q1"]["final"].as_f64().expect("final Q1");
+        assert_eq!(row[2], bgl::report::format_value(e9), "{row:?}");
+        assert_eq!(row[3], bgl::report::format_value(q1), "{row:?}");
+        let held: Vec<bool> = v["limits"]
+            .as_array()
+            .expect("limits")
+            .iter()
+            .map(|l| l["held"].as_bool().expect("held"))
+            .collect();
+        let swept: Vec<bool> = row[4..8].iter().map(|c| c == "held").collect();
+        assert_eq!(swept, held, "{row:?}");
+    }
+}
+
+/// A run that fails says why in its row and the others go on; JSON has the same runs.
+#[test]
+fn a_failing_run_says_why_and_the_sweep_goes_on() {
+    let dir = scratch("failing");
+    let model = dir.join("pushed.bgl");
+    let text = PUSHED_SPRING.replace(
+        "experiment(stop = 1, interval = 0.001);",
+        "parameter Real T = 1;\n  experiment(stop = T);",
+    );
+    std::fs::write(&model, text).expect("the model");
+    let model = model.display().to_string();
+    let o = bgl(&["sweep", &model, "--set", "T=1,-1,2"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = stdout(&o);
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), 4, "{out}");
+    assert!(
+        lines[1].ends_with(",ok") && lines[3].ends_with(",ok"),
+        "{out}"
+    );
+    assert!(
+        lines[2].starts_with("-1,,") && lines[2].contains("stop"),
+        "{out}"
+    );
+    // As many cells as the header, the reason last.
+    assert_eq!(
+        lines[2].split(',').count(),
+        lines[0].split(',').count(),
+        "{out}"
+    );
+    let json = dir.join("runs.json");
+    let o = bgl(&[
+        "sweep",
+        &model,
+        "--set",
+        "T=1,-1,2",
+        "-o",
+        &json.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let runs: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("the JSON")).expect("JSON");
+    let _ = std::fs::remove_dir_all(&dir);
+    let runs = runs.as_array().expect("an array");
+    assert_eq!(runs.len(), 3);
+    assert!(runs[0]["error"].is_null() && runs[1]["error"].is_string());
+    assert_eq!(runs[2]["parameters"]["T"], 2.0);
+    assert_eq!(runs[2]["limits"][0]["held"], false);
+}
+
+/// Bad sweeps are usage errors that say what to write, and write nothing.
+#[test]
+fn bad_sweeps_are_usage_errors_and_write_nothing() {
+    let dir = scratch("bad");
+    let model = dir.join("pushed.bgl").display().to_string();
+    let out = dir.join("runs.csv").display().to_string();
+    for (args, says) in [
+        (vec!["--set", "kk=1,2"], "did you mean `k`?"),
+        (vec!["--set", "k=1:2:0"], "has no points"),
+        (vec!["--set", "k=1:x:3"], "is not a number"),
+        (vec!["--set", "k"], "NAME=VALUES"),
+        (
+            vec!["--set", "k=1,2", "--summary", "top:spring.q"],
+            "not a statistic",
+        ),
+        (
+            vec!["--set", "k=1,2", "--summary", "max:spring.x"],
+            "did you mean `spring.q`?",
+        ),
+        (vec!["--set", "k=1,2", "--shard", "3/2"], "1 ≤ I ≤ N"),
+        (
+            vec!["--set", "k=1,2", "--plot", "e.svg"],
+            "two swept parameters",
+        ),
+        (vec!["--set", "k=1,2", "--set", "k=3"], "swept twice"),
+    ] {
+        let mut all = vec!["sweep", model.as_str(), "-o", out.as_str()];
+        all.extend(args.iter().copied());
+        let o = bgl(&all);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+        assert!(
+            !std::path::Path::new(&out).exists(),
+            "{args:?} wrote a file"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The seed's design question as a picture: the envelope over weight and speed is SVG
+/// with its axes named in their units, a point per run and the limits in the legend.
+#[test]
+fn the_envelope_over_two_parameters_is_drawn() {
+    let dir = scratch("envelope");
+    let svg = dir.join("envelope.svg");
+    let o = bgl(&[
+        "sweep",
+        "examples/arresting_gear.bgl",
+        "--set",
+        "M=120:240:4",
+        "--set",
+        "v0=150:300:4",
+        "-o",
+        &dir.join("runs.csv").display().to_string(),
+        "--plot",
+        &svg.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&svg).expect("the envelope");
+    let _ = std::fs::remove_dir_all(&dir);
+    let doc = roxmltree::Document::parse(&text).expect("well-formed SVG");
+    let labels: Vec<&str> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter_map(|n| n.text())
+        .map(str::trim)
+        .collect();
+    for wanted in [
+        "M [slug]",
+        "v0 [ft/s]",
+        "every limit held",
+        "E9 < 45000 failed",
+    ] {
+        assert!(labels.contains(&wanted), "no `{wanted}` in {labels:?}");
+    }
+    let points = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("circle"))
+        .count();
+    // The 16 runs and the legend's markers.
+    assert!(points >= 16, "{points} circles");
 }

@@ -1,0 +1,382 @@
+//! Parameter sweeps: every combination of the swept parameters' values, compiled once and
+//! run in parallel (rayon), each run summarised as it goes (the final, least or greatest
+//! value of the columns asked for, and when) with its limits' verdicts. Rows come out in
+//! the plan's order whatever the number of threads, a few at a time, so that a long sweep
+//! is not held in memory.
+
+use super::values::{parse_values, MAX_RUNS};
+use crate::diagnostics::{closest, code, Diagnostic};
+use crate::pipeline::{self, Analysis, Compiled, LimitVerdict, SimulationOptions};
+use crate::report::{ColumnSummary, Summary};
+use rayon::prelude::*;
+
+/// One swept parameter and its values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Axis {
+    pub name: String,
+    /// The parameter's index in the model.
+    pub parameter: usize,
+    pub values: Vec<f64>,
+}
+
+/// What a run reports of a column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Statistic {
+    Final,
+    Min,
+    Max,
+    /// When the least value was reached.
+    TimeOfMin,
+    TimeOfMax,
+}
+
+impl Statistic {
+    const NAMES: [(&'static str, Statistic); 5] = [
+        ("final", Statistic::Final),
+        ("min", Statistic::Min),
+        ("max", Statistic::Max),
+        ("t_min", Statistic::TimeOfMin),
+        ("t_max", Statistic::TimeOfMax),
+    ];
+
+    fn of(self, s: &ColumnSummary) -> f64 {
+        match self {
+            Statistic::Final => s.last,
+            Statistic::Min => s.min,
+            Statistic::Max => s.max,
+            Statistic::TimeOfMin => s.t_min,
+            Statistic::TimeOfMax => s.t_max,
+        }
+    }
+}
+
+/// `max:E4`: a statistic of a column, named as asked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Wanted {
+    pub label: String,
+    pub statistic: Statistic,
+    /// The column's index among the run's columns (states, then outputs).
+    pub column: usize,
+}
+
+/// A sweep: its axes, what each run reports, and which of the runs to do (a shard).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    pub axes: Vec<Axis>,
+    pub wanted: Vec<Wanted>,
+    /// The runs of this shard, by index in the whole sweep.
+    pub runs: std::ops::Range<usize>,
+}
+
+/// One run of a sweep: its index, the swept parameters' values, and what it gave.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepRow {
+    pub run: usize,
+    pub point: Vec<f64>,
+    pub outcome: Result<Summarised, String>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Summarised {
+    /// One value for each of the plan's [`Wanted`].
+    pub values: Vec<f64>,
+    pub limits: Vec<LimitVerdict>,
+}
+
+impl Plan {
+    /// A plan from the command line's words: `NAME=VALUES` for each axis (see
+    /// [`parse_values`]), `STAT:COLUMN` for each summary (none: the greatest value of
+    /// every output), and `I/N` for a shard.
+    pub fn new(
+        analysis: &Analysis,
+        sets: &[String],
+        summaries: &[String],
+        shard: Option<&str>,
+    ) -> Result<Plan, Diagnostic> {
+        let model = &analysis.model;
+        let mut axes: Vec<Axis> = Vec::new();
+        for set in sets {
+            let Some((name, spec)) = set.split_once('=') else {
+                return Err(usage(
+                    format!("`{set}`: a swept parameter is NAME=VALUES"),
+                    "for example --set M=120:240:7 or --set v0=200,250,300",
+                ));
+            };
+            let name = name.trim();
+            let Some(parameter) = model.parameter(name) else {
+                let names = model.parameters.iter().map(|p| p.name.as_str());
+                let hint = match closest(name, names) {
+                    Some(c) => format!("did you mean `{c}`?"),
+                    None => "`bgl check` lists the model's parameters".to_string(),
+                };
+                return Err(usage(
+                    format!("`{name}` is not a parameter of the model"),
+                    hint,
+                ));
+            };
+            if axes.iter().any(|a| a.parameter == parameter) {
+                return Err(usage(
+                    format!("`{name}` is swept twice"),
+                    "give all its values in one --set",
+                ));
+            }
+            let values = parse_values(spec).map_err(|e| {
+                usage(
+                    format!("--set {set}: {e}"),
+                    "values are a list (200,250,300) or a range START:STOP:COUNT[:log]",
+                )
+            })?;
+            axes.push(Axis {
+                name: name.to_string(),
+                parameter,
+                values,
+            });
+        }
+        if axes.is_empty() {
+            return Err(usage(
+                "a sweep needs a parameter to sweep",
+                "give one or more --set NAME=VALUES",
+            ));
+        }
+        let total = axes
+            .iter()
+            .try_fold(1usize, |n, a| n.checked_mul(a.values.len()))
+            .filter(|&n| n <= MAX_RUNS)
+            .ok_or_else(|| {
+                usage(
+                    format!("the sweep asks for more than {MAX_RUNS} runs"),
+                    "sweep fewer values, or fewer parameters at once",
+                )
+            })?;
+        let columns = pipeline::column_names(analysis);
+        let wanted = if summaries.is_empty() {
+            (columns.len() - model.outputs.len()..columns.len())
+                .map(|column| Wanted {
+                    label: format!("max:{}", columns[column]),
+                    statistic: Statistic::Max,
+                    column,
+                })
+                .collect()
+        } else {
+            summaries
+                .iter()
+                .flat_map(|s| s.split(','))
+                .map(str::trim)
+                .filter(|s| !s.is_empty())
+                .map(|s| wanted(s, &columns))
+                .collect::<Result<_, _>>()?
+        };
+        let runs = match shard {
+            None => 0..total,
+            Some(s) => shard_of(s, total)?,
+        };
+        Ok(Plan { axes, wanted, runs })
+    }
+
+    /// How many runs the whole sweep has.
+    pub fn total(&self) -> usize {
+        self.axes.iter().map(|a| a.values.len()).product()
+    }
+
+    /// The swept values of run `k`: the first axis varies slowest.
+    pub fn point(&self, k: usize) -> Vec<f64> {
+        let mut rest = k;
+        let mut point = vec![0.0; self.axes.len()];
+        for (i, axis) in self.axes.iter().enumerate().rev() {
+            point[i] = axis.values[rest % axis.values.len()];
+            rest /= axis.values.len();
+        }
+        point
+    }
+}
+
+fn usage(message: impl Into<String>, help: impl Into<String>) -> Diagnostic {
+    Diagnostic::error(code::USAGE, message).help(help)
+}
+
+/// `max:E4`
+fn wanted(spec: &str, columns: &[String]) -> Result<Wanted, Diagnostic> {
+    let Some((statistic, column)) = spec.split_once(':') else {
+        return Err(usage(
+            format!("`{spec}`: a summary is STAT:COLUMN"),
+            "for example max:E4, final:Q1 (STAT is final, min, max, t_min or t_max)",
+        ));
+    };
+    let Some(&(_, statistic)) = Statistic::NAMES.iter().find(|(n, _)| *n == statistic) else {
+        return Err(usage(
+            format!("`{statistic}` is not a statistic"),
+            "STAT is final, min, max, t_min or t_max",
+        ));
+    };
+    let Some(index) = columns.iter().position(|c| c == column) else {
+        let hint = match closest(column, columns.iter().map(String::as_str)) {
+            Some(c) => format!("did you mean `{c}`?"),
+            None => format!("the columns are {}", columns.join(", ")),
+        };
+        return Err(usage(
+            format!("`{column}` is not a column of the run"),
+            hint,
+        ));
+    };
+    Ok(Wanted {
+        label: spec.to_string(),
+        statistic,
+        column: index,
+    })
+}
+
+/// `I/N`: the I-th of N slices of the runs, in order, so that the slices' outputs
+/// concatenate to the whole.
+fn shard_of(spec: &str, total: usize) -> Result<std::ops::Range<usize>, Diagnostic> {
+    let parsed = spec.split_once('/').and_then(|(i, n)| {
+        Some((
+            i.trim().parse::<usize>().ok()?,
+            n.trim().parse::<usize>().ok()?,
+        ))
+    });
+    match parsed {
+        Some((i, n)) if i >= 1 && i <= n => Ok(total * (i - 1) / n..total * i / n),
+        _ => Err(usage(
+            format!("`--shard {spec}`: a shard is I/N with 1 ≤ I ≤ N"),
+            "for example --shard 3/8 for the third of eight slices (a Slurm array job's task)",
+        )),
+    }
+}
+
+/// How many runs are prepared, run and reported together.
+const BATCH_PER_JOB: usize = 32;
+
+/// Runs the plan's runs on `jobs` threads, handing each row to `out` in order; `out`
+/// answering `false` ends the sweep. A run that fails says why in its row and the others
+/// go on; `options.cancel` (Ctrl-C) ends the sweep with an error.
+pub fn sweep(
+    analysis: &Analysis,
+    compiled: &Compiled,
+    options: &SimulationOptions,
+    plan: &Plan,
+    jobs: usize,
+    out: &mut dyn FnMut(SweepRow) -> bool,
+) -> Result<(), Diagnostic> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.max(1))
+        .build()
+        .map_err(|e| {
+            usage(
+                format!("cannot start {jobs} threads: {e}"),
+                "give fewer --jobs",
+            )
+        })?;
+    let columns: Vec<usize> = plan.wanted.iter().map(|w| w.column).collect();
+    let runs: Vec<usize> = plan.runs.clone().collect();
+    for batch in runs.chunks(jobs.max(1) * BATCH_PER_JOB) {
+        // Preparing reads the analysis, which stays on this thread; running does not.
+        let prepared: Vec<_> = batch
+            .iter()
+            .map(|&k| {
+                let mut o = options.clone();
+                o.progress = pipeline::Progress::default();
+                o.overrides.extend(
+                    plan.axes
+                        .iter()
+                        .zip(plan.point(k))
+                        .map(|(a, v)| (a.parameter, v)),
+                );
+                let p = pipeline::instantiate(analysis, compiled, &o);
+                (k, o, p)
+            })
+            .collect();
+        let ran: Vec<_> = pool.install(|| {
+            prepared
+                .into_par_iter()
+                .map(|(k, o, p)| {
+                    let ran = p.map(|p| {
+                        let mut summary = Summary::new(columns.len());
+                        let mut picked = vec![0.0; columns.len()];
+                        let ran = pipeline::run_prepared(p, &o, &mut |t, row| {
+                            for (slot, &c) in picked.iter_mut().zip(&columns) {
+                                *slot = row[c];
+                            }
+                            summary.add(t, &picked);
+                            true
+                        });
+                        (ran, summary)
+                    });
+                    (k, o, ran)
+                })
+                .collect()
+        });
+        for (k, o, ran) in ran {
+            let outcome = match ran {
+                Err(d) => Err(first_message(&d)),
+                Ok((ran, summary)) => match pipeline::conclude(analysis, &o, ran) {
+                    Ok(t) => Ok(Summarised {
+                        values: plan
+                            .wanted
+                            .iter()
+                            .zip(summary.columns())
+                            .map(|(w, s)| w.statistic.of(s))
+                            .collect(),
+                        limits: t.limits,
+                    }),
+                    Err(d) if d.iter().any(|d| d.code == code::INTERRUPTED) => {
+                        return Err(d.into_iter().next().unwrap_or_else(|| {
+                            Diagnostic::error(code::INTERRUPTED, "the sweep was stopped")
+                        }))
+                    }
+                    Err(d) => Err(first_message(&d)),
+                },
+            };
+            let row = SweepRow {
+                run: k,
+                point: plan.point(k),
+                outcome,
+            };
+            if !out(row) {
+                return Ok(());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A failed run's reason, for its row.
+fn first_message(d: &[Diagnostic]) -> String {
+    d.first().map_or("failed".to_string(), |d| match &d.help {
+        Some(h) => format!("{}: {h}", d.message),
+        None => d.message.clone(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_concatenate_to_the_whole() {
+        for total in [0, 1, 7, 10, 1001] {
+            for n in 1..6 {
+                let mut next = 0;
+                for i in 1..=n {
+                    let r = shard_of(&format!("{i}/{n}"), total).expect("a shard");
+                    assert_eq!(r.start, next);
+                    next = r.end;
+                }
+                assert_eq!(next, total);
+            }
+        }
+        for bad in ["0/3", "4/3", "x/2", "2", "1/0"] {
+            assert!(shard_of(bad, 10).is_err(), "{bad}");
+        }
+    }
+
+    /// Programs and prepared runs cross threads: compile-time checks.
+    #[test]
+    fn runs_can_move_between_threads() {
+        fn send<T: Send>() {}
+        fn sync<T: Sync>() {}
+        send::<pipeline::Prepared>();
+        send::<pipeline::Ran>();
+        sync::<SimulationOptions>();
+        sync::<Compiled>();
+    }
+}
