@@ -32,6 +32,8 @@ pub mod code {
     pub const BAD_TABLE: Code = Code::model(213);
     pub const RECURSIVE_COMPONENT: Code = Code::model(214);
     pub const SHADOWED: Code = Code::warning(215);
+    pub const UNUSED: Code = Code::warning(216);
+    pub const SUSPICIOUS_MODULUS: Code = Code::warning(217);
     pub const PORT: Code = Code::model(308);
 
     pub const UNKNOWN_BOND_END: Code = Code::model(301);

@@ -74,6 +74,7 @@ pub mod equations;
 pub mod generate;
 pub mod graph;
 pub mod library;
+pub mod lint;
 pub mod model;
 pub mod pipeline;
 pub mod repl;

@@ -126,6 +126,7 @@ fn stages(ast: &ast::File, file: FileId, libraries: &[(FileId, ast::File)]) -> R
             &model, &equations, &causality, *n, divisor,
         ));
     }
+    warnings.extend(crate::lint::lint(&model, file));
     Ok(Analysis {
         file,
         warnings,

@@ -351,13 +351,8 @@ impl Session {
     }
 
     /// A sweep's plan from its words (see [`crate::study::Plan::new`]).
-    pub fn sweep_plan(
-        &self,
-        sets: &[String],
-        summaries: &[String],
-        shard: Option<&str>,
-    ) -> Result<crate::study::Plan> {
-        crate::study::Plan::new(self.analysis()?, sets, summaries, shard).map_err(|d| vec![d])
+    pub fn sweep_plan(&self, spec: &crate::study::Spec) -> Result<crate::study::Plan> {
+        crate::study::Plan::new(self.analysis()?, spec).map_err(|d| vec![d])
     }
 
     /// Runs a sweep on `jobs` threads with the session's parameter values under the swept

@@ -54,6 +54,9 @@ pub struct Cli {
     /// A folder of .bgl component libraries (repeatable; BGL_PATH adds more)
     #[arg(long, global = true, value_name = "DIR")]
     lib: Vec<PathBuf>,
+    /// Treat the model's warnings as errors: the command stops before it runs (exit 1)
+    #[arg(long, global = true)]
+    deny_warnings: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -86,11 +89,12 @@ enum Command {
   bgl simulate examples/landing_gear.bgl --stop 2 -o out.csv --plot out.svg
   bgl simulate examples/arresting_gear.bgl --vars THETA,Q4+Q9 --plot fig9.svg --summary")]
     Simulate(simulate::Args),
-    /// Run every combination of swept parameter values, in parallel, one row per run:
-    /// the summaries asked for and each limit's verdict
+    /// Run every combination of swept parameter values, or random ones (Monte Carlo), in
+    /// parallel, one row per run: the summaries asked for and each limit's verdict
     #[command(after_help = "Examples:
   bgl sweep examples/arresting_gear.bgl --set v0=200,250,300 --summary max:E4,max:E9,max:Q11
-  bgl sweep examples/arresting_gear.bgl --set M=120:240:7 --set v0=150:300:7 -o runs.csv --plot envelope.svg")]
+  bgl sweep examples/arresting_gear.bgl --set M=120:240:7 --set v0=150:300:7 -o runs.csv --plot envelope.svg
+  bgl sweep examples/arresting_gear.bgl --sample 'K1=normal(4550,200)' --sample 'M=uniform(150,220)' --runs 200 --seed 7 -o mc.csv --plot histograms.svg")]
     Sweep(sweep::Args),
     /// State-space matrices A, B, C, D (symbolic, or at an operating point)
     #[command(after_help = "Example:
@@ -256,7 +260,11 @@ fn library_folders(lib: &[PathBuf]) -> Vec<PathBuf> {
     dirs
 }
 
+/// `--deny-warnings`, for every command that loads a model.
+static DENY_WARNINGS: AtomicBool = AtomicBool::new(false);
+
 fn run(cli: Cli) -> Outcome {
+    DENY_WARNINGS.store(cli.deny_warnings, Ordering::Relaxed);
     let session = match Session::with_libraries(&library_folders(&cli.lib)) {
         Ok(s) => s,
         Err(d) => return fail(&d, &Sources::new()),
@@ -294,6 +302,13 @@ fn load<'s>(session: &'s mut Session, path: &Path) -> Result<&'s Analysis, Outco
     }
     let a = session.analysis().map_err(|d| fail(&d, &Sources::new()))?;
     print_diagnostics(&a.warnings, session.sources());
+    if DENY_WARNINGS.load(Ordering::Relaxed) && !a.warnings.is_empty() {
+        eprintln!(
+            "error: {} warning(s) and --deny-warnings: nothing was run",
+            a.warnings.len()
+        );
+        return Err(Outcome::ModelError);
+    }
     Ok(a)
 }
 

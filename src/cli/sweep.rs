@@ -7,7 +7,7 @@ use super::run_args::RunArgs;
 use super::{load, Outcome};
 use crate::diagnostics::{code, Diagnostic};
 use crate::report::{self, format_value, StreamedFile};
-use crate::study::{Plan, SweepRow};
+use crate::study::{Plan, Spec, SweepRow};
 use crate::Session;
 use std::path::PathBuf;
 
@@ -16,8 +16,18 @@ pub struct Args {
     file: PathBuf,
     /// A swept parameter: NAME=LIST (200,250,300) or NAME=START:STOP:COUNT[:log]
     /// (repeatable: every combination runs; one value holds a parameter fixed)
-    #[arg(long = "set", value_name = "NAME=VALUES", required = true)]
+    #[arg(long = "set", value_name = "NAME=VALUES")]
     set: Vec<String>,
+    /// A parameter drawn at random for each run: NAME=normal(MEAN,SD),
+    /// NAME=uniform(LOW,HIGH) or NAME=lognormal(MU,SIGMA) (repeatable; with --runs)
+    #[arg(long, value_name = "NAME=LAW")]
+    sample: Vec<String>,
+    /// How many random runs
+    #[arg(long, value_name = "N")]
+    runs: Option<usize>,
+    /// The random runs' seed: the same seed draws the same values, whatever --jobs
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
     /// What each run reports: STAT:COLUMN with STAT final, min, max, t_min or t_max
     /// (repeatable or separated by commas) [default: max of every output]
     #[arg(long, value_name = "STAT:COLUMN")]
@@ -28,7 +38,8 @@ pub struct Args {
     /// Write the runs here (.csv, or .json) instead of standard output (CSV)
     #[arg(short, long = "output-file", value_name = "OUT.csv|OUT.json")]
     output: Option<PathBuf>,
-    /// For two swept parameters: the grid as SVG, coloured by which limits held
+    /// For two swept parameters: the grid as SVG, coloured by which limits held; for
+    /// random runs: each summary's histogram
     #[arg(long, value_name = "OUT.svg")]
     plot: Option<PathBuf>,
     /// Only the I-th of N slices of the runs (a batch scheduler's array job); the slices'
@@ -76,14 +87,23 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
     if let Err(o) = load(session, &args.file).map(|_| ()) {
         return o;
     }
-    let plan = match session.sweep_plan(&args.set, &args.summary, args.shard.as_deref()) {
+    let spec = Spec {
+        sets: &args.set,
+        samples: &args.sample,
+        runs: args.runs,
+        seed: args.seed,
+        summaries: &args.summary,
+        shard: args.shard.as_deref(),
+    };
+    let plan = match session.sweep_plan(&spec) {
         Ok(p) => p,
         Err(d) => return fail(&d, session.sources()),
     };
     let varied: Vec<usize> = (0..plan.axes.len())
         .filter(|&i| plan.axes[i].values.len() > 1)
         .collect();
-    if args.plot.is_some() && varied.len() != 2 {
+    let random = !plan.sampled.is_empty();
+    if args.plot.is_some() && !random && varied.len() != 2 {
         return usage(
             Diagnostic::error(
                 code::USAGE,
@@ -138,7 +158,15 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
             if let Some(p) = &progress.0 {
                 p(done as f64 / count as f64);
             }
-            if args.plot.is_some() {
+            if args.plot.is_some() || random {
+                // Kept for the statistics and the pictures: numbers and verdicts only,
+                // the limits' texts are the model's.
+                let mut row = row;
+                if let Ok(s) = &mut row.outcome {
+                    for l in &mut s.limits {
+                        (l.condition, l.message) = (String::new(), None);
+                    }
+                }
                 kept.push(row);
             }
             match file.write(&text) {
@@ -162,9 +190,22 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
             return cannot_write(args.output.as_deref(), &e);
         }
     }
+    if random {
+        // With the runs in a file, their statistics are the answer; else they follow it.
+        let table = report::monte_carlo_text(&plan, &kept, &limits);
+        if args.output.is_some() {
+            print!("{table}");
+        } else {
+            eprint!("{table}");
+        }
+    }
     if let Some(p) = &args.plot {
-        let svg = report::envelope_svg(&plan, &kept, &limits, [varied[0], varied[1]], &a.model)
-            .map_err(std::io::Error::other);
+        let svg = if random {
+            report::histograms_svg(&plan, &kept, &a.model.name)
+        } else {
+            report::envelope_svg(&plan, &kept, &limits, [varied[0], varied[1]], &a.model)
+        };
+        let svg = svg.map_err(std::io::Error::other);
         if let Err(e) = svg.and_then(|svg| report::write_atomic(p, svg.as_bytes())) {
             return usage(
                 Diagnostic::error(code::IO, format!("cannot write `{}`: {e}", p.display()))
@@ -190,9 +231,9 @@ fn cell(text: &str) -> String {
 /// The swept parameters, the summaries, `limit:CONDITION` for each limit, then `status`.
 fn csv_header(plan: &Plan, limits: &[String]) -> String {
     let names = plan
-        .axes
-        .iter()
-        .map(|a| a.name.clone())
+        .names()
+        .into_iter()
+        .map(String::from)
         .chain(plan.wanted.iter().map(|w| w.label.clone()))
         .chain(limits.iter().map(|l| format!("limit:{l}")))
         .chain(["status".to_string()]);
@@ -225,10 +266,10 @@ fn csv_row(row: &SweepRow, blanks: usize) -> String {
 
 fn json_row(plan: &Plan, row: &SweepRow) -> serde_json::Value {
     let parameters: serde_json::Map<String, serde_json::Value> = plan
-        .axes
-        .iter()
+        .names()
+        .into_iter()
         .zip(&row.point)
-        .map(|(a, v)| (a.name.clone(), serde_json::json!(v)))
+        .map(|(name, v)| (name.to_string(), serde_json::json!(v)))
         .collect();
     match &row.outcome {
         Ok(s) => {

@@ -8,6 +8,7 @@ mod graph;
 mod graph_svg;
 mod layout;
 mod linear;
+mod monte_carlo;
 mod plot;
 mod run;
 mod select;
@@ -23,6 +24,7 @@ pub use graph_svg::graph_svg;
 pub use linear::{
     bode_csv, linear_json, linear_matlab, linear_text, modes_text, transfer_json, transfer_text,
 };
+pub use monte_carlo::{histograms_svg, monte_carlo_text};
 pub use plot::{bode_svg, column_units, trajectory_svg};
 pub use run::{model_summary, run_report, step_csv};
 pub use select::{select_columns, select_panels};

@@ -4,6 +4,7 @@
 //! the plan's order whatever the number of threads, a few at a time, so that a long sweep
 //! is not held in memory.
 
+use super::sample::{draw, Law};
 use super::values::{parse_values, MAX_RUNS};
 use crate::diagnostics::{closest, code, Diagnostic};
 use crate::pipeline::{self, Analysis, Compiled, LimitVerdict, SimulationOptions};
@@ -59,13 +60,42 @@ pub struct Wanted {
     pub column: usize,
 }
 
-/// A sweep: its axes, what each run reports, and which of the runs to do (a shard).
+/// A parameter drawn at random for each run (Monte Carlo).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sampled {
+    pub name: String,
+    pub parameter: usize,
+    pub law: Law,
+}
+
+/// A sweep: its axes (or its random parameters), what each run reports, and which of the
+/// runs to do (a shard).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Plan {
     pub axes: Vec<Axis>,
+    /// With random parameters, every axis has one value and there are `count` runs.
+    pub sampled: Vec<Sampled>,
+    pub count: usize,
+    pub seed: u64,
     pub wanted: Vec<Wanted>,
     /// The runs of this shard, by index in the whole sweep.
     pub runs: std::ops::Range<usize>,
+}
+
+/// What a sweep is asked for, in the command line's words.
+#[derive(Clone, Debug, Default)]
+pub struct Spec<'a> {
+    /// `NAME=VALUES` for each axis (see [`parse_values`]).
+    pub sets: &'a [String],
+    /// `NAME=LAW` for each random parameter (see [`Law::parse`]).
+    pub samples: &'a [String],
+    /// How many random runs (with `samples`).
+    pub runs: Option<usize>,
+    pub seed: u64,
+    /// `STAT:COLUMN` for each summary (none: the greatest value of every output).
+    pub summaries: &'a [String],
+    /// `I/N`.
+    pub shard: Option<&'a str>,
 }
 
 /// One run of a sweep: its index, the swept parameters' values, and what it gave.
@@ -84,25 +114,13 @@ pub struct Summarised {
 }
 
 impl Plan {
-    /// A plan from the command line's words: `NAME=VALUES` for each axis (see
-    /// [`parse_values`]), `STAT:COLUMN` for each summary (none: the greatest value of
-    /// every output), and `I/N` for a shard.
-    pub fn new(
-        analysis: &Analysis,
-        sets: &[String],
-        summaries: &[String],
-        shard: Option<&str>,
-    ) -> Result<Plan, Diagnostic> {
+    /// A plan from the command line's words (see [`Spec`]).
+    pub fn new(analysis: &Analysis, spec: &Spec) -> Result<Plan, Diagnostic> {
         let model = &analysis.model;
         let mut axes: Vec<Axis> = Vec::new();
-        for set in sets {
-            let Some((name, spec)) = set.split_once('=') else {
-                return Err(usage(
-                    format!("`{set}`: a swept parameter is NAME=VALUES"),
-                    "for example --set M=120:240:7 or --set v0=200,250,300",
-                ));
-            };
-            let name = name.trim();
+        let mut taken: Vec<usize> = Vec::new();
+        // A parameter named once, by a known name: its index.
+        let mut parameter_of = |name: &str| {
             let Some(parameter) = model.parameter(name) else {
                 let names = model.parameters.iter().map(|p| p.name.as_str());
                 let hint = match closest(name, names) {
@@ -114,13 +132,25 @@ impl Plan {
                     hint,
                 ));
             };
-            if axes.iter().any(|a| a.parameter == parameter) {
+            if taken.contains(&parameter) {
                 return Err(usage(
                     format!("`{name}` is swept twice"),
-                    "give all its values in one --set",
+                    "give all its values in one --set, or draw it with --sample alone",
                 ));
             }
-            let values = parse_values(spec).map_err(|e| {
+            taken.push(parameter);
+            Ok(parameter)
+        };
+        for set in spec.sets {
+            let Some((name, values)) = set.split_once('=') else {
+                return Err(usage(
+                    format!("`{set}`: a swept parameter is NAME=VALUES"),
+                    "for example --set M=120:240:7 or --set v0=200,250,300",
+                ));
+            };
+            let name = name.trim();
+            let parameter = parameter_of(name)?;
+            let values = parse_values(values).map_err(|e| {
                 usage(
                     format!("--set {set}: {e}"),
                     "values are a list (200,250,300) or a range START:STOP:COUNT[:log]",
@@ -132,13 +162,41 @@ impl Plan {
                 values,
             });
         }
-        if axes.is_empty() {
+        let mut sampled = Vec::new();
+        for sample in spec.samples {
+            let Some((name, law)) = sample.split_once('=') else {
+                return Err(usage(
+                    format!("`{sample}`: a random parameter is NAME=LAW"),
+                    "for example --sample K1=normal(4550,200) or --sample M=uniform(150,220)",
+                ));
+            };
+            let name = name.trim();
+            let parameter = parameter_of(name)?;
+            let law = Law::parse(law).map_err(|e| {
+                usage(
+                    format!("--sample {sample}: {e}"),
+                    "a law is normal(MEAN,SD), uniform(LOW,HIGH) or lognormal(MU,SIGMA)",
+                )
+            })?;
+            sampled.push(Sampled {
+                name: name.to_string(),
+                parameter,
+                law,
+            });
+        }
+        if axes.is_empty() && sampled.is_empty() {
             return Err(usage(
                 "a sweep needs a parameter to sweep",
-                "give one or more --set NAME=VALUES",
+                "give one or more --set NAME=VALUES, or --sample NAME=LAW with --runs",
             ));
         }
-        let total = axes
+        if !sampled.is_empty() && axes.iter().any(|a| a.values.len() > 1) {
+            return Err(usage(
+                "random runs hold the --set parameters at one value each",
+                "sweep a grid or draw random values, not both at once",
+            ));
+        }
+        let grid = axes
             .iter()
             .try_fold(1usize, |n, a| n.checked_mul(a.values.len()))
             .filter(|&n| n <= MAX_RUNS)
@@ -148,8 +206,30 @@ impl Plan {
                     "sweep fewer values, or fewer parameters at once",
                 )
             })?;
+        let total = match (sampled.is_empty(), spec.runs) {
+            (true, None) => grid,
+            (false, Some(n)) if (1..=MAX_RUNS).contains(&n) => n,
+            (false, Some(_)) => {
+                return Err(usage(
+                    format!("--runs is from 1 to {MAX_RUNS}"),
+                    "give how many random runs to make",
+                ))
+            }
+            (false, None) => {
+                return Err(usage(
+                    "random runs need their number",
+                    "give --runs N with --sample",
+                ))
+            }
+            (true, Some(_)) => {
+                return Err(usage(
+                    "--runs counts random runs",
+                    "give --sample NAME=LAW, or leave out --runs for a grid",
+                ))
+            }
+        };
         let columns = pipeline::column_names(analysis);
-        let wanted = if summaries.is_empty() {
+        let wanted = if spec.summaries.is_empty() {
             (columns.len() - model.outputs.len()..columns.len())
                 .map(|column| Wanted {
                     label: format!("max:{}", columns[column]),
@@ -158,7 +238,7 @@ impl Plan {
                 })
                 .collect()
         } else {
-            summaries
+            spec.summaries
                 .iter()
                 .flat_map(|s| s.split(','))
                 .map(str::trim)
@@ -166,19 +246,34 @@ impl Plan {
                 .map(|s| wanted(s, &columns))
                 .collect::<Result<_, _>>()?
         };
-        let runs = match shard {
+        let runs = match spec.shard {
             None => 0..total,
             Some(s) => shard_of(s, total)?,
         };
-        Ok(Plan { axes, wanted, runs })
+        Ok(Plan {
+            axes,
+            sampled,
+            count: total,
+            seed: spec.seed,
+            wanted,
+            runs,
+        })
     }
 
     /// How many runs the whole sweep has.
     pub fn total(&self) -> usize {
-        self.axes.iter().map(|a| a.values.len()).product()
+        self.count
     }
 
-    /// The swept values of run `k`: the first axis varies slowest.
+    /// The parameters a row gives values for: the axes', then the random ones.
+    pub fn names(&self) -> Vec<&str> {
+        let axes = self.axes.iter().map(|a| a.name.as_str());
+        axes.chain(self.sampled.iter().map(|s| s.name.as_str()))
+            .collect()
+    }
+
+    /// The parameters' values in run `k` (in the order of [`Plan::names`]): on a grid the
+    /// first axis varies slowest; random values are run k's own draws.
     pub fn point(&self, k: usize) -> Vec<f64> {
         let mut rest = k;
         let mut point = vec![0.0; self.axes.len()];
@@ -186,7 +281,18 @@ impl Plan {
             point[i] = axis.values[rest % axis.values.len()];
             rest /= axis.values.len();
         }
+        if !self.sampled.is_empty() {
+            let laws: Vec<Law> = self.sampled.iter().map(|s| s.law.clone()).collect();
+            point.extend(draw(&laws, self.seed, k));
+        }
         point
+    }
+
+    /// Each parameter's index in the model, in the order of [`Plan::names`].
+    fn parameters(&self) -> Vec<usize> {
+        let axes = self.axes.iter().map(|a| a.parameter);
+        axes.chain(self.sampled.iter().map(|s| s.parameter))
+            .collect()
     }
 }
 
@@ -267,6 +373,7 @@ pub fn sweep(
             )
         })?;
     let columns: Vec<usize> = plan.wanted.iter().map(|w| w.column).collect();
+    let parameters = plan.parameters();
     let runs: Vec<usize> = plan.runs.clone().collect();
     for batch in runs.chunks(jobs.max(1) * BATCH_PER_JOB) {
         // Preparing reads the analysis, which stays on this thread; running does not.
@@ -275,12 +382,8 @@ pub fn sweep(
             .map(|&k| {
                 let mut o = options.clone();
                 o.progress = pipeline::Progress::default();
-                o.overrides.extend(
-                    plan.axes
-                        .iter()
-                        .zip(plan.point(k))
-                        .map(|(a, v)| (a.parameter, v)),
-                );
+                o.overrides
+                    .extend(parameters.iter().copied().zip(plan.point(k)));
                 let p = pipeline::instantiate(analysis, compiled, &o);
                 (k, o, p)
             })

@@ -1070,6 +1070,8 @@ fn every_commands_help_has_an_example_that_runs() {
             let line = line.split("  (").next().unwrap_or(line);
             let args: Vec<String> = line
                 .split_whitespace()
+                // Single quotes go, as the shell takes them away.
+                .map(|a| a.trim_matches('\''))
                 .map(|a| match a.strip_prefix("examples/") {
                     Some(f) => root.join("examples").join(f).display().to_string(),
                     None => a.to_string(),
@@ -1316,4 +1318,20 @@ fn the_readmes_bond_graph_picture_is_current() {
         same,
         "regenerate docs/figures/envelope.svg with the README's command"
     );
+}
+
+/// A model that is valid but likely wrong passes with its warnings (exit 0), and fails
+/// before anything runs with `--deny-warnings` (exit 1).
+#[test]
+fn deny_warnings_makes_warnings_stop_the_command() {
+    let model = "tests/data/errors/suspicious.bgl";
+    let o = bgl(&["check", model]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stderr(&o).contains("W0216"), "{}", stderr(&o));
+    let o = bgl(&["--deny-warnings", "simulate", model, "--stop", "0.1"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stdout(&o).is_empty(), "{}", stdout(&o));
+    assert!(stderr(&o).contains("--deny-warnings"), "{}", stderr(&o));
+    let o = bgl(&["--deny-warnings", "check", "examples/landing_gear.bgl"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }

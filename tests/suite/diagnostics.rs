@@ -11,7 +11,9 @@ fn diagnose(file: &str) -> (Sources, Vec<bgl::diagnostics::Diagnostic>) {
     let text = common::read(&format!("tests/data/errors/{file}.bgl"));
     let mut sources = Sources::new();
     match pipeline::analyse(&mut sources, &format!("{file}.bgl"), &text) {
-        Ok(_) => panic!("{file}.bgl should not pass"),
+        // A model that is valid but likely wrong: its warnings.
+        Ok(a) if !a.warnings.is_empty() => (sources, a.warnings),
+        Ok(_) => panic!("{file}.bgl should not pass without a word"),
         Err(d) => (sources, d),
     }
 }

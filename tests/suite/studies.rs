@@ -349,3 +349,122 @@ fn the_envelope_over_two_parameters_is_drawn() {
     // The 16 runs and the legend's markers.
     assert!(points >= 16, "{points} circles");
 }
+
+/// Random stiffness k ~ uniform(100, 200): the greatest stretch 2/k has its p-quantile
+/// at 2/(200 - 100p), and the stretch limit (2/k < 0.015) holds with probability 2/3.
+/// With 1500 runs a quantile's standard error is about 0.9 % of it and the fraction's
+/// 0.012: the tolerances are four of them. The same seed draws the same runs whatever
+/// the threads and the shards; another seed draws others.
+#[test]
+fn random_runs_have_the_distribution_their_laws_give() {
+    let dir = scratch("random");
+    let model = dir.join("pushed.bgl").display().to_string();
+    let out = dir.join("runs.csv").display().to_string();
+    let run = |seed: &str, extra: &[&str]| {
+        let mut args = vec![
+            "sweep",
+            &model,
+            "--sample",
+            "k=uniform(100,200)",
+            "--runs",
+            "1500",
+            "--seed",
+            seed,
+            "--interval",
+            "0.005",
+            "--summary",
+            "max:spring.q",
+            "-o",
+            &out,
+        ];
+        args.extend_from_slice(extra);
+        let o = bgl(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        (stdout(&o), std::fs::read_to_string(&out).expect("the runs"))
+    };
+    let (table, runs) = run("11", &["--jobs", "2"]);
+    let line = table
+        .lines()
+        .find(|l| l.starts_with("max:spring.q"))
+        .unwrap_or_else(|| panic!("{table}"));
+    let cells: Vec<f64> = line
+        .split_whitespace()
+        .skip(1)
+        .map(|c| c.parse().expect("a number"))
+        .collect();
+    let [count, _mean, _sd, p5, p50, p95] = cells[..] else {
+        panic!("{line}")
+    };
+    assert_eq!(count, 1500.0);
+    for (got, p) in [(p5, 0.05), (p50, 0.5), (p95, 0.95)] {
+        let exact = 2.0 / (200.0 - 100.0 * p);
+        assert!(
+            (got - exact).abs() < 0.036 * exact,
+            "p{p}: {got} against {exact}"
+        );
+    }
+    let held = table
+        .lines()
+        .find(|l| l.starts_with("spring.q < 0.015"))
+        .and_then(|l| l.split_whitespace().last())
+        .and_then(|c| c.trim_end_matches('%').parse::<f64>().ok())
+        .unwrap_or_else(|| panic!("{table}"));
+    assert!((held / 100.0 - 2.0 / 3.0).abs() < 0.048, "held in {held} %");
+    // Each run's draw is its own: one thread, or three shards, give the same rows.
+    assert_eq!(run("11", &["--jobs", "1"]).1, runs);
+    let shards: String = (1..=3)
+        .map(|i| run("11", &["--shard", &format!("{i}/3")]).1)
+        .collect();
+    assert_eq!(shards, runs);
+    let (_, other) = run("12", &[]);
+    assert_ne!(other, runs);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Random runs' mistakes are usage errors.
+#[test]
+fn bad_random_runs_are_usage_errors() {
+    let dir = scratch("bad-random");
+    let model = dir.join("pushed.bgl").display().to_string();
+    for (args, says) in [
+        (
+            vec!["--sample", "k=gauss(1,2)", "--runs", "5"],
+            "not a distribution",
+        ),
+        (
+            vec!["--sample", "k=normal(1,-2)", "--runs", "5"],
+            "must be positive",
+        ),
+        (vec!["--sample", "k=normal(100,2)"], "give --runs"),
+        (
+            vec!["--set", "k=1,2", "--runs", "5"],
+            "--runs counts random runs",
+        ),
+        (
+            vec![
+                "--set",
+                "k=1,2",
+                "--sample",
+                "T=uniform(1,2)",
+                "--runs",
+                "5",
+            ],
+            "is not a parameter",
+        ),
+        (
+            vec!["--sample", "k=uniform(1,2)", "--set", "k=3", "--runs", "5"],
+            "swept twice",
+        ),
+        (
+            vec!["--sample", "k=uniform(1,2)", "--runs", "0"],
+            "--runs is from 1",
+        ),
+    ] {
+        let mut all = vec!["sweep", model.as_str()];
+        all.extend(args.iter().copied());
+        let o = bgl(&all);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,0 +1,123 @@
+//! Warnings about a model that is valid but likely wrong: a parameter nothing reads, a
+//! storage element with a capacity or inertia that is not positive, a resistor that
+//! gives power, a transformer or gyrator of modulus zero.
+
+use crate::diagnostics::{code, Diagnostic};
+use crate::graph::{ElementKind, LawForm};
+use crate::model::Model;
+use crate::source::FileId;
+use crate::symbolic::{format_number, Sym};
+use std::collections::HashSet;
+
+/// The model's warnings; only what the model in `file` declares itself (not a library's
+/// or a component's).
+pub fn lint(model: &Model, file: FileId) -> Vec<Diagnostic> {
+    let mut warnings = unused_parameters(model, file);
+    warnings.extend(moduli(model, file));
+    warnings
+}
+
+/// Parameters that no law, start value, output, state, limit, stop condition, setting or
+/// other parameter reads.
+fn unused_parameters(model: &Model, file: FileId) -> Vec<Diagnostic> {
+    let mut read: HashSet<Sym> = HashSet::new();
+    let mut visit = |e: &crate::symbolic::Expr| {
+        e.for_each_sym(&mut |s| {
+            read.insert(s);
+        })
+    };
+    let g = &model.graph;
+    for n in g.nodes() {
+        if let Some(law) = g.node(n).law() {
+            visit(&law.value);
+            law.start.iter().for_each(&mut visit);
+        }
+    }
+    model.parameters.iter().for_each(|p| visit(&p.binding));
+    model
+        .outputs
+        .iter()
+        .chain(&model.inputs)
+        .for_each(|o| visit(&o.value));
+    for s in &model.aux_states {
+        visit(&s.start);
+        visit(&s.derivative);
+    }
+    model.stops.iter().for_each(|s| visit(&s.condition));
+    model.limits.iter().for_each(|l| visit(&l.condition));
+    let x = &model.experiment;
+    for setting in [&x.start, &x.stop, &x.interval, &x.tolerance, &x.max_step]
+        .into_iter()
+        .flatten()
+    {
+        visit(&setting.value);
+    }
+    model
+        .parameters
+        .iter()
+        .filter(|p| p.span.file == file && !p.name.contains('.') && !read.contains(&p.sym))
+        .map(|p| {
+            Diagnostic::warning(
+                code::UNUSED,
+                format!("parameter `{}` is never used", p.name),
+            )
+            .primary(p.span, "declared here, read nowhere")
+            .help("use it in a law, or remove it")
+        })
+        .collect()
+}
+
+/// Linear moduli whose value, from the parameters, makes the element unphysical.
+fn moduli(model: &Model, file: FileId) -> Vec<Diagnostic> {
+    let Ok(values) = model.constant_values(&[]) else {
+        return Vec::new();
+    };
+    let g = &model.graph;
+    let mut warnings = Vec::new();
+    for n in g.nodes() {
+        let node = g.node(n);
+        let (Some(kind), Some(law)) = (node.element(), node.law()) else {
+            continue;
+        };
+        // A component's element is the component's business (a lever arm of zero in a
+        // body point is a choice): only the model's own are looked at.
+        if law.form != LawForm::Modulus || node.span.file != file || node.instance.is_some() {
+            continue;
+        }
+        let v = law.value.eval(&values);
+        if !v.is_finite() {
+            continue;
+        }
+        let problem = match kind {
+            ElementKind::C | ElementKind::I if v <= 0.0 => Some((
+                "a storage element's capacity or inertia must be positive: the state then grows without bound or the equations divide by zero",
+                "check the sign and the units of the value",
+            )),
+            ElementKind::R if v < 0.0 => Some((
+                "a negative resistance gives power to the model instead of dissipating it",
+                "write the resistance positive; a source of power is an Se or an Sf",
+            )),
+            ElementKind::TF | ElementKind::GY if v == 0.0 => Some((
+                "a modulus of zero cuts the transformer or gyrator: one side sees nothing of the other",
+                "check the value; leave the element out if the sides are not coupled",
+            )),
+            _ => None,
+        };
+        if let Some((why, help)) = problem {
+            warnings.push(
+                Diagnostic::warning(
+                    code::SUSPICIOUS_MODULUS,
+                    format!(
+                        "{} `{}` has modulus {}",
+                        kind.name(),
+                        node.name,
+                        format_number(v)
+                    ),
+                )
+                .primary(law.span, why)
+                .help(help),
+            );
+        }
+    }
+    warnings
+}
