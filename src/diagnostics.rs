@@ -56,6 +56,7 @@ pub mod code {
     pub const START_IGNORED: Code = Code::warning(504);
     pub const ALIASED_EVENTS: Code = Code::warning(505);
     pub const LIMIT_FAILED: Code = Code::warning(506);
+    pub const ENERGY: Code = Code::warning(507);
 
     pub const NO_STEADY_STATE: Code = Code::model(701);
     pub const UNKNOWN_SIGNAL: Code = Code::usage(702);
@@ -65,6 +66,73 @@ pub mod code {
     pub const USAGE: Code = Code::usage(601);
     pub const IO: Code = Code::usage(602);
     pub const INTERRUPTED: Code = Code::usage(603);
+
+    /// Every code, for docs/errors.md and `bgl explain`.
+    pub const ALL: &[Code] = &[
+        SYNTAX,
+        UNEXPECTED_EOF,
+        INVALID_CHARACTER,
+        UNTERMINATED,
+        END_NAME_MISMATCH,
+        BAD_JUNCTION_KIND,
+        BAD_BOND_NUMBER,
+        UNKNOWN_NAME,
+        DUPLICATE_NAME,
+        UNKNOWN_TYPE,
+        MISSING_ARGUMENT,
+        UNKNOWN_ARGUMENT,
+        DUPLICATE_ARGUMENT,
+        RESERVED_NAME,
+        BAD_CALL,
+        PARAMETER_CYCLE,
+        NOT_CONSTANT,
+        BAD_EXPERIMENT,
+        MODEL_COUNT,
+        BAD_TABLE,
+        RECURSIVE_COMPONENT,
+        SHADOWED,
+        UNUSED,
+        SUSPICIOUS_MODULUS,
+        PORT,
+        UNKNOWN_BOND_END,
+        BOND_TO_PARAMETER,
+        BOND_COUNT,
+        LONELY_JUNCTION,
+        TWO_PORT_DIRECTION,
+        DUPLICATE_BOND_NUMBER,
+        SELF_BOND,
+        CAUSAL_CONFLICT,
+        ALGEBRAIC_LOOP,
+        INVERSE_LAW,
+        SINGULAR,
+        VANISHING_DIVISOR,
+        SOLVER_FAILURE,
+        NON_FINITE,
+        STOP_NEVER,
+        START_IGNORED,
+        ALIASED_EVENTS,
+        LIMIT_FAILED,
+        ENERGY,
+        NO_STEADY_STATE,
+        UNKNOWN_SIGNAL,
+        NOT_DIFFERENTIABLE,
+        ROUGH_OUTPUT,
+        USAGE,
+        IO,
+        INTERRUPTED,
+    ];
+}
+
+/// The entries of docs/errors.md: each code's meaning, a model that gives it, the fix.
+const ERRORS_MD: &str = include_str!("../docs/errors.md");
+
+/// The entry of docs/errors.md for a code (`E0201`, `w0506`), as `bgl explain` prints it.
+pub fn explain(id: &str) -> Option<&'static str> {
+    let heading = format!("## {} ", id.trim().to_uppercase());
+    let start = ERRORS_MD.find(&heading)?;
+    let rest = &ERRORS_MD[start..];
+    let end = rest[3..].find("\n## ").map_or(rest.len(), |i| i + 4);
+    Some(rest[..end].trim_end())
 }
 
 /// A diagnostic's code, `E0101` or `W0504`: its letter and first two digits say what

@@ -65,6 +65,7 @@
 //! the REPL's language, apart from any terminal.
 
 pub mod analysis;
+pub mod audit;
 pub mod causality;
 pub mod cli;
 pub mod compile;

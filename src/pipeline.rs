@@ -60,7 +60,18 @@ pub fn analyse_tree(
     file: FileId,
     libraries: &[(FileId, ast::File)],
 ) -> Result<Analysis> {
-    stages(ast, file, libraries).map_err(|d| in_file_order(d, file))
+    analyse_tree_with(ast, file, libraries, false)
+}
+
+/// The same, with the energy audit's outputs and state added when `energy` (see
+/// [`crate::audit`]).
+pub fn analyse_tree_with(
+    ast: &ast::File,
+    file: FileId,
+    libraries: &[(FileId, ast::File)],
+    energy: bool,
+) -> Result<Analysis> {
+    stages(ast, file, libraries, energy).map_err(|d| in_file_order(d, file))
 }
 
 /// In the order of the text, whichever stage found them: the model's own file first,
@@ -75,7 +86,12 @@ fn in_file_order(mut diags: Vec<Diagnostic>, file: FileId) -> Vec<Diagnostic> {
     diags
 }
 
-fn stages(ast: &ast::File, file: FileId, libraries: &[(FileId, ast::File)]) -> Result<Analysis> {
+fn stages(
+    ast: &ast::File,
+    file: FileId,
+    libraries: &[(FileId, ast::File)],
+    energy: bool,
+) -> Result<Analysis> {
     let mut components = Library::default();
     let mut defined: HashMap<&str, Span> = HashMap::default();
     let mut warnings = Vec::new();
@@ -103,7 +119,10 @@ fn stages(ast: &ast::File, file: FileId, libraries: &[(FileId, ast::File)]) -> R
         errors.extend(warnings.iter().cloned());
         errors
     };
-    let model = elaborate(ast, file, &components).map_err(with_warnings)?;
+    let mut model = elaborate(ast, file, &components).map_err(with_warnings)?;
+    if energy {
+        crate::audit::add_energy(&mut model);
+    }
     let mut causality = causality::assign(&model.graph).map_err(with_warnings)?;
     let mut equations = equations::derive(&model, &causality).map_err(with_warnings)?;
     // A dependent state found by dividing by something that can vanish (a crank-slider's

@@ -29,6 +29,8 @@ pub struct Session {
     /// A change that left the model with errors (an element not bonded yet): the tree as
     /// it now stands and its errors; the next change builds on it.
     draft: Option<(ast::File, Vec<Diagnostic>)>,
+    /// Models are analysed with the energy audit's outputs (see [`crate::audit`]).
+    energy: bool,
 }
 
 struct Loaded {
@@ -49,6 +51,7 @@ impl Session {
             overrides: Vec::new(),
             history: Vec::new(),
             draft: None,
+            energy: false,
         })
     }
 
@@ -65,7 +68,22 @@ impl Session {
             overrides: Vec::new(),
             history: Vec::new(),
             draft: None,
+            energy: false,
         })
+    }
+
+    /// Analyses models with the energy audit's outputs and state, or without; the loaded
+    /// model is analysed again.
+    pub fn set_energy_audit(&mut self, on: bool) -> Result<()> {
+        if self.energy == on {
+            return Ok(());
+        }
+        self.energy = on;
+        let Some(loaded) = &self.model else {
+            return Ok(());
+        };
+        let (tree, file) = (loaded.tree.clone(), loaded.analysis.file);
+        self.analyse(tree, file).map(|_| ())
     }
 
     /// Every source text the session holds: what diagnostics point into.
@@ -107,7 +125,7 @@ impl Session {
     /// Analyses `tree` and makes it the loaded model; on errors the session keeps what
     /// it had.
     fn analyse(&mut self, tree: ast::File, file: FileId) -> Result<&Analysis> {
-        let analysis = pipeline::analyse_tree(&tree, file, &self.libraries)?;
+        let analysis = pipeline::analyse_tree_with(&tree, file, &self.libraries, self.energy)?;
         Ok(self.install(tree, analysis))
     }
 
@@ -176,7 +194,7 @@ impl Session {
     /// stays as it was.
     fn change(&mut self, tree: ast::File, file: FileId) -> Result<&Analysis> {
         let before = self.loaded()?.tree.clone();
-        match pipeline::analyse_tree(&tree, file, &self.libraries) {
+        match pipeline::analyse_tree_with(&tree, file, &self.libraries, self.energy) {
             Ok(analysis) => {
                 self.draft = None;
                 self.history.push(before);

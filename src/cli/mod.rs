@@ -125,6 +125,13 @@ enum Command {
   bgl> :show spring.q
   bgl> :help")]
     Repl(repl::Args),
+    /// What a diagnostic's code means, a model that gives it, and what to do (docs/errors.md)
+    #[command(after_help = "Example:
+  bgl explain E0401")]
+    Explain {
+        /// A code as diagnostics show it: E0401, W0506
+        code: String,
+    },
     /// Print a completion script for a shell: `bgl completions bash > ~/.bash_completion.d/bgl`
     Completions {
         #[arg(value_enum)]
@@ -286,6 +293,7 @@ fn run(cli: Cli) -> Outcome {
         Command::Bode(args) => linear::bode(args, session),
         Command::Step(args) => linear::step(args, session),
         Command::Repl(args) => repl::run(args, session),
+        Command::Explain { code } => explain(code),
         Command::Completions { shell } => {
             use clap::CommandFactory;
             let mut out = Vec::new();
@@ -340,4 +348,21 @@ fn apply_set(session: &mut Session, set: &[String]) -> Result<(), Outcome> {
         session.set(name, v).map_err(usage)?;
     }
     Ok(())
+}
+
+/// `bgl explain CODE`: the code's entry of docs/errors.md.
+fn explain(id: &str) -> Outcome {
+    if let Some(entry) = crate::diagnostics::explain(id) {
+        return output::write_output(None, &format!("{entry}\n"));
+    }
+    let ids: Vec<String> = crate::diagnostics::code::ALL
+        .iter()
+        .map(|c| c.id())
+        .collect();
+    let hint = match crate::diagnostics::closest(&id.to_uppercase(), ids.iter().map(String::as_str))
+    {
+        Some(c) => format!("did you mean {c}? docs/errors.md lists every code"),
+        None => "codes look like E0401 or W0506; docs/errors.md lists every code".to_string(),
+    };
+    usage(Diagnostic::error(code::USAGE, format!("`{id}` is not one of bgl's codes")).help(hint))
 }

@@ -6,7 +6,7 @@ use super::run_args::RunArgs;
 use super::{apply_set, load, Format, Outcome};
 use crate::diagnostics::{code, Diagnostic};
 use crate::pipeline::SimulationOptions;
-use crate::report;
+use crate::report::{self, format_value};
 use crate::Session;
 use std::path::PathBuf;
 
@@ -30,6 +30,11 @@ pub struct Args {
     /// Print solver statistics and every event to standard error
     #[arg(short, long)]
     verbose: bool,
+    /// The energy audit: each storage element's energy, each resistor's and source's
+    /// power, the net energy put in and their balance as columns; the balance's drift in
+    /// the summary, and a warning where energy is not conserved
+    #[arg(long)]
+    energy: bool,
     /// No progress bar (drawn on a terminal for runs longer than a second)
     #[arg(short, long)]
     quiet: bool,
@@ -53,6 +58,9 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
     if let Err(o) = distinct_outputs(&args.file, &[args.output.as_deref(), args.plot.as_deref()]) {
         return o;
     }
+    if let Err(d) = session.set_energy_audit(args.energy) {
+        return fail(&d, session.sources());
+    }
     if let Err(o) = load(session, &args.file).map(|_| ()) {
         return o;
     }
@@ -70,7 +78,13 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
 /// The columns `--vars` asks for: their names, and their indices in the run's.
 fn chosen_columns(args: &Args, session: &Session) -> Result<(Vec<String>, Vec<usize>), Outcome> {
     let all = session.columns().map_err(|d| fail(&d, session.sources()))?;
-    let chosen = report::select_columns(&all, &args.vars).map_err(usage)?;
+    let mut chosen = report::select_columns(&all, &args.vars).map_err(usage)?;
+    if args.energy {
+        // The audit reads its own columns, whatever --vars chose.
+        let audit = (0..all.len()).filter(|&i| crate::audit::is_audit_column(&all[i]));
+        chosen.extend(audit.filter(|i| !chosen.contains(i)).collect::<Vec<_>>());
+        chosen.sort_unstable();
+    }
     Ok((chosen.iter().map(|&i| all[i].clone()).collect(), chosen))
 }
 
@@ -176,6 +190,13 @@ fn finish(
     summary: &[(String, report::ColumnSummary)],
 ) -> Outcome {
     print_diagnostics(&trajectory.warnings, session.sources());
+    let audit = match session.analysis() {
+        Ok(a) if args.energy => crate::audit::verdict(&a.model, summary, trajectory.settings.rtol),
+        _ => None,
+    };
+    if let Some((_, warnings)) = &audit {
+        print_diagnostics(warnings, session.sources());
+    }
     if args.verbose {
         if let Ok(a) = session.analysis() {
             eprint!("{}", report::run_report(a, trajectory));
@@ -185,17 +206,27 @@ fn finish(
         return Outcome::Ok;
     }
     let limits = &trajectory.limits;
+    let drift = audit.map(|(d, _)| d);
     match args.format {
-        Format::Text => write_output(
-            None,
-            &(report::summary_text(summary) + &report::limits_text(limits)),
-        ),
+        Format::Text => {
+            let energy = drift.map_or(String::new(), |d| {
+                format!(
+                    "\nenergy balance: drifts by {} of the run's energy\n",
+                    format_value(d)
+                )
+            });
+            let text = report::summary_text(summary) + &report::limits_text(limits) + &energy;
+            write_output(None, &text)
+        }
         Format::Json => {
-            let both = serde_json::json!({
+            let mut all = serde_json::json!({
                 "columns": report::summary_json(summary),
                 "limits": report::limits_json(limits),
             });
-            write_output(None, &format!("{both}\n"))
+            if let Some(d) = drift {
+                all["energy_drift"] = report::json_number(d);
+            }
+            write_output(None, &format!("{all}\n"))
         }
     }
 }

@@ -1048,6 +1048,7 @@ fn every_commands_help_has_an_example_that_runs() {
         "bode",
         "step",
         "repl",
+        "explain",
     ] {
         let help = stdout(&bgl(&[command, "--help"]));
         assert!(

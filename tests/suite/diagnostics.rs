@@ -118,3 +118,61 @@ fn json_gives_offsets_lines_and_columns() {
     );
     assert_eq!(&text[s..e], "j");
 }
+
+/// docs/errors.md has an entry for every code and for no other, and each entry's model
+/// gives its code when run as the comment above it says (`bgl check` by default).
+#[test]
+fn every_code_is_explained_with_a_model_that_gives_it() {
+    use bgl::diagnostics::{code, explain};
+    let text = common::read("docs/errors.md");
+    let headings: Vec<&str> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("## "))
+        .filter_map(|l| l.split_whitespace().next())
+        .collect();
+    let mut ids: Vec<String> = code::ALL.iter().map(|c| c.id()).collect();
+    ids.sort();
+    let mut listed: Vec<String> = headings.iter().map(|h| h.to_string()).collect();
+    listed.sort();
+    assert_eq!(
+        listed, ids,
+        "docs/errors.md's entries against diagnostics::code::ALL"
+    );
+    let dir = std::env::temp_dir().join(format!("bgl-errors-md-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a folder");
+    let mut checked = 0;
+    for id in &ids {
+        let entry = explain(id).unwrap_or_else(|| panic!("no entry for {id}"));
+        let Some((before, rest)) = entry.split_once("```bgl\n") else {
+            continue;
+        };
+        let model = rest.split("```").next().expect("a closed block");
+        let command = before
+            .lines()
+            .rev()
+            .find_map(|l| l.trim().strip_prefix("<!-- bgl ")?.strip_suffix(" -->"))
+            .unwrap_or("check");
+        let file = dir.join(format!("{id}.bgl"));
+        std::fs::write(&file, model).expect("the example");
+        let path = file.display().to_string();
+        let mut words = command.split_whitespace();
+        let mut args = vec![words.next().unwrap_or("check"), path.as_str()];
+        args.extend(words);
+        if args[0] == "simulate" {
+            args.extend(["-o", "/dev/null"]);
+        }
+        let o = common::bgl(&args);
+        assert!(
+            common::stderr(&o).contains(&format!("[{id}]")),
+            "docs/errors.md's example for {id} gives: {}",
+            common::stderr(&o)
+        );
+        checked += 1;
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(checked >= 40, "only {checked} examples");
+    let o = common::bgl(&["explain", "w0506"]);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(common::stdout(&o).starts_with("## W0506 Limit failed"));
+    assert_eq!(common::bgl(&["explain", "E9999"]).status.code(), Some(2));
+}

@@ -5,6 +5,7 @@ mod cli;
 mod common;
 mod components;
 mod diagnostics;
+mod energy;
 mod first_models;
 mod landing_gear;
 mod linear;
