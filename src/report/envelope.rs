@@ -5,14 +5,12 @@
 use crate::study::{Plan, SweepRow};
 use plotters::prelude::*;
 
-const HELD: RGBColor = RGBColor(44, 160, 44);
-const FAILED: [RGBColor; 5] = [
-    RGBColor(214, 39, 40),
-    RGBColor(255, 127, 14),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-];
+use super::plot::COLOURS;
+
+/// The plots' green for the runs that held, their other colours (red first) for the
+/// limits that failed.
+const HELD: RGBColor = COLOURS[2];
+const FAILED: [RGBColor; 5] = [COLOURS[1], COLOURS[3], COLOURS[4], COLOURS[5], COLOURS[6]];
 const ERROR: RGBColor = RGBColor(127, 127, 127);
 
 /// What became of one run: every limit held, the first that failed, or the run failed.
@@ -178,14 +176,7 @@ pub fn envelope_svg(
                     PathElement::new(vec![(x, y), (x + 14, y)], BLACK.stroke_width(2))
                 });
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(RGBColor(200, 200, 200))
-            .label_font(("sans-serif", 13))
-            .draw()
-            .map_err(|e| e.to_string())?;
+        super::plot::legend(&mut chart)?;
         root.present().map_err(|e| e.to_string())?;
     }
     Ok(svg)

@@ -6,25 +6,14 @@
 use crate::causality::StorageCausality;
 use crate::graph::End;
 use crate::pipeline::Analysis;
+use petgraph::stable_graph::NodeIndex;
 use std::collections::HashSet;
 use std::fmt::Write;
 
 /// `dot -Tsvg` draws it.
 pub fn graph_dot(a: &Analysis) -> String {
     let g = &a.model.graph;
-    let derivative: HashSet<_> = a
-        .causality
-        .storage
-        .iter()
-        .filter(|(_, c)| *c == StorageCausality::Derivative)
-        .map(|(n, _)| *n)
-        .collect();
-    let on_loops: HashSet<_> = a
-        .equations
-        .loops
-        .iter()
-        .flat_map(|l| l.nodes.iter().copied())
-        .collect();
+    let (derivative, on_loops) = marked(a);
     let mut out = String::new();
     let _ = writeln!(out, "digraph {} {{", quoted(&a.model.name));
     let _ = writeln!(out, "  rankdir=LR;");
@@ -38,7 +27,7 @@ pub fn graph_dot(a: &Analysis) -> String {
         };
         let colour = if derivative.contains(&n) {
             ", fontcolor=red, tooltip=\"derivative causality\""
-        } else if on_loops.contains(&n) && node.element().is_some() {
+        } else if on_loops.contains(&n) {
             ", fontcolor=darkorange, tooltip=\"on an algebraic loop\""
         } else {
             ""
@@ -63,6 +52,27 @@ pub fn graph_dot(a: &Analysis) -> String {
     }
     out.push_str("}\n");
     out
+}
+
+/// The storage elements in derivative causality, and the elements on algebraic loops:
+/// what a drawing colours.
+pub(super) fn marked(a: &Analysis) -> (HashSet<NodeIndex>, HashSet<NodeIndex>) {
+    let g = &a.model.graph;
+    let derivative = a
+        .causality
+        .storage
+        .iter()
+        .filter(|(_, c)| *c == StorageCausality::Derivative)
+        .map(|(n, _)| *n)
+        .collect();
+    let on_loops = a
+        .equations
+        .loops
+        .iter()
+        .flat_map(|l| l.nodes.iter().copied())
+        .filter(|&n| g.node(n).element().is_some())
+        .collect();
+    (derivative, on_loops)
 }
 
 /// A DOT string: quotes escaped (names have no backslashes; the labels' `\n` are line

@@ -5,7 +5,6 @@
 //! colours them.
 
 use super::layout::layered;
-use crate::causality::StorageCausality;
 use crate::graph::End;
 use crate::pipeline::Analysis;
 use petgraph::stable_graph::NodeIndex;
@@ -155,20 +154,7 @@ pub fn graph_svg(a: &Analysis, expand: bool) -> String {
 /// one box unless `expand`.
 fn view(a: &Analysis, expand: bool) -> (Vec<Drawn>, Vec<DrawnBond>) {
     let g = &a.model.graph;
-    let derivative: HashSet<NodeIndex> = a
-        .causality
-        .storage
-        .iter()
-        .filter(|(_, c)| *c == StorageCausality::Derivative)
-        .map(|(n, _)| *n)
-        .collect();
-    let on_loops: HashSet<NodeIndex> = a
-        .equations
-        .loops
-        .iter()
-        .flat_map(|l| l.nodes.iter().copied())
-        .filter(|&n| g.node(n).element().is_some())
-        .collect();
+    let (derivative, on_loops) = super::graph::marked(a);
     // The outermost instances, by the elements inside them (a port's junction has the
     // instance's name too, but is the model's).
     let instances: HashSet<&str> = g

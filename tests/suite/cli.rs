@@ -1215,12 +1215,7 @@ fn plots_put_joined_columns_in_one_panel_with_units_and_a_legend() {
         - 1;
     let _ = std::fs::remove_dir_all(&dir);
     let doc = roxmltree::Document::parse(&text).expect("well-formed SVG");
-    let labels: Vec<&str> = doc
-        .descendants()
-        .filter(|n| n.has_tag_name("text"))
-        .filter_map(|n| n.text())
-        .map(str::trim)
-        .collect();
+    let labels = crate::common::svg_texts(&text);
     for wanted in [
         "THETA [deg]",
         "Q4, Q9 [ft]",
@@ -1230,7 +1225,10 @@ fn plots_put_joined_columns_in_one_panel_with_units_and_a_legend() {
         "Q9",
         "time",
     ] {
-        assert!(labels.contains(&wanted), "no `{wanted}` in {labels:?}");
+        assert!(
+            labels.iter().any(|l| l == wanted),
+            "no `{wanted}` in {labels:?}"
+        );
     }
     // The data lines: those with as many points as the run has rows.
     let lines: Vec<&str> = doc
@@ -1284,9 +1282,9 @@ fn a_long_run_shows_progress_on_a_terminal_unless_quiet() {
     assert!(stderr(&plain).is_empty(), "{}", stderr(&plain));
 }
 
-/// The README's pictures of the arresting gear, its bond graph and its envelope, are what
-/// bgl draws today (they were looked at when committed; regenerate them with the commands
-/// the README shows).
+/// The README's picture of the arresting gear's bond graph is what `bgl graph` draws
+/// today (it was looked at when committed; regenerate it with the command the README
+/// shows). Its envelope is checked in studies.rs.
 #[test]
 fn the_readmes_bond_graph_picture_is_current() {
     let o = bgl(&["graph", "examples/arresting_gear.bgl", "--format", "svg"]);
@@ -1296,28 +1294,6 @@ fn the_readmes_bond_graph_picture_is_current() {
     assert!(
         stdout(&o) == committed,
         "regenerate it: bgl graph examples/arresting_gear.bgl -o docs/figures/arresting_gear.svg"
-    );
-    let dir = scratch("envelope");
-    let drawn = dir.join("envelope.svg");
-    let o = bgl(&[
-        "sweep",
-        "examples/arresting_gear.bgl",
-        "--set",
-        "M=120:240:7",
-        "--set",
-        "v0=150:300:7",
-        "-o",
-        &dir.join("runs.csv").display().to_string(),
-        "--plot",
-        &drawn.display().to_string(),
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let same = std::fs::read(&drawn).ok()
-        == std::fs::read(common::root().join("docs/figures/envelope.svg")).ok();
-    let _ = std::fs::remove_dir_all(&dir);
-    assert!(
-        same,
-        "regenerate docs/figures/envelope.svg with the README's command"
     );
 }
 

@@ -307,7 +307,9 @@ fn bad_sweeps_are_usage_errors_and_write_nothing() {
 }
 
 /// The seed's design question as a picture: the envelope over weight and speed is SVG
-/// with its axes named in their units, a point per run and the limits in the legend.
+/// with its axes named in their units, a point per run and the limits in the legend; it
+/// is the README's figure (looked at when committed: regenerate it with the README's
+/// command).
 #[test]
 fn the_envelope_over_two_parameters_is_drawn() {
     let dir = scratch("envelope");
@@ -316,9 +318,9 @@ fn the_envelope_over_two_parameters_is_drawn() {
         "sweep",
         "examples/arresting_gear.bgl",
         "--set",
-        "M=120:240:4",
+        "M=120:240:7",
         "--set",
-        "v0=150:300:4",
+        "v0=150:300:7",
         "-o",
         &dir.join("runs.csv").display().to_string(),
         "--plot",
@@ -327,27 +329,31 @@ fn the_envelope_over_two_parameters_is_drawn() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let text = std::fs::read_to_string(&svg).expect("the envelope");
     let _ = std::fs::remove_dir_all(&dir);
+    let committed =
+        std::fs::read_to_string(crate::common::root().join("docs/figures/envelope.svg"));
+    assert!(
+        committed.ok().as_deref() == Some(text.as_str()),
+        "regenerate docs/figures/envelope.svg with the README's command"
+    );
     let doc = roxmltree::Document::parse(&text).expect("well-formed SVG");
-    let labels: Vec<&str> = doc
-        .descendants()
-        .filter(|n| n.has_tag_name("text"))
-        .filter_map(|n| n.text())
-        .map(str::trim)
-        .collect();
+    let labels = crate::common::svg_texts(&text);
     for wanted in [
         "M [slug]",
         "v0 [ft/s]",
         "every limit held",
         "E9 < 45000 failed",
     ] {
-        assert!(labels.contains(&wanted), "no `{wanted}` in {labels:?}");
+        assert!(
+            labels.iter().any(|l| l == wanted),
+            "no `{wanted}` in {labels:?}"
+        );
     }
     let points = doc
         .descendants()
         .filter(|n| n.has_tag_name("circle"))
         .count();
-    // The 16 runs and the legend's markers.
-    assert!(points >= 16, "{points} circles");
+    // The 49 runs and the legend's markers.
+    assert!(points >= 49, "{points} circles");
 }
 
 /// Random stiffness k ~ uniform(100, 200): the greatest stretch 2/k has its p-quantile
