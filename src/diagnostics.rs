@@ -57,6 +57,7 @@ pub mod code {
     pub const ALIASED_EVENTS: Code = Code::warning(505);
     pub const LIMIT_FAILED: Code = Code::warning(506);
     pub const ENERGY: Code = Code::warning(507);
+    pub const TABLE_RANGE: Code = Code::warning(508);
 
     pub const NO_STEADY_STATE: Code = Code::model(701);
     pub const UNKNOWN_SIGNAL: Code = Code::usage(702);
@@ -113,6 +114,7 @@ pub mod code {
         ALIASED_EVENTS,
         LIMIT_FAILED,
         ENERGY,
+        TABLE_RANGE,
         NO_STEADY_STATE,
         UNKNOWN_SIGNAL,
         NOT_DIFFERENTIABLE,

@@ -1,6 +1,7 @@
 //! Warnings about a model that is valid but likely wrong: a parameter nothing reads, a
 //! storage element with a capacity or inertia that is not positive, a resistor that
-//! gives power, a transformer or gyrator of modulus zero.
+//! gives power, a transformer or gyrator of modulus zero; and the checks, watched during
+//! a run, that each table is read inside its points.
 
 use crate::diagnostics::{code, Diagnostic};
 use crate::graph::{ElementKind, LawForm};
@@ -120,4 +121,73 @@ fn moduli(model: &Model, file: FileId) -> Vec<Diagnostic> {
         }
     }
     warnings
+}
+
+/// Adds a check for each table read (a table and its argument, once however often they
+/// appear): the argument stays within the table's first and last points. Outside, the
+/// table holds its end value, which is rarely what a model means.
+pub fn add_table_checks(model: &mut Model) {
+    use crate::symbolic::{CmpOp, Expr};
+    let mut reads: Vec<(
+        std::rc::Rc<crate::symbolic::Table>,
+        Expr,
+        crate::source::Span,
+    )> = Vec::new();
+    let mut look = |e: &Expr, span: crate::source::Span| {
+        e.for_each_table(&mut |t, x| {
+            if !reads.iter().any(|(u, y, _)| u.name == t.name && y == x) {
+                reads.push((t.clone(), x.clone(), span));
+            }
+        })
+    };
+    let g = &model.graph;
+    for n in g.nodes() {
+        if let Some(law) = g.node(n).law() {
+            look(&law.value, law.span);
+        }
+    }
+    for o in model.outputs.iter().chain(&model.inputs) {
+        look(&o.value, o.span);
+    }
+    for s in &model.aux_states {
+        look(&s.derivative, s.span);
+    }
+    for (table, x, span) in reads {
+        let (Some(&lo), Some(&hi)) = (table.xs.first(), table.xs.last()) else {
+            continue;
+        };
+        let condition = Expr::And(
+            vec![
+                Expr::cmp(CmpOp::Ge, x.clone(), Expr::Num(lo)),
+                Expr::cmp(CmpOp::Le, x, Expr::Num(hi)),
+            ]
+            .into(),
+        );
+        model.table_checks.push(crate::model::Limit {
+            condition,
+            text: format!(
+                "table `{}` read within {} … {}",
+                table.name,
+                format_number(lo),
+                format_number(hi)
+            ),
+            message: None,
+            span,
+        });
+    }
+}
+
+/// A table read outside its points during a run.
+pub fn table_warning(check: &crate::model::Limit, failed: f64, worst: f64) -> Diagnostic {
+    Diagnostic::warning(
+        code::TABLE_RANGE,
+        format!(
+            "{} is not kept: from t = {} it is read up to {} beyond its points, where it holds its end value",
+            check.text.replacen(" read within", " (points", 1) + ")",
+            format_number(failed),
+            format_number(-worst)
+        ),
+    )
+    .primary(check.span, "the table is read here")
+    .help("extend the table to cover the run, or keep the run within it (--stop, or a limit with `assert`)")
 }

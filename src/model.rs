@@ -180,6 +180,9 @@ pub struct Model {
     pub aux_states: Vec<AuxState>,
     pub stops: Vec<StopWhen>,
     pub limits: Vec<Limit>,
+    /// Each table read, kept inside its points: limits of bgl's own, watched like the
+    /// model's and reported as warnings (see [`crate::lint::add_table_checks`]).
+    pub table_checks: Vec<Limit>,
     pub experiment: Experiment,
     /// How many junctions simplification took out (graph::simplify).
     pub simplified: usize,

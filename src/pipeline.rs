@@ -120,6 +120,7 @@ fn stages(
         errors
     };
     let mut model = elaborate(ast, file, &components).map_err(with_warnings)?;
+    crate::lint::add_table_checks(&mut model);
     if energy {
         crate::audit::add_energy(&mut model);
     }
@@ -339,6 +340,7 @@ pub fn compile(analysis: &Analysis) -> Result<Compiled> {
         stops: &eqs.stops,
         limits: &eqs.limits,
         margins: &eqs.margins,
+        asserts: analysis.model.limits.len(),
         values: &values,
         parameters: &parameters,
         parameter_names: &parameter_names,
@@ -571,6 +573,17 @@ pub fn conclude(analysis: &Analysis, options: &SimulationOptions, ran: Ran) -> R
                     worst_time: r.worst_time,
                 })
                 .collect();
+            for (check, r) in model
+                .table_checks
+                .iter()
+                .zip(run.limits.get(model.limits.len()..).unwrap_or(&[]))
+            {
+                // Read at its last point (a run that stops where the table ends) is
+                // inside; only beyond it is the end value held.
+                if let (Some(t), true) = (r.failed, r.worst < 0.0) {
+                    warnings.push(crate::lint::table_warning(check, t, r.worst));
+                }
+            }
             for (l, v) in model.limits.iter().zip(&limits) {
                 if let Some(t) = v.failed {
                     warnings.push(limit_warning(

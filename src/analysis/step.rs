@@ -41,6 +41,7 @@ pub fn step_response(
         stops: &[],
         limits: &[],
         margins: &[],
+        asserts: 0,
         values: &[],
         parameters: &[],
         parameter_names: &[],

@@ -48,6 +48,8 @@ pub struct Program {
     stops: Tape,
     /// Each limit's condition, then each one's margin.
     limits: Tape,
+    /// How many of the limits are the model's `assert`s.
+    asserts: usize,
     relations: Vec<Relation>,
     /// Each relation's `a - b` of `a op b`: the event functions.
     gaps: Tape,
@@ -82,9 +84,11 @@ pub struct Source<'a> {
     pub residuals: &'a [Expr],
     pub outputs: &'a [Expr],
     pub stops: &'a [Expr],
-    /// `assert` conditions and their margins, one for one.
+    /// `assert` conditions and their margins, one for one; the first `asserts` are the
+    /// model's, which `stop_on_limit` stops at, the rest bgl's own checks.
     pub limits: &'a [Expr],
     pub margins: &'a [Expr],
+    pub asserts: usize,
     /// The value of every constant symbol (NaN for the others), parameters included:
     /// parameters are inputs of the program, set again with [`Program::set_parameters`].
     pub values: &'a [f64],
@@ -199,6 +203,7 @@ impl Program {
             outputs: tape(&outputs),
             stops: tape(&stops),
             limits: tape(&limits),
+            asserts: src.asserts,
             relations: relations
                 .into_iter()
                 .map(|r| Relation {
@@ -368,6 +373,11 @@ impl Program {
 
     pub fn limit_count(&self) -> usize {
         self.limits.len() / 2
+    }
+
+    /// How many of the limits, first, are the model's (a failed one may stop the run).
+    pub fn assert_count(&self) -> usize {
+        self.asserts
     }
 
     /// Each limit's condition (1 where it holds, 0 where it fails), then each one's

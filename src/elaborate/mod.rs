@@ -232,6 +232,7 @@ impl Elaborator {
             aux_states,
             stops,
             limits,
+            table_checks: Vec::new(),
             experiment,
             simplified: 0,
         };

@@ -55,8 +55,8 @@ pub struct Equations {
     pub outputs_kept: Vec<Expr>,
     /// `stop when` conditions, fully substituted.
     pub stops: Vec<Expr>,
-    /// `assert` conditions, fully substituted, and how far each is from failing (see
-    /// [`margin`]).
+    /// `assert` conditions, then the tables' range checks, fully substituted, and how far
+    /// each is from failing (see [`margin`]).
     pub limits: Vec<Expr>,
     pub margins: Vec<Expr>,
     /// The value of every kept modulus and source symbol, fully substituted.
@@ -366,10 +366,16 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
         outputs: model.outputs.iter().map(|o| full[&o.sym].clone()).collect(),
         outputs_kept: model.outputs.iter().map(|o| kept[&o.sym].clone()).collect(),
         stops: model.stops.iter().map(|s| in_full(&s.condition)).collect(),
-        limits: model.limits.iter().map(|l| in_full(&l.condition)).collect(),
+        limits: model
+            .limits
+            .iter()
+            .chain(&model.table_checks)
+            .map(|l| in_full(&l.condition))
+            .collect(),
         margins: model
             .limits
             .iter()
+            .chain(&model.table_checks)
             .map(|l| in_full(&margin(&l.condition)))
             .collect(),
         starts,

@@ -179,19 +179,21 @@ impl Limits {
         }
     }
 
-    /// Looks at every limit at `t`: whether one fails here for the first time.
+    /// Looks at every limit at `t`: whether one of the model's fails here for the first
+    /// time.
     fn check(&mut self, system: &mut dyn HybridSystem, t: f64, y: &[f64]) -> bool {
         if self.records.is_empty() {
             return false;
         }
         system.limits(t, y, &mut self.values);
         let count = self.records.len();
+        let asserts = system.assert_count();
         let mut newly = false;
         for (k, r) in self.records.iter_mut().enumerate() {
             let (holds, margin) = (self.values[k] != 0.0, self.values[count + k]);
             if !holds && r.failed.is_none() {
                 r.failed = Some(t);
-                newly = true;
+                newly |= k < asserts;
             }
             if margin < r.worst || r.worst_time.is_nan() {
                 r.worst = margin;

@@ -40,6 +40,8 @@ pub trait HybridSystem: DaeSystem {
     /// Whether a `stop when` condition holds.
     fn stopped(&mut self, t: f64, y: &[f64]) -> bool;
     fn limit_count(&self) -> usize;
+    /// How many of the limits, first, may stop the run (the model's `assert`s).
+    fn assert_count(&self) -> usize;
     /// Each limit's condition (1 holds, 0 fails), then each one's margin.
     fn limits(&mut self, t: f64, y: &[f64], out: &mut [f64]);
     /// Relation `k` crossed zero in `direction` (±1): its new mode.
@@ -105,6 +107,10 @@ impl HybridSystem for Program {
 
     fn limit_count(&self) -> usize {
         Program::limit_count(self)
+    }
+
+    fn assert_count(&self) -> usize {
+        Program::assert_count(self)
     }
 
     fn limits(&mut self, t: f64, y: &[f64], out: &mut [f64]) {

@@ -358,6 +358,14 @@ impl Expr {
         self.for_each_child(&mut |x| x.for_each_node(visit));
     }
 
+    /// Calls `visit(table, argument)` for each table read in the expression.
+    pub fn for_each_table(&self, visit: &mut dyn FnMut(&Rc<Table>, &Expr)) {
+        if let Expr::Table(t, x) = self {
+            visit(t, x);
+        }
+        self.for_each_child(&mut |c| c.for_each_table(visit));
+    }
+
     pub fn symbols(&self) -> BTreeSet<Sym> {
         let mut set = BTreeSet::new();
         self.for_each_sym(&mut |s| {

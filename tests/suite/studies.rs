@@ -474,3 +474,38 @@ fn bad_random_runs_are_usage_errors() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A table read past its last point is a warning from the time it leaves (t = 2 here,
+/// where the profile ends, found by root finding), saying how far beyond the run read it
+/// (1, at the stop time 3); a run that stays within gives none.
+#[test]
+fn a_table_read_outside_its_points_is_a_warning() {
+    let text = r#"
+model Road "a road profile shorter than the run"
+  table profile = [0, 0; 1, 0.1; 2, 0];
+  Sf road(f = interp(profile, time));
+  C spring(C = 0.01);
+  bond road -> spring;
+  experiment(stop = 3);
+end Road;
+"#;
+    let a = common::analyse_text("road.bgl", text);
+    let run = common::simulate(&a, &common::tight());
+    let said: Vec<&str> = run.warnings.iter().map(|w| w.message.as_str()).collect();
+    assert_eq!(said.len(), 1, "{said:?}");
+    assert!(
+        said[0].starts_with("table `profile` (points 0 … 2) is not kept: from t = 2 "),
+        "{}",
+        said[0]
+    );
+    assert!(said[0].contains("up to 1 beyond"), "{}", said[0]);
+    assert!(
+        run.limits.is_empty(),
+        "the checks are not the model's limits"
+    );
+    let within = SimulationOptions {
+        stop: Some(2.0),
+        ..common::tight()
+    };
+    assert!(common::simulate(&a, &within).warnings.is_empty());
+}
