@@ -184,8 +184,8 @@ pub fn table_warning(check: &crate::model::Limit, failed: f64, worst: f64) -> Di
         format!(
             "{} is not kept: from t = {} it is read up to {} beyond its points, where it holds its end value",
             check.text.replacen(" read within", " (points", 1) + ")",
-            format_number(failed),
-            format_number(-worst)
+            crate::report::format_value(failed),
+            crate::report::format_value(-worst)
         ),
     )
     .primary(check.span, "the table is read here")

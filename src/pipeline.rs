@@ -938,9 +938,9 @@ fn limit_warning(limit: &crate::model::Limit, v: &LimitVerdict, t: f64, ended: b
     };
     let message = format!(
         "the limit {what} fails at t = {}; its worst margin is {} at t = {}",
-        format_number(t),
-        format_number(v.worst),
-        format_number(v.worst_time)
+        crate::report::format_value(t),
+        crate::report::format_value(v.worst),
+        crate::report::format_value(v.worst_time)
     );
     let help = if ended {
         "the run ended there (--stop-on-limit); leave it out to see the whole run"
