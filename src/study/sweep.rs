@@ -349,8 +349,12 @@ fn shard_of(spec: &str, total: usize) -> Result<std::ops::Range<usize>, Diagnost
     }
 }
 
-/// How many runs are prepared, run and reported together.
+/// How many runs a thread is given at a time: enough that a batch's slowest run does not
+/// leave the other threads idle for long (4 did), few enough that a large model's copies
+/// of the program, one a run of the batch, stay within memory: at most
+/// [`STATES_PER_BATCH`] states a thread, so a 20,000-state model goes one run at a time.
 const BATCH_PER_JOB: usize = 32;
+const STATES_PER_BATCH: usize = 6400;
 
 /// Runs the plan's runs on `jobs` threads, handing each row to `out` in order; `out`
 /// answering `false` ends the sweep. A run that fails says why in its row and the others
@@ -375,7 +379,9 @@ pub fn sweep(
     let columns: Vec<usize> = plan.wanted.iter().map(|w| w.column).collect();
     let parameters = plan.parameters();
     let runs: Vec<usize> = plan.runs.clone().collect();
-    for batch in runs.chunks(jobs.max(1) * BATCH_PER_JOB) {
+    let states = compiled.program.n + compiled.program.m;
+    let per_job = (STATES_PER_BATCH / states.max(1)).clamp(1, BATCH_PER_JOB);
+    for batch in runs.chunks(jobs.max(1) * per_job) {
         // Preparing reads the analysis, which stays on this thread; running does not.
         let prepared: Vec<_> = batch
             .iter()
