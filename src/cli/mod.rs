@@ -311,10 +311,10 @@ fn load<'s>(session: &'s mut Session, path: &Path) -> Result<&'s Analysis, Outco
     let a = session.analysis().map_err(|d| fail(&d, &Sources::new()))?;
     print_diagnostics(&a.warnings, session.sources());
     if DENY_WARNINGS.load(Ordering::Relaxed) && !a.warnings.is_empty() {
-        eprintln!(
-            "error: {} warning(s) and --deny-warnings: nothing was run",
+        output::tell(&format!(
+            "error: {} warning(s) and --deny-warnings: nothing was run\n",
             a.warnings.len()
-        );
+        ));
         return Err(Outcome::ModelError);
     }
     Ok(a)

@@ -12,6 +12,11 @@ fn color() -> bool {
     std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none()
 }
 
+/// Text for the user on standard error; a closed standard error is not worth a panic.
+pub fn tell(text: &str) {
+    let _ = std::io::stderr().write_all(text.as_bytes());
+}
+
 pub fn print_diagnostics(diags: &[Diagnostic], sources: &Sources) {
     // Nothing is left to report a failure to write to standard error with.
     let _ = std::io::stderr().write_all(diagnostics::render(diags, sources, color()).as_bytes());

@@ -199,7 +199,7 @@ fn finish(
     }
     if args.verbose {
         if let Ok(a) = session.analysis() {
-            eprint!("{}", report::run_report(a, trajectory));
+            super::output::tell(&report::run_report(a, trajectory));
         }
     }
     if !args.summary {

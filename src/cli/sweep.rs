@@ -1,7 +1,7 @@
 //! `bgl sweep`: every combination of swept parameter values, compiled once and run in
 //! parallel, a row per run with the summaries asked for and each limit's verdict.
 
-use super::output::{cannot_write, distinct_outputs, fail, usage};
+use super::output::{cannot_write, distinct_outputs, fail, tell, usage, write_output};
 use super::progress::Bar;
 use super::run_args::RunArgs;
 use super::{load, Outcome};
@@ -53,6 +53,12 @@ pub struct Args {
     run: RunArgs,
 }
 
+/// The most runs whose numbers one process keeps (random runs, plots): 1,000,000 rows of
+/// a few numbers each.
+const KEPT_RUNS: usize = 1_000_000;
+/// The most threads a sweep starts.
+const MAX_JOBS: usize = 256;
+
 pub fn run(args: &Args, session: &mut Session) -> Outcome {
     let json = match args.output.as_ref().and_then(|o| o.extension()) {
         None => false,
@@ -103,6 +109,25 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
         .filter(|&i| plan.axes[i].values.len() > 1)
         .collect();
     let random = !plan.sampled.is_empty();
+    // Random runs' statistics and the pictures need every run's numbers at once.
+    if (random || args.plot.is_some()) && plan.runs.len() > KEPT_RUNS {
+        return usage(
+            Diagnostic::error(
+                code::USAGE,
+                format!(
+                    "{} runs are more than one process keeps for statistics or a plot ({KEPT_RUNS})",
+                    plan.runs.len()
+                ),
+            )
+            .help("split the runs with --shard I/N, or leave out --plot"),
+        );
+    }
+    if args.jobs.is_some_and(|j| j > MAX_JOBS) {
+        return usage(
+            Diagnostic::error(code::USAGE, format!("--jobs is at most {MAX_JOBS}"))
+                .help("the default takes every core"),
+        );
+    }
     if args.plot.is_some() && !random && varied.len() != 2 {
         return usage(
             Diagnostic::error(
@@ -193,10 +218,10 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
     if random {
         // With the runs in a file, their statistics are the answer; else they follow it.
         let table = report::monte_carlo_text(&plan, &kept, &limits);
-        if args.output.is_some() {
-            print!("{table}");
-        } else {
-            eprint!("{table}");
+        if args.output.is_none() {
+            tell(&table);
+        } else if let Outcome::UsageError = write_output(None, &table) {
+            return Outcome::UsageError;
         }
     }
     if let Some(p) = &args.plot {

@@ -76,10 +76,10 @@ impl Law {
 }
 
 /// The values of run `k` for `laws`, in order.
-pub fn draw(laws: &[Law], seed: u64, k: usize) -> Vec<f64> {
+pub fn draw<'a>(laws: impl IntoIterator<Item = &'a Law>, seed: u64, k: usize) -> Vec<f64> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(k as u64);
-    laws.iter().map(|l| l.draw(&mut rng)).collect()
+    laws.into_iter().map(|l| l.draw(&mut rng)).collect()
 }
 
 #[cfg(test)]

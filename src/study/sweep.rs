@@ -281,10 +281,7 @@ impl Plan {
             point[i] = axis.values[rest % axis.values.len()];
             rest /= axis.values.len();
         }
-        if !self.sampled.is_empty() {
-            let laws: Vec<Law> = self.sampled.iter().map(|s| s.law.clone()).collect();
-            point.extend(draw(&laws, self.seed, k));
-        }
+        point.extend(draw(self.sampled.iter().map(|s| &s.law), self.seed, k));
         point
     }
 

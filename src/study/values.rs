@@ -2,7 +2,7 @@
 //! with both ends (`120:240:7`, as `linspace`) or a logarithmic one (`1e3:1e5:5:log`).
 
 /// The most runs one sweep may ask for (a shard of it runs fewer).
-pub const MAX_RUNS: usize = 100_000_000;
+pub const MAX_RUNS: usize = 10_000_000;
 
 /// The values `spec` names, or what is wrong with it.
 pub fn parse_values(spec: &str) -> Result<Vec<f64>, String> {

@@ -465,6 +465,25 @@ fn bad_random_runs_are_usage_errors() {
             vec!["--sample", "k=uniform(1,2)", "--runs", "0"],
             "--runs is from 1",
         ),
+        (
+            vec!["--sample", "k=uniform(1,2)", "--runs", "2000000"],
+            "split the runs with --shard",
+        ),
+        (
+            vec!["--sample", "k=uniform(1,2)", "--runs", "20000000"],
+            "--runs is from 1",
+        ),
+        (
+            vec![
+                "--sample",
+                "k=uniform(1,2)",
+                "--runs",
+                "5",
+                "--jobs",
+                "100000",
+            ],
+            "--jobs is at most",
+        ),
     ] {
         let mut all = vec!["sweep", model.as_str()];
         all.extend(args.iter().copied());
