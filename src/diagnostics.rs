@@ -64,6 +64,8 @@ pub mod code {
     pub const NOT_DIFFERENTIABLE: Code = Code::model(703);
     pub const ROUGH_OUTPUT: Code = Code::warning(704);
 
+    pub const CANNOT_EXPORT: Code = Code::model(801);
+
     pub const USAGE: Code = Code::usage(601);
     pub const IO: Code = Code::usage(602);
     pub const INTERRUPTED: Code = Code::usage(603);
@@ -119,6 +121,7 @@ pub mod code {
         UNKNOWN_SIGNAL,
         NOT_DIFFERENTIABLE,
         ROUGH_OUTPUT,
+        CANNOT_EXPORT,
         USAGE,
         IO,
         INTERRUPTED,

@@ -72,6 +72,7 @@ pub mod compile;
 pub mod diagnostics;
 pub mod elaborate;
 pub mod equations;
+pub mod export;
 pub mod generate;
 pub mod graph;
 pub mod library;

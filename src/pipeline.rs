@@ -316,6 +316,12 @@ pub struct Prepared {
 /// The numeric program of the model's equations, with the parameters as inputs and the
 /// states reordered to keep the Jacobian banded.
 pub fn compile(analysis: &Analysis) -> Result<Compiled> {
+    compile_ordered(analysis, true)
+}
+
+/// The same, with the states in the model's order unless `banded`: an export names them
+/// as the model does.
+pub fn compile_ordered(analysis: &Analysis, banded: bool) -> Result<Compiled> {
     let model = &analysis.model;
     let eqs = &analysis.equations;
     let values = model.constant_values(&[]).map_err(|d| vec![d])?;
@@ -326,7 +332,11 @@ pub fn compile(analysis: &Analysis) -> Result<Compiled> {
         .collect();
     let algebraic: Vec<_> = eqs.algebraic.iter().map(|a| a.sym).collect();
     let residuals: Vec<_> = eqs.algebraic.iter().map(|a| a.residual.clone()).collect();
-    let order = band_order(&states, &eqs.rhs_full);
+    let order = if banded {
+        band_order(&states, &eqs.rhs_full)
+    } else {
+        (0..states.len()).collect()
+    };
     let solver_states: Vec<Sym> = order.iter().map(|&k| states[k]).collect();
     let solver_rhs: Vec<Expr> = order.iter().map(|&k| eqs.rhs_full[k].clone()).collect();
     let solver_names: Vec<String> = order.iter().map(|&k| state_names[k].clone()).collect();
@@ -952,7 +962,9 @@ fn limit_warning(limit: &crate::model::Limit, v: &LimitVerdict, t: f64, ended: b
         .help(help)
 }
 
-fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> Result<Settings> {
+/// The run's settings: the command line's (`options`) over the model's `experiment(…)`,
+/// over bgl's defaults; `values` are the parameters'.
+pub fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> Result<Settings> {
     let x = &model.experiment;
     let eval = |s: &Option<Setting>| s.as_ref().map(|s| (s.value.eval(values), s.span));
     let pick =

@@ -368,6 +368,17 @@ impl Session {
         pipeline::simulate_with(a, self.compiled()?, &self.with_overrides(a, options), sink)
     }
 
+    /// The files of an export of the model for `target` (see [`crate::export`]), with
+    /// the session's parameter values as the defaults and `options` on top.
+    pub fn export(
+        &self,
+        target: crate::export::Target,
+        options: &SimulationOptions,
+    ) -> Result<Vec<(String, Vec<u8>)>> {
+        let a = self.analysis()?;
+        crate::export::files(a, target, &self.with_overrides(a, options))
+    }
+
     /// A sweep's plan from its words (see [`crate::study::Plan::new`]).
     pub fn sweep_plan(&self, spec: &crate::study::Spec) -> Result<crate::study::Plan> {
         crate::study::Plan::new(self.analysis()?, spec).map_err(|d| vec![d])

@@ -5,6 +5,7 @@
 mod causality;
 mod check;
 mod equations;
+mod export;
 mod graph;
 mod linear;
 mod output;
@@ -96,6 +97,10 @@ enum Command {
   bgl sweep examples/arresting_gear.bgl --set M=120:240:7 --set v0=150:300:7 -o runs.csv --plot envelope.svg
   bgl sweep examples/arresting_gear.bgl --sample 'K1=normal(4550,200)' --sample 'M=uniform(150,220)' --runs 200 --seed 7 -o mc.csv --plot histograms.svg")]
     Sweep(sweep::Args),
+    /// Write the model for another tool: C (with a driver)
+    #[command(after_help = "Examples:
+  bgl export examples/landing_gear.bgl --to c -o lg && cc -O2 -o lg/model lg/main.c -lm && lg/model")]
+    Export(export::Args),
     /// State-space matrices A, B, C, D (symbolic, or at an operating point)
     #[command(after_help = "Example:
   bgl linear examples/landing_gear.bgl --symbolic --style campg   (the seed's matrix (17))")]
@@ -287,6 +292,7 @@ fn run(cli: Cli) -> Outcome {
         Command::Graph(args) => graph::run(args, session),
         Command::Simulate(args) => simulate::run(args, session),
         Command::Sweep(args) => sweep::run(args, session),
+        Command::Export(args) => export::run(args, session),
         Command::Linear(args) => linear::linear(args, session),
         Command::Tf(args) => linear::tf(args, session),
         Command::Modes(args) => linear::modes(args, session),

@@ -4,9 +4,11 @@
 //! one slot, and each relation (`q > 0`) from a mode slot that holds still between
 //! events, so the solver integrates smooth pieces.
 
+mod c;
 mod ordering;
 mod tape;
 
+pub use c::{c_number, c_string, C_PRELUDE};
 pub use ordering::{bandwidths, reverse_cuthill_mckee};
 pub use tape::Tape;
 

@@ -10,12 +10,12 @@ use std::rc::Rc;
 use std::sync::Arc;
 
 /// A register index.
-type Reg = u32;
+pub(super) type Reg = u32;
 
 /// One instruction over operands `R`: registers in a tape (it writes the register after
 /// the previous instruction's), values while building, numbers when evaluated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-enum Op<R> {
+pub(super) enum Op<R> {
     Add(R, R),
     Sub(R, R),
     Mul(R, R),
@@ -41,15 +41,15 @@ enum Op<R> {
 #[derive(Clone, Debug)]
 pub struct Tape {
     /// `[inputs | constants | one per instruction]`.
-    registers: Vec<f64>,
-    inputs: usize,
+    pub(super) registers: Vec<f64>,
+    pub(super) inputs: usize,
     /// The prologue first, then the instructions run at every evaluation; instruction
     /// `k` writes register `first + k`.
-    code: Vec<Op<Reg>>,
+    pub(super) code: Vec<Op<Reg>>,
     prologue: usize,
-    tables: Vec<Arc<Table>>,
+    pub(super) tables: Vec<Arc<Table>>,
     /// The register holding each expression's value.
-    results: Vec<Reg>,
+    pub(super) results: Vec<Reg>,
     /// The input slots that are parameters.
     parameters: Range<usize>,
     /// What runs at every evaluation, specialised to the parameters' values (a product

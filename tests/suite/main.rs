@@ -6,6 +6,7 @@ mod common;
 mod components;
 mod diagnostics;
 mod energy;
+mod exports;
 mod first_models;
 mod landing_gear;
 mod linear;

@@ -1,0 +1,94 @@
+//! `bgl export`: the model written for another tool (see [`crate::export`]).
+
+use super::output::{distinct_outputs, fail, usage};
+use super::{apply_set, load, Outcome};
+use crate::diagnostics::{code, Diagnostic};
+use crate::export::Target;
+use crate::pipeline::SimulationOptions;
+use crate::report;
+use crate::Session;
+use std::path::{Path, PathBuf};
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum To {
+    /// A C file with the right-hand side, Jacobian and outputs, and a driver (-o DIR)
+    C,
+}
+
+impl From<To> for Target {
+    fn from(t: To) -> Target {
+        match t {
+            To::C => Target::C,
+        }
+    }
+}
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    file: PathBuf,
+    /// What to write for
+    #[arg(long, value_enum)]
+    to: To,
+    /// Where: a folder for C
+    #[arg(short, long = "output", value_name = "OUT")]
+    output: PathBuf,
+    /// Set a parameter's default in the export (repeatable)
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    set: Vec<String>,
+    /// The export's stop time [default: the model's experiment]
+    #[arg(long, allow_hyphen_values = true)]
+    stop: Option<f64>,
+}
+
+/// Whether the target writes a folder of files rather than one file.
+fn writes_folder(to: To) -> bool {
+    matches!(to, To::C)
+}
+
+pub fn run(args: &Args, session: &mut Session) -> Outcome {
+    if let Err(o) = load(session, &args.file) {
+        return o;
+    }
+    if let Err(o) = apply_set(session, &args.set) {
+        return o;
+    }
+    let options = SimulationOptions {
+        stop: args.stop,
+        ..SimulationOptions::default()
+    };
+    let files = match session.export(args.to.into(), &options) {
+        Ok(f) => f,
+        Err(d) => return fail(&d, session.sources()),
+    };
+    let paths: Vec<PathBuf> = if writes_folder(args.to) {
+        files
+            .iter()
+            .map(|(name, _)| args.output.join(name))
+            .collect()
+    } else {
+        vec![args.output.clone()]
+    };
+    let outputs: Vec<Option<&Path>> = paths.iter().map(|p| Some(p.as_path())).collect();
+    if let Err(o) = distinct_outputs(&args.file, &outputs) {
+        return o;
+    }
+    if writes_folder(args.to) {
+        if let Err(e) = std::fs::create_dir_all(&args.output) {
+            return cannot_write(&args.output, &e);
+        }
+    }
+    // Every file is whole or absent: each is written beside its place and renamed.
+    for (path, (_, contents)) in paths.iter().zip(&files) {
+        if let Err(e) = report::write_atomic(path, contents) {
+            return cannot_write(path, &e);
+        }
+    }
+    Outcome::Ok
+}
+
+fn cannot_write(path: &Path, e: &std::io::Error) -> Outcome {
+    usage(
+        Diagnostic::error(code::IO, format!("cannot write `{}`: {e}", path.display()))
+            .help("check that the folder can be made and written to"),
+    )
+}

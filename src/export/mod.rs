@@ -1,0 +1,255 @@
+//! Exports: the model's equations written for other tools. Each target gets the same
+//! facts ([`Facts`]): the states in the model's order, the parameters (free ones tunable,
+//! bound ones computed from them), the outputs, the start values and the experiment.
+//!
+//! - [`c`]: a standalone C model (right-hand side, Jacobian, outputs, events) and a driver;
+//! - [`fmu`]: an FMI 2.0 FMU for Model Exchange, the same C compiled into a shared library;
+//! - [`matlab`]: MATLAB/Octave functions and an `ode15s` driver script;
+//! - [`modelica`]: a flat Modelica model.
+
+pub mod c;
+
+use crate::diagnostics::{code, Diagnostic, Result};
+use crate::model::SymKind;
+use crate::pipeline::{self, Analysis, SimulationOptions};
+use crate::solve::Settings;
+use crate::symbolic::{simplify, Expr, Sym};
+
+/// Writes the files of an export of `analysis` for `target`: (name, contents).
+pub fn files(
+    analysis: &Analysis,
+    target: Target,
+    options: &SimulationOptions,
+) -> Result<Vec<(String, Vec<u8>)>> {
+    let facts = Facts::of(analysis, target, options)?;
+    let text = |files: Vec<(String, String)>| {
+        files
+            .into_iter()
+            .map(|(name, text)| (name, text.into_bytes()))
+            .collect()
+    };
+    Ok(match target {
+        Target::C => text(c::files(&facts)?),
+        _ => {
+            return Err(vec![Diagnostic::error(
+                code::USAGE,
+                format!("bgl cannot export to {} yet", target.name()),
+            )
+            .help("export to C: --to c")])
+        }
+    })
+}
+
+/// What an export is written for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Target {
+    C,
+    Fmu,
+    Matlab,
+    Modelica,
+}
+
+impl Target {
+    pub fn name(self) -> &'static str {
+        match self {
+            Target::C => "C",
+            Target::Fmu => "an FMU",
+            Target::Matlab => "MATLAB",
+            Target::Modelica => "Modelica",
+        }
+    }
+}
+
+/// A parameter as an export declares it.
+#[derive(Clone, Debug)]
+pub struct Parameter {
+    pub name: String,
+    pub sym: Sym,
+    /// Its value with every parameter at its default.
+    pub value: f64,
+    /// Bound to a constant: the user may set it. A bound one follows the free ones.
+    pub free: bool,
+    /// Its binding in the free parameters alone.
+    pub binding: Expr,
+    pub doc: Option<String>,
+}
+
+/// One named variable of the export: a state or an output.
+#[derive(Clone, Debug)]
+pub struct Variable {
+    pub name: String,
+    pub doc: Option<String>,
+}
+
+/// Everything a target needs, gathered once.
+pub struct Facts<'a> {
+    pub analysis: &'a Analysis,
+    pub name: String,
+    pub states: Vec<Variable>,
+    pub parameters: Vec<Parameter>,
+    pub outputs: Vec<Variable>,
+    /// Start values, in parameters and constants; and at the defaults.
+    pub starts: Vec<Expr>,
+    pub start_values: Vec<f64>,
+    pub experiment: Settings,
+}
+
+impl<'a> Facts<'a> {
+    /// The facts of `analysis`, or why `target` cannot express it.
+    /// The parameters' defaults and the experiment are the model's, with `options` on
+    /// top (a session's values, the command line's stop time).
+    pub fn of(
+        analysis: &'a Analysis,
+        target: Target,
+        options: &SimulationOptions,
+    ) -> Result<Facts<'a>> {
+        let model = &analysis.model;
+        let eqs = &analysis.equations;
+        if !eqs.algebraic.is_empty() {
+            let names: Vec<&str> = eqs
+                .algebraic
+                .iter()
+                .map(|a| eqs.symbols.name(a.sym))
+                .collect();
+            return Err(vec![Diagnostic::error(
+                code::CANNOT_EXPORT,
+                format!(
+                    "this model is a DAE (its algebraic loops leave {} to solve at every \
+                     step): {} takes an explicit ODE",
+                    names.join(", "),
+                    target.name()
+                ),
+            )
+            .primary(model.name_span, "a DAE")
+            .help(
+                "give a resistor or a storage element on the loop a law that can be solved \
+                 for its input (see `bgl causality`), or simulate it with bgl (IDA)",
+            )]);
+        }
+        let values = model
+            .constant_values(&options.overrides)
+            .map_err(|d| vec![d])?;
+        let experiment = pipeline::settings(model, &values, options)?;
+        let constant = |s: Sym| match model.symbols.kind(s) {
+            SymKind::Constant(c) => Some(Expr::Num(c)),
+            _ => None,
+        };
+        // Each binding in the free parameters: bound ones substituted in order, free ones
+        // kept as themselves.
+        let index_of = |s: Sym| model.parameters.iter().position(|p| p.sym == s);
+        let free: Vec<bool> = model
+            .parameters
+            .iter()
+            .map(|p| {
+                let mut free = true;
+                p.binding
+                    .for_each_sym(&mut |s| free &= index_of(s).is_none());
+                free
+            })
+            .collect();
+        let mut bindings: Vec<Expr> = model.parameters.iter().map(|p| p.binding.clone()).collect();
+        let mut as_free: Vec<Expr> = model.parameters.iter().map(|p| Expr::Sym(p.sym)).collect();
+        for &p in &model.parameter_order {
+            if free[p] {
+                continue;
+            }
+            let b = model.parameters[p]
+                .binding
+                .substitute(&|s| constant(s).or_else(|| index_of(s).map(|j| as_free[j].clone())));
+            bindings[p] = simplify(&b);
+            as_free[p] = bindings[p].clone();
+        }
+        let parameters = model
+            .parameters
+            .iter()
+            .zip(bindings)
+            .zip(free)
+            .map(|((p, binding), free)| Parameter {
+                name: p.name.clone(),
+                sym: p.sym,
+                value: values[p.sym.0 as usize],
+                free,
+                binding,
+                doc: p.doc.clone(),
+            })
+            .collect();
+        let states: Vec<Variable> = eqs
+            .states
+            .iter()
+            .map(|s| Variable {
+                name: eqs.symbols.name(s.sym).to_string(),
+                doc: None,
+            })
+            .collect();
+        let outputs = model
+            .outputs
+            .iter()
+            .map(|o| Variable {
+                name: o.name.clone(),
+                doc: o.doc.clone(),
+            })
+            .collect();
+        let start_values = eqs.starts.iter().map(|s| s.eval(&values)).collect();
+        Ok(Facts {
+            analysis,
+            name: model.name.clone(),
+            states,
+            parameters,
+            outputs,
+            starts: eqs.starts.clone(),
+            start_values,
+            experiment,
+        })
+    }
+
+    /// Whether `e` depends on some parameter.
+    pub fn uses_parameters(&self, e: &Expr) -> bool {
+        let mut any = false;
+        e.for_each_sym(&mut |s| any |= self.parameters.iter().any(|p| p.sym == s));
+        any
+    }
+
+    /// The value of a constant symbol.
+    pub fn constant(&self, s: Sym) -> Option<f64> {
+        match self.analysis.model.symbols.kind(s) {
+            SymKind::Constant(c) => Some(c),
+            _ => None,
+        }
+    }
+}
+
+/// An identifier that C, MATLAB and Modelica all accept: `cable.k` is `cable_k`, a leading
+/// digit gets an `x`. Distinct names stay distinct where they differed only in such
+/// characters by the caller's check ([`unique_identifiers`]).
+pub fn identifier(name: &str) -> String {
+    let mut id: String = name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    if !id.starts_with(|c: char| c.is_ascii_alphabetic()) {
+        id.insert(0, 'x');
+    }
+    id
+}
+
+/// [`identifier`] of each name, made distinct (and distinct from `reserved`) by a
+/// numbered suffix where two would be the same.
+pub fn unique_identifiers<'n>(
+    names: impl IntoIterator<Item = &'n str>,
+    reserved: &[&str],
+) -> Vec<String> {
+    let mut taken: rustc_hash::FxHashSet<String> = reserved.iter().map(|r| r.to_string()).collect();
+    names
+        .into_iter()
+        .map(|n| {
+            let base = identifier(n);
+            let mut id = base.clone();
+            let mut k = 2;
+            while !taken.insert(id.clone()) {
+                id = format!("{base}_{k}");
+                k += 1;
+            }
+            id
+        })
+        .collect()
+}

@@ -1,0 +1,219 @@
+//! Exports, each run by the real third-party tool and compared with `bgl simulate`.
+//!
+//! Both sides integrate at rtol 1e-10 with different methods (CVODE's BDF against the
+//! other tool's own), so each one's global error stays far below the bound used: a signal
+//! agrees when every sample is within 1e-6 of its range over the run, plus 1e-8 of its
+//! largest magnitude (a conserved quantity has no range to speak of: 330 ± 2e-6 for the
+//! space station's momentum), plus 1e-11, a hundred times the absolute tolerance both
+//! integrators hold a variable near zero to (rtol·1e-3).
+
+use super::common::{bgl, root, stderr};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// A folder of its own under the system's temporary one, made anew.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("bgl-export-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("a scratch folder");
+    dir
+}
+
+/// Whether `program` runs (`--version`); without it the test is skipped, unless
+/// `BGL_REQUIRE_TOOLS` is set (CI sets it), where that is a failure.
+pub fn have(program: &str, args: &[&str]) -> bool {
+    let ok = Command::new(program)
+        .args(args)
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        assert!(
+            std::env::var_os("BGL_REQUIRE_TOOLS").is_none(),
+            "{program} is needed by this test (BGL_REQUIRE_TOOLS is set)"
+        );
+        eprintln!("skipped: {program} is not installed");
+    }
+    ok
+}
+
+pub struct Table {
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+}
+
+pub fn parse_csv(text: &str) -> Table {
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .expect("a header")
+        .split(',')
+        .map(|s| s.trim().to_string())
+        .collect();
+    let rows = lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            l.split(',')
+                .map(|v| {
+                    v.trim()
+                        .parse::<f64>()
+                        .unwrap_or_else(|_| panic!("{v}: not a number"))
+                })
+                .collect()
+        })
+        .collect();
+    Table { header, rows }
+}
+
+/// Panics unless `other` has `reference`'s columns and rows, each signal within the bound
+/// of the module's comment; returns the worst deviation relative to its bound.
+pub fn agree(reference: &Table, other: &Table, what: &str) -> f64 {
+    assert_eq!(reference.header, other.header, "{what}: the columns");
+    assert_eq!(reference.rows.len(), other.rows.len(), "{what}: the rows");
+    let mut worst: f64 = 0.0;
+    for (j, name) in reference.header.iter().enumerate() {
+        let column: Vec<f64> = reference.rows.iter().map(|r| r[j]).collect();
+        let lo = column.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = column.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let bound = 1e-6 * (hi - lo) + 1e-8 * lo.abs().max(hi.abs()) + 1e-11;
+        for (a, b) in reference.rows.iter().zip(&other.rows) {
+            let d = (a[j] - b[j]).abs();
+            assert!(
+                d <= bound,
+                "{what}: {name} at t = {} is {} in bgl and {} in the export (bound {bound:.3e})",
+                a[0],
+                a[j],
+                b[j]
+            );
+            worst = worst.max(d / bound);
+        }
+    }
+    worst
+}
+
+/// `bgl simulate FILE --rtol 1e-10 ARGS…`, as a table.
+pub fn simulated(file: &str, args: &[&str], dir: &Path) -> Table {
+    let csv = dir.join("bgl.csv");
+    let csv_arg = csv.to_string_lossy().into_owned();
+    let mut all = vec!["simulate", file, "--rtol", "1e-10", "-o", &csv_arg];
+    all.extend(args);
+    let o = bgl(&all);
+    assert!(o.status.success(), "{file}: {}", stderr(&o));
+    parse_csv(&std::fs::read_to_string(&csv).expect("the CSV"))
+}
+
+/// Exports `file` to C, compiles it with `cc` and runs the driver with `args`; returns its
+/// table and what it said on standard error.
+fn run_c(file: &str, dir: &Path, args: &[&str]) -> (Table, String) {
+    let out = dir.join("c");
+    let o = bgl(&["export", file, "--to", "c", "-o", &out.to_string_lossy()]);
+    assert!(o.status.success(), "{file}: {}", stderr(&o));
+    let cc = Command::new("cc")
+        .args([
+            "-O2", "-Wall", "-Werror", "-std=c99", "-o", "model", "main.c", "-lm",
+        ])
+        .current_dir(&out)
+        .output()
+        .expect("cc runs");
+    assert!(
+        cc.status.success(),
+        "{file}: cc says {}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
+    let run = Command::new(out.join("model"))
+        .args(args)
+        .output()
+        .expect("the driver runs");
+    assert!(
+        run.status.success(),
+        "{file}: {}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    (
+        parse_csv(&String::from_utf8_lossy(&run.stdout)),
+        String::from_utf8_lossy(&run.stderr).into_owned(),
+    )
+}
+
+/// Every example that is an ODE: the C driver's run agrees with bgl's, and the generated
+/// Jacobian with central differences of the generated right-hand side (to 1e-5 of each
+/// entry: the closest of steps 1e-2…1e-12, so a law far from linear at one step is
+/// checked at another; a wrong entry is off at every step).
+#[test]
+fn c_exports_of_the_examples_agree_with_bgl() {
+    if !have("cc", &["--version"]) {
+        return;
+    }
+    let mut checked = 0;
+    for entry in std::fs::read_dir(root().join("examples")).expect("examples") {
+        let path = entry.expect("an entry").path();
+        if path.extension().is_none_or(|e| e != "bgl") {
+            continue;
+        }
+        let file = format!("examples/{}", path.file_name().unwrap().to_string_lossy());
+        let name = path.file_stem().unwrap().to_string_lossy().into_owned();
+        let dir = scratch(&format!("c-{name}"));
+        let probe = bgl(&[
+            "export",
+            &file,
+            "--to",
+            "c",
+            "-o",
+            &dir.join("probe").to_string_lossy(),
+        ]);
+        if stderr(&probe).contains("[E0801]") {
+            continue; // a DAE: checked below
+        }
+        let (table, said) = run_c(&file, &dir, &["--rtol", "1e-10", "--check-jacobian"]);
+        agree(&simulated(&file, &[], &dir), &table, &file);
+        let errors: Vec<f64> = said
+            .lines()
+            .filter_map(|l| l.rsplit(": ").next()?.parse().ok())
+            .collect();
+        assert_eq!(errors.len(), 2, "{file}: {said}");
+        assert!(errors.iter().all(|e| *e < 1e-5), "{file}: {said}");
+        checked += 1;
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    assert!(checked >= 15, "only {checked} examples were checked");
+}
+
+/// A parameter given to the driver changes its run as `--set` changes bgl's: the arresting
+/// gear at 200 ft/s rather than 250 (events and tables), and its stop time from the
+/// command line.
+#[test]
+fn c_export_parameters_follow_bgl() {
+    if !have("cc", &["--version"]) {
+        return;
+    }
+    let dir = scratch("c-parameters");
+    let file = "examples/arresting_gear.bgl";
+    let (table, _) = run_c(file, &dir, &["--rtol", "1e-10", "v0=200", "--stop", "4"]);
+    let reference = simulated(file, &["--set", "v0=200", "--stop", "4"], &dir);
+    agree(&reference, &table, "v0 = 200");
+    let nominal = simulated(file, &["--stop", "4"], &dir);
+    assert_ne!(
+        nominal.rows.last(),
+        reference.rows.last(),
+        "v0 changes the run"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A DAE cannot be written as an explicit ODE: a diagnostic, exit 1, and no files.
+#[test]
+fn an_export_of_a_dae_is_refused_with_a_diagnostic() {
+    let dir = scratch("dae");
+    let out = dir.join("out");
+    let o = bgl(&[
+        "export",
+        "examples/diode.bgl",
+        "--to",
+        "c",
+        "-o",
+        &out.to_string_lossy(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("[E0801]"), "{}", stderr(&o));
+    assert!(!out.exists(), "nothing is written");
+    let _ = std::fs::remove_dir_all(&dir);
+}
