@@ -65,6 +65,7 @@ pub mod code {
     pub const ROUGH_OUTPUT: Code = Code::warning(704);
 
     pub const CANNOT_EXPORT: Code = Code::model(801);
+    pub const NO_COMPILER: Code = Code::usage(802);
 
     pub const USAGE: Code = Code::usage(601);
     pub const IO: Code = Code::usage(602);
@@ -122,6 +123,7 @@ pub mod code {
         NOT_DIFFERENTIABLE,
         ROUGH_OUTPUT,
         CANNOT_EXPORT,
+        NO_COMPILER,
         USAGE,
         IO,
         INTERRUPTED,

@@ -13,12 +13,15 @@ use std::path::{Path, PathBuf};
 pub enum To {
     /// A C file with the right-hand side, Jacobian and outputs, and a driver (-o DIR)
     C,
+    /// An FMI 2.0 FMU for Model Exchange (-o MODEL.fmu; compiled with cc)
+    Fmu,
 }
 
 impl From<To> for Target {
     fn from(t: To) -> Target {
         match t {
             To::C => Target::C,
+            To::Fmu => Target::Fmu,
         }
     }
 }
@@ -29,7 +32,7 @@ pub struct Args {
     /// What to write for
     #[arg(long, value_enum)]
     to: To,
-    /// Where: a folder for C
+    /// Where: a folder for C, a file for an FMU
     #[arg(short, long = "output", value_name = "OUT")]
     output: PathBuf,
     /// Set a parameter's default in the export (repeatable)
@@ -46,6 +49,11 @@ fn writes_folder(to: To) -> bool {
 }
 
 pub fn run(args: &Args, session: &mut Session) -> Outcome {
+    if !writes_folder(args.to) {
+        if let Err(o) = distinct_outputs(&args.file, &[Some(&args.output)]) {
+            return o;
+        }
+    }
     if let Err(o) = load(session, &args.file) {
         return o;
     }

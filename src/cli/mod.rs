@@ -41,6 +41,7 @@ Examples:
   bgl bode examples/parallel_rlc.bgl --input source.f --output capacitor.q --plot bode.svg
   bgl simulate examples/arresting_gear.bgl --set v0=250 --summary
   bgl sweep examples/arresting_gear.bgl --set M=120:240:7 --set v0=150:300:7 --plot envelope.svg
+  bgl export examples/arresting_gear.bgl --to fmu -o ArrestingGear.fmu
   bgl check my_model.bgl --lib my_components/
   bgl simulate examples/landing_gear.bgl -o out/landing_gear.csv --plot out/landing_gear.svg
   bgl simulate examples/landing_gear.bgl --stop 2 --set m1=300 --rtol 1e-8
@@ -97,8 +98,9 @@ enum Command {
   bgl sweep examples/arresting_gear.bgl --set M=120:240:7 --set v0=150:300:7 -o runs.csv --plot envelope.svg
   bgl sweep examples/arresting_gear.bgl --sample 'K1=normal(4550,200)' --sample 'M=uniform(150,220)' --runs 200 --seed 7 -o mc.csv --plot histograms.svg")]
     Sweep(sweep::Args),
-    /// Write the model for another tool: C (with a driver)
+    /// Write the model for another tool: C with a driver, an FMI 2.0 FMU
     #[command(after_help = "Examples:
+  bgl export examples/arresting_gear.bgl --to fmu -o ArrestingGear.fmu
   bgl export examples/landing_gear.bgl --to c -o lg && cc -O2 -o lg/model lg/main.c -lm && lg/model")]
     Export(export::Args),
     /// State-space matrices A, B, C, D (symbolic, or at an operating point)

@@ -166,7 +166,8 @@ impl Program {
     /// Writes the program as C: sizes as `#define`s, the Jacobian's pattern, each
     /// relation's text and its value after a crossing, and the functions `bgl_rhs`,
     /// `bgl_jacobian_analytic`, `bgl_outputs`, `bgl_stops`, `bgl_gaps` (the event indicators) and
-    /// `bgl_live` (each relation's truth). An ODE only: `m` is 0.
+    /// `bgl_live` (each relation's truth), `bgl_crossings` (for each relation in time
+    /// alone, when it switches and its gap's rate). An ODE only: `m` is 0.
     pub fn write_c(&self, out: &mut String) {
         let defines = [
             ("BGL_STATES", self.n),
@@ -179,6 +180,7 @@ impl Program {
             ("BGL_OUTPUTS", self.outputs.len()),
             ("BGL_STOPS", self.stops.len()),
             ("BGL_JACOBIAN_ENTRIES", self.jacobian.positions.len()),
+            ("BGL_TIME_RELATIONS", self.time_relations.len()),
         ];
         for (name, value) in defines {
             let _ = writeln!(out, "#define {name} {value}");
@@ -222,7 +224,14 @@ impl Program {
             "static const char *const bgl_relation_text[] = {{{}}};\n",
             list(&mut self.relations.iter().map(|r| c_string(&r.label)))
         );
+        let _ = writeln!(
+            out,
+            "/* The relations in time alone: each switches at a time known in advance. */\n\
+             static const int bgl_time_relation[] = {{{}}};\n",
+            list(&mut self.time_relations.iter().map(|k| k.to_string()))
+        );
         self.rhs.write_c("bgl_rhs", out);
+        self.crossings.write_c("bgl_crossings", out);
         self.jacobian.values.write_c("bgl_jacobian_analytic", out);
         self.outputs.write_c("bgl_outputs", out);
         self.stops.write_c("bgl_stops", out);

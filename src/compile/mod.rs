@@ -69,6 +69,10 @@ pub struct Program {
     /// (in `rates`, one per entry): how fast it can switch.
     rate_relations: Vec<usize>,
     rates: Tape,
+    /// The relations in time alone (`time < ton`), and for each, the time it switches
+    /// and the rate of its gap (in `crossings`, two per relation).
+    time_relations: Vec<usize>,
+    crossings: Tape,
     /// The relation that can switch fastest and the time between its switches, for
     /// these parameters.
     fastest: Option<(usize, f64)>,
@@ -195,6 +199,8 @@ impl Program {
             time_tables(rhs.iter().chain(&residuals), Sym(width as u32), first_mode);
         let (rate_relations, rate_exprs) =
             switching_rates(&relations, Sym(width as u32), first_mode);
+        let (time_relations, crossing_exprs) =
+            time_relations(&relations, Sym(width as u32), first_mode);
         let mut program = Program {
             n,
             m,
@@ -221,6 +227,8 @@ impl Program {
             corners: tape(&corner_exprs),
             rate_relations,
             rates: tape(&rate_exprs),
+            time_relations,
+            crossings: tape(&crossing_exprs),
             fastest: None,
             parameters: src.parameters.to_vec(),
             first_parameter,
@@ -251,6 +259,7 @@ impl Program {
             &mut self.live,
             &mut self.corners,
             &mut self.rates,
+            &mut self.crossings,
         ] {
             tape.set_parameters(slots);
         }
@@ -541,6 +550,27 @@ fn time_tables<'a>(
         });
     }
     (tables, coefficients)
+}
+
+/// The relations whose gap is `a·time + c` with `a` and `c` in parameters alone: the
+/// relations' indices, and for each `-c/a` (when it switches) and `a`.
+fn time_relations(relations: &[Frozen], time: Sym, first_mode: usize) -> (Vec<usize>, Vec<Expr>) {
+    let parameter = |s: &Sym| s.0 > time.0 && (s.0 as usize) < first_mode;
+    let (mut which, mut exprs) = (Vec::new(), Vec::new());
+    for (k, r) in relations.iter().enumerate() {
+        if !r.gap.depends_on(time) {
+            continue;
+        }
+        let Some((a, c)) = solve_linear(&r.gap, time) else {
+            continue;
+        };
+        if a.symbols().iter().chain(c.symbols().iter()).all(parameter) {
+            which.push(k);
+            exprs.push(simplify(&(-(c.clone()) / a.clone())));
+            exprs.push(a);
+        }
+    }
+    (which, exprs)
 }
 
 /// The rate in time of every sine, cosine and tangent argument in each relation's gap,

@@ -150,9 +150,10 @@ static inline void bgl_init_modes(double *in, double horizon)
 }
 
 /* Brings the modes whose relation disagrees with the state (off its edge) in line;
-   `before` holds the gaps before the step, for a relation that ends on its edge. Returns
-   how many changed. */
-static inline int bgl_update_modes(double *in, const double *before)
+   `before` holds the gaps before the step, for a relation that ends on its edge, and
+   relations marked in `skip` are left as they are (either may be null). Returns how many
+   changed. */
+static inline int bgl_update_modes(double *in, const double *before, const int *skip)
 {
     double gap[BGL_RELATIONS + 1], live[BGL_RELATIONS + 1];
     int k, changed = 0;
@@ -160,6 +161,7 @@ static inline int bgl_update_modes(double *in, const double *before)
     bgl_live(in, live);
     for (k = 0; k < BGL_RELATIONS; k++) {
         double value = live[k];
+        if (skip && skip[k]) continue;
         if (gap[k] == 0.0) {
             if (before == 0 || before[k] == 0.0) continue;
             value = before[k] > 0.0 ? bgl_after_falling[k] : bgl_after_rising[k];
@@ -427,7 +429,7 @@ int main(int argc, char **argv)
             t += hi;
             memcpy(in, x, N * sizeof(double));
             in[BGL_TIME] = t;
-            bgl_update_modes(in, before);
+            bgl_update_modes(in, before, 0);
             if (bgl_stopped(in)) {
                 row(t, x);
                 break;

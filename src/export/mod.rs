@@ -8,6 +8,7 @@
 //! - [`modelica`]: a flat Modelica model.
 
 pub mod c;
+pub mod fmu;
 
 use crate::diagnostics::{code, Diagnostic, Result};
 use crate::model::SymKind;
@@ -30,6 +31,10 @@ pub fn files(
     };
     Ok(match target {
         Target::C => text(c::files(&facts)?),
+        Target::Fmu => {
+            let fmu = fmu::fmu(&facts)?;
+            vec![(format!("{}.fmu", fmu.identifier), fmu::package(&fmu)?)]
+        }
         _ => {
             return Err(vec![Diagnostic::error(
                 code::USAGE,
@@ -92,6 +97,8 @@ pub struct Facts<'a> {
     pub starts: Vec<Expr>,
     pub start_values: Vec<f64>,
     pub experiment: Settings,
+    /// What the export was asked with: the parameters' values, the stop time.
+    pub options: SimulationOptions,
 }
 
 impl<'a> Facts<'a> {
@@ -199,7 +206,27 @@ impl<'a> Facts<'a> {
             starts: eqs.starts.clone(),
             start_values,
             experiment,
+            options: options.clone(),
         })
+    }
+
+    /// Each state's scale: its largest magnitude over a run of bgl's at the export's
+    /// parameter values (1 where it stays at zero, or where the run fails). An importer
+    /// scales its absolute tolerances by these (FMI's nominal values).
+    pub fn nominals(&self) -> Vec<f64> {
+        let n = self.states.len();
+        let mut scale = vec![0.0f64; n];
+        if let Ok(run) = pipeline::simulate(self.analysis, &self.options) {
+            for row in &run.rows {
+                for (s, v) in scale.iter_mut().zip(&row[..n]) {
+                    *s = s.max(v.abs());
+                }
+            }
+        }
+        scale
+            .into_iter()
+            .map(|s| if s > 0.0 && s.is_finite() { s } else { 1.0 })
+            .collect()
     }
 
     /// Whether `e` depends on some parameter.

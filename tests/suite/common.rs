@@ -212,3 +212,41 @@ pub fn rk4_system(
     }
     out
 }
+
+/// Whether a tool the test needs is missing where it must be there: in CI (`.ci/run`
+/// sets `BGL_REQUIRE_TOOLS`; CI itself sets `CI`) a missing tool fails the test, elsewhere
+/// the test says so and is skipped.
+pub fn missing(what: &str) {
+    assert!(
+        std::env::var_os("BGL_REQUIRE_TOOLS").is_none() && std::env::var_os("CI").is_none(),
+        "this test needs {what} (BGL_REQUIRE_TOOLS or CI is set)"
+    );
+    eprintln!("skipped: {what} is not installed");
+}
+
+/// Whether `program ARGS…` runs and succeeds (`cc --version`); see [`missing`].
+pub fn have(program: &str, args: &[&str]) -> bool {
+    let ok = std::process::Command::new(program)
+        .args(args)
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        missing(program);
+    }
+    ok
+}
+
+/// The Python of the tests (`BGL_PYTHON`, the virtual environment `scripts/test` makes,
+/// else `python3`) where it can import `module`; see [`missing`].
+pub fn python_with(module: &str) -> Option<String> {
+    let python = std::env::var("BGL_PYTHON").unwrap_or_else(|_| "python3".to_string());
+    let ok = std::process::Command::new(&python)
+        .args(["-c", &format!("import {module}")])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if ok {
+        return Some(python);
+    }
+    missing(&format!("{python} with {module}"));
+    None
+}

@@ -1,13 +1,14 @@
 //! Exports, each run by the real third-party tool and compared with `bgl simulate`.
 //!
-//! Both sides integrate at rtol 1e-10 with different methods (CVODE's BDF against the
+//! Both sides integrate at rtol 1e-10 with different methods (CVODE's BDF in bgl, the
 //! other tool's own), so each one's global error stays far below the bound used: a signal
-//! agrees when every sample is within 1e-6 of its range over the run, plus 1e-8 of its
-//! largest magnitude (a conserved quantity has no range to speak of: 330 ± 2e-6 for the
-//! space station's momentum), plus 1e-11, a hundred times the absolute tolerance both
-//! integrators hold a variable near zero to (rtol·1e-3).
+//! agrees when every sample is within 1e-6 of its range over the run, plus 1e-7 of its
+//! largest magnitude, plus 1e-11. The second term is for a conserved quantity, which has
+//! no range to speak of (the torque-free body's momentum, 0.02 ± 1e-10): what it shows is
+//! each integrator's drift, 1e-8 of it in FMPy's CVODE; the third is a hundred times the
+//! absolute tolerance bgl holds a variable near zero to (rtol·1e-3).
 
-use super::common::{bgl, root, stderr};
+use super::common::{bgl, have, python_with, root, stderr};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -17,23 +18,6 @@ fn scratch(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("a scratch folder");
     dir
-}
-
-/// Whether `program` runs (`--version`); without it the test is skipped, unless
-/// `BGL_REQUIRE_TOOLS` is set (CI sets it), where that is a failure.
-pub fn have(program: &str, args: &[&str]) -> bool {
-    let ok = Command::new(program)
-        .args(args)
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        assert!(
-            std::env::var_os("BGL_REQUIRE_TOOLS").is_none(),
-            "{program} is needed by this test (BGL_REQUIRE_TOOLS is set)"
-        );
-        eprintln!("skipped: {program} is not installed");
-    }
-    ok
 }
 
 pub struct Table {
@@ -74,7 +58,7 @@ pub fn agree(reference: &Table, other: &Table, what: &str) -> f64 {
         let column: Vec<f64> = reference.rows.iter().map(|r| r[j]).collect();
         let lo = column.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = column.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let bound = 1e-6 * (hi - lo) + 1e-8 * lo.abs().max(hi.abs()) + 1e-11;
+        let bound = 1e-6 * (hi - lo) + 1e-7 * lo.abs().max(hi.abs()) + 1e-11;
         for (a, b) in reference.rows.iter().zip(&other.rows) {
             let d = (a[j] - b[j]).abs();
             assert!(
@@ -144,25 +128,8 @@ fn c_exports_of_the_examples_agree_with_bgl() {
         return;
     }
     let mut checked = 0;
-    for entry in std::fs::read_dir(root().join("examples")).expect("examples") {
-        let path = entry.expect("an entry").path();
-        if path.extension().is_none_or(|e| e != "bgl") {
-            continue;
-        }
-        let file = format!("examples/{}", path.file_name().unwrap().to_string_lossy());
-        let name = path.file_stem().unwrap().to_string_lossy().into_owned();
+    for (file, name) in ode_examples() {
         let dir = scratch(&format!("c-{name}"));
-        let probe = bgl(&[
-            "export",
-            &file,
-            "--to",
-            "c",
-            "-o",
-            &dir.join("probe").to_string_lossy(),
-        ]);
-        if stderr(&probe).contains("[E0801]") {
-            continue; // a DAE: checked below
-        }
         let (table, said) = run_c(&file, &dir, &["--rtol", "1e-10", "--check-jacobian"]);
         agree(&simulated(&file, &[], &dir), &table, &file);
         let errors: Vec<f64> = said
@@ -215,5 +182,112 @@ fn an_export_of_a_dae_is_refused_with_a_diagnostic() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("[E0801]"), "{}", stderr(&o));
     assert!(!out.exists(), "nothing is written");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Every ODE example in the examples folder, as (file, name).
+fn ode_examples() -> Vec<(String, String)> {
+    let mut files: Vec<(String, String)> = std::fs::read_dir(root().join("examples"))
+        .expect("examples")
+        .map(|e| e.expect("an entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "bgl"))
+        .map(|p| {
+            let name = p.file_stem().unwrap().to_string_lossy().into_owned();
+            (format!("examples/{name}.bgl"), name)
+        })
+        .filter(|(_, name)| name != "diode") // the one DAE
+        .collect();
+    files.sort();
+    files
+}
+
+/// Exports `file` as an FMU, has FMPy validate it (`validate_fmu` must report nothing)
+/// and simulate it with its own CVODE (tests/python/run_fmu.py), with `args` (NAME=VALUE
+/// start values, `--stop T`); returns its table of `columns`.
+fn run_fmu(python: &str, file: &str, dir: &Path, columns: &[String], args: &[&str]) -> Table {
+    let fmu = dir.join("model.fmu");
+    let o = bgl(&["export", file, "--to", "fmu", "-o", &fmu.to_string_lossy()]);
+    assert!(o.status.success(), "{file}: {}", stderr(&o));
+    let csv = dir.join("fmu.csv");
+    let run = Command::new(python)
+        .arg(root().join("tests/python/run_fmu.py"))
+        .arg(&fmu)
+        .arg(&csv)
+        .arg(columns[1..].join(","))
+        .args(args)
+        .output()
+        .expect("python runs");
+    assert!(
+        run.status.success(),
+        "{file}: FMPy says {}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    parse_csv(&std::fs::read_to_string(&csv).expect("FMPy's CSV"))
+}
+
+/// FMPy validates the FMU of every ODE example and its simulation agrees with bgl's: the
+/// landing gear, the arresting gear (events, tables), the sma actuator (a time event).
+#[test]
+fn fmus_of_the_examples_run_in_fmpy_as_in_bgl() {
+    let Some(python) = python_with("fmpy") else {
+        return;
+    };
+    if !have("cc", &["--version"]) {
+        return;
+    }
+    for (file, name) in ode_examples() {
+        let dir = scratch(&format!("fmu-{name}"));
+        let reference = simulated(&file, &[], &dir);
+        let table = run_fmu(&python, &file, &dir, &reference.header, &[]);
+        agree(&reference, &table, &format!("{file} in FMPy"));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+/// Parameters set through FMPy change the run as `--set` changes bgl's: the aircraft's
+/// speed and mass on the arresting gear (its start momentum follows from both).
+#[test]
+fn fmu_parameters_set_in_fmpy_follow_bgl() {
+    let Some(python) = python_with("fmpy") else {
+        return;
+    };
+    if !have("cc", &["--version"]) {
+        return;
+    }
+    let dir = scratch("fmu-parameters");
+    let file = "examples/arresting_gear.bgl";
+    let set = ["v0=200", "M=180", "--stop", "5"];
+    let reference = simulated(
+        file,
+        &["--set", "v0=200", "--set", "M=180", "--stop", "5"],
+        &dir,
+    );
+    let table = run_fmu(&python, file, &dir, &reference.header, &set);
+    agree(&reference, &table, "v0 = 200, M = 180 in FMPy");
+    let nominal = simulated(file, &["--stop", "5"], &dir);
+    assert_ne!(
+        nominal.rows.last(),
+        reference.rows.last(),
+        "the parameters change the run"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Without a C compiler an FMU cannot be built: E0802, exit 2, no file.
+#[test]
+fn an_fmu_without_a_compiler_is_refused_with_a_diagnostic() {
+    let dir = scratch("no-compiler");
+    let fmu = dir.join("model.fmu");
+    let o = Command::new(env!("CARGO_BIN_EXE_bgl"))
+        .args(["export", "examples/landing_gear.bgl", "--to", "fmu", "-o"])
+        .arg(&fmu)
+        .current_dir(root())
+        .env("CC", "no-such-compiler")
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("bgl runs");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("[E0802]"), "{}", stderr(&o));
+    assert!(!fmu.exists(), "nothing is written");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -416,26 +416,6 @@ fn json_equations_of_a_dae_value_every_parameter() {
     }
 }
 
-/// The interpreter that has sympy: `BGL_PYTHON` (the virtual environment `scripts/test`
-/// makes), else `python3`. `None`, and the test is skipped, where it cannot import sympy,
-/// except in CI, where that is a failure.
-fn python_with_sympy() -> Option<String> {
-    let python = std::env::var("BGL_PYTHON").unwrap_or_else(|_| "python3".to_string());
-    let ok = std::process::Command::new(&python)
-        .args(["-c", "import sympy"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if ok {
-        return Some(python);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "CI must have sympy: {python} cannot import it"
-    );
-    eprintln!("skipped: {python} cannot import sympy");
-    None
-}
-
 /// Reads the items on standard input with sympy: each must parse, use only the JSON's
 /// identifiers, and (where a point is given) evaluate there.
 const SYMPY_CHECK: &str = r#"
@@ -465,7 +445,7 @@ print(json.dumps(results))
 /// right-hand side, residual and output evaluates to what bgl evaluates at a point.
 #[test]
 fn every_example_s_json_reads_in_sympy() {
-    let Some(python) = python_with_sympy() else {
+    let Some(python) = common::python_with("sympy") else {
         return;
     };
     let mut examples: Vec<std::path::PathBuf> = std::fs::read_dir(common::root().join("examples"))
