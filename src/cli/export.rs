@@ -15,6 +15,8 @@ pub enum To {
     C,
     /// An FMI 2.0 FMU for Model Exchange (-o MODEL.fmu; compiled with cc)
     Fmu,
+    /// A flat Modelica model (-o MODEL.mo)
+    Modelica,
 }
 
 impl From<To> for Target {
@@ -22,6 +24,7 @@ impl From<To> for Target {
         match t {
             To::C => Target::C,
             To::Fmu => Target::Fmu,
+            To::Modelica => Target::Modelica,
         }
     }
 }
@@ -32,7 +35,7 @@ pub struct Args {
     /// What to write for
     #[arg(long, value_enum)]
     to: To,
-    /// Where: a folder for C, a file for an FMU
+    /// Where: a folder for C, a file for an FMU or Modelica
     #[arg(short, long = "output", value_name = "OUT")]
     output: PathBuf,
     /// Set a parameter's default in the export (repeatable)

@@ -9,6 +9,7 @@
 
 pub mod c;
 pub mod fmu;
+pub mod modelica;
 
 use crate::diagnostics::{code, Diagnostic, Result};
 use crate::model::SymKind;
@@ -35,6 +36,7 @@ pub fn files(
             let fmu = fmu::fmu(&facts)?;
             vec![(format!("{}.fmu", fmu.identifier), fmu::package(&fmu)?)]
         }
+        Target::Modelica => text(vec![modelica::file(&facts)]),
         _ => {
             return Err(vec![Diagnostic::error(
                 code::USAGE,

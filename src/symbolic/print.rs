@@ -1,7 +1,8 @@
 //! Infix printing that Octave and sympy both read: `^` for powers, calls by name,
 //! numbers in shortest round-trip form.
 
-use super::expr::{CmpOp, Expr, Sym};
+use super::expr::{CmpOp, Expr, Func, Sym};
+use super::table::{Interpolation, Table};
 use super::tidy::tidy;
 use std::fmt::Write;
 
@@ -47,10 +48,20 @@ fn as_fraction(v: f64) -> Option<(i64, i64)> {
     None
 }
 
+/// Whose syntax a printer writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Dialect {
+    /// bgl's own, which is Modelica's but for tables (`interp(table, x)`).
+    Bgl,
+    Sympy,
+    Matlab,
+    Modelica,
+}
+
 /// Prints expressions, naming symbols through a closure.
 pub struct Printer<'a> {
     name: &'a dyn Fn(Sym) -> String,
-    sympy: bool,
+    dialect: Dialect,
     /// Print [`tidy`]'s form: fractions over common denominators.
     tidy: bool,
 }
@@ -71,7 +82,7 @@ impl<'a> Printer<'a> {
     pub fn new(name: &'a dyn Fn(Sym) -> String) -> Printer<'a> {
         Printer {
             name,
-            sympy: false,
+            dialect: Dialect::Bgl,
             tidy: false,
         }
     }
@@ -87,7 +98,27 @@ impl<'a> Printer<'a> {
     pub fn sympy(name: &'a dyn Fn(Sym) -> String) -> Printer<'a> {
         Printer {
             name,
-            sympy: true,
+            dialect: Dialect::Sympy,
+            tidy: false,
+        }
+    }
+
+    /// MATLAB and Octave: `~=`, `&&`, `||`, `~(…)`, `if` as `bgl_if(c, a, b)` and a table
+    /// as `bgl_table(xs, ys, steps, x)` (functions the export writes beside).
+    pub fn matlab(name: &'a dyn Fn(Sym) -> String) -> Printer<'a> {
+        Printer {
+            name,
+            dialect: Dialect::Matlab,
+            tidy: false,
+        }
+    }
+
+    /// Modelica: bgl's syntax, with a table written out as an `if` chain over its
+    /// segments and the inverse hyperbolic functions, which Modelica lacks, as logarithms.
+    pub fn modelica(name: &'a dyn Fn(Sym) -> String) -> Printer<'a> {
+        Printer {
+            name,
+            dialect: Dialect::Modelica,
             tidy: false,
         }
     }
@@ -120,9 +151,24 @@ impl<'a> Printer<'a> {
             | Expr::Not(_)
             | Expr::If(..)
             | Expr::Table(..)
-                if self.sympy =>
+                if self.dialect == Dialect::Sympy =>
             {
                 self.sympy_only(e)
+            }
+            Expr::Cmp(..)
+            | Expr::And(_)
+            | Expr::Or(_)
+            | Expr::Not(_)
+            | Expr::If(..)
+            | Expr::Table(..)
+                if self.dialect == Dialect::Matlab =>
+            {
+                self.matlab_only(e)
+            }
+            Expr::Table(..) | Expr::Call(Func::Asinh | Func::Acosh | Func::Atanh, _)
+                if self.dialect == Dialect::Modelica =>
+            {
+                self.modelica_only(e)
             }
             _ => self.plain(e),
         }
@@ -141,7 +187,7 @@ impl<'a> Printer<'a> {
             Expr::Sym(s) => ((self.name)(*s), ATOM),
             Expr::Call(f, args) => {
                 let args: Vec<String> = args.iter().map(|a| self.text(a)).collect();
-                let name = match (self.sympy, f.name()) {
+                let name = match (self.dialect == Dialect::Sympy, f.name()) {
                     (true, "log10") => return (format!("log({}, 10)", args[0]), ATOM),
                     (true, "abs") => "Abs",
                     (true, "min") => "Min",
@@ -257,6 +303,58 @@ impl<'a> Printer<'a> {
         }
     }
 
+    /// What MATLAB writes otherwise: relations, logic, `if` and tables.
+    fn matlab_only(&self, e: &Expr) -> (String, u8) {
+        match e {
+            Expr::Cmp(op, a, b) => {
+                let op = if *op == CmpOp::Ne { "~=" } else { op.text() };
+                let (a, b) = (self.wrapped(a, SUM), self.wrapped(b, SUM));
+                (format!("{a} {op} {b}"), CMP)
+            }
+            Expr::And(xs) => (self.joined(xs, " && ", CMP), AND),
+            Expr::Or(xs) => (self.joined(xs, " || ", AND), OR),
+            Expr::Not(x) => (format!("~({})", self.text(x)), UNARY),
+            Expr::If(c, a, b) => {
+                let args = [c, a, b].map(|x| self.text(x));
+                (format!("bgl_if({})", args.join(", ")), ATOM)
+            }
+            Expr::Table(t, x) => {
+                let list = |v: &[f64]| {
+                    v.iter()
+                        .map(|v| format!("{v:?}"))
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                };
+                let steps = (t.interpolation == Interpolation::Steps) as u8;
+                let text = format!(
+                    "bgl_table([{}], [{}], {steps}, {})",
+                    list(&t.xs),
+                    list(&t.ys),
+                    self.text(x)
+                );
+                (text, ATOM)
+            }
+            _ => self.plain(e),
+        }
+    }
+
+    /// What Modelica writes otherwise: tables and the inverse hyperbolic functions.
+    fn modelica_only(&self, e: &Expr) -> (String, u8) {
+        match e {
+            Expr::Call(f, args) => {
+                let x = self.wrapped(&args[0], POWER);
+                let text = match f {
+                    Func::Asinh => format!("log({x} + sqrt({x}^2 + 1))"),
+                    Func::Acosh => format!("log({x} + sqrt({x}^2 - 1))"),
+                    _ => format!("0.5*log((1 + {x})/(1 - {x}))"),
+                };
+                (text, if *f == Func::Atanh { PRODUCT } else { ATOM })
+            }
+            Expr::Table(t, x) => (table_chain(t, &self.wrapped(x, SUM)), IF),
+            _ => self.plain(e),
+        }
+    }
+
     fn joined(&self, xs: &[Expr], separator: &str, at_least: u8) -> String {
         xs.iter()
             .map(|x| self.wrapped(x, at_least))
@@ -266,7 +364,10 @@ impl<'a> Printer<'a> {
 
     fn wrapped(&self, e: &Expr, at_least: u8) -> String {
         let (s, strength) = self.go(e);
-        if strength < at_least {
+        // Modelica allows a sign only in front of a whole sum: `2*(-x)`, not `2*-x`.
+        let signed_operand =
+            self.dialect == Dialect::Modelica && strength == UNARY && at_least > SUM;
+        if strength < at_least || signed_operand {
             format!("({s})")
         } else {
             s
@@ -317,6 +418,48 @@ impl<'a> Printer<'a> {
         }
         (out, if sign.is_empty() { PRODUCT } else { UNARY })
     }
+}
+
+/// A table at `x` as an `if` chain over its segments, with the values of
+/// [`Table::at`]: the end values outside (zero for the slopes of a table), a jump's value
+/// the one after it.
+fn table_chain(t: &Table, x: &str) -> String {
+    let n = t.xs.len();
+    let num = |v: f64| {
+        let s = format_number(v);
+        if v < 0.0 {
+            format!("({s})")
+        } else {
+            s
+        }
+    };
+    let steps = t.interpolation == Interpolation::Steps;
+    let mut out = if steps {
+        format!("if {x} < {} then 0", num(t.xs[0]))
+    } else {
+        format!("if {x} <= {} then {}", num(t.xs[0]), num(t.ys[0]))
+    };
+    for i in 0..n - 1 {
+        let (x0, x1, y0, y1) = (t.xs[i], t.xs[i + 1], t.ys[i], t.ys[i + 1]);
+        if x1 <= x0 {
+            continue;
+        }
+        let value = if steps || y1 == y0 {
+            num(y0)
+        } else {
+            let slope = (y1 - y0) / (x1 - x0);
+            let from = if x0 == 0.0 {
+                x.to_string()
+            } else {
+                format!("({x} - {})", num(x0))
+            };
+            format!("{} + {from}*{}", num(y0), num(slope))
+        };
+        let _ = write!(out, " elseif {x} < {} then {value}", num(x1));
+    }
+    let last = if steps { 0.0 } else { t.ys[n - 1] };
+    let _ = write!(out, " else {}", num(last));
+    out
 }
 
 /// A name as a Python identifier that sympy's own names cannot shadow: `cone.p` is
@@ -411,6 +554,20 @@ mod tests {
             Printer::sympy(&names).print(&chain),
             "Piecewise((1, Gt(x, 0)), (2, Gt(y, 0)), (3, True))"
         );
+    }
+
+    /// Modelica takes a sign only before a whole sum, and has no inverse hyperbolic
+    /// functions; MATLAB writes logic with its own operators.
+    #[test]
+    fn dialects_write_what_their_tools_read() {
+        let names = |s: Sym| ["x", "y", "z"][s.0 as usize].to_string();
+        let product = Expr::mul(vec![Expr::Num(2.0), -s(0), s(1)]);
+        assert_eq!(Printer::modelica(&names).print(&product), "2*(-x)*y");
+        let asinh = Expr::call(Func::Asinh, vec![s(0)]);
+        assert_eq!(Printer::modelica(&names).print(&asinh), "log(x + sqrt(x^2 + 1))");
+        let gt = Expr::cmp(CmpOp::Ne, s(0), Expr::zero());
+        let logic = Expr::if_then_else(Expr::negation(gt), s(1), s(2));
+        assert_eq!(Printer::matlab(&names).print(&logic), "bgl_if(~(x ~= 0), y, z)");
     }
 
     #[test]

@@ -291,3 +291,85 @@ fn an_fmu_without_a_compiler_is_refused_with_a_diagnostic() {
     assert!(!fmu.exists(), "nothing is written");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Exports `file` to Modelica and has rumoca (tests/python/run_modelica.py) simulate it
+/// over `reference`'s times with the parameters in `sets`; `None` where rumoca parses the
+/// model but cannot simulate it.
+fn run_modelica(
+    python: &str,
+    file: &str,
+    dir: &Path,
+    reference: &Table,
+    sets: &[&str],
+) -> Option<Table> {
+    let mo = dir.join("model.mo");
+    let o = bgl(&[
+        "export",
+        file,
+        "--to",
+        "modelica",
+        "-o",
+        &mo.to_string_lossy(),
+    ]);
+    assert!(o.status.success(), "{file}: {}", stderr(&o));
+    let csv = dir.join("modelica.csv");
+    let times: Vec<f64> = reference.rows.iter().map(|r| r[0]).collect();
+    let interval = times[1] - times[0];
+    let run = Command::new(python)
+        .arg(root().join("tests/python/run_modelica.py"))
+        .arg(&mo)
+        .arg(&csv)
+        .arg(reference.header[1..].join(","))
+        .args([times[0], *times.last().unwrap(), interval].map(|v| v.to_string()))
+        .args(sets)
+        .output()
+        .expect("python runs");
+    let said = String::from_utf8_lossy(&run.stderr);
+    match run.status.code() {
+        Some(0) => Some(parse_csv(
+            &std::fs::read_to_string(&csv).expect("rumoca's CSV"),
+        )),
+        Some(3) => {
+            eprintln!("{file}: {said}");
+            None
+        }
+        _ => panic!("{file}: rumoca cannot read the export: {said}"),
+    }
+}
+
+/// rumoca simulates the Modelica export of every ODE example (events, tables as `if`
+/// chains, quoted names) and agrees with bgl; a model it could only parse would be named
+/// here, and there is none today.
+#[test]
+fn modelica_exports_of_the_examples_run_in_rumoca_as_in_bgl() {
+    let Some(python) = python_with("rumoca") else {
+        return;
+    };
+    let mut parsed_only = Vec::new();
+    for (file, name) in ode_examples() {
+        let dir = scratch(&format!("modelica-{name}"));
+        let reference = simulated(&file, &[], &dir);
+        match run_modelica(&python, &file, &dir, &reference, &[]) {
+            Some(table) => {
+                agree(&reference, &table, &format!("{file} in rumoca"));
+            }
+            None => parsed_only.push(name),
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    assert!(parsed_only.is_empty(), "rumoca only parsed {parsed_only:?}");
+}
+
+/// A parameter set in rumoca changes the run as `--set` changes bgl's.
+#[test]
+fn modelica_parameters_set_in_rumoca_follow_bgl() {
+    let Some(python) = python_with("rumoca") else {
+        return;
+    };
+    let dir = scratch("modelica-parameters");
+    let file = "examples/arresting_gear.bgl";
+    let reference = simulated(file, &["--set", "v0=200", "--stop", "5"], &dir);
+    let table = run_modelica(&python, file, &dir, &reference, &["v0=200"]).expect("rumoca runs it");
+    agree(&reference, &table, "v0 = 200 in rumoca");
+    let _ = std::fs::remove_dir_all(&dir);
+}
