@@ -1,7 +1,7 @@
 //! `bgl export`: the model written for another tool (see [`crate::export`]).
 
 use super::output::{distinct_outputs, fail, usage};
-use super::{apply_set, load, Outcome};
+use super::{apply_set, load, Outcome, StyleArg};
 use crate::diagnostics::{code, Diagnostic};
 use crate::export::Target;
 use crate::pipeline::SimulationOptions;
@@ -15,18 +15,10 @@ pub enum To {
     C,
     /// An FMI 2.0 FMU for Model Exchange (-o MODEL.fmu; compiled with cc)
     Fmu,
+    /// MATLAB/Octave functions and an ode15s driver script (-o DIR)
+    Matlab,
     /// A flat Modelica model (-o MODEL.mo)
     Modelica,
-}
-
-impl From<To> for Target {
-    fn from(t: To) -> Target {
-        match t {
-            To::C => Target::C,
-            To::Fmu => Target::Fmu,
-            To::Modelica => Target::Modelica,
-        }
-    }
 }
 
 #[derive(clap::Args, Debug)]
@@ -35,12 +27,15 @@ pub struct Args {
     /// What to write for
     #[arg(long, value_enum)]
     to: To,
-    /// Where: a folder for C, a file for an FMU or Modelica
+    /// Where: a folder for C and MATLAB, a file for an FMU or Modelica
     #[arg(short, long = "output", value_name = "OUT")]
     output: PathBuf,
     /// Set a parameter's default in the export (repeatable)
     #[arg(long = "set", value_name = "NAME=VALUE")]
     set: Vec<String>,
+    /// MATLAB's names: the model's, or CAMP-G's (states P5, Q2; moduli I5, C2)
+    #[arg(long, value_enum, default_value_t = StyleArg::Element)]
+    style: StyleArg,
     /// The export's stop time [default: the model's experiment]
     #[arg(long, allow_hyphen_values = true)]
     stop: Option<f64>,
@@ -48,7 +43,7 @@ pub struct Args {
 
 /// Whether the target writes a folder of files rather than one file.
 fn writes_folder(to: To) -> bool {
-    matches!(to, To::C)
+    matches!(to, To::C | To::Matlab)
 }
 
 pub fn run(args: &Args, session: &mut Session) -> Outcome {
@@ -67,7 +62,13 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
         stop: args.stop,
         ..SimulationOptions::default()
     };
-    let files = match session.export(args.to.into(), &options) {
+    let target = match args.to {
+        To::C => Target::C,
+        To::Fmu => Target::Fmu,
+        To::Matlab => Target::Matlab(args.style.into()),
+        To::Modelica => Target::Modelica,
+    };
+    let files = match session.export(target, &options) {
         Ok(f) => f,
         Err(d) => return fail(&d, session.sources()),
     };

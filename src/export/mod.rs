@@ -9,6 +9,7 @@
 
 pub mod c;
 pub mod fmu;
+pub mod matlab;
 pub mod modelica;
 
 use crate::diagnostics::{code, Diagnostic, Result};
@@ -37,13 +38,7 @@ pub fn files(
             vec![(format!("{}.fmu", fmu.identifier), fmu::package(&fmu)?)]
         }
         Target::Modelica => text(vec![modelica::file(&facts)]),
-        _ => {
-            return Err(vec![Diagnostic::error(
-                code::USAGE,
-                format!("bgl cannot export to {} yet", target.name()),
-            )
-            .help("export to C: --to c")])
-        }
+        Target::Matlab(style) => text(matlab::files(&facts, style)),
     })
 }
 
@@ -52,7 +47,8 @@ pub fn files(
 pub enum Target {
     C,
     Fmu,
-    Matlab,
+    /// MATLAB/Octave, in the model's names or CAMP-G's.
+    Matlab(crate::equations::Style),
     Modelica,
 }
 
@@ -61,7 +57,7 @@ impl Target {
         match self {
             Target::C => "C",
             Target::Fmu => "an FMU",
-            Target::Matlab => "MATLAB",
+            Target::Matlab(_) => "MATLAB",
             Target::Modelica => "Modelica",
         }
     }

@@ -564,10 +564,16 @@ mod tests {
         let product = Expr::mul(vec![Expr::Num(2.0), -s(0), s(1)]);
         assert_eq!(Printer::modelica(&names).print(&product), "2*(-x)*y");
         let asinh = Expr::call(Func::Asinh, vec![s(0)]);
-        assert_eq!(Printer::modelica(&names).print(&asinh), "log(x + sqrt(x^2 + 1))");
+        assert_eq!(
+            Printer::modelica(&names).print(&asinh),
+            "log(x + sqrt(x^2 + 1))"
+        );
         let gt = Expr::cmp(CmpOp::Ne, s(0), Expr::zero());
         let logic = Expr::if_then_else(Expr::negation(gt), s(1), s(2));
-        assert_eq!(Printer::matlab(&names).print(&logic), "bgl_if(~(x ~= 0), y, z)");
+        assert_eq!(
+            Printer::matlab(&names).print(&logic),
+            "bgl_if(~(x ~= 0), y, z)"
+        );
     }
 
     #[test]

@@ -373,3 +373,143 @@ fn modelica_parameters_set_in_rumoca_follow_bgl() {
     agree(&reference, &table, "v0 = 200 in rumoca");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Exports `file` to MATLAB (in `style`'s names) and runs its driver in GNU Octave (`octave-cli`), after
+/// `setup` (workspace assignments such as `tstop = 4;`); returns `[t x y]` as a table with
+/// `header`, and the export's folder.
+fn run_octave(
+    file: &str,
+    dir: &Path,
+    setup: &str,
+    header: &[String],
+    style: &str,
+) -> (Table, PathBuf) {
+    let out = dir.join(format!("matlab-{style}"));
+    let target = out.to_string_lossy();
+    let o = bgl(&[
+        "export", file, "--to", "matlab", "--style", style, "-o", &target,
+    ]);
+    assert!(o.status.success(), "{file}: {}", stderr(&o));
+    let driver = std::fs::read_dir(&out)
+        .expect("the export")
+        .map(|e| {
+            e.expect("an entry")
+                .file_name()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .find(|n| n.starts_with("run_"))
+        .expect("a driver");
+    let script = format!(
+        "rtol = 1e-10; plotfile = 'plot.svg'; {setup} {}; M = [t x y]; \
+         fid = fopen('octave.csv', 'w'); \
+         fprintf(fid, [repmat('%.17g,', 1, columns(M) - 1) '%.17g\\n'], M.'); fclose(fid);",
+        driver.trim_end_matches(".m")
+    );
+    let run = Command::new("octave-cli")
+        .args([
+            "--no-history",
+            "--quiet",
+            "--no-window-system",
+            "--eval",
+            &script,
+        ])
+        .current_dir(&out)
+        .output()
+        .expect("octave runs");
+    let csv = std::fs::read_to_string(out.join("octave.csv")).unwrap_or_else(|_| {
+        panic!(
+            "{file}: Octave wrote nothing: {}",
+            String::from_utf8_lossy(&run.stderr)
+        )
+    });
+    (parse_csv(&format!("{}\n{csv}", header.join(","))), out)
+}
+
+/// Octave runs the MATLAB driver of every ODE example (ode15s from event to event) and its
+/// trajectory agrees with bgl's; the driver's plot is written.
+#[test]
+fn matlab_exports_of_the_examples_run_in_octave_as_in_bgl() {
+    if !have("octave-cli", &["--version"]) {
+        return;
+    }
+    for (file, name) in ode_examples() {
+        let dir = scratch(&format!("matlab-{name}"));
+        let reference = simulated(&file, &[], &dir);
+        let (table, out) = run_octave(&file, &dir, "", &reference.header, "element");
+        agree(&reference, &table, &format!("{file} in Octave"));
+        let plot = std::fs::read_to_string(out.join("plot.svg")).expect("the driver's plot");
+        assert!(plot.contains("<svg"), "{file}: the plot is SVG");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+/// `tstop` and parameters set in Octave's workspace change the run as `--stop` and `--set`
+/// change bgl's; the linear model's A, B, C, D are bgl's.
+#[test]
+fn matlab_exports_take_tstop_and_parameters_and_give_the_matrices() {
+    if !have("octave-cli", &["--version"]) {
+        return;
+    }
+    let dir = scratch("matlab-setup");
+    let file = "examples/arresting_gear.bgl";
+    let reference = simulated(file, &["--set", "v0=200", "--stop", "4"], &dir);
+    let setup = "tstop = 4; p = ArrestingGear_parameters(struct('v0', 200));";
+    let (table, _) = run_octave(file, &dir, setup, &reference.header, "element");
+    agree(&reference, &table, "v0 = 200, tstop = 4 in Octave");
+
+    // In CAMP-G's names, the seed's equations (12)-(15) as `bgl equations` prints them.
+    let file = "examples/landing_gear.bgl";
+    let reference = simulated(file, &[], &dir);
+    let (table, out) = run_octave(file, &dir, "", &reference.header, "campg");
+    agree(
+        &reference,
+        &table,
+        "the landing gear in CAMP-G's names in Octave",
+    );
+    let rhs = std::fs::read_to_string(out.join("LandingGear_rhs.m")).expect("the rhs");
+    let o = bgl(&["equations", file, "--style", "campg"]);
+    for (i, line) in super::common::stdout(&o).lines().enumerate() {
+        let (_, value) = line.split_once(" = ").expect("dX = …");
+        assert!(
+            rhs.contains(&format!("dx({}) = {value};", i + 1)),
+            "{line} in\n{rhs}"
+        );
+    }
+
+    let file = "examples/mass_spring_damper.bgl";
+    let o = bgl(&["linear", file, "--format", "json"]);
+    let json: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let out = dir.join("linear");
+    let o = bgl(&[
+        "export",
+        file,
+        "--to",
+        "matlab",
+        "-o",
+        &out.to_string_lossy(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let script = "[A, B, C, D] = MassSpringDamper_linear(MassSpringDamper_parameters()); \
+                  printf('%.17g ', A.', B.', C.', D.');";
+    let run = Command::new("octave-cli")
+        .args(["--no-history", "--quiet", "--eval", script])
+        .current_dir(&out)
+        .output()
+        .expect("octave runs");
+    let values: Vec<f64> = String::from_utf8_lossy(&run.stdout)
+        .split_whitespace()
+        .map(|v| v.parse().expect("a number"))
+        .collect();
+    let expected: Vec<f64> = ["A", "B", "C", "D"]
+        .iter()
+        .flat_map(|m| json[m].as_array().expect("rows").clone())
+        .flat_map(|row| row.as_array().expect("a row").clone())
+        .map(|v| v.as_f64().expect("a number"))
+        .collect();
+    assert_eq!(
+        values, expected,
+        "A, B, C, D from Octave and from `bgl linear`"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
