@@ -3,7 +3,7 @@
 use super::output::{distinct_outputs, fail, usage};
 use super::{apply_set, load, Outcome, StyleArg};
 use crate::diagnostics::{code, Diagnostic};
-use crate::export::Target;
+use crate::export::{fmu::Kind, Target};
 use crate::pipeline::SimulationOptions;
 use crate::report;
 use crate::Session;
@@ -13,12 +13,19 @@ use std::path::{Path, PathBuf};
 pub enum To {
     /// A C file with the right-hand side, Jacobian and outputs, and a driver (-o DIR)
     C,
-    /// An FMI 2.0 FMU for Model Exchange (-o MODEL.fmu; compiled with cc)
+    /// An FMI 2.0 FMU for Model Exchange and Co-Simulation (-o MODEL.fmu; compiled with cc)
     Fmu,
     /// MATLAB/Octave functions and an ode15s driver script (-o DIR)
     Matlab,
     /// A flat Modelica model (-o MODEL.mo)
     Modelica,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum KindArg {
+    Me,
+    Cs,
+    Both,
 }
 
 #[derive(clap::Args, Debug)]
@@ -33,6 +40,9 @@ pub struct Args {
     /// Set a parameter's default in the export (repeatable)
     #[arg(long = "set", value_name = "NAME=VALUE")]
     set: Vec<String>,
+    /// The FMU's interfaces: Model Exchange, Co-Simulation (CVODE inside), or both
+    #[arg(long, value_enum, default_value_t = KindArg::Both)]
+    kind: KindArg,
     /// MATLAB's names: the model's, or CAMP-G's (states P5, Q2; moduli I5, C2)
     #[arg(long, value_enum, default_value_t = StyleArg::Element)]
     style: StyleArg,
@@ -64,7 +74,11 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
     };
     let target = match args.to {
         To::C => Target::C,
-        To::Fmu => Target::Fmu,
+        To::Fmu => Target::Fmu(match args.kind {
+            KindArg::Me => Kind::ModelExchange,
+            KindArg::Cs => Kind::CoSimulation,
+            KindArg::Both => Kind::Both,
+        }),
         To::Matlab => Target::Matlab(args.style.into()),
         To::Modelica => Target::Modelica,
     };

@@ -1,11 +1,13 @@
-//! `bgl export --to fmu`: an FMI 2.0 FMU for Model Exchange.
+//! `bgl export --to fmu`: an FMI 2.0 FMU for Model Exchange and Co-Simulation.
 //!
 //! The binary is the C export ([`super::c`]) with the fmi2 functions around it, compiled
 //! by the system's C compiler into `binaries/linux64/MODEL.so`: the FMU then needs
 //! nothing of bgl, runs at the speed of compiled code, and its source travels with it
 //! (`sources/MODEL.c`). Value references: the states, their derivatives, the parameters,
 //! the outputs, in that order; the event indicators are the model's relations (`a - b` of
-//! each `a < b`), whose truth the FMU holds between events as bgl's solver does.
+//! each `a < b`), whose truth the FMU holds between events as bgl's solver does. For
+//! co-simulation CVODE runs inside: the static SUNDIALS libraries bgl is built with are
+//! linked into the binary.
 //!
 //! Packaging compiles and so runs a program: the one place in the library that does.
 
@@ -24,7 +26,25 @@ pub struct Fmu {
     pub source: String,
 }
 
-pub fn fmu(facts: &Facts) -> Result<Fmu> {
+/// Which FMI interfaces an FMU offers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    ModelExchange,
+    CoSimulation,
+    Both,
+}
+
+impl Kind {
+    fn model_exchange(self) -> bool {
+        self != Kind::CoSimulation
+    }
+
+    fn co_simulation(self) -> bool {
+        self != Kind::ModelExchange
+    }
+}
+
+pub fn fmu(facts: &Facts, kind: Kind) -> Result<Fmu> {
     let identifier = identifier(&facts.name);
     let mut source = model_file(facts)?;
     let guid = guid(&source);
@@ -34,6 +54,8 @@ pub fn fmu(facts: &Facts) -> Result<Fmu> {
     let _ = writeln!(
         source,
         "\n#define BGL_GUID \"{guid}\"\n\
+         #define BGL_MODEL_EXCHANGE {}\n\
+         #define BGL_CO_SIMULATION {}\n\
          /* Whether each state's start follows from the parameters (initial=\"calculated\"). */\n\
          static const int bgl_start_calculated[] = {{{}}};\n\
          /* Each state's scale, from bgl's run at these parameter values. */\n\
@@ -42,6 +64,8 @@ pub fn fmu(facts: &Facts) -> Result<Fmu> {
          values): time events. */\n\
          static const double bgl_breakpoints[] = {{{}}};\n\
          #define BGL_BREAKPOINTS {}\n",
+        kind.model_exchange() as u8,
+        kind.co_simulation() as u8,
         facts
             .starts
             .iter()
@@ -64,8 +88,15 @@ pub fn fmu(facts: &Facts) -> Result<Fmu> {
         breakpoints.len()
     );
     source.push_str(FMI2);
-    let model_description =
-        model_description(facts, &identifier, &guid, program.event_count(), &nominals);
+    source.push_str(FMI2_CS);
+    let model_description = model_description(
+        facts,
+        &identifier,
+        &guid,
+        program.event_count(),
+        &nominals,
+        kind,
+    );
     Ok(Fmu {
         identifier,
         model_description,
@@ -119,6 +150,7 @@ fn model_description(
     guid: &str,
     events: usize,
     nominals: &[f64],
+    kind: Kind,
 ) -> String {
     let mut out = String::new();
     let x = &facts.experiment;
@@ -129,15 +161,28 @@ fn model_description(
         .as_deref()
         .map(|d| format!(" description=\"{}\"", xml_escape(d)))
         .unwrap_or_default();
+    let common = "canNotUseMemoryManagementFunctions=\"true\" canGetAndSetFMUstate=\"false\" \
+                  canSerializeFMUstate=\"false\" providesDirectionalDerivative=\"false\"";
+    let mut interfaces = String::new();
+    if kind.model_exchange() {
+        let _ = writeln!(
+            interfaces,
+            "  <ModelExchange modelIdentifier=\"{identifier}\" {common}/>"
+        );
+    }
+    if kind.co_simulation() {
+        let _ = writeln!(
+            interfaces,
+            "  <CoSimulation modelIdentifier=\"{identifier}\" \
+             canHandleVariableCommunicationStepSize=\"true\" {common}/>"
+        );
+    }
     let _ = writeln!(
         out,
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n\
          <fmiModelDescription fmiVersion=\"2.0\" modelName=\"{}\" guid=\"{guid}\"{description} \
          generationTool=\"bgl {}\" variableNamingConvention=\"flat\" \
-         numberOfEventIndicators=\"{events}\">\n  \
-         <ModelExchange modelIdentifier=\"{identifier}\" canNotUseMemoryManagementFunctions=\"true\" \
-         canGetAndSetFMUstate=\"false\" canSerializeFMUstate=\"false\" \
-         providesDirectionalDerivative=\"false\"/>\n  \
+         numberOfEventIndicators=\"{events}\">\n{interfaces}  \
          <DefaultExperiment startTime=\"{}\" stopTime=\"{}\" tolerance=\"{}\" stepSize=\"{}\"/>\n  \
          <ModelVariables>",
         xml_escape(&facts.name),
@@ -298,10 +343,17 @@ fn build(fmu: &Fmu, dir: &Path) -> Result<Vec<u8>> {
     let library = dir.join(format!("{}.so", fmu.identifier));
     std::fs::write(&source, &fmu.source).map_err(|e| io("cannot write the C source", e))?;
     let compiler = std::env::var_os("CC").unwrap_or_else(|| "cc".into());
+    let mut libraries = Vec::new();
+    for (name, bytes) in SUNDIALS {
+        let path = dir.join(name);
+        std::fs::write(&path, bytes).map_err(|e| io("cannot write SUNDIALS's libraries", e))?;
+        libraries.push(path);
+    }
     let run = std::process::Command::new(&compiler)
         .args(["-shared", "-fPIC", "-O2", "-o"])
         .arg(&library)
         .arg(&source)
+        .args(&libraries)
         .arg("-lm")
         .output();
     match run {
@@ -347,6 +399,47 @@ fn build(fmu: &Fmu, dir: &Path) -> Result<Vec<u8>> {
     ])
     .map_err(|e| io("cannot pack the FMU", e))
 }
+
+/// The static SUNDIALS libraries bgl itself is linked with (see build.rs), in link
+/// order: co-simulation runs CVODE inside the FMU.
+const SUNDIALS: [(&str, &[u8]); 6] = [
+    (
+        "libsundials_cvode.a",
+        include_bytes!(concat!(env!("BGL_SUNDIALS_LIB"), "/libsundials_cvode.a")),
+    ),
+    (
+        "libsundials_sunlinsoldense.a",
+        include_bytes!(concat!(
+            env!("BGL_SUNDIALS_LIB"),
+            "/libsundials_sunlinsoldense.a"
+        )),
+    ),
+    (
+        "libsundials_sunmatrixdense.a",
+        include_bytes!(concat!(
+            env!("BGL_SUNDIALS_LIB"),
+            "/libsundials_sunmatrixdense.a"
+        )),
+    ),
+    (
+        "libsundials_sunnonlinsolnewton.a",
+        include_bytes!(concat!(
+            env!("BGL_SUNDIALS_LIB"),
+            "/libsundials_sunnonlinsolnewton.a"
+        )),
+    ),
+    (
+        "libsundials_nvecserial.a",
+        include_bytes!(concat!(
+            env!("BGL_SUNDIALS_LIB"),
+            "/libsundials_nvecserial.a"
+        )),
+    ),
+    (
+        "libsundials_core.a",
+        include_bytes!(concat!(env!("BGL_SUNDIALS_LIB"), "/libsundials_core.a")),
+    ),
+];
 
 fn zip_files(files: &[(String, &[u8])]) -> std::io::Result<Vec<u8>> {
     let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
@@ -400,6 +493,38 @@ typedef struct {
 
 #define EXPORT __attribute__((visibility("default")))
 
+/* The parts of SUNDIALS (7.1, linked in) that co-simulation uses. */
+typedef struct _generic_N_Vector *N_Vector;
+typedef struct _generic_SUNMatrix *SUNMatrix;
+typedef struct _generic_SUNLinearSolver *SUNLinearSolver;
+typedef struct SUNContext_ *SUNContext;
+typedef long long sunindextype;
+int SUNContext_Create(int comm, SUNContext *context);
+int SUNContext_Free(SUNContext *context);
+N_Vector N_VNew_Serial(sunindextype n, SUNContext context);
+void N_VDestroy(N_Vector v);
+double *N_VGetArrayPointer(N_Vector v);
+SUNMatrix SUNDenseMatrix(sunindextype rows, sunindextype columns, SUNContext context);
+double *SUNDenseMatrix_Data(SUNMatrix A);
+void SUNMatDestroy(SUNMatrix A);
+SUNLinearSolver SUNLinSol_Dense(N_Vector y, SUNMatrix A, SUNContext context);
+int SUNLinSolFree(SUNLinearSolver S);
+void *CVodeCreate(int method, SUNContext context);
+int CVodeInit(void *cvode, int (*f)(double, N_Vector, N_Vector, void *), double t0, N_Vector y0);
+int CVodeReInit(void *cvode, double t0, N_Vector y0);
+int CVodeSVtolerances(void *cvode, double rtol, N_Vector atol);
+int CVodeSetUserData(void *cvode, void *data);
+int CVodeSetLinearSolver(void *cvode, SUNLinearSolver solver, SUNMatrix A);
+int CVodeSetJacFn(void *cvode, int (*jacobian)(double, N_Vector, N_Vector, SUNMatrix, void *,
+                                               N_Vector, N_Vector, N_Vector));
+int CVodeSetMaxNumSteps(void *cvode, long steps);
+int CVodeSetStopTime(void *cvode, double t);
+int CVode(void *cvode, double tout, N_Vector y, double *tret, int task);
+int CVodeGetDky(void *cvode, double t, int k, N_Vector dky);
+void CVodeFree(void **cvode);
+#define CV_BDF 2
+#define CV_ONE_STEP 2
+
 typedef struct {
     double in[BGL_SLOTS + 1];
     /* The event indicators at the last completed step: which side a relation came from
@@ -409,6 +534,17 @@ typedef struct {
     fmi2CallbackLogger logger;
     fmi2ComponentEnvironment environment;
     char name[128];
+    /* Co-simulation: CVODE and its vectors, the tolerance asked for, and whether a stop
+       condition ended the run (at last_time). */
+    int cs;
+    void *cvode;
+    SUNContext context;
+    N_Vector y, atol;
+    SUNMatrix jacobian;
+    SUNLinearSolver solver;
+    double tolerance;
+    int terminated;
+    double last_time;
 } Instance;
 
 #define V_STATES 0
@@ -449,12 +585,12 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
 {
     Instance *m;
     (void)resources; (void)visible; (void)logging;
-    if (type != fmi2ModelExchange || !guid || strcmp(guid, BGL_GUID) != 0) {
+    int kind_ok = type == fmi2ModelExchange ? BGL_MODEL_EXCHANGE : BGL_CO_SIMULATION;
+    if (!kind_ok || !guid || strcmp(guid, BGL_GUID) != 0) {
         if (functions && functions->logger)
             functions->logger(functions->componentEnvironment, name, fmi2Error, "error",
-                              "%s", type != fmi2ModelExchange
-                                        ? "this FMU is for Model Exchange only"
-                                        : "the GUID does not match modelDescription.xml");
+                              "%s", !kind_ok ? "this FMU was exported without that interface"
+                                             : "the GUID does not match modelDescription.xml");
         return NULL;
     }
     m = (Instance *)calloc(1, sizeof(Instance));
@@ -462,19 +598,39 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     m->logger = functions ? functions->logger : 0;
     m->environment = functions ? functions->componentEnvironment : 0;
     strncpy(m->name, name ? name : "", sizeof m->name - 1);
+    m->cs = type == fmi2CoSimulation;
+    m->tolerance = bgl_tolerance;
     bgl_defaults(m->in);
     starts(m);
     m->in[BGL_TIME] = bgl_start_time;
     return m;
 }
 
-EXPORT void fmi2FreeInstance(fmi2Component c) { free(c); }
+static void free_solver(Instance *m)
+{
+    if (m->cvode) CVodeFree(&m->cvode);
+    if (m->solver) SUNLinSolFree(m->solver);
+    if (m->jacobian) SUNMatDestroy(m->jacobian);
+    if (m->y) N_VDestroy(m->y);
+    if (m->atol) N_VDestroy(m->atol);
+    if (m->context) SUNContext_Free(&m->context);
+    m->cvode = 0; m->solver = 0; m->jacobian = 0; m->y = 0; m->atol = 0; m->context = 0;
+}
+
+static fmi2Status start_solver(Instance *m);
+
+EXPORT void fmi2FreeInstance(fmi2Component c)
+{
+    if (c) free_solver((Instance *)c);
+    free(c);
+}
 
 EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolerance_defined, fmi2Real tolerance,
                                       fmi2Real start, fmi2Boolean stop_defined, fmi2Real stop)
 {
-    (void)tolerance_defined; (void)tolerance; (void)stop_defined; (void)stop;
+    (void)stop_defined; (void)stop;
     ((Instance *)c)->in[BGL_TIME] = start;
+    if (tolerance_defined && tolerance > 0) ((Instance *)c)->tolerance = tolerance;
     return fmi2OK;
 }
 
@@ -495,7 +651,9 @@ EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     for (i = 0; i < BGL_STATES; i++)
         if (!isfinite(dx[i])) return fail(m, "a derivative is not finite at the start");
     m->have_before = 0;
-    return fmi2OK;
+    m->terminated = 0;
+    m->last_time = m->in[BGL_TIME];
+    return m->cs ? start_solver(m) : fmi2OK;
 }
 
 EXPORT fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
@@ -503,6 +661,7 @@ EXPORT fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
 EXPORT fmi2Status fmi2Reset(fmi2Component c)
 {
     Instance *m = (Instance *)c;
+    free_solver(m);
     bgl_defaults(m->in);
     starts(m);
     m->in[BGL_TIME] = bgl_start_time;
@@ -668,5 +827,233 @@ EXPORT fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[
     (void)c;
     for (i = 0; i < n && i < BGL_STATES; i++) x[i] = bgl_nominals[i];
     return fmi2OK;
+}
+"#;
+
+/// Co-simulation: `fmi2DoStep` integrates with CVODE (BDF, the analytic Jacobian, dense
+/// linear algebra) one step at a time, and after each step looks for a relation whose
+/// truth the state now contradicts: it places the crossing by bisection on CVODE's
+/// interpolant within the step, switches the mode there and restarts, as bgl's own
+/// solver does with its root finding.
+const FMI2_CS: &str = r#"
+/* ---- FMI 2.0 for Co-Simulation, with CVODE ---- */
+
+static int cs_rhs(double t, N_Vector y, N_Vector dy, void *data)
+{
+    Instance *m = (Instance *)data;
+    double *x = N_VGetArrayPointer(y), *d = N_VGetArrayPointer(dy);
+    int i;
+    for (i = 0; i < BGL_STATES; i++) m->in[i] = x[i];
+    m->in[BGL_TIME] = t;
+    bgl_rhs(m->in, d);
+    for (i = 0; i < BGL_STATES; i++)
+        if (!isfinite(d[i])) return 1; /* recoverable: CVODE tries a smaller step */
+    return 0;
+}
+
+static int cs_jacobian(double t, N_Vector y, N_Vector fy, SUNMatrix J, void *data,
+                       N_Vector t1, N_Vector t2, N_Vector t3)
+{
+    Instance *m = (Instance *)data;
+    double *x = N_VGetArrayPointer(y), *a = SUNDenseMatrix_Data(J);
+    double values[BGL_JACOBIAN_ENTRIES + 1];
+    int i;
+    (void)fy; (void)t1; (void)t2; (void)t3;
+    for (i = 0; i < BGL_STATES; i++) m->in[i] = x[i];
+    m->in[BGL_TIME] = t;
+    bgl_jacobian(m->in, values);
+    for (i = 0; i < BGL_STATES * BGL_STATES; i++) a[i] = 0.0;
+    /* Column-major. */
+    for (i = 0; i < BGL_JACOBIAN_ENTRIES; i++)
+        a[bgl_jacobian_columns[i] * BGL_STATES + bgl_jacobian_rows[i]] = values[i];
+    return 0;
+}
+
+static fmi2Status start_solver(Instance *m)
+{
+    double *x, *atol;
+    int i;
+    free_solver(m);
+    if (BGL_STATES == 0) return fmi2OK;
+    if (SUNContext_Create(0, &m->context) != 0) return fail(m, "cannot start SUNDIALS");
+    m->y = N_VNew_Serial(BGL_STATES, m->context);
+    m->atol = N_VNew_Serial(BGL_STATES, m->context);
+    m->cvode = CVodeCreate(CV_BDF, m->context);
+    m->jacobian = SUNDenseMatrix(BGL_STATES, BGL_STATES, m->context);
+    if (!m->y || !m->atol || !m->cvode || !m->jacobian) return fail(m, "out of memory");
+    m->solver = SUNLinSol_Dense(m->y, m->jacobian, m->context);
+    x = N_VGetArrayPointer(m->y);
+    atol = N_VGetArrayPointer(m->atol);
+    for (i = 0; i < BGL_STATES; i++) {
+        x[i] = m->in[i];
+        /* bgl's own: the tolerance of each variable's scale, a thousandth at least. */
+        atol[i] = 1e-3 * m->tolerance * bgl_nominals[i];
+    }
+    if (CVodeInit(m->cvode, cs_rhs, m->in[BGL_TIME], m->y) != 0 ||
+        CVodeSVtolerances(m->cvode, m->tolerance, m->atol) != 0 ||
+        CVodeSetUserData(m->cvode, m) != 0 ||
+        CVodeSetLinearSolver(m->cvode, m->solver, m->jacobian) != 0 ||
+        CVodeSetJacFn(m->cvode, cs_jacobian) != 0 ||
+        CVodeSetMaxNumSteps(m->cvode, 1000000) != 0)
+        return fail(m, "cannot set up CVODE");
+    return fmi2OK;
+}
+
+/* The state at t within CVODE's last step, into m->in. */
+static void cs_state_at(Instance *m, double t)
+{
+    double *x = N_VGetArrayPointer(m->y);
+    int i;
+    CVodeGetDky(m->cvode, t, 0, m->y);
+    for (i = 0; i < BGL_STATES; i++) m->in[i] = x[i];
+    m->in[BGL_TIME] = t;
+}
+
+/* The next time after t (to `until`) where a relation in time switches or a table in time
+   has a corner: CVODE stops there. */
+static double cs_next_time_event(Instance *m, double t, double until)
+{
+    double crossing[2 * BGL_TIME_RELATIONS + 1], next = until, near = 1e-12 * fmax(1.0, fabs(t));
+    int i;
+    bgl_crossings(m->in, crossing);
+    for (i = 0; i < BGL_TIME_RELATIONS; i++)
+        if (crossing[2 * i] > t + near && crossing[2 * i] < next) next = crossing[2 * i];
+    for (i = 0; i < BGL_BREAKPOINTS; i++)
+        if (bgl_breakpoints[i] > t + near && bgl_breakpoints[i] < next) next = bgl_breakpoints[i];
+    return next;
+}
+
+/* At a time event: the relations in time that switch here take their new value. */
+static int cs_time_modes(Instance *m, int *forced)
+{
+    double crossing[2 * BGL_TIME_RELATIONS + 1], t = m->in[BGL_TIME];
+    int i, changed = 0;
+    bgl_crossings(m->in, crossing);
+    for (i = 0; i < BGL_TIME_RELATIONS; i++) {
+        int k = bgl_time_relation[i];
+        if (fabs(t - crossing[2 * i]) <= 1e-12 * fmax(1.0, fabs(t))) {
+            m->in[BGL_FIRST_MODE + k] =
+                crossing[2 * i + 1] > 0 ? bgl_after_rising[k] : bgl_after_falling[k];
+            forced[k] = 1;
+            changed = 1;
+        }
+    }
+    return changed;
+}
+
+EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real now, fmi2Real h, fmi2Boolean no_prior)
+{
+    Instance *m = (Instance *)c;
+    double end = now + h, t = m->in[BGL_TIME];
+    double before[BGL_RELATIONS + 1];
+    int forced[BGL_RELATIONS + 1], i;
+    (void)no_prior;
+    if (m->terminated) return fmi2Discard;
+    if (!m->cs) return fail(m, "fmi2DoStep is for co-simulation");
+    if (BGL_STATES == 0) {
+        m->in[BGL_TIME] = end;
+        return fmi2OK;
+    }
+    while (t < end - 1e-13 * fmax(1.0, fabs(end))) {
+        double stop_at = cs_next_time_event(m, t, end), reached, lo, hi;
+        int flag, changed = 0;
+        bgl_gaps(m->in, before);
+        CVodeSetStopTime(m->cvode, stop_at);
+        flag = CVode(m->cvode, stop_at, m->y, &reached, CV_ONE_STEP);
+        if (flag < 0) {
+            char message[160];
+            snprintf(message, sizeof message, "CVODE failed at t = %.9g (flag %d)", t, flag);
+            m->last_time = t;
+            return fail(m, message);
+        }
+        cs_state_at(m, reached);
+        for (i = 0; i < BGL_RELATIONS; i++) forced[i] = 0;
+        if (BGL_RELATIONS > 0 && bgl_crossed(m->in)) {
+            /* A relation crossed within the step: bisect CVODE's interpolant for it. */
+            lo = t;
+            hi = reached;
+            while (hi - lo > 1e-13 * fmax(1.0, fabs(hi))) {
+                double mid = 0.5 * (lo + hi);
+                cs_state_at(m, mid);
+                if (bgl_crossed(m->in)) hi = mid; else lo = mid;
+            }
+            cs_state_at(m, lo);
+            bgl_gaps(m->in, before);
+            cs_state_at(m, hi);
+            reached = hi;
+            changed = bgl_update_modes(m->in, before, 0);
+        } else if (reached >= stop_at && stop_at < end) {
+            changed = cs_time_modes(m, forced);
+            changed += bgl_update_modes(m->in, before, forced);
+        }
+        t = reached;
+        if (changed) {
+            if (bgl_stopped(m->in)) {
+                m->terminated = 1;
+                m->last_time = t;
+                return fmi2Discard;
+            }
+            CVodeReInit(m->cvode, t, m->y);
+        }
+    }
+    /* The state at the communication point itself (CVODE's vector holds it). */
+    {
+        double *x = N_VGetArrayPointer(m->y);
+        for (i = 0; i < BGL_STATES; i++) m->in[i] = x[i];
+        m->in[BGL_TIME] = t;
+    }
+    m->last_time = t;
+    return fmi2OK;
+}
+
+EXPORT fmi2Status fmi2CancelStep(fmi2Component c) { return fail((Instance *)c, "no asynchronous steps"); }
+
+EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                              const fmi2Integer order[], const fmi2Real value[])
+{
+    (void)vr; (void)order; (void)value;
+    return n == 0 ? fmi2OK : fail((Instance *)c, "the model has no inputs");
+}
+
+EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                               const fmi2Integer order[], fmi2Real value[])
+{
+    (void)vr; (void)order; (void)value;
+    return n == 0 ? fmi2OK : fail((Instance *)c, "no output derivatives");
+}
+
+EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{
+    (void)s; (void)c;
+    *value = fmi2OK;
+    return fmi2OK;
+}
+
+EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    Instance *m = (Instance *)c;
+    if (s != fmi2LastSuccessfulTime) return fmi2Discard;
+    *value = m->last_time;
+    return fmi2OK;
+}
+
+EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{
+    (void)c; (void)s; (void)value;
+    return fmi2Discard;
+}
+
+EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    Instance *m = (Instance *)c;
+    if (s != fmi2Terminated) return fmi2Discard;
+    *value = m->terminated;
+    return fmi2OK;
+}
+
+EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+{
+    (void)c; (void)s; (void)value;
+    return fmi2Discard;
 }
 "#;

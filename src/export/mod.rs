@@ -33,8 +33,8 @@ pub fn files(
     };
     Ok(match target {
         Target::C => text(c::files(&facts)?),
-        Target::Fmu => {
-            let fmu = fmu::fmu(&facts)?;
+        Target::Fmu(kind) => {
+            let fmu = fmu::fmu(&facts, kind)?;
             vec![(format!("{}.fmu", fmu.identifier), fmu::package(&fmu)?)]
         }
         Target::Modelica => text(vec![modelica::file(&facts)]),
@@ -46,7 +46,7 @@ pub fn files(
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Target {
     C,
-    Fmu,
+    Fmu(fmu::Kind),
     /// MATLAB/Octave, in the model's names or CAMP-G's.
     Matlab(crate::equations::Style),
     Modelica,
@@ -56,7 +56,7 @@ impl Target {
     pub fn name(self) -> &'static str {
         match self {
             Target::C => "C",
-            Target::Fmu => "an FMU",
+            Target::Fmu(_) => "an FMU",
             Target::Matlab(_) => "MATLAB",
             Target::Modelica => "Modelica",
         }

@@ -2,6 +2,10 @@
 columns given (the states and outputs of `bgl simulate`) as CSV.
 
     python run_fmu.py MODEL.fmu OUT.csv COLUMNS [NAME=VALUE ...] [--stop T] [--interval H]
+                      [--cs]
+
+--cs runs its co-simulation interface (CVODE inside, one step per output interval)
+rather than Model Exchange (FMPy's CVODE).
 
 COLUMNS is a comma-separated list. Exits 1 with the problems when validation finds any.
 """
@@ -15,9 +19,12 @@ def main(argv):
     fmu, out, columns, *rest = argv
     columns = columns.split(",")
     start_values, options = {}, {}
+    kind = "ModelExchange"
     it = iter(rest)
     for arg in it:
-        if arg == "--stop":
+        if arg == "--cs":
+            kind = "CoSimulation"
+        elif arg == "--stop":
             options["stop_time"] = float(next(it))
         elif arg == "--interval":
             options["output_interval"] = float(next(it))
@@ -33,7 +40,7 @@ def main(argv):
     options.setdefault("output_interval", float(experiment.stepSize))
     result = simulate_fmu(
         fmu,
-        fmi_type="ModelExchange",
+        fmi_type=kind,
         relative_tolerance=1e-10,
         start_values=start_values,
         output=columns,

@@ -225,8 +225,10 @@ fn run_fmu(python: &str, file: &str, dir: &Path, columns: &[String], args: &[&st
     parse_csv(&std::fs::read_to_string(&csv).expect("FMPy's CSV"))
 }
 
-/// FMPy validates the FMU of every ODE example and its simulation agrees with bgl's: the
-/// landing gear, the arresting gear (events, tables), the sma actuator (a time event).
+/// FMPy validates the FMU of every ODE example and its simulation agrees with bgl's, by
+/// Model Exchange (FMPy's CVODE) and by Co-Simulation (the FMU's own CVODE, a step per
+/// output interval): the landing gear, the arresting gear (events, tables), the sma
+/// actuator (a time event).
 #[test]
 fn fmus_of_the_examples_run_in_fmpy_as_in_bgl() {
     let Some(python) = python_with("fmpy") else {
@@ -239,7 +241,17 @@ fn fmus_of_the_examples_run_in_fmpy_as_in_bgl() {
         let dir = scratch(&format!("fmu-{name}"));
         let reference = simulated(&file, &[], &dir);
         let table = run_fmu(&python, &file, &dir, &reference.header, &[]);
-        agree(&reference, &table, &format!("{file} in FMPy"));
+        agree(
+            &reference,
+            &table,
+            &format!("{file} in FMPy (Model Exchange)"),
+        );
+        let table = run_fmu(&python, &file, &dir, &reference.header, &["--cs"]);
+        agree(
+            &reference,
+            &table,
+            &format!("{file} in FMPy (Co-Simulation)"),
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
@@ -264,6 +276,18 @@ fn fmu_parameters_set_in_fmpy_follow_bgl() {
     );
     let table = run_fmu(&python, file, &dir, &reference.header, &set);
     agree(&reference, &table, "v0 = 200, M = 180 in FMPy");
+    let table = run_fmu(
+        &python,
+        file,
+        &dir,
+        &reference.header,
+        &[&set[..], &["--cs"]].concat(),
+    );
+    agree(
+        &reference,
+        &table,
+        "v0 = 200, M = 180 in FMPy, co-simulated",
+    );
     let nominal = simulated(file, &["--stop", "5"], &dir);
     assert_ne!(
         nominal.rows.last(),
@@ -511,5 +535,55 @@ fn matlab_exports_take_tstop_and_parameters_and_give_the_matrices() {
         values, expected,
         "A, B, C, D from Octave and from `bgl linear`"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A `stop when` ends an FMU's run where it ends bgl's: co-simulation ends at the stop
+/// time (the FMU's last successful time, 1.42784 s = sqrt(20/9.81) here); Model
+/// Exchange terminates at the event, its rows before it agreeing with bgl's.
+#[test]
+fn fmu_runs_end_at_a_stop_condition() {
+    let Some(python) = python_with("fmpy") else {
+        return;
+    };
+    if !have("cc", &["--version"]) {
+        return;
+    }
+    let dir = scratch("fmu-stop");
+    let file = dir.join("fall.bgl");
+    std::fs::write(
+        &file,
+        "model Fall \"a mass falling until it has gone 10 m\"\n\
+           Se w(e = 9.81); I m(I = 1); 1 v; bond w -> v; bond v -> m;\n\
+           state Real x(start = 0); der(x) = m.f;\n\
+           stop when x > 10;\n\
+           experiment(stop = 5, interval = 0.1);\n\
+         end Fall;\n",
+    )
+    .expect("the model");
+    let file = file.to_string_lossy().into_owned();
+    let reference = simulated(&file, &[], &dir);
+    let stop = reference.rows.last().expect("rows")[0];
+    assert!(
+        (stop - (20.0f64 / 9.81).sqrt()).abs() < 1e-9,
+        "bgl stops at {stop}"
+    );
+    let co = run_fmu(&python, &file, &dir, &reference.header, &["--cs"]);
+    agree(&reference, &co, "fall, co-simulated");
+    let me = run_fmu(&python, &file, &dir, &reference.header, &[]);
+    let (got, want) = (me.rows.len(), reference.rows.len());
+    assert!(
+        got + 1 >= want && got <= want,
+        "Model Exchange ends at the stop: {got} rows"
+    );
+    let before = Table {
+        header: reference.header.clone(),
+        rows: reference.rows[..me.rows.len().min(reference.rows.len() - 1)].to_vec(),
+    };
+    let me_before = Table {
+        header: me.header.clone(),
+        rows: me.rows[..before.rows.len()].to_vec(),
+    };
+    agree(&before, &me_before, "fall, Model Exchange");
     let _ = std::fs::remove_dir_all(&dir);
 }
