@@ -374,9 +374,10 @@ impl Session {
         &self,
         target: crate::export::Target,
         options: &SimulationOptions,
+        tools: &crate::export::Tools,
     ) -> Result<Vec<(String, Vec<u8>)>> {
         let a = self.analysis()?;
-        crate::export::files(a, target, &self.with_overrides(a, options))
+        crate::export::files(a, target, &self.with_overrides(a, options), tools)
     }
 
     /// A sweep's plan from its words (see [`crate::study::Plan::new`]).

@@ -44,9 +44,23 @@ pub enum OperatingPoint {
     Steady,
 }
 
+/// Each row's derivatives by each of `by`: differentiated only by the symbols the row
+/// holds (the rest are zero), so that a sparse model costs its size, not rows × columns
+/// differentiations.
 fn jacobian(rows: &[Expr], by: &[Sym]) -> Vec<Vec<Expr>> {
     rows.iter()
-        .map(|r| by.iter().map(|s| diff(r, *s)).collect())
+        .map(|r| {
+            let held = r.symbols();
+            by.iter()
+                .map(|s| {
+                    if held.contains(s) {
+                        diff(r, *s)
+                    } else {
+                        Expr::zero()
+                    }
+                })
+                .collect()
+        })
         .collect()
 }
 

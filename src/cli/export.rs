@@ -3,7 +3,7 @@
 use super::output::{distinct_outputs, fail, usage};
 use super::{apply_set, load, Outcome, StyleArg};
 use crate::diagnostics::{code, Diagnostic};
-use crate::export::{fmu::Kind, Target};
+use crate::export::{fmu::Kind, Target, Tools};
 use crate::pipeline::SimulationOptions;
 use crate::report;
 use crate::Session;
@@ -82,7 +82,11 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
         To::Matlab => Target::Matlab(args.style.into()),
         To::Modelica => Target::Modelica,
     };
-    let files = match session.export(target, &options) {
+    // The C compiler of an FMU: `CC`, as make and cargo take it, else `cc`.
+    let tools = Tools {
+        cc: std::env::var_os("CC").unwrap_or_else(|| "cc".into()),
+    };
+    let files = match session.export(target, &options, &tools) {
         Ok(f) => f,
         Err(d) => return fail(&d, session.sources()),
     };

@@ -42,6 +42,11 @@ pub fn model_file(facts: &Facts) -> Result<String> {
         items.push("0".to_string());
         items.join(", ")
     };
+    let flags = |values: &mut dyn Iterator<Item = bool>| {
+        let mut items: Vec<String> = values.map(|f| (f as u8).to_string()).collect();
+        items.push("0".to_string());
+        items.join(", ")
+    };
     let numbers = |values: &mut dyn Iterator<Item = f64>| {
         let mut items: Vec<String> = values.map(c_number).collect();
         items.push("0".to_string());
@@ -61,12 +66,7 @@ pub fn model_file(facts: &Facts) -> Result<String> {
         strings(&mut facts.outputs.iter().map(|v| v.name.as_str())),
         strings(&mut facts.parameters.iter().map(|p| p.name.as_str())),
         numbers(&mut facts.parameters.iter().map(|p| p.value)),
-        numbers(
-            &mut facts
-                .parameters
-                .iter()
-                .map(|p| if p.free { 1.0 } else { 0.0 })
-        ),
+        flags(&mut facts.parameters.iter().map(|p| p.free)),
     );
     let x = &facts.experiment;
     let _ = writeln!(

@@ -324,16 +324,17 @@ fn model_description(
     out
 }
 
-/// Compiles the FMU's binary with `cc` and zips it with its description and source.
-pub fn package(fmu: &Fmu) -> Result<Vec<u8>> {
+/// Compiles the FMU's binary with the C compiler `cc` and zips it with its description
+/// and source.
+pub fn package(fmu: &Fmu, cc: &std::ffi::OsStr) -> Result<Vec<u8>> {
     let dir =
         std::env::temp_dir().join(format!("bgl-fmu-{}-{}", std::process::id(), fmu.identifier));
-    let result = build(fmu, &dir);
+    let result = build(fmu, &dir, cc);
     let _ = std::fs::remove_dir_all(&dir);
     result
 }
 
-fn build(fmu: &Fmu, dir: &Path) -> Result<Vec<u8>> {
+fn build(fmu: &Fmu, dir: &Path, compiler: &std::ffi::OsStr) -> Result<Vec<u8>> {
     let io = |what: &str, e: std::io::Error| {
         vec![Diagnostic::error(code::IO, format!("{what}: {e}"))
             .help("check the free space of the temporary folder")]
@@ -342,14 +343,13 @@ fn build(fmu: &Fmu, dir: &Path) -> Result<Vec<u8>> {
     let source = dir.join(format!("{}.c", fmu.identifier));
     let library = dir.join(format!("{}.so", fmu.identifier));
     std::fs::write(&source, &fmu.source).map_err(|e| io("cannot write the C source", e))?;
-    let compiler = std::env::var_os("CC").unwrap_or_else(|| "cc".into());
     let mut libraries = Vec::new();
     for (name, bytes) in SUNDIALS {
         let path = dir.join(name);
         std::fs::write(&path, bytes).map_err(|e| io("cannot write SUNDIALS's libraries", e))?;
         libraries.push(path);
     }
-    let run = std::process::Command::new(&compiler)
+    let run = std::process::Command::new(compiler)
         .args(["-shared", "-fPIC", "-O2", "-o"])
         .arg(&library)
         .arg(&source)

@@ -6,7 +6,7 @@
 //! - `NAME_parameters.m`, `NAME_start.m`, `NAME_outputs.m`;
 //! - `NAME_events.m` and `NAME_modes.m`: each relation (`q > 0`) is held in `m` between
 //!   events, as bgl's solver holds it, and its gap is an event function;
-//! - `NAME_linear.m` for a linear model: A, B, C, D;
+//! - `NAME_linear.m` for a linear model (of up to [`LINEAR_STATES`] states): A, B, C, D;
 //! - `run_NAME.m`: the driver, a script that integrates with `ode15s` from event to event
 //!   and leaves `t`, `x` (the states in bgl's order) and `y` (the outputs) behind.
 
@@ -63,6 +63,9 @@ const RESERVED: &[&str] = &[
     "j",
     "e",
 ];
+
+/// The most states a linear model's `NAME_linear.m` (dense A, B, C, D) is written for.
+pub const LINEAR_STATES: usize = 200;
 
 /// Relations frozen into mode slots `m(k)`, as [`crate::compile`] freezes them.
 struct Modes {
@@ -350,7 +353,10 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
         files.push((format!("{base}_stopped.m"), f));
     }
 
-    if let Ok(linear) = linearize(a, Style::Element) {
+    // Dense matrices are what MATLAB's linear tools take; past a few hundred states they
+    // cost more than the rest of the export together.
+    let linear = (n <= LINEAR_STATES).then(|| linearize(a, Style::Element));
+    if let Some(Ok(linear)) = linear {
         if !linear.nonlinear {
             let mut f = String::new();
             header(

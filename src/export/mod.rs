@@ -18,11 +18,25 @@ use crate::pipeline::{self, Analysis, SimulationOptions};
 use crate::solve::Settings;
 use crate::symbolic::{simplify, Expr, Sym};
 
+/// The programs an export runs, named by the caller (the core looks nothing up).
+#[derive(Clone, Debug)]
+pub struct Tools {
+    /// The C compiler that builds an FMU's binary.
+    pub cc: std::ffi::OsString,
+}
+
+impl Default for Tools {
+    fn default() -> Tools {
+        Tools { cc: "cc".into() }
+    }
+}
+
 /// Writes the files of an export of `analysis` for `target`: (name, contents).
 pub fn files(
     analysis: &Analysis,
     target: Target,
     options: &SimulationOptions,
+    tools: &Tools,
 ) -> Result<Vec<(String, Vec<u8>)>> {
     let facts = Facts::of(analysis, target, options)?;
     let text = |files: Vec<(String, String)>| {
@@ -35,7 +49,10 @@ pub fn files(
         Target::C => text(c::files(&facts)?),
         Target::Fmu(kind) => {
             let fmu = fmu::fmu(&facts, kind)?;
-            vec![(format!("{}.fmu", fmu.identifier), fmu::package(&fmu)?)]
+            vec![(
+                format!("{}.fmu", fmu.identifier),
+                fmu::package(&fmu, &tools.cc)?,
+            )]
         }
         Target::Modelica => text(vec![modelica::file(&facts)]),
         Target::Matlab(style) => text(matlab::files(&facts, style)),
