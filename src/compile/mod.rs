@@ -9,6 +9,7 @@ mod ordering;
 mod tape;
 
 pub use c::{c_number, c_string, C_PRELUDE};
+
 pub use ordering::{bandwidths, reverse_cuthill_mckee};
 pub use tape::Tape;
 
@@ -170,12 +171,7 @@ impl Program {
             i => format!("mode{}", i - first_mode),
         };
         let printer = Printer::new(&name);
-        let mut freezer = Freezer {
-            first_mode,
-            relations: Vec::new(),
-            index: BTreeMap::new(),
-            printer: &printer,
-        };
+        let mut freezer = Freezer::new(first_mode);
         let mut freeze = |x: &Expr| freezer.freeze(&fold(x));
         let rhs: Vec<Expr> = src.rhs.iter().map(&mut freeze).collect();
         let residuals: Vec<Expr> = src.residuals.iter().map(&mut freeze).collect();
@@ -216,7 +212,7 @@ impl Program {
                 .into_iter()
                 .map(|r| Relation {
                     op: r.op,
-                    label: r.label,
+                    label: printer.print(&r.live),
                 })
                 .collect(),
             gaps: tape(&gaps),
@@ -595,26 +591,35 @@ fn switching_rates(relations: &[Frozen], time: Sym, first_mode: usize) -> (Vec<u
     (which, rates)
 }
 
-/// A relation while compiling.
-struct Frozen {
-    op: CmpOp,
-    gap: Expr,
-    live: Expr,
-    label: String,
+/// A relation held as a mode: its kind, its gap `a - b` (the event function) and the
+/// relation itself (its truth from the state).
+#[derive(Clone, Debug)]
+pub struct Frozen {
+    pub op: CmpOp,
+    pub gap: Expr,
+    pub live: Expr,
 }
 
-/// Replaces every relation by a mode slot, collecting them.
-struct Freezer<'a> {
+/// Replaces every relation by a mode symbol `Sym(first_mode + k)`, collecting them: the
+/// compiled program and the exports hold each relation's truth between events so.
+pub struct Freezer {
     first_mode: usize,
-    relations: Vec<Frozen>,
+    pub relations: Vec<Frozen>,
     /// Each relation's index, so that a relation met again takes the same slot.
     index: BTreeMap<Expr, usize>,
-    printer: &'a Printer<'a>,
 }
 
-impl Freezer<'_> {
-    /// `e` with its relations (inner ones first) replaced by their mode slots.
-    fn freeze(&mut self, e: &Expr) -> Expr {
+impl Freezer {
+    pub fn new(first_mode: usize) -> Freezer {
+        Freezer {
+            first_mode,
+            relations: Vec::new(),
+            index: BTreeMap::new(),
+        }
+    }
+
+    /// `e` with its relations (inner ones first) replaced by their mode symbols.
+    pub fn freeze(&mut self, e: &Expr) -> Expr {
         let inner = e.map_children(&mut |x| self.freeze(x));
         let Expr::Cmp(op, a, b) = &inner else {
             return inner;
@@ -626,7 +631,6 @@ impl Freezer<'_> {
                     op: *op,
                     gap: simplify(&((**a).clone() - (**b).clone())),
                     live: inner.clone(),
-                    label: self.printer.print(&inner),
                 });
                 self.index.insert(inner.clone(), self.relations.len() - 1);
                 self.relations.len() - 1

@@ -12,11 +12,11 @@
 
 use super::{unique_identifiers, Facts};
 use crate::analysis::linearize;
+use crate::compile::{Freezer, Frozen};
 use crate::equations::{naming_of, Style};
 use crate::model::SymKind;
-use crate::symbolic::{format_number, simplify, CmpOp, Expr, Printer, Sym};
+use crate::symbolic::{format_number, CmpOp, Expr, Printer, Sym};
 use rustc_hash::FxHashMap as HashMap;
-use std::collections::BTreeMap;
 use std::fmt::Write;
 
 /// Names the export's own code uses, which no model name may take.
@@ -67,32 +67,6 @@ const RESERVED: &[&str] = &[
 /// The most states a linear model's `NAME_linear.m` (dense A, B, C, D) is written for.
 pub const LINEAR_STATES: usize = 200;
 
-/// Relations frozen into mode slots `m(k)`, as [`crate::compile`] freezes them.
-struct Modes {
-    first: u32,
-    relations: Vec<(CmpOp, Expr, Expr)>,
-    index: BTreeMap<Expr, usize>,
-}
-
-impl Modes {
-    fn freeze(&mut self, e: &Expr) -> Expr {
-        let inner = e.map_children(&mut |x| self.freeze(x));
-        let Expr::Cmp(op, a, b) = &inner else {
-            return inner;
-        };
-        let k = match self.index.get(&inner) {
-            Some(&k) => k,
-            None => {
-                let gap = simplify(&((**a).clone() - (**b).clone()));
-                self.relations.push((*op, gap, inner.clone()));
-                self.index.insert(inner.clone(), self.relations.len() - 1);
-                self.relations.len() - 1
-            }
-        };
-        Expr::Sym(Sym(self.first + k as u32))
-    }
-}
-
 fn list(values: impl Iterator<Item = String>) -> String {
     values.collect::<Vec<_>>().join(" ")
 }
@@ -137,11 +111,7 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
         .zip(ids.iter().cloned())
         .collect();
     let first_mode = eqs.symbols.len() as u32;
-    let mut modes = Modes {
-        first: first_mode,
-        relations: Vec::new(),
-        index: BTreeMap::new(),
-    };
+    let mut modes = Freezer::new(first_mode as usize);
     let rhs: Vec<Expr> = rhs.iter().map(|e| modes.freeze(e)).collect();
     let law_values: Vec<Expr> = laws.iter().map(|s| modes.freeze(&eqs.laws[s])).collect();
     let outputs: Vec<Expr> = outputs.iter().map(|e| modes.freeze(e)).collect();
@@ -235,7 +205,7 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
         f,
         "value = zeros({r}, 1);\nisterminal = ones({r}, 1);\ndirection = zeros({r}, 1);"
     );
-    for (k, (op, gap, _)) in relations.iter().enumerate() {
+    for (k, Frozen { op, gap, .. }) in relations.iter().enumerate() {
         // A relation that holds above its edge changes when the gap falls, and back; a
         // gap that starts exactly on the edge (a cable at rest) is taken a hair on the
         // side it leaves from, so that leaving is a crossing ode15s sees.
@@ -275,7 +245,7 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
     let _ = writeln!(f, "m = zeros({r}, 1);");
     unpack(&mut f);
     let _ = writeln!(f, "gap = zeros({r}, 1);\nlive = zeros({r}, 1);");
-    for (k, (_, gap, live)) in relations.iter().enumerate() {
+    for (k, Frozen { gap, live, .. }) in relations.iter().enumerate() {
         let _ = writeln!(f, "gap({}) = {};", k + 1, printer.print(gap));
         let _ = writeln!(
             f,
@@ -403,13 +373,13 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
     files
 }
 
-fn driver(facts: &Facts, base: &str, relations: &[(CmpOp, Expr, Expr)], stops: bool) -> String {
+fn driver(facts: &Facts, base: &str, relations: &[Frozen], stops: bool) -> String {
     let x = &facts.experiment;
     let after = |direction: f64| {
         list(
             relations
                 .iter()
-                .map(|(op, _, _)| (op.after_crossing(direction) as u8).to_string()),
+                .map(|r| (r.op.after_crossing(direction) as u8).to_string()),
         )
     };
     let names =
@@ -467,6 +437,11 @@ end
 tc = t0; xc = x0;
 t = t0; x = x0.'; y = {base}_outputs(t0, x0, p, m);
 done = 1;  % the last grid time written
+if isempty(x0)  % no states: the outputs on the grid
+  t = grid; x = zeros(numel(grid), 0);
+  for k = 2:numel(grid), y(k, :) = {base}_outputs(grid(k), x0, p, m); end
+  done = numel(grid);
+end
 while done < numel(grid)
   f = @(tt, xx) {base}_rhs(tt, xx, p, m);
   % A consistent initial slope: Octave's ode15s is an implicit method that needs one.

@@ -185,15 +185,20 @@ fn an_export_of_a_dae_is_refused_with_a_diagnostic() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Every ODE example in the examples folder, as (file, name).
+/// Every ODE example in the examples folder, and the models of tests/data/exports (no
+/// states; names the targets reserve), as (file, name).
 fn ode_examples() -> Vec<(String, String)> {
-    let mut files: Vec<(String, String)> = std::fs::read_dir(root().join("examples"))
-        .expect("examples")
-        .map(|e| e.expect("an entry").path())
-        .filter(|p| p.extension().is_some_and(|e| e == "bgl"))
-        .map(|p| {
-            let name = p.file_stem().unwrap().to_string_lossy().into_owned();
-            (format!("examples/{name}.bgl"), name)
+    let mut files: Vec<(String, String)> = ["examples", "tests/data/exports"]
+        .iter()
+        .flat_map(|folder| {
+            std::fs::read_dir(root().join(folder))
+                .expect("a folder of models")
+                .map(|e| e.expect("an entry").path())
+                .filter(|p| p.extension().is_some_and(|e| e == "bgl"))
+                .map(move |p| {
+                    let name = p.file_stem().unwrap().to_string_lossy().into_owned();
+                    (format!("{folder}/{name}.bgl"), name)
+                })
         })
         .filter(|(_, name)| name != "diode") // the one DAE
         .collect();
