@@ -380,6 +380,21 @@ impl Session {
         crate::export::files(a, target, &self.with_overrides(a, options), tools)
     }
 
+    /// A run made ready with the session's parameter values (and `options` on top), to
+    /// integrate on any thread with [`pipeline::run_prepared`] and explain with
+    /// [`Session::conclude`]: a front end that must not hold a lock while the solver
+    /// runs (Python's) splits a run so.
+    pub fn prepare(&self, options: &SimulationOptions) -> Result<pipeline::Prepared> {
+        let a = self.analysis()?;
+        pipeline::instantiate(a, self.compiled()?, &self.with_overrides(a, options))
+    }
+
+    /// A prepared run's result in the model's terms (see [`Session::prepare`]).
+    pub fn conclude(&self, options: &SimulationOptions, ran: pipeline::Ran) -> Result<Trajectory> {
+        let a = self.analysis()?;
+        pipeline::conclude(a, &self.with_overrides(a, options), ran)
+    }
+
     /// A sweep's plan from its words (see [`crate::study::Plan::new`]).
     pub fn sweep_plan(&self, spec: &crate::study::Spec) -> Result<crate::study::Plan> {
         crate::study::Plan::new(self.analysis()?, spec).map_err(|d| vec![d])

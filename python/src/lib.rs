@@ -1,0 +1,316 @@
+//! bgl in Python: a thin client of [`bgl::Session`]. A `Model` holds a session; its run
+//! is prepared holding the interpreter, integrated without it (other Python threads run
+//! meanwhile), and explained holding it again.
+
+use bgl::diagnostics::Diagnostic;
+use bgl::equations::Style;
+use bgl::pipeline::{self, SimulationOptions};
+use bgl::solve::Method;
+use bgl::Session;
+use numpy::{IntoPyArray, PyArray1};
+use pyo3::exceptions::{PyException, PyKeyError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+pyo3::create_exception!(
+    _bgl,
+    ModelError,
+    PyException,
+    "A model that bgl cannot take, or a run that failed: the message is the rendered \
+     diagnostic; `code` is the first one's code (`E0401`), `codes` all of them, `spans` \
+     (file, start, end) byte ranges of their primary labels."
+);
+
+/// The error of `diagnostics`, rendered against the session's sources.
+fn model_error(py: Python<'_>, session: &Session, diagnostics: &[Diagnostic]) -> PyErr {
+    let text = bgl::diagnostics::render(diagnostics, session.sources(), false);
+    let err = ModelError::new_err(text.trim_end().to_string());
+    let value = err.value(py);
+    let codes: Vec<String> = diagnostics.iter().map(|d| d.code.id()).collect();
+    let spans: Vec<(String, u32, u32)> = diagnostics
+        .iter()
+        .flat_map(|d| d.labels.iter().filter(|l| l.primary))
+        .map(|l| {
+            let file = session.sources().get(l.span.file).name.clone();
+            (file, l.span.start, l.span.end)
+        })
+        .collect();
+    let _ = value.setattr("code", codes.first().cloned());
+    let _ = value.setattr("codes", codes);
+    let _ = value.setattr("spans", spans);
+    err
+}
+
+/// A session that moves between threads whole, one at a time.
+struct Exclusive(Session);
+
+// SAFETY: a `Session` is not `Send` only because its expressions share subtrees through
+// `Rc`. Every `Rc` of a session is owned by that session (none is handed out: what leaves
+// it is copied into owned values), and bgl keeps none in thread-locals, so moving the
+// whole session to another thread moves every count with it; the mutex around it lets one
+// thread at a time touch it.
+unsafe impl Send for Exclusive {}
+
+/// A model: loaded from a file (`bgl.load`) or a text (`bgl.Model(text)`). Python
+/// threads may share it: each call takes it in turn, and a run lets go of it (and of the
+/// interpreter) while the solver works.
+#[pyclass(module = "bgl")]
+struct Model {
+    session: std::sync::Mutex<Exclusive>,
+}
+
+impl Model {
+    fn session(&self) -> std::sync::MutexGuard<'_, Exclusive> {
+        // A panic inside bgl while it was held leaves nothing half-changed that a later
+        // call could see: the session's operations are all or nothing.
+        self.session.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+fn session_with(
+    py: Python<'_>,
+    load: impl FnOnce(&mut Session) -> bgl::diagnostics::Result<()>,
+) -> PyResult<Model> {
+    let mut session = Session::new();
+    match load(&mut session) {
+        Ok(()) => Ok(Model {
+            session: std::sync::Mutex::new(Exclusive(session)),
+        }),
+        Err(d) => Err(model_error(py, &session, &d)),
+    }
+}
+
+/// Loads a model file.
+#[pyfunction]
+fn load(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Model> {
+    session_with(py, |s| s.load_file(&path).map(|_| ()))
+}
+
+#[pymethods]
+impl Model {
+    /// A model from its text; `name` is the file name diagnostics show.
+    #[new]
+    #[pyo3(signature = (text, name = "model.bgl"))]
+    fn new(py: Python<'_>, text: &str, name: &str) -> PyResult<Model> {
+        session_with(py, |s| s.load_text(name, text).map(|_| ()))
+    }
+
+    /// The parameters and their values (the session's, after `set`).
+    #[getter]
+    fn parameters<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let session = &self.session().0;
+        let values = session
+            .parameters()
+            .map_err(|d| model_error(py, session, &d))?;
+        let dict = PyDict::new(py);
+        for (name, value) in values {
+            dict.set_item(name, value)?;
+        }
+        Ok(dict)
+    }
+
+    /// Sets parameters by keyword: `m.set(v0=250, M=180)`.
+    #[pyo3(signature = (**values))]
+    fn set(&self, py: Python<'_>, values: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+        let mut guard = self.session();
+        let session = &mut guard.0;
+        for (name, value) in values.into_iter().flat_map(|d| d.iter()) {
+            let name: String = name.extract()?;
+            let value: f64 = value.extract()?;
+            if let Err(d) = session.set(&name, value) {
+                return Err(model_error(py, session, &[d]));
+            }
+        }
+        Ok(())
+    }
+
+    /// The state equations as text: `style` is "element" (the model's names) or "campg"
+    /// (CAMP-G's: states P5, Q2).
+    #[pyo3(signature = (style = "element"))]
+    fn equations(&self, py: Python<'_>, style: &str) -> PyResult<String> {
+        let style = match style {
+            "element" => Style::Element,
+            "campg" => Style::Campg,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "style {other:?}: \"element\" or \"campg\""
+                )))
+            }
+        };
+        let session = &self.session().0;
+        session
+            .equations_text(style)
+            .map_err(|d| model_error(py, session, &d))
+    }
+
+    /// The columns of a run after time: every state, then every output.
+    #[getter]
+    fn names(&self, py: Python<'_>) -> PyResult<Vec<String>> {
+        let session = &self.session().0;
+        session.columns().map_err(|d| model_error(py, session, &d))
+    }
+
+    /// Simulates (CVODE, or IDA for a DAE) with the options of `bgl simulate`; other
+    /// Python threads run meanwhile.
+    #[pyo3(signature = (stop = None, interval = None, rtol = None, atol = None, max_step = None, method = "bdf"))]
+    #[allow(clippy::too_many_arguments)]
+    fn simulate(
+        &self,
+        py: Python<'_>,
+        stop: Option<f64>,
+        interval: Option<f64>,
+        rtol: Option<f64>,
+        atol: Option<f64>,
+        max_step: Option<f64>,
+        method: &str,
+    ) -> PyResult<Run> {
+        let method = match method {
+            "bdf" => Method::Bdf,
+            "adams" => Method::Adams,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "method {other:?}: \"bdf\" or \"adams\""
+                )))
+            }
+        };
+        let options = SimulationOptions {
+            stop,
+            interval,
+            rtol,
+            atol,
+            max_step,
+            method,
+            ..SimulationOptions::default()
+        };
+        // Prepared holding the session, run holding nothing, explained holding it again.
+        let (prepared, names) = {
+            let session = &self.session().0;
+            let fail = |d: Vec<Diagnostic>| model_error(py, session, &d);
+            (
+                session.prepare(&options).map_err(fail)?,
+                session.columns().map_err(fail)?,
+            )
+        };
+        let width = names.len();
+        let run_options = options.clone();
+        let (ran, times, values) = py.detach(move || {
+            let mut times = Vec::new();
+            let mut values = Vec::new();
+            let ran = pipeline::run_prepared(prepared, &run_options, &mut |t, row| {
+                times.push(t);
+                values.extend_from_slice(row);
+                true
+            });
+            (ran, times, values)
+        });
+        let session = &self.session().0;
+        let trajectory = session
+            .conclude(&options, ran)
+            .map_err(|d| model_error(py, session, &d))?;
+        Ok(Run {
+            names,
+            width,
+            times,
+            values,
+            warnings: bgl::diagnostics::render(&trajectory.warnings, session.sources(), false),
+        })
+    }
+
+    fn __repr__(&self) -> String {
+        match self.session().0.analysis() {
+            Ok(a) => format!(
+                "<bgl.Model {}: {} states, {} parameters>",
+                a.model.name,
+                a.equations.states.len(),
+                a.model.parameters.len()
+            ),
+            Err(_) => "<bgl.Model>".to_string(),
+        }
+    }
+}
+
+/// A run: `time` and each column by name as numpy arrays.
+#[pyclass(module = "bgl")]
+struct Run {
+    names: Vec<String>,
+    width: usize,
+    times: Vec<f64>,
+    /// Row-major: one row of `width` values per time.
+    values: Vec<f64>,
+    warnings: String,
+}
+
+#[pymethods]
+impl Run {
+    /// The output times.
+    #[getter]
+    fn time<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.times.clone().into_pyarray(py)
+    }
+
+    /// The columns after time: the states, then the outputs.
+    #[getter]
+    fn names(&self) -> Vec<String> {
+        self.names.clone()
+    }
+
+    /// What was worth knowing about the run (rendered warnings), or "".
+    #[getter]
+    fn warnings(&self) -> String {
+        self.warnings.clone()
+    }
+
+    fn __getitem__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        if name == "time" {
+            return Ok(self.time(py));
+        }
+        let j = self
+            .names
+            .iter()
+            .position(|n| n == name)
+            .ok_or_else(|| PyKeyError::new_err(format!("no column {name:?}")))?;
+        let column: Vec<f64> = self
+            .values
+            .iter()
+            .skip(j)
+            .step_by(self.width)
+            .copied()
+            .collect();
+        Ok(column.into_pyarray(py))
+    }
+
+    fn __len__(&self) -> usize {
+        self.times.len()
+    }
+
+    /// A pandas DataFrame indexed by time (pandas must be installed).
+    fn to_pandas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let pandas = py.import("pandas")?;
+        let data = PyDict::new(py);
+        for name in &self.names {
+            data.set_item(name, self.__getitem__(py, name)?)?;
+        }
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("index", self.time(py))?;
+        let frame = pandas.getattr("DataFrame")?.call((data,), Some(&kwargs))?;
+        frame.getattr("index")?.setattr("name", "time")?;
+        Ok(frame)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "<bgl.Run: {} rows of {}>",
+            self.times.len(),
+            self.names.join(", ")
+        )
+    }
+}
+
+#[pymodule]
+fn _bgl(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Model>()?;
+    m.add_class::<Run>()?;
+    m.add_function(wrap_pyfunction!(load, m)?)?;
+    m.add("ModelError", m.py().get_type::<ModelError>())?;
+    Ok(())
+}

@@ -1,0 +1,106 @@
+"""The Python module against the command line: the same core, so the same numbers (to the
+12 digits the CLI's CSV keeps), the same equations, and errors with their codes."""
+import csv
+import io
+import os
+import subprocess
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import bgl
+
+ROOT = Path(__file__).resolve().parents[2]
+BGL = os.environ.get("BGL_BIN", str(ROOT / "target" / "debug" / "bgl"))
+
+
+def cli(*args):
+    out = subprocess.run([BGL, *args], cwd=ROOT, capture_output=True, text=True, check=True)
+    return out.stdout
+
+
+def cli_run(*args):
+    rows = list(csv.reader(io.StringIO(cli("simulate", *args))))
+    header, values = rows[0], np.array([[float(v) for v in r] for r in rows[1:]])
+    return header, values
+
+
+def assert_same_run(run, header, values):
+    assert ["time"] + run.names == header
+    assert len(run) == len(values)
+    # The CSV keeps twelve significant digits.
+    np.testing.assert_allclose(run.time, values[:, 0], rtol=1e-11, atol=0)
+    for j, name in enumerate(run.names, start=1):
+        column = run[name]
+        assert isinstance(column, np.ndarray) and column.dtype == np.float64
+        scale = max(np.abs(values[:, j]).max(), 1e-300)
+        np.testing.assert_allclose(column, values[:, j], rtol=1e-11, atol=1e-11 * scale)
+
+
+@pytest.mark.parametrize("example", ["landing_gear", "arresting_gear", "sma_actuator"])
+def test_runs_equal_the_command_line(example):
+    path = ROOT / "examples" / f"{example}.bgl"
+    m = bgl.load(str(path))
+    assert_same_run(m.simulate(), *cli_run(str(path)))
+
+
+def test_parameters_set_change_the_run_as_set_does_on_the_command_line():
+    path = ROOT / "examples" / "arresting_gear.bgl"
+    m = bgl.load(str(path))
+    assert m.parameters["v0"] == 250.0
+    m.set(v0=200, M=180)
+    assert m.parameters["v0"] == 200.0
+    run = m.simulate(stop=4, interval=0.01, rtol=1e-8)
+    header, values = cli_run(str(path), "--set", "v0=200", "--set", "M=180",
+                             "--stop", "4", "--interval", "0.01", "--rtol", "1e-8")
+    assert_same_run(run, header, values)
+    # The speed at the start is what was set.
+    assert run["F1"][0] == pytest.approx(200.0)
+
+
+def test_equations_are_the_command_lines():
+    path = str(ROOT / "examples" / "landing_gear.bgl")
+    m = bgl.load(path)
+    assert m.equations("campg") == cli("equations", path, "--style", "campg")
+    assert "dP5 = Q2/C2 + P12*R8/I12 - SE4 - P5*R8/I5 - Q9/C9" in m.equations("campg")
+    with pytest.raises(ValueError):
+        m.equations("latex")
+
+
+def test_model_errors_carry_their_codes_and_spans():
+    text = "model M\n  I m(I = 1);\n  1 j;\n  bond j -> mass;\n  bond j -> m;\nend M;\n"
+    with pytest.raises(bgl.ModelError) as caught:
+        bgl.Model(text, name="typo.bgl")
+    e = caught.value
+    assert e.code == "E0301", str(e)
+    assert "mass" in str(e) and "typo.bgl" in str(e)
+    file, start, end = e.spans[0]
+    assert file == "typo.bgl" and text[start:end] == "mass"
+    m = bgl.Model("model N\n  I m(I = 1, p0 = 1);\n  R r(R = 1);\n  1 j;\n  bond j -> m;\n  bond j -> r;\nend N;\n")
+    with pytest.raises(bgl.ModelError) as caught:
+        m.set(nope=1)
+    assert caught.value.code == "E0601"
+
+
+def test_runs_in_threads_equal_runs_in_turn():
+    """The interpreter is released while the solver runs: two threads each simulate a
+    model of their own, and each gets what it gets alone."""
+    path = str(ROOT / "examples" / "arresting_gear.bgl")
+    models = [bgl.load(path), bgl.load(path)]
+    models[1].set(v0=200)
+    alone = [m.simulate(rtol=1e-9)["E4"] for m in models]
+    together = [None, None]
+
+    def work(k):
+        together[k] = models[k].simulate(rtol=1e-9)["E4"]
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for a, b in zip(alone, together):
+        np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(alone[0], alone[1])
