@@ -339,6 +339,12 @@ impl Session {
             .collect()
     }
 
+    /// The parameter values set on the session (`set`), in the order set: what another
+    /// process needs beside the model's text to run the same model.
+    pub fn set_values(&self) -> &[(String, f64)] {
+        &self.overrides
+    }
+
     /// The model's numeric program, compiled once: a parameter change does not compile
     /// again.
     pub fn compiled(&self) -> Result<&pipeline::Compiled> {

@@ -216,6 +216,126 @@ impl Model {
         })
     }
 
+    /// The model's text (with what was changed), for another process to load.
+    #[getter]
+    fn text(&self, py: Python<'_>) -> PyResult<String> {
+        let session = &self.session().0;
+        session
+            .model_text()
+            .map_err(|d| model_error(py, session, &d))
+    }
+
+    /// A sweep: `grid` maps each parameter to its values (a list, or `bgl sweep`'s words:
+    /// `"150:300:7"`), every combination run; `summary` as `bgl sweep --summary` takes
+    /// it (`["max:E4", "final:Q1"]`; by default the greatest value of every output).
+    /// Runs on all cores here, or, given a Dask `distributed.Client`, as one shard per
+    /// worker thread on its workers (each loads the model's text and runs its slice).
+    /// Returns a dict of numpy arrays: `run`, the swept parameters, the summaries (NaN
+    /// where a run failed), in the order of the runs.
+    #[pyo3(signature = (grid, summary = Vec::new(), client = None, jobs = None, stop = None, rtol = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn sweep<'py>(
+        &self,
+        py: Python<'py>,
+        grid: &Bound<'py, PyDict>,
+        summary: Vec<String>,
+        client: Option<Bound<'py, PyAny>>,
+        jobs: Option<usize>,
+        stop: Option<f64>,
+        rtol: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let mut sets = Vec::new();
+        for (name, values) in grid.iter() {
+            let name: String = name.extract()?;
+            let words = match values.extract::<String>() {
+                Ok(words) => words,
+                Err(_) => {
+                    let values: Vec<f64> = values.extract()?;
+                    values
+                        .iter()
+                        .map(|v| format!("{v:?}"))
+                        .collect::<Vec<_>>()
+                        .join(",")
+                }
+            };
+            sets.push(format!("{name}={words}"));
+        }
+        let (names, rows) = match client {
+            None => self.sweep_shard(py, sets, summary, None, jobs, stop, rtol)?,
+            Some(client) => {
+                let (text, values) = {
+                    let session = &self.session().0;
+                    let text = session
+                        .model_text()
+                        .map_err(|d| model_error(py, session, &d))?;
+                    (text, session.set_values().to_vec())
+                };
+                let values: std::collections::HashMap<String, f64> = values.into_iter().collect();
+                py.import("bgl._dask")?
+                    .call_method1("sweep", (client, text, values, sets, summary, stop, rtol))?
+                    .extract()?
+            }
+        };
+        let table = PyDict::new(py);
+        for (j, name) in names.iter().enumerate() {
+            let column: Vec<f64> = rows.iter().map(|r| r[j]).collect();
+            table.set_item(name, column.into_pyarray(py))?;
+        }
+        Ok(table)
+    }
+
+    /// One shard of a sweep, in the words of `bgl sweep`: `sets` are `NAME=VALUES`
+    /// (`v0=150:300:7`, `M=150,180`), `summaries` `STAT:COLUMN`, `shard` `I/N`. Returns
+    /// (column names, rows: the run's index, the swept values, the summaries; NaN where a
+    /// run failed). The sweep runs on `jobs` threads (all cores by default).
+    #[pyo3(signature = (sets, summaries = Vec::new(), shard = None, jobs = None, stop = None, rtol = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn sweep_shard(
+        &self,
+        py: Python<'_>,
+        sets: Vec<String>,
+        summaries: Vec<String>,
+        shard: Option<String>,
+        jobs: Option<usize>,
+        stop: Option<f64>,
+        rtol: Option<f64>,
+    ) -> PyResult<(Vec<String>, Vec<Vec<f64>>)> {
+        let session = &self.session().0;
+        let fail = |d: Vec<Diagnostic>| model_error(py, session, &d);
+        let spec = bgl::study::Spec {
+            sets: &sets,
+            summaries: &summaries,
+            shard: shard.as_deref(),
+            ..bgl::study::Spec::default()
+        };
+        let plan = session.sweep_plan(&spec).map_err(fail)?;
+        let mut names = vec!["run".to_string()];
+        names.extend(plan.axes.iter().map(|a| a.name.clone()));
+        names.extend(plan.wanted.iter().map(|w| w.label.clone()));
+        let options = SimulationOptions {
+            stop,
+            rtol,
+            ..SimulationOptions::default()
+        };
+        let jobs =
+            jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+        let wanted = plan.wanted.len();
+        let mut rows = Vec::new();
+        session
+            .sweep(&plan, &options, jobs, &mut |row| {
+                let mut values = vec![row.run as f64];
+                values.extend(&row.point);
+                match row.outcome {
+                    Ok(s) => values.extend(s.values),
+                    Err(_) => values.extend(std::iter::repeat_n(f64::NAN, wanted)),
+                }
+                rows.push(values);
+                true
+            })
+            .map_err(fail)?;
+        Ok((names, rows))
+    }
+
     fn __repr__(&self) -> String {
         match self.session().0.analysis() {
             Ok(a) => format!(

@@ -104,3 +104,47 @@ def test_runs_in_threads_equal_runs_in_turn():
     for a, b in zip(alone, together):
         np.testing.assert_array_equal(a, b)
     assert not np.array_equal(alone[0], alone[1])
+
+
+def cli_sweep(*args):
+    rows = list(csv.reader(io.StringIO(cli("sweep", *args))))
+    return rows[0], rows[1:]
+
+
+def test_a_sweep_equals_the_command_lines():
+    path = str(ROOT / "examples" / "arresting_gear.bgl")
+    m = bgl.load(path)
+    table = m.sweep({"v0": [200, 250], "M": "150,180"}, summary=["max:E4", "max:Q11"], stop=4)
+    header, rows = cli_sweep(path, "--set", "v0=200,250", "--set", "M=150,180",
+                             "--summary", "max:E4,max:Q11", "--stop", "4")
+    assert list(table) == ["run", "v0", "M", "max:E4", "max:Q11"]
+    np.testing.assert_array_equal(table["run"], np.arange(4))
+    for name in ["v0", "M", "max:E4", "max:Q11"]:
+        expected = np.array([float(r[header.index(name)]) for r in rows])
+        np.testing.assert_allclose(table[name], expected, rtol=1e-11)
+
+
+def test_a_sweep_on_a_dask_cluster_equals_the_sweep_here():
+    distributed = pytest.importorskip("distributed")
+    path = str(ROOT / "examples" / "arresting_gear.bgl")
+    m = bgl.load(path)
+    m.set(K1=4000)  # a value set on the model reaches the workers
+    grid = {"v0": "150:300:4", "M": [150, 180, 210]}
+    here = m.sweep(grid, summary=["max:E4", "final:Q1"], stop=3)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        with distributed.Client(cluster) as client:
+            there = m.sweep(grid, summary=["max:E4", "final:Q1"], stop=3, client=client)
+    assert list(there) == list(here)
+    for name in here:
+        np.testing.assert_array_equal(there[name], here[name])
+    assert len(here["run"]) == 12
+    nominal = bgl.load(path).sweep(grid, summary=["max:E4"], stop=3)
+    assert not np.array_equal(nominal["max:E4"], here["max:E4"])
+
+
+def test_swept_values_replace_those_set_on_the_model():
+    m = bgl.load(str(ROOT / "examples" / "arresting_gear.bgl"))
+    m.set(v0=200)
+    table = m.sweep({"v0": [150, 300]}, summary=["max:F1"], stop=0.1)
+    np.testing.assert_allclose(table["max:F1"], [150.0, 300.0], rtol=1e-12)

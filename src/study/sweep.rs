@@ -385,6 +385,8 @@ pub fn sweep(
             .map(|&k| {
                 let mut o = options.clone();
                 o.progress = pipeline::Progress::default();
+                // The swept values replace any the session set on the same parameters.
+                o.overrides.retain(|(i, _)| !parameters.contains(i));
                 o.overrides
                     .extend(parameters.iter().copied().zip(plan.point(k)));
                 let p = pipeline::instantiate(analysis, compiled, &o);

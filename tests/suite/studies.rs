@@ -528,3 +528,36 @@ end Road;
     };
     assert!(common::simulate(&a, &within).warnings.is_empty());
 }
+
+/// A value set on the session sits under the swept ones: sweeping `v0` after setting it
+/// gives each run its own speed (the start momentum M/2·v0, the greatest as the aircraft
+/// slows, tells which it had).
+#[test]
+fn swept_values_replace_those_set_on_the_session() {
+    let mut session = bgl::Session::new();
+    session
+        .load_file(&common::root().join("examples/arresting_gear.bgl"))
+        .expect("the model");
+    session.set("v0", 200.0).expect("v0 is a parameter");
+    let sets = ["v0=150,300".to_string()];
+    let summaries = ["max:plane.p".to_string()];
+    let spec = bgl::study::Spec {
+        sets: &sets,
+        summaries: &summaries,
+        ..bgl::study::Spec::default()
+    };
+    let plan = session.sweep_plan(&spec).expect("a plan");
+    let options = SimulationOptions {
+        stop: Some(0.1),
+        ..SimulationOptions::default()
+    };
+    let mut momenta = Vec::new();
+    session
+        .sweep(&plan, &options, 2, &mut |row| {
+            momenta.push(row.outcome.expect("a run").values[0]);
+            true
+        })
+        .expect("the sweep");
+    // M = 184 slug: half the aircraft's momentum at each swept speed.
+    assert_eq!(momenta, vec![92.0 * 150.0, 92.0 * 300.0]);
+}
