@@ -216,6 +216,96 @@ impl Model {
         })
     }
 
+    /// `x' = A x + B u`, `y = C x + D u` at an operating point (`"start"`, `"steady"`,
+    /// or a time): a dict of A, B, C, D (numpy arrays) and the names of the states,
+    /// inputs and outputs, as `bgl linear` gives them.
+    #[pyo3(signature = (at = None))]
+    fn linear<'py>(
+        &self,
+        py: Python<'py>,
+        at: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let at = operating_point(at)?;
+        let session = &self.session().0;
+        let (lin, num) = session
+            .linearise(&at, Style::Element)
+            .map_err(|d| model_error(py, session, &d))?;
+        let table = PyDict::new(py);
+        for (name, m) in [("A", &num.a), ("B", &num.b), ("C", &num.c), ("D", &num.d)] {
+            let array =
+                numpy::ndarray::Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)]);
+            table.set_item(name, array.into_pyarray(py))?;
+        }
+        table.set_item("states", lin.states.clone())?;
+        table.set_item("inputs", lin.inputs.clone())?;
+        table.set_item("outputs", lin.outputs.clone())?;
+        Ok(table)
+    }
+
+    /// The transfer function from `input` to `output` (names as in `linear()`): a dict
+    /// of `numerator` and `denominator` (coefficients, highest power first, as numpy and
+    /// scipy.signal take them), `poles`, `zeros` (complex) and the static `gain`.
+    #[pyo3(signature = (input, output, at = None))]
+    fn tf<'py>(
+        &self,
+        py: Python<'py>,
+        input: &str,
+        output: &str,
+        at: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let at = operating_point(at)?;
+        let session = &self.session().0;
+        let (lin, num) = session
+            .linearise(&at, Style::Element)
+            .map_err(|d| model_error(py, session, &d))?;
+        let unknown = |what: &str, name: &str, names: &[String]| {
+            PyKeyError::new_err(format!(
+                "no {what} {name:?}: the {what}s are {}",
+                names.join(", ")
+            ))
+        };
+        let i = lin
+            .input(input)
+            .ok_or_else(|| unknown("input", input, &lin.inputs))?;
+        let o = lin
+            .output(output)
+            .ok_or_else(|| unknown("output", output, &lin.outputs))?;
+        let h = bgl::analysis::transfer_function(&lin, &num, i, o, false);
+        // Highest power first, without the zero coefficients above the polynomial's degree.
+        let descending = |c: &[f64]| {
+            let mut d: Vec<f64> = c.iter().rev().copied().collect();
+            let leading = d
+                .iter()
+                .take_while(|v| **v == 0.0)
+                .count()
+                .min(d.len().saturating_sub(1));
+            d.drain(..leading);
+            d.into_pyarray(py)
+        };
+        let complex = |z: &[num_complex::Complex<f64>]| {
+            z.iter()
+                .map(|c| numpy::Complex64::new(c.re, c.im))
+                .collect::<Vec<_>>()
+                .into_pyarray(py)
+        };
+        let table = PyDict::new(py);
+        table.set_item("numerator", descending(&h.numerator))?;
+        table.set_item("denominator", descending(&h.denominator))?;
+        table.set_item("poles", complex(&h.poles))?;
+        table.set_item("zeros", complex(&h.zeros))?;
+        table.set_item("gain", h.gain)?;
+        Ok(table)
+    }
+
+    /// The bond graph as SVG, for Jupyter.
+    fn _repr_svg_(&self, py: Python<'_>) -> PyResult<String> {
+        let session = &self.session().0;
+        let a = session
+            .analysis()
+            .map_err(|d| model_error(py, session, &d))?;
+        Ok(bgl::report::graph_svg(a, false))
+    }
+
     /// The model's text (with what was changed), for another process to load.
     #[getter]
     fn text(&self, py: Python<'_>) -> PyResult<String> {
@@ -423,6 +513,24 @@ impl Run {
             self.times.len(),
             self.names.join(", ")
         )
+    }
+}
+
+/// `"start"` (or None), `"steady"`, or a time.
+fn operating_point(at: Option<&Bound<'_, PyAny>>) -> PyResult<bgl::analysis::OperatingPoint> {
+    use bgl::analysis::OperatingPoint;
+    let Some(at) = at else {
+        return Ok(OperatingPoint::Start);
+    };
+    if let Ok(t) = at.extract::<f64>() {
+        return Ok(OperatingPoint::Time(t));
+    }
+    match at.extract::<String>()?.as_str() {
+        "start" => Ok(OperatingPoint::Start),
+        "steady" => Ok(OperatingPoint::Steady),
+        other => Err(PyValueError::new_err(format!(
+            "at {other:?}: \"start\", \"steady\" or a time"
+        ))),
     }
 }
 

@@ -148,3 +148,33 @@ def test_swept_values_replace_those_set_on_the_model():
     m.set(v0=200)
     table = m.sweep({"v0": [150, 300]}, summary=["max:F1"], stop=0.1)
     np.testing.assert_allclose(table["max:F1"], [150.0, 300.0], rtol=1e-12)
+
+
+def test_linear_and_transfer_functions():
+    path = str(ROOT / "examples" / "mass_spring_damper.bgl")
+    m = bgl.load(path)
+    lin = m.linear()
+    expected = __import__("json").loads(cli("linear", path, "--format", "json"))
+    for name in "ABCD":
+        np.testing.assert_array_equal(lin[name], np.array(expected[name]))
+    assert lin["states"] == expected["states"] and lin["inputs"] == expected["inputs"]
+    # A mass on a spring and a damper: H(s) = (1/m) / (s^2 + (b/m) s + k/m).
+    p = m.parameters
+    h = m.tf("force.e", "spring.q")
+    np.testing.assert_allclose(h["denominator"], [1, p["b"] / p["m"], p["k"] / p["m"]], rtol=1e-12)
+    np.testing.assert_allclose(h["numerator"], [1 / p["m"]], rtol=1e-12)
+    np.testing.assert_allclose(sorted(h["poles"], key=lambda z: z.imag),
+                               sorted(np.roots(h["denominator"]), key=lambda z: z.imag), rtol=1e-10)
+    assert h["gain"] == pytest.approx(1 / p["k"])
+    with pytest.raises(KeyError):
+        m.tf("nothing", "spring.q")
+
+
+def test_a_model_draws_itself_for_jupyter():
+    import xml.etree.ElementTree as ET
+
+    m = bgl.load(str(ROOT / "examples" / "landing_gear.bgl"))
+    svg = ET.fromstring(m._repr_svg_())
+    assert svg.tag.endswith("svg")
+    texts = [t.text for t in svg.iter() if t.tag.endswith("text") and t.text]
+    assert "I" in " ".join(texts)
