@@ -60,6 +60,19 @@ struct Model {
 }
 
 impl Model {
+    /// The state-space form at `at` (see [`operating_point`]), in the model's names.
+    fn linearised(
+        &self,
+        py: Python<'_>,
+        at: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<(bgl::analysis::Linear, bgl::analysis::Numeric)> {
+        let at = operating_point(at)?;
+        let session = &self.session().0;
+        session
+            .linearise(&at, Style::Element)
+            .map_err(|d| model_error(py, session, &d))
+    }
+
     fn session(&self) -> std::sync::MutexGuard<'_, Exclusive> {
         // A panic inside bgl while it was held leaves nothing half-changed that a later
         // call could see: the session's operations are all or nothing.
@@ -225,11 +238,7 @@ impl Model {
         py: Python<'py>,
         at: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let at = operating_point(at)?;
-        let session = &self.session().0;
-        let (lin, num) = session
-            .linearise(&at, Style::Element)
-            .map_err(|d| model_error(py, session, &d))?;
+        let (lin, num) = self.linearised(py, at)?;
         let table = PyDict::new(py);
         for (name, m) in [("A", &num.a), ("B", &num.b), ("C", &num.c), ("D", &num.d)] {
             let array =
@@ -253,11 +262,7 @@ impl Model {
         output: &str,
         at: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let at = operating_point(at)?;
-        let session = &self.session().0;
-        let (lin, num) = session
-            .linearise(&at, Style::Element)
-            .map_err(|d| model_error(py, session, &d))?;
+        let (lin, num) = self.linearised(py, at)?;
         let unknown = |what: &str, name: &str, names: &[String]| {
             PyKeyError::new_err(format!(
                 "no {what} {name:?}: the {what}s are {}",

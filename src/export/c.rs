@@ -11,7 +11,7 @@ use std::fmt::Write;
 
 /// The files of a C export: (name, text).
 pub fn files(facts: &Facts) -> Result<Vec<(String, String)>> {
-    let model = model_file(facts)?;
+    let model = model_file(facts, &program(facts)?);
     let model_name = format!("{}.c", facts.name);
     let driver = DRIVER.replace("MODEL_FILE", &model_name);
     Ok(vec![(model_name, model), ("main.c".to_string(), driver)])
@@ -23,9 +23,8 @@ pub fn program(facts: &Facts) -> Result<Program> {
 }
 
 /// `MODEL.c`: everything about the model, as `static` definitions for one file that
-/// includes it (the driver, or an FMU's functions).
-pub fn model_file(facts: &Facts) -> Result<String> {
-    let program = program(facts)?;
+/// includes it (the driver, or an FMU's functions); `program` is [`program`]'s.
+pub fn model_file(facts: &Facts, program: &Program) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -92,7 +91,7 @@ pub fn model_file(facts: &Facts) -> Result<String> {
         .parameter_tape(&facts.starts, &constant)
         .write_c("bgl_starts", &mut out);
     out.push_str(API);
-    Ok(out)
+    out
 }
 
 /// A comment's text that cannot end the comment.

@@ -46,10 +46,10 @@ impl Kind {
 
 pub fn fmu(facts: &Facts, kind: Kind) -> Result<Fmu> {
     let identifier = identifier(&facts.name);
-    let mut source = model_file(facts)?;
+    let program = program(facts)?;
+    let mut source = model_file(facts, &program);
     let guid = guid(&source);
     let nominals = facts.nominals();
-    let program = program(facts)?;
     let breakpoints: Vec<String> = program.breakpoints().iter().map(|t| c_number(*t)).collect();
     let _ = writeln!(
         source,
