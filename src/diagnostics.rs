@@ -67,6 +67,9 @@ pub mod code {
     pub const CANNOT_EXPORT: Code = Code::model(801);
     pub const NO_COMPILER: Code = Code::usage(802);
 
+    pub const BAD_DATA: Code = Code::usage(902);
+    pub const FIT: Code = Code::warning(903);
+
     pub const USAGE: Code = Code::usage(601);
     pub const IO: Code = Code::usage(602);
     pub const INTERRUPTED: Code = Code::usage(603);
@@ -124,6 +127,8 @@ pub mod code {
         ROUGH_OUTPUT,
         CANNOT_EXPORT,
         NO_COMPILER,
+        BAD_DATA,
+        FIT,
         USAGE,
         IO,
         INTERRUPTED,

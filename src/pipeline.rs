@@ -177,6 +177,9 @@ pub struct SimulationOptions {
     /// A failed limit (`assert`) ends the run, as Modelica's error level does; by
     /// default it is recorded and the run goes on.
     pub stop_on_limit: bool,
+    /// Output times one by one (increasing, after the start), instead of every
+    /// interval; the last is the stop time unless `stop` says otherwise.
+    pub times: Option<Vec<f64>>,
 }
 
 /// A function told how far a run has come (a front end's progress bar), or none.
@@ -322,6 +325,16 @@ pub fn compile(analysis: &Analysis) -> Result<Compiled> {
 /// The same, with the states in the model's order unless `banded`: an export names them
 /// as the model does.
 pub fn compile_ordered(analysis: &Analysis, banded: bool) -> Result<Compiled> {
+    compile_with(analysis, banded, false)
+}
+
+/// The numeric program with the derivatives forward sensitivities need
+/// ([`crate::study::sensitivities`]).
+pub fn compile_for_sensitivity(analysis: &Analysis) -> Result<Compiled> {
+    compile_with(analysis, true, true)
+}
+
+fn compile_with(analysis: &Analysis, banded: bool, sensitivity: bool) -> Result<Compiled> {
     let model = &analysis.model;
     let eqs = &analysis.equations;
     let values = model.constant_values(&[]).map_err(|d| vec![d])?;
@@ -357,6 +370,7 @@ pub fn compile_ordered(analysis: &Analysis, banded: bool) -> Result<Compiled> {
         states: &solver_states,
         state_names: &solver_names,
         time: model.time,
+        sensitivity,
     });
     Ok(Compiled {
         program,
@@ -393,8 +407,7 @@ pub fn instantiate(
     }
     let mut program = compiled.program.clone();
     program.set_parameters(&values);
-    let mut y0 = start_values(analysis, &values)?;
-    let warnings = dependent_starts(analysis, &values, settings.start, &mut y0);
+    let (y0, warnings) = start_state(analysis, &values, settings.start)?;
     let order = compiled.order.clone();
     Ok(Prepared {
         program,
@@ -404,6 +417,19 @@ pub fn instantiate(
         state_names: compiled.state_names.clone(),
         warnings,
     })
+}
+
+/// The states at the start (in the model's order) for the constant values given (as
+/// [`Model::constant_values`] makes them), with the warnings of start values that could
+/// not be honoured.
+pub fn start_state(
+    analysis: &Analysis,
+    values: &[f64],
+    start: f64,
+) -> Result<(Vec<f64>, Vec<Diagnostic>)> {
+    let mut y0 = start_values(analysis, values)?;
+    let warnings = dependent_starts(analysis, values, start, &mut y0);
+    Ok((y0, warnings))
 }
 
 pub fn simulate(analysis: &Analysis, options: &SimulationOptions) -> Result<Trajectory> {
@@ -974,7 +1000,8 @@ pub fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> R
             (None, None) => (default, None),
         };
     let (start, _) = pick(None, eval(&x.start), 0.0);
-    let (stop, stop_span) = pick(options.stop, eval(&x.stop), DEFAULT_STOP);
+    let last = options.times.as_ref().and_then(|t| t.last().copied());
+    let (stop, stop_span) = pick(options.stop.or(last), eval(&x.stop), DEFAULT_STOP);
     let (interval, interval_span) = pick(
         options.interval,
         eval(&x.interval),
@@ -1070,5 +1097,6 @@ pub fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> R
         max_steps: MAX_STEPS,
         max_step,
         stop_on_limit: options.stop_on_limit,
+        times: options.times.clone(),
     })
 }

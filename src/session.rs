@@ -39,6 +39,8 @@ struct Loaded {
     analysis: Analysis,
     /// Compiled at the first run, for every run after it, whatever the parameters.
     compiled: std::cell::OnceCell<pipeline::Compiled>,
+    /// The same with the derivatives sensitivities need, compiled at the first such run.
+    sensitive: std::cell::OnceCell<pipeline::Compiled>,
 }
 
 impl Session {
@@ -137,6 +139,7 @@ impl Session {
             tree,
             analysis,
             compiled: std::cell::OnceCell::new(),
+            sensitive: std::cell::OnceCell::new(),
         };
         &self.model.insert(loaded).analysis
     }
@@ -291,19 +294,7 @@ impl Session {
     /// usage error that suggests the closest.
     pub fn set(&mut self, name: &str, value: f64) -> std::result::Result<(), Diagnostic> {
         let a = self.analysis().map_err(|mut d| d.remove(0))?;
-        if a.model.parameter(name).is_none() {
-            let names: Vec<&str> = a.model.parameters.iter().map(|p| p.name.as_str()).collect();
-            let hint = match closest(name, names.iter().copied()) {
-                Some(c) => format!("did you mean `{c}`?"),
-                None if names.is_empty() => "this model has no parameters".to_string(),
-                None => format!("the parameters are {}", names.join(", ")),
-            };
-            return Err(Diagnostic::error(
-                code::USAGE,
-                format!("`{name}` is not a parameter of model `{}`", a.model.name),
-            )
-            .help(hint));
-        }
+        self.parameter_index(a, name)?;
         if !value.is_finite() {
             return Err(Diagnostic::error(
                 code::USAGE,
@@ -419,6 +410,85 @@ impl Session {
         let a = self.analysis()?;
         let options = self.with_overrides(a, options);
         crate::study::sweep(a, self.compiled()?, &options, plan, jobs, out).map_err(|d| vec![d])
+    }
+
+    /// A run with the sensitivities of every state and output to the parameters named
+    /// (see [`crate::study::sensitivities`]), with the session's parameter values and
+    /// `options` on top; an unknown name is a usage error that suggests the closest.
+    pub fn sensitivities(
+        &self,
+        options: &SimulationOptions,
+        parameters: &[&str],
+    ) -> Result<crate::study::Sensitivities> {
+        let a = self.analysis()?;
+        let indices = parameters
+            .iter()
+            .map(|name| self.parameter_index(a, name))
+            .collect::<std::result::Result<Vec<usize>, Diagnostic>>()
+            .map_err(|d| vec![d])?;
+        let loaded = self.loaded()?;
+        let compiled = match loaded.sensitive.get() {
+            Some(c) => c,
+            None => {
+                let c = pipeline::compile_for_sensitivity(a)?;
+                loaded.sensitive.get_or_init(|| c)
+            }
+        };
+        crate::study::sensitivities(a, compiled, &self.with_overrides(a, options), &indices)
+    }
+
+    /// Fits the unknown parameters to the measurements (see [`crate::study::fit`]), the
+    /// others at the session's values and `options`' on top.
+    pub fn fit(
+        &self,
+        options: &SimulationOptions,
+        data: &crate::study::Measurements,
+        unknowns: &[crate::study::Unknown],
+    ) -> Result<crate::study::Fit> {
+        let a = self.analysis()?;
+        let indices = unknowns
+            .iter()
+            .map(|u| self.parameter_index(a, &u.name))
+            .collect::<std::result::Result<Vec<usize>, Diagnostic>>()
+            .map_err(|d| vec![d])?;
+        let names: Vec<&str> = unknowns.iter().map(|u| u.name.as_str()).collect();
+        let mut options = self.with_overrides(a, options);
+        options.times = Some(data.times.clone());
+        let values = a
+            .model
+            .constant_values(&options.overrides)
+            .map_err(|d| vec![d])?;
+        let start = pipeline::settings(&a.model, &values, &options)?.start;
+        crate::study::fit(data, unknowns, start, |p| {
+            let mut trial = options.clone();
+            trial
+                .overrides
+                .extend(indices.iter().copied().zip(p.iter().copied()));
+            self.sensitivities(&trial, &names)
+        })
+    }
+
+    /// A parameter's index in the loaded model, or a usage error that suggests the
+    /// closest name.
+    pub fn parameter(&self, name: &str) -> std::result::Result<usize, Diagnostic> {
+        let a = self.analysis().map_err(|mut d| d.remove(0))?;
+        self.parameter_index(a, name)
+    }
+
+    fn parameter_index(&self, a: &Analysis, name: &str) -> std::result::Result<usize, Diagnostic> {
+        a.model.parameter(name).ok_or_else(|| {
+            let names: Vec<&str> = a.model.parameters.iter().map(|p| p.name.as_str()).collect();
+            let hint = match closest(name, names.iter().copied()) {
+                Some(c) => format!("did you mean `{c}`?"),
+                None if names.is_empty() => "this model has no parameters".to_string(),
+                None => format!("the parameters are {}", names.join(", ")),
+            };
+            Diagnostic::error(
+                code::USAGE,
+                format!("`{name}` is not a parameter of model `{}`", a.model.name),
+            )
+            .help(hint)
+        })
     }
 
     /// The columns of a run after `time`: every state, then every output.

@@ -25,6 +25,7 @@ fn main() {
         max_steps: 100_000,
         max_step: None,
         stop_on_limit: false,
+        times: None,
     };
     let pattern = jacobian_pattern(&mut chain);
     let matrix = matrix_for(2 * n, &pattern, LinearSolver::Auto);

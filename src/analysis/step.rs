@@ -48,6 +48,7 @@ pub fn step_response(
         states: &states,
         state_names: &names,
         time: Sym(n as u32),
+        sensitivity: false,
     });
     let settings = Settings {
         method: Method::Bdf,
@@ -62,6 +63,7 @@ pub fn step_response(
         max_steps: 100_000,
         max_step: None,
         stop_on_limit: false,
+        times: None,
     };
     let mut out = Vec::new();
     solve::run(&mut program, &vec![0.0; n], &settings, |t, row| {

@@ -6,12 +6,14 @@ mod causality;
 mod check;
 mod equations;
 mod export;
+mod fit;
 mod graph;
 mod linear;
 mod output;
 mod progress;
 mod repl;
 mod run_args;
+mod sensitivity;
 mod simulate;
 mod sweep;
 
@@ -41,6 +43,7 @@ Examples:
   bgl bode examples/parallel_rlc.bgl --input source.f --output capacitor.q --plot bode.svg
   bgl simulate examples/arresting_gear.bgl --set v0=250 --summary
   bgl sweep examples/arresting_gear.bgl --set M=120:240:7 --set v0=150:300:7 --plot envelope.svg
+  bgl sensitivity examples/arresting_gear.bgl --params K1,M --of max:E4,max:Q11
   bgl export examples/arresting_gear.bgl --to fmu -o ArrestingGear.fmu
   bgl check my_model.bgl --lib my_components/
   bgl simulate examples/landing_gear.bgl -o out/landing_gear.csv --plot out/landing_gear.svg
@@ -98,6 +101,17 @@ enum Command {
   bgl sweep examples/arresting_gear.bgl --set M=120:240:7 --set v0=150:300:7 -o runs.csv --plot envelope.svg
   bgl sweep examples/arresting_gear.bgl --sample 'K1=normal(4550,200)' --sample 'M=uniform(150,220)' --runs 200 --seed 7 -o mc.csv --plot histograms.svg")]
     Sweep(sweep::Args),
+    /// Forward sensitivities of every state and output to chosen parameters (integrated
+    /// with the model), over time or of summaries
+    #[command(after_help = "Examples:
+  bgl sensitivity examples/mass_spring_damper.bgl --params k,b --of max:spring.q,final:mass.p
+  bgl sensitivity examples/arresting_gear.bgl --params K1,M --vars E4,Q11 -o sens.csv --plot sens.svg")]
+    Sensitivity(sensitivity::Args),
+    /// Fit parameters to measured columns (least squares, Levenberg–Marquardt on the
+    /// sensitivities): the values, their standard errors and the residuals
+    #[command(after_help = "Example:
+  bgl fit examples/mass_spring_damper.bgl --data measured.csv --params k,b --bounds k=0: --plot fit.svg")]
+    Fit(fit::Args),
     /// Write the model for another tool: C with a driver, an FMI 2.0 FMU
     #[command(after_help = "Examples:
   bgl export examples/arresting_gear.bgl --to fmu -o ArrestingGear.fmu
@@ -294,6 +308,8 @@ fn run(cli: Cli) -> Outcome {
         Command::Graph(args) => graph::run(args, session),
         Command::Simulate(args) => simulate::run(args, session),
         Command::Sweep(args) => sweep::run(args, session),
+        Command::Sensitivity(args) => sensitivity::run(args, session),
+        Command::Fit(args) => fit::run(args, session),
         Command::Export(args) => export::run(args, session),
         Command::Linear(args) => linear::linear(args, session),
         Command::Tf(args) => linear::tf(args, session),

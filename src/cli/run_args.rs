@@ -73,6 +73,7 @@ impl RunArgs {
             max_step: self.max_step,
             cancel: Some(super::cancel_flag()),
             overrides: Vec::new(),
+            times: None,
             method: match self.method {
                 MethodArg::Bdf => Method::Bdf,
                 MethodArg::Adams => Method::Adams,

@@ -77,6 +77,12 @@ pub struct Program {
     /// The relation that can switch fastest and the time between its switches, for
     /// these parameters.
     fastest: Option<(usize, f64)>,
+    /// The rate `a` of every sine, cosine and tangent of `a·time + …` in the right-hand
+    /// sides and residuals, and the shortest of their periods for these parameters.
+    input_rates: Tape,
+    input_period: Option<f64>,
+    /// The derivatives forward sensitivities need, when compiled for them.
+    sensitivity: Option<Box<Sensitivity>>,
     /// The model's symbol of each parameter slot, from `first_parameter` on.
     parameters: Vec<Sym>,
     first_parameter: usize,
@@ -106,15 +112,65 @@ pub struct Source<'a> {
     pub states: &'a [Sym],
     pub state_names: &'a [String],
     pub time: Sym,
+    /// Also compile the derivatives that forward sensitivities need (see [`Program::derivatives`]).
+    pub sensitivity: bool,
+}
+
+/// The derivatives of a model that its forward sensitivities need besides `∂f/∂y` and
+/// `∂g/∂y`: of the right-hand sides and residuals by the parameters, of the outputs by the states and the parameters,
+/// of the event functions by the states, time and the parameters. Parameter columns are
+/// numbered from 0 (the program's parameter slots, in [`Program::parameters`]' order).
+#[derive(Clone, Debug)]
+struct Sensitivity {
+    rhs_p: Entries,
+    residuals_p: Entries,
+    outputs_y: Entries,
+    outputs_p: Entries,
+    gaps_y: Entries,
+    gaps_p: Entries,
+    gaps_t: Entries,
+}
+
+/// Which derivatives of a program (see [`Program::derivatives`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Derivative {
+    /// `∂f/∂p`: (state, parameter).
+    RhsByParameters,
+    /// `∂g/∂p` of the algebraic residuals: (residual, parameter).
+    ResidualsByParameters,
+    /// `∂h/∂y`: (output, state).
+    OutputsByStates,
+    /// `∂h/∂p`: (output, parameter).
+    OutputsByParameters,
+    /// `∂g/∂y` of the event functions: (relation, state).
+    GapsByStates,
+    /// `∂g/∂p`: (relation, parameter).
+    GapsByParameters,
+    /// `∂g/∂t`: (relation, 0).
+    GapsByTime,
 }
 
 /// Non-zero partial derivatives of `rows` in slots `0..width`, compiled by `tape`.
 fn jacobian_of(rows: &[Expr], width: usize, tape: &dyn Fn(&[Expr]) -> Tape) -> Entries {
+    derivatives_of(rows, 0..width, tape)
+}
+
+/// Non-zero partial derivatives of `rows` by the slots in `columns`, compiled by `tape`;
+/// their positions are (row, slot).
+fn derivatives_of(
+    rows: &[Expr],
+    columns: std::ops::Range<usize>,
+    tape: &dyn Fn(&[Expr]) -> Tape,
+) -> Entries {
     let mut positions = Vec::new();
     let mut values = Vec::new();
     for (i, r) in rows.iter().enumerate() {
         // Only the variables the row uses: the pattern comes from the expressions.
-        for s in r.symbols().into_iter().filter(|s| (s.0 as usize) < width) {
+        for s in r
+            .symbols()
+            .into_iter()
+            .filter(|s| columns.contains(&(s.0 as usize)))
+        {
             let d = diff(r, s);
             if !d.is_zero() {
                 positions.push((i, s.0 as usize));
@@ -195,8 +251,22 @@ impl Program {
             time_tables(rhs.iter().chain(&residuals), Sym(width as u32), first_mode);
         let (rate_relations, rate_exprs) =
             switching_rates(&relations, Sym(width as u32), first_mode);
+        let inputs_in_time = rhs.iter().chain(&residuals).enumerate();
+        let (_, input_rate_exprs) = sine_rates(inputs_in_time, Sym(width as u32), first_mode);
         let (time_relations, crossing_exprs) =
             time_relations(&relations, Sym(width as u32), first_mode);
+        let sensitivity = src.sensitivity.then(|| {
+            let p = first_parameter..first_mode;
+            Box::new(Sensitivity {
+                rhs_p: derivatives_of(&rhs, p.clone(), &tape),
+                residuals_p: derivatives_of(&residuals, p.clone(), &tape),
+                outputs_y: derivatives_of(&outputs, 0..width, &tape),
+                outputs_p: derivatives_of(&outputs, p.clone(), &tape),
+                gaps_y: derivatives_of(&gaps, 0..width, &tape),
+                gaps_p: derivatives_of(&gaps, p, &tape),
+                gaps_t: derivatives_of(&gaps, width..width + 1, &tape),
+            })
+        });
         let mut program = Program {
             n,
             m,
@@ -223,9 +293,12 @@ impl Program {
             corners: tape(&corner_exprs),
             rate_relations,
             rates: tape(&rate_exprs),
+            input_rates: tape(&input_rate_exprs),
+            input_period: None,
             time_relations,
             crossings: tape(&crossing_exprs),
             fastest: None,
+            sensitivity,
             parameters: src.parameters.to_vec(),
             first_parameter,
             first_mode,
@@ -243,6 +316,19 @@ impl Program {
                 values.get(s.0 as usize).copied().unwrap_or(f64::NAN);
         }
         let slots = &self.slots;
+        if let Some(d) = &mut self.sensitivity {
+            for e in [
+                &mut d.rhs_p,
+                &mut d.residuals_p,
+                &mut d.outputs_y,
+                &mut d.outputs_p,
+                &mut d.gaps_y,
+                &mut d.gaps_p,
+                &mut d.gaps_t,
+            ] {
+                e.values.set_parameters(slots);
+            }
+        }
         for tape in [
             &mut self.rhs,
             &mut self.residuals,
@@ -255,10 +341,16 @@ impl Program {
             &mut self.live,
             &mut self.corners,
             &mut self.rates,
+            &mut self.input_rates,
             &mut self.crossings,
         ] {
             tape.set_parameters(slots);
         }
+        self.input_rates.run(slots);
+        self.input_period = (0..self.input_rates.len())
+            .map(|i| std::f64::consts::TAU / self.input_rates.result(i).abs())
+            .filter(|p| p.is_finite() && *p > 0.0)
+            .min_by(f64::total_cmp);
         // The fastest switching, for these parameters: half a period of `sin(a·time)`.
         self.rates.run(slots);
         self.fastest = self
@@ -287,6 +379,12 @@ impl Program {
     /// tangent of `a·time + …`), and the time between two of its switches, π/|a|.
     pub fn fastest_switching(&self) -> Option<(usize, f64)> {
         self.fastest
+    }
+
+    /// The shortest period of the sines, cosines and tangents of time that drive the
+    /// equations, for these parameters.
+    pub fn shortest_input_period(&self) -> Option<f64> {
+        self.input_period
     }
 
     /// Where inputs read from tables in time have their corners, in increasing order.
@@ -322,7 +420,8 @@ impl Program {
         self.slots[w] = t;
     }
 
-    fn set_mode(&mut self, k: usize, value: bool) {
+    /// Sets relation `k`'s mode (a sensitivity's jump at an event looks at both sides).
+    pub fn set_mode(&mut self, k: usize, value: bool) {
         self.slots[self.first_mode + k] = if value { 1.0 } else { 0.0 };
     }
 
@@ -349,6 +448,48 @@ impl Program {
     pub fn jacobian(&mut self, t: f64, y: &[f64], set: impl FnMut(usize, usize, f64)) {
         self.load(t, y);
         self.jacobian.run(&mut self.rhs, &mut self.slots, set);
+    }
+
+    /// The model's symbol of each parameter slot: the columns of the derivatives by the
+    /// parameters.
+    pub fn parameters(&self) -> &[Sym] {
+        &self.parameters
+    }
+
+    /// Whether the program was compiled with the derivatives of [`Program::derivatives`].
+    pub fn has_sensitivity(&self) -> bool {
+        self.sensitivity.is_some()
+    }
+
+    /// Calls `set(row, column, value)` for every non-zero entry of the derivatives asked
+    /// for, at `t`, `y` and the current modes (nothing when the program was compiled
+    /// without them).
+    pub fn derivatives(
+        &mut self,
+        which: Derivative,
+        t: f64,
+        y: &[f64],
+        mut set: impl FnMut(usize, usize, f64),
+    ) {
+        self.load(t, y);
+        let Some(d) = self.sensitivity.as_deref_mut() else {
+            return;
+        };
+        let (entries, offset) = match which {
+            Derivative::RhsByParameters => (&mut d.rhs_p, self.first_parameter),
+            Derivative::ResidualsByParameters => (&mut d.residuals_p, self.first_parameter),
+            Derivative::OutputsByStates => (&mut d.outputs_y, 0),
+            Derivative::OutputsByParameters => (&mut d.outputs_p, self.first_parameter),
+            Derivative::GapsByStates => (&mut d.gaps_y, 0),
+            Derivative::GapsByParameters => (&mut d.gaps_p, self.first_parameter),
+            Derivative::GapsByTime => (&mut d.gaps_t, self.n + self.m),
+        };
+        // No difference quotients where a value is not finite: the sensitivity itself is
+        // not, and the run says so.
+        entries.values.run(&self.slots);
+        for (k, &(i, j)) in entries.positions.iter().enumerate() {
+            set(i, j - offset, entries.values.result(k));
+        }
     }
 
     /// Where `∂f/∂y` (row, column) may be non-zero.
@@ -572,10 +713,21 @@ fn time_relations(relations: &[Frozen], time: Sym, first_mode: usize) -> (Vec<us
 /// The rate in time of every sine, cosine and tangent argument in each relation's gap,
 /// where it depends on parameters alone: `(relation, a)` for `sin(a·time + c)`.
 fn switching_rates(relations: &[Frozen], time: Sym, first_mode: usize) -> (Vec<usize>, Vec<Expr>) {
+    let gaps = relations.iter().map(|r| &r.gap).enumerate();
+    sine_rates(gaps, time, first_mode)
+}
+
+/// The same for any expressions, each numbered: `(k, a)` for each `sin(a·time + c)` in
+/// expression `k`.
+fn sine_rates<'a>(
+    exprs: impl Iterator<Item = (usize, &'a Expr)>,
+    time: Sym,
+    first_mode: usize,
+) -> (Vec<usize>, Vec<Expr>) {
     let parameter = |s: &Sym| s.0 > time.0 && (s.0 as usize) < first_mode;
     let (mut which, mut rates) = (Vec::new(), Vec::new());
-    for (k, r) in relations.iter().enumerate() {
-        r.gap.for_each_node(&mut |node| {
+    for (k, e) in exprs {
+        e.for_each_node(&mut |node| {
             let Expr::Call(Func::Sin | Func::Cos | Func::Tan, args) = node else {
                 return;
             };

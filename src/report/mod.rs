@@ -12,6 +12,7 @@ mod monte_carlo;
 mod plot;
 mod run;
 mod select;
+mod sensitivity;
 mod summary;
 mod text_plot;
 
@@ -28,6 +29,7 @@ pub use monte_carlo::{histograms_svg, monte_carlo_text};
 pub use plot::{bode_svg, column_units, trajectory_svg};
 pub use run::{model_summary, run_report, step_csv};
 pub use select::{select_columns, select_panels};
+pub use sensitivity::{sensitivity_json, sensitivity_text, SummarySensitivity};
 pub use summary::{
     json_number, limits_json, limits_text, summarise, summary_json, summary_text, ColumnSummary,
     Summary,

@@ -107,7 +107,12 @@ pub fn trajectory_svg(
                 };
                 chart
                     .draw_series(LineSeries::new(
-                        t.times.iter().zip(&t.rows).map(|(&x, r)| (x, r[i])),
+                        // A value not measured (a fit's measurements) is left out.
+                        t.times
+                            .iter()
+                            .zip(&t.rows)
+                            .map(|(&x, r)| (x, r[i]))
+                            .filter(|(_, y)| y.is_finite()),
                         colour.stroke_width(2),
                     ))
                     .map_err(|e| e.to_string())?

@@ -307,6 +307,10 @@ impl<S: HybridSystem> Stepper for Cvode<'_, S> {
         self.mem.set_stop_time(t)
     }
 
+    fn set_y(&mut self, y: &[f64]) {
+        self.y.slice_mut().copy_from_slice(y);
+    }
+
     fn stats(&self) -> Stats {
         self.mem.stats()
     }

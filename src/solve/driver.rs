@@ -24,6 +24,8 @@ pub trait Stepper {
     fn restart(&mut self, t: f64) -> Result<(), Failure>;
     fn set_stop_time(&mut self, t: f64) -> Result<(), Failure>;
     fn stats(&self) -> Stats;
+    /// Replaces `y` (before a restart).
+    fn set_y(&mut self, y: &[f64]);
 }
 
 /// Runs `stepper` over the output times, calling `record(t, row)` with the states and
@@ -120,6 +122,9 @@ pub fn drive(
             if changed {
                 if let Some(failure) = chatter.event(t, &run.events, stepper.system()) {
                     return Err(failure);
+                }
+                if stepper.system().after_modes_changed(t, &mut y) {
+                    stepper.set_y(&y);
                 }
             }
             if next_break < breaks.len() && t >= corner {

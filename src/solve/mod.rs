@@ -6,11 +6,13 @@ mod driver;
 mod ida;
 mod integrator;
 mod newton;
+mod sensitivity;
 mod sparse;
 mod sundials;
 mod system;
 
 use crate::compile::Program;
+pub use sensitivity::run_sensitive;
 pub use sparse::Pattern;
 pub use system::{DaeSystem, HybridSystem, OdeSystem};
 
@@ -88,11 +90,20 @@ pub struct Settings {
     pub max_step: Option<f64>,
     /// A failed limit (`assert`) ends the run, as Modelica's error level does.
     pub stop_on_limit: bool,
+    /// Output times given one by one (measurements' times), increasing, after the start
+    /// and up to the stop, instead of every interval.
+    pub times: Option<Vec<f64>>,
 }
 
 impl Settings {
-    /// The output times: every interval from start, and stop itself.
+    /// The output times: the start, then every interval and stop itself, or the times
+    /// given.
     pub fn output_times(&self) -> Vec<f64> {
+        if let Some(times) = &self.times {
+            let within = |t: &f64| *t > self.start && *t <= self.stop;
+            let after = times.iter().copied().filter(within);
+            return std::iter::once(self.start).chain(after).collect();
+        }
         let span = self.stop - self.start;
         let count = (span / self.interval * (1.0 + 1e-12)).floor() as usize;
         let mut times: Vec<f64> = (0..=count)
@@ -234,6 +245,26 @@ pub fn integrate<S: OdeSystem>(
     Ok((cvode.y().to_vec(), cvode.stats()))
 }
 
+/// Steps a period of an input sine may hold at most, unless a largest step is given: a
+/// solver whose variables are at rest at both ends of a long step (a diode that conducts
+/// only on the sine's crest) sees nothing of what happened in between and would step
+/// over whole half-waves.
+const STEPS_PER_INPUT_PERIOD: f64 = 8.0;
+
+/// The settings with the largest step an input's period allows, unless one is given.
+pub(crate) fn limit_step<'s>(
+    settings: &'s Settings,
+    program: &Program,
+) -> std::borrow::Cow<'s, Settings> {
+    match (settings.max_step, program.shortest_input_period()) {
+        (None, Some(period)) => std::borrow::Cow::Owned(Settings {
+            max_step: Some(period / STEPS_PER_INPUT_PERIOD),
+            ..settings.clone()
+        }),
+        _ => std::borrow::Cow::Borrowed(settings),
+    }
+}
+
 /// Integrates `program` from the states `y0`, calling `record(t, row)` at every output
 /// time and at a stop, with the states and then the outputs in `row`; `record` answering
 /// `false` ends the run there.
@@ -261,6 +292,7 @@ pub fn run(
         });
     }
     let _flush = sundials::FlushSubnormals::new();
+    let settings = &*limit_step(settings, program);
     let mut y = y0.to_vec();
     y.resize(program.width(), 0.0);
     program.init_modes(settings.start, &y, 1e-9 * (settings.stop - settings.start));

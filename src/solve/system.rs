@@ -54,6 +54,11 @@ pub trait HybridSystem: DaeSystem {
     fn breakpoints(&self) -> &[f64];
     /// What relation `k` says, for messages.
     fn relation(&self, k: usize) -> &str;
+    /// After relations changed their modes at an event at `t`: whether the system changed
+    /// `y` (a sensitivity jumps where the right-hand side does).
+    fn after_modes_changed(&mut self, _t: f64, _y: &mut [f64]) -> bool {
+        false
+    }
 }
 
 impl OdeSystem for Program {

@@ -297,8 +297,8 @@ fn usage(message: impl Into<String>, help: impl Into<String>) -> Diagnostic {
     Diagnostic::error(code::USAGE, message).help(help)
 }
 
-/// `max:E4`
-fn wanted(spec: &str, columns: &[String]) -> Result<Wanted, Diagnostic> {
+/// `max:E4`, a summary of one of the `columns`.
+pub fn wanted(spec: &str, columns: &[String]) -> Result<Wanted, Diagnostic> {
     let Some((statistic, column)) = spec.split_once(':') else {
         return Err(usage(
             format!("`{spec}`: a summary is STAT:COLUMN"),

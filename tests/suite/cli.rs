@@ -1244,7 +1244,8 @@ fn plots_put_joined_columns_in_one_panel_with_units_and_a_legend() {
     assert_ne!(lines[1], lines[2], "the shared panel's lines in one colour");
 }
 
-/// On a terminal (a pseudo-terminal from `script`), a run longer than a second draws a
+/// On a terminal (a pseudo-terminal from `script`), a run longer than a second (this one
+/// takes about 3 s here; at 30 s of model time it took 0.8 s and drew no bar) draws a
 /// progress bar on standard error, and `-q` silences it; off a terminal there is none.
 #[test]
 fn a_long_run_shows_progress_on_a_terminal_unless_quiet() {
@@ -1254,7 +1255,7 @@ fn a_long_run_shows_progress_on_a_terminal_unless_quiet() {
     std::fs::write(&model, bgl::generate::chain(1000)).expect("the model");
     let run = |quiet: bool| {
         let command = format!(
-            "{} simulate {} --stop 30 -o /dev/null{}",
+            "{} simulate {} --stop 100 -o /dev/null{}",
             env!("CARGO_BIN_EXE_bgl"),
             model.display(),
             if quiet { " -q" } else { "" }
@@ -1271,7 +1272,7 @@ fn a_long_run_shows_progress_on_a_terminal_unless_quiet() {
         "simulate",
         &model.display().to_string(),
         "--stop",
-        "30",
+        "100",
         "-o",
         "/dev/null",
     ]);

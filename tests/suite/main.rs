@@ -17,4 +17,5 @@ mod parser;
 mod properties;
 mod repl;
 mod robustness;
+mod sensitivity;
 mod studies;

@@ -227,3 +227,73 @@ fn logic_in_conditions_gives_events_at_each_edge() {
         "{times:?}"
     );
 }
+
+/// A diode in series with a resistor charges a capacitor from a 50 Hz sine: the diode
+/// conducts only near the crests, so between them every variable is at rest and a long
+/// step would carry the solver over the next crest unseen (IDA did, at rtol 1e-12 and
+/// this capacitance: the charge stayed at its first crest's 1.78e-4). The reference is
+/// an independent integration: RK4 with 20,000 steps on q' = f(t, q), the diode's
+/// current found by bisection at each evaluation. Bound: 1e-6 of the charge (RK4's
+/// error at that step is far below; the solver's is about its tolerance).
+#[test]
+fn a_diode_conducting_only_on_the_crests_is_not_stepped_over() {
+    let (u, r, c, is, vt) = (5.0, 100.0, 9.9999999e-5, 1e-12, 0.025);
+    let omega = 2.0 * std::f64::consts::PI * 50.0;
+    let current = |t: f64, q: f64| {
+        // Is·(exp((v − R·f)/Vt) − 1) − f falls as f grows.
+        let v = u * (omega * t).sin() - q / c;
+        let g = |f: f64| is * (((v - r * f) / vt).exp() - 1.0) - f;
+        let (mut lo, mut hi) = (-is, v.abs() / r + 1e-9);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if g(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    let steps = 20_000;
+    let h = 0.04 / steps as f64;
+    let mut q = 0.0;
+    for k in 0..steps {
+        let t = k as f64 * h;
+        let k1 = current(t, q);
+        let k2 = current(t + h / 2.0, q + h / 2.0 * k1);
+        let k3 = current(t + h / 2.0, q + h / 2.0 * k2);
+        let k4 = current(t + h, q + h * k3);
+        q += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    }
+    let a = analyse_text(
+        "rectifier.bgl",
+        r#"
+model Rectifier
+  parameter Real U = 5;
+  parameter Real R = 100;
+  parameter Real Cap = 9.9999999e-5;
+  parameter Real Is = 1e-12;
+  parameter Real Vt = 0.025;
+  Se s(e = U*sin(2*3.141592653589793*50*time));
+  R r(R = R);
+  R d(f = Is*(exp(e/Vt) - 1));
+  C c(C = Cap);
+  1 j;
+  bond s -> j; bond j -> r; bond j -> d; bond j -> c;
+  experiment(stop = 0.04, interval = 1e-4);
+end Rectifier;
+"#,
+    );
+    for rtol in [1e-8, 1e-10, 1e-12] {
+        let options = SimulationOptions {
+            rtol: Some(rtol),
+            ..SimulationOptions::default()
+        };
+        let run = common::simulate(&a, &options);
+        let last = run.rows.last().expect("rows")[0];
+        assert!(
+            (last - q).abs() < 1e-6 * q,
+            "rtol {rtol}: final charge {last} against {q}"
+        );
+    }
+}
