@@ -220,13 +220,78 @@ impl Model {
         let trajectory = session
             .conclude(&options, ran)
             .map_err(|d| model_error(py, session, &d))?;
+        let a = session
+            .analysis()
+            .map_err(|d| model_error(py, session, &d))?;
         Ok(Run {
             names,
             width,
             times,
             values,
             warnings: bgl::diagnostics::render(&trajectory.warnings, session.sources(), false),
+            title: a.model.name.clone(),
+            units: bgl::report::column_units(&a.model),
+            meta: trajectory,
         })
+    }
+
+    /// The state equations as LaTeX, for Jupyter: each printed by sympy (the equations
+    /// in sympy's syntax come from `bgl equations --format json`); None without sympy.
+    fn _repr_latex_(&self, py: Python<'_>) -> PyResult<Option<String>> {
+        let Ok(sympy) = py.import("sympy") else {
+            return Ok(None);
+        };
+        let json = {
+            let session = &self.session().0;
+            session
+                .equations_json(Style::Element)
+                .map_err(|d| model_error(py, session, &d))?
+        };
+        // Each identifier as a symbol named as the model names it (`spring.q`).
+        let names = PyDict::new(py);
+        if let Some(ids) = json["identifiers"].as_object() {
+            for (id, name) in ids {
+                let name = name.as_str().unwrap_or(id);
+                names.set_item(id, sympy.getattr("Symbol")?.call1((name,))?)?;
+            }
+        }
+        let latex = |text: &str| -> PyResult<String> {
+            let kwargs = PyDict::new(py);
+            kwargs.set_item("locals", &names)?;
+            let e = sympy.getattr("sympify")?.call((text,), Some(&kwargs))?;
+            sympy.getattr("latex")?.call1((e,))?.extract()
+        };
+        let symbol = |name: &str| -> PyResult<String> {
+            sympy
+                .getattr("latex")?
+                .call1((sympy.getattr("Symbol")?.call1((name,))?,))?
+                .extract()
+        };
+        let mut lines = Vec::new();
+        for s in json["equations"].as_array().into_iter().flatten() {
+            let (name, rhs) = (
+                s["state"].as_str().unwrap_or(""),
+                s["sympy"].as_str().unwrap_or("0"),
+            );
+            lines.push(format!("\\dot{{{}}} &= {}", symbol(name)?, latex(rhs)?));
+        }
+        for o in json["outputs"].as_array().into_iter().flatten() {
+            let (name, e) = (
+                o["name"].as_str().unwrap_or(""),
+                o["sympy"].as_str().unwrap_or("0"),
+            );
+            lines.push(format!("{} &= {}", symbol(name)?, latex(e)?));
+        }
+        for g in json["algebraic"].as_array().into_iter().flatten() {
+            lines.push(format!(
+                "0 &= {}",
+                latex(g["sympy"].as_str().unwrap_or("0"))?
+            ));
+        }
+        Ok(Some(format!(
+            "$$\\begin{{aligned}}\n{}\n\\end{{aligned}}$$",
+            lines.join(" \\\\\n")
+        )))
     }
 
     /// `x' = A x + B u`, `y = C x + D u` at an operating point (`"start"`, `"steady"`,
@@ -302,13 +367,20 @@ impl Model {
         Ok(table)
     }
 
-    /// The bond graph as SVG, for Jupyter.
-    fn _repr_svg_(&self, py: Python<'_>) -> PyResult<String> {
+    /// The bond graph as SVG, with its causal strokes (`bgl graph`); `expand` draws the
+    /// components' insides.
+    #[pyo3(signature = (expand = false))]
+    fn graph(&self, py: Python<'_>, expand: bool) -> PyResult<String> {
         let session = &self.session().0;
         let a = session
             .analysis()
             .map_err(|d| model_error(py, session, &d))?;
-        Ok(bgl::report::graph_svg(a, false))
+        Ok(bgl::report::graph_svg(a, expand))
+    }
+
+    /// The bond graph, for Jupyter.
+    fn _repr_svg_(&self, py: Python<'_>) -> PyResult<String> {
+        self.graph(py, false)
     }
 
     /// The model's text (with what was changed), for another process to load.
@@ -453,6 +525,10 @@ struct Run {
     /// Row-major: one row of `width` values per time.
     values: Vec<f64>,
     warnings: String,
+    /// For plots: the model's name, the columns' units, and the run's own facts.
+    title: String,
+    units: std::collections::HashMap<String, String>,
+    meta: pipeline::Trajectory,
 }
 
 #[pymethods]
@@ -496,6 +572,29 @@ impl Run {
 
     fn __len__(&self) -> usize {
         self.times.len()
+    }
+
+    /// The columns against time as SVG, a panel each; `vars` as `bgl simulate --vars`
+    /// takes them (`["E4", "Q4+Q9"]`: `+` shares a panel; patterns such as `"*.q"`).
+    #[pyo3(signature = (vars = Vec::new()))]
+    fn plot(&self, vars: Vec<String>) -> PyResult<String> {
+        let rows = self.values.chunks(self.width.max(1)).map(<[f64]>::to_vec);
+        let trajectory = pipeline::Trajectory {
+            names: self.names.clone(),
+            times: self.times.clone(),
+            rows: rows.take(self.times.len()).collect(),
+            ..self.meta.clone()
+        };
+        bgl::report::select_columns(&self.names, &vars)
+            .map_err(|d| PyKeyError::new_err(d.message))?;
+        let panels = bgl::report::select_panels(&self.names, &vars);
+        bgl::report::trajectory_svg(&trajectory, &self.title, &panels, &self.units)
+            .map_err(PyException::new_err)
+    }
+
+    /// Every column against time, for Jupyter.
+    fn _repr_svg_(&self) -> PyResult<String> {
+        self.plot(Vec::new())
     }
 
     /// A pandas DataFrame indexed by time (pandas must be installed).

@@ -1,6 +1,7 @@
 """The Python module against the command line: the same core, so the same numbers (to the
 12 digits the CLI's CSV keeps), the same equations, and errors with their codes."""
 import csv
+import json
 import io
 import os
 import subprocess
@@ -178,3 +179,95 @@ def test_a_model_draws_itself_for_jupyter():
     assert svg.tag.endswith("svg")
     texts = [t.text for t in svg.iter() if t.tag.endswith("text") and t.text]
     assert "I" in " ".join(texts)
+
+
+SVG = "{http://www.w3.org/2000/svg}"
+
+
+def svg_texts(svg):
+    import xml.etree.ElementTree as ET
+
+    return [t.text.strip() for t in ET.fromstring(svg).iter(SVG + "text") if t.text]
+
+
+def test_a_run_draws_its_columns_as_svg():
+    """The plot's data lines are the run's columns: each line's points are an affine map
+    of the column against time (to a pixel: points are rounded to whole pixels, and the
+    affine map is fitted to them), with the caption and units
+    of `bgl simulate --plot`."""
+    import xml.etree.ElementTree as ET
+
+    m = bgl.load(ROOT / "examples" / "arresting_gear.bgl")
+    r = m.simulate()
+    svg = r.plot(["THETA", "Q4+Q9"])
+    texts = svg_texts(svg)
+    assert "THETA [deg]" in texts and "Q4, Q9 [ft]" in texts
+    lines = [
+        np.array([[float(v) for v in p.split(",")] for p in line.get("points").split()])
+        for line in ET.fromstring(svg).iter(SVG + "polyline")
+    ]
+    data = [line for line in lines if len(line) == len(r)]
+    assert len(data) == 3
+    for line, name in zip(data, ["THETA", "Q4", "Q9"]):
+        for pixels, values in [(line[:, 0], r.time), (line[:, 1], r[name])]:
+            slope, offset = np.polyfit(values, pixels, 1)
+            assert np.abs(slope * values + offset - pixels).max() <= 1.0, name
+    assert r._repr_svg_().startswith("<svg")
+    with pytest.raises(KeyError):
+        r.plot(["nothing"])
+    assert m.graph().startswith("<svg") and m._repr_svg_() == m.graph()
+
+
+def test_equations_show_as_latex_in_sympys_hand():
+    """Each state equation in the LaTeX is sympy's printing of the CLI's equation, and
+    sympy reads the CLI's equations as the mass-spring-damper's own: p' = F - k q - b p/m,
+    q' = p/m."""
+    import sympy
+
+    m = bgl.load(ROOT / "examples" / "mass_spring_damper.bgl")
+    latex = m._repr_latex_()
+    assert latex.startswith("$$\\begin{aligned}") and latex.endswith("\\end{aligned}$$")
+    eqs = json.loads(cli("equations", "examples/mass_spring_damper.bgl", "--format", "json"))
+    names = {i: sympy.Symbol(n) for i, n in eqs["identifiers"].items()}
+    p, q, F, k, b, mass = (sympy.Symbol(n) for n in ["mass.p", "spring.q", "F", "k", "b", "m"])
+    expected = {"mass.p": F - k * q - b * p / mass, "spring.q": p / mass}
+    for e in eqs["equations"]:
+        rhs = sympy.sympify(e["sympy"], locals=names)
+        assert sympy.simplify(rhs - expected[e["state"]]) == 0
+        line = f"\\dot{{{sympy.latex(sympy.Symbol(e['state']))}}} &= {sympy.latex(rhs)}"
+        assert line in latex
+
+
+def reference_table():
+    """tests/data/reference/arresting_gear.md: quantity -> values at v0 = 200, 250, 300."""
+    table = {}
+    for line in (ROOT / "tests" / "data" / "reference" / "arresting_gear.md").read_text().splitlines():
+        cells = [c.strip() for c in line.split("|") if c.strip()]
+        if line.startswith("| ") and len(cells) == 5 and cells[0] != "quantity" and not cells[0].startswith("-"):
+            table[cells[0].split()[0]] = [float(c) for c in cells[1:4]]
+    return table
+
+
+def test_the_notebook_reproduces_table_2_and_draws_figures_9_to_11(monkeypatch):
+    """examples/arresting_gear.ipynb, its code cells run in order as Jupyter would: its
+    Table 2 equals the independent reconstruction (scipy) to its printed digits (1e-3
+    relative, or half the last digit printed), and its figures have the seed's curves."""
+    notebook = json.loads((ROOT / "examples" / "arresting_gear.ipynb").read_text())
+    monkeypatch.chdir(ROOT / "examples")
+    namespace = {}
+    for cell in notebook["cells"]:
+        if cell["cell_type"] == "code":
+            exec("".join(cell["source"]), namespace)
+    table = namespace["table"]
+    reference = reference_table()
+    assert len(reference) == 9
+    for quantity, values in reference.items():
+        stat = "final" if quantity in ("Q1", "THETA", "F1") else "max"
+        np.testing.assert_allclose(table[f"{stat}:{quantity}"], values, rtol=1e-3, atol=0.005)
+    for figure, captions in [
+        ("figure_9", ["THETA [deg]", "Q4, Q9 [ft]"]),
+        ("figure_10", ["Q11 [ft]"]),
+        ("figure_11", ["E13 [lb]"]),
+    ]:
+        texts = svg_texts(namespace[figure]._repr_svg_())
+        assert all(c in texts for c in captions), (figure, texts)
