@@ -58,6 +58,7 @@ pub mod code {
     pub const LIMIT_FAILED: Code = Code::warning(506);
     pub const ENERGY: Code = Code::warning(507);
     pub const TABLE_RANGE: Code = Code::warning(508);
+    pub const STIFF: Code = Code::warning(509);
 
     pub const NO_STEADY_STATE: Code = Code::model(701);
     pub const UNKNOWN_SIGNAL: Code = Code::usage(702);
@@ -121,6 +122,7 @@ pub mod code {
         LIMIT_FAILED,
         ENERGY,
         TABLE_RANGE,
+        STIFF,
         NO_STEADY_STATE,
         UNKNOWN_SIGNAL,
         NOT_DIFFERENTIABLE,

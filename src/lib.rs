@@ -77,6 +77,7 @@ pub mod generate;
 pub mod graph;
 pub mod library;
 pub mod lint;
+pub mod lsp;
 pub mod model;
 pub mod pipeline;
 pub mod repl;

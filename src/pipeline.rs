@@ -407,8 +407,12 @@ pub fn instantiate(
     }
     let mut program = compiled.program.clone();
     program.set_parameters(&values);
-    let (y0, warnings) = start_state(analysis, &values, settings.start)?;
+    let (y0, mut warnings) = start_state(analysis, &values, settings.start)?;
     let order = compiled.order.clone();
+    if settings.method == Method::Adams {
+        let y: Vec<f64> = order.iter().map(|&k| y0[k]).collect();
+        warnings.extend(stiff_for_adams(analysis, &mut program, &y, &settings));
+    }
     Ok(Prepared {
         program,
         y0: order.iter().map(|&k| y0[k]).collect(),
@@ -417,6 +421,65 @@ pub fn instantiate(
         state_names: compiled.state_names.clone(),
         warnings,
     })
+}
+
+/// Above this many states the stiffness check's eigenvalues cost more than they tell.
+const STIFFNESS_STATES: usize = 400;
+
+/// A warning when Adams is asked for on a model that is stiff at the start: its fastest
+/// mode (the Jacobian's eigenvalue of largest negative real part, at the start) decays
+/// a thousand times faster than its slowest and than the run is long, and Adams, an
+/// explicit-like method for stability, must keep its steps near that mode's time
+/// constant while BDF need not.
+fn stiff_for_adams(
+    analysis: &Analysis,
+    program: &mut Program,
+    y0: &[f64],
+    settings: &Settings,
+) -> Option<Diagnostic> {
+    let n = program.n;
+    if n == 0 || n > STIFFNESS_STATES || program.m > 0 {
+        return None;
+    }
+    let mut y = y0.to_vec();
+    y.resize(program.width(), 0.0);
+    program.init_modes(settings.start, &y, 0.0);
+    let mut jacobian = nalgebra::DMatrix::<f64>::zeros(n, n);
+    program.jacobian(settings.start, &y, |i, j, v| {
+        if j < n {
+            jacobian[(i, j)] = v;
+        }
+    });
+    if jacobian.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let decays: Vec<f64> = jacobian
+        .complex_eigenvalues()
+        .iter()
+        .map(|l| -l.re)
+        .filter(|r| *r > 0.0 && r.is_finite())
+        .collect();
+    let fastest = decays.iter().copied().fold(0.0, f64::max);
+    let slowest = decays.iter().copied().fold(f64::INFINITY, f64::min);
+    let span = settings.stop - settings.start;
+    let ratio = fastest / slowest;
+    if !(ratio > 1e3 && fastest * span > 1e3) {
+        return None;
+    }
+    Some(
+        Diagnostic::warning(
+            code::STIFF,
+            format!(
+                "the model is stiff at the start: its fastest mode decays in {} s, its slowest in {} (a ratio of {}), and Adams must keep its steps near the fastest for stability over a run of {} s",
+                three_digits(1.0 / fastest),
+                if slowest.is_finite() { format!("{} s", three_digits(1.0 / slowest)) } else { "none".to_string() },
+                three_digits(ratio),
+                format_number(span)
+            ),
+        )
+        .primary(analysis.model.name_span, "stiff")
+        .help("leave out --method adams: BDF (the default) takes steps the slow modes allow"),
+    )
 }
 
 /// The states at the start (in the model's order) for the constant values given (as

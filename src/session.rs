@@ -468,6 +468,12 @@ impl Session {
         })
     }
 
+    /// The component libraries, parsed: the standard library's files and those of the
+    /// folders given.
+    pub fn libraries(&self) -> &[(FileId, ast::File)] {
+        &self.libraries
+    }
+
     /// A parameter's index in the loaded model, or a usage error that suggests the
     /// closest name.
     pub fn parameter(&self, name: &str) -> std::result::Result<usize, Diagnostic> {

@@ -146,6 +146,11 @@ enum Command {
   bgl> :show spring.q
   bgl> :help")]
     Repl(repl::Args),
+    /// A language server over standard input and output, for editors: diagnostics as
+    /// you type, hover, go to definition, completion, document symbols
+    #[command(after_help = "Example (Neovim):
+  vim.lsp.start({ name = 'bgl', cmd = { 'bgl', 'lsp' }, filetypes = { 'bgl' } })")]
+    Lsp,
     /// What a diagnostic's code means, a model that gives it, and what to do (docs/errors.md)
     #[command(after_help = "Example:
   bgl explain E0401")]
@@ -318,6 +323,13 @@ fn run(cli: Cli) -> Outcome {
         Command::Step(args) => linear::step(args, session),
         Command::Repl(args) => repl::run(args, session),
         Command::Explain { code } => explain(code),
+        Command::Lsp => match crate::lsp::serve(&library_folders(&cli.lib)) {
+            Ok(()) => Outcome::Ok,
+            Err(e) => output::usage(
+                Diagnostic::error(code::IO, format!("the language server stopped: {e}"))
+                    .help("bgl lsp talks the Language Server Protocol on standard input and output: start it from an editor"),
+            ),
+        },
         Command::Completions { shell } => {
             use clap::CommandFactory;
             let mut out = Vec::new();

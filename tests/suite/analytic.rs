@@ -185,3 +185,55 @@ fn reversing_a_source_bond_reverses_its_effect() {
     let negated: Vec<f64> = y.iter().map(|v| -v).collect();
     assert!(common::relative_to_range(&negated, &x) < 1e-12);
 }
+
+/// Adams on a stiff model is warned of (W0509) with the modes' time constants. Two
+/// capacitors, C1 = 1e-4 and C2 = 1, joined by R = 1, C2 drained by Rd = 1: the
+/// Jacobian [[-1/(R C1), 1/(R C2)], [1/(R C1), -1/(R C2) - 1/(Rd C2)]] = [[-1e4, 1],
+/// [1e4, -2]] has trace -10002 and determinant 1e4, so eigenvalues -10001.0 and -0.99990:
+/// time constants 1.00e-4 s and 1.00 s, a ratio of 1.00e4 (three digits). With BDF, or on
+/// the mass-spring-damper (not stiff: its modes decay alike), no warning.
+#[test]
+fn adams_on_a_stiff_model_is_warned_of_with_its_modes() {
+    let text = r#"
+model TwoRates
+  Sf s(f = 1);
+  C fast(C = 1e-4);
+  R leak(R = 1);
+  C slow(C = 1);
+  R drain(R = 1);
+  0 a;
+  0 b;
+  1 j;
+  bond s -> a; bond a -> fast; bond a -> j; bond j -> leak; bond j -> b;
+  bond b -> slow; bond b -> drain;
+  experiment(stop = 2);
+end TwoRates;
+"#;
+    let a = common::analyse_text("two.bgl", text);
+    let adams = SimulationOptions {
+        method: bgl::solve::Method::Adams,
+        ..SimulationOptions::default()
+    };
+    let run = common::simulate(&a, &adams);
+    let messages: Vec<String> = run
+        .warnings
+        .iter()
+        .filter(|w| w.code.id() == "W0509")
+        .map(|w| w.message.clone())
+        .collect();
+    assert_eq!(messages.len(), 1, "{:?}", run.warnings);
+    assert!(
+        messages[0].contains("decays in 0.0001 s, its slowest in 1 s (a ratio of 10000)"),
+        "{}",
+        messages[0]
+    );
+    let bdf = common::simulate(&a, &SimulationOptions::default());
+    assert!(bdf.warnings.iter().all(|w| w.code.id() != "W0509"));
+    let msd = common::analyse("examples/mass_spring_damper.bgl");
+    let run = common::simulate(&msd, &adams);
+    assert!(
+        run.warnings.iter().all(|w| w.code.id() != "W0509"),
+        "{:?}",
+        run.warnings
+    );
+}

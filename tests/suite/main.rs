@@ -11,6 +11,7 @@ mod first_models;
 mod landing_gear;
 mod linear;
 mod loops;
+mod lsp;
 mod multibody;
 mod nonlinear;
 mod parser;
