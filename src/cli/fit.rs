@@ -1,6 +1,8 @@
 //! `bgl fit`: least-squares values of chosen parameters for measured columns.
 
-use super::output::{distinct_outputs, fail, print_diagnostics, usage, write_json, write_output};
+use super::output::{
+    distinct_outputs, fail, print_diagnostics, usage, write_json, write_output, write_plot,
+};
 use super::progress::Bar;
 use super::run_args::RunArgs;
 use super::{apply_set, load, Format, Outcome};
@@ -110,16 +112,9 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
                 Some((n.clone(), units.get(column)?.clone()))
             })
             .collect();
-        let svg = match report::trajectory_svg(&compared, "measured and fitted", &panels, &units) {
-            Ok(svg) => svg,
-            Err(e) => {
-                return usage(
-                    Diagnostic::error(code::IO, format!("cannot draw the plot: {e}"))
-                        .help("report this as a bug"),
-                )
-            }
-        };
-        if let Outcome::UsageError = write_output(Some(p), &svg) {
+        if let Outcome::UsageError =
+            write_plot(p, &compared, "measured and fitted", &panels, &units)
+        {
             return Outcome::UsageError;
         }
     }

@@ -131,3 +131,20 @@ pub fn cannot_write(output: Option<&Path>, e: &std::io::Error) -> Outcome {
             .help("nothing was kept: free space on the device, or write somewhere else with -o"),
     )
 }
+
+/// Draws `t`'s panels as SVG into `path` (whole or not at all).
+pub fn write_plot(
+    path: &Path,
+    t: &crate::pipeline::Trajectory,
+    title: &str,
+    panels: &[Vec<usize>],
+    units: &std::collections::HashMap<String, String>,
+) -> Outcome {
+    match report::trajectory_svg(t, title, panels, units) {
+        Ok(svg) => write_output(Some(path), &svg),
+        Err(e) => usage(
+            Diagnostic::error(code::IO, format!("cannot draw the plot: {e}"))
+                .help("report this as a bug"),
+        ),
+    }
+}

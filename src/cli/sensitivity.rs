@@ -1,11 +1,11 @@
 //! `bgl sensitivity`: the run's forward sensitivities to chosen parameters, over time
 //! (CSV, a plot) or of its summaries.
 
-use super::output::{distinct_outputs, usage, write_json, write_output};
+use super::output::{distinct_outputs, usage, write_json, write_output, write_plot};
 use super::progress::Bar;
 use super::run_args::RunArgs;
 use super::{apply_set, load, Format, Outcome};
-use crate::diagnostics::{code, Diagnostic};
+use crate::diagnostics::Diagnostic;
 use crate::report::{self, SummarySensitivity};
 use crate::Session;
 use std::path::PathBuf;
@@ -113,16 +113,7 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
             })
             .collect();
         let title = format!("sensitivities to {}", params.join(", "));
-        let svg = match report::trajectory_svg(&scaled, &title, &groups, &units) {
-            Ok(svg) => svg,
-            Err(e) => {
-                return usage(
-                    Diagnostic::error(code::IO, format!("cannot draw the plot: {e}"))
-                        .help("report this as a bug"),
-                )
-            }
-        };
-        if let Outcome::UsageError = write_output(Some(p), &svg) {
+        if let Outcome::UsageError = write_plot(p, &scaled, &title, &groups, &units) {
             return Outcome::UsageError;
         }
     }

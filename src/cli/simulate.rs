@@ -1,10 +1,11 @@
 //! `bgl simulate`: integrate the model and write its trajectory, a plot or a summary.
 
-use super::output::{cannot_write, distinct_outputs, fail, print_diagnostics, usage, write_output};
+use super::output::{
+    cannot_write, distinct_outputs, fail, print_diagnostics, usage, write_output, write_plot,
+};
 use super::progress::Bar;
 use super::run_args::RunArgs;
 use super::{apply_set, load, Format, Outcome};
-use crate::diagnostics::{code, Diagnostic};
 use crate::pipeline::SimulationOptions;
 use crate::report::{self, format_value};
 use crate::Session;
@@ -159,16 +160,7 @@ fn collected(args: &Args, session: &mut Session) -> Outcome {
     if let Some(p) = &args.plot {
         let panels = report::select_panels(&trajectory.names, &args.vars);
         let units = report::column_units(&a.model);
-        let svg = match report::trajectory_svg(&trajectory, &a.model.name, &panels, &units) {
-            Ok(svg) => svg,
-            Err(e) => {
-                return usage(
-                    Diagnostic::error(code::IO, format!("cannot draw the plot: {e}"))
-                        .help("report this as a bug"),
-                )
-            }
-        };
-        if let Outcome::UsageError = write_output(Some(p), &svg) {
+        if let Outcome::UsageError = write_plot(p, &trajectory, &a.model.name, &panels, &units) {
             return Outcome::UsageError;
         }
     }

@@ -265,6 +265,29 @@ pub(crate) fn limit_step<'s>(
     }
 }
 
+/// A run of a system with nothing to integrate: its outputs at each output time.
+fn without_variables<S: HybridSystem>(
+    system: &mut S,
+    y: &[f64],
+    settings: &Settings,
+    record: &mut impl FnMut(f64, &[f64]) -> bool,
+) -> Run {
+    let mut row = vec![0.0; system.output_count()];
+    let mut interrupted = None;
+    for t in settings.output_times() {
+        system.outputs(t, y, &mut row);
+        if !record(t, &row) {
+            interrupted = Some(t);
+            break;
+        }
+    }
+    Run {
+        solver: "nothing to integrate".to_string(),
+        interrupted,
+        ..Run::default()
+    }
+}
+
 /// Integrates `program` from the states `y0`, calling `record(t, row)` at every output
 /// time and at a stop, with the states and then the outputs in `row`; `record` answering
 /// `false` ends the run there.
@@ -275,21 +298,8 @@ pub fn run(
     mut record: impl FnMut(f64, &[f64]) -> bool,
 ) -> Result<Run, Failure> {
     if program.width() == 0 {
-        // Nothing to integrate: a model of sources and resistors only.
-        let mut row = vec![0.0; program.output_count()];
-        let mut interrupted = None;
-        for t in settings.output_times() {
-            program.outputs(t, &[], &mut row);
-            if !record(t, &row) {
-                interrupted = Some(t);
-                break;
-            }
-        }
-        return Ok(Run {
-            solver: "nothing to integrate".to_string(),
-            interrupted,
-            ..Run::default()
-        });
+        // A model of sources and resistors only.
+        return Ok(without_variables(program, &[], settings, &mut record));
     }
     let _flush = sundials::FlushSubnormals::new();
     let settings = &*limit_step(settings, program);

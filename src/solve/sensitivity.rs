@@ -415,21 +415,13 @@ pub fn run_sensitive(
     let mut y = y0.to_vec();
     y.resize(system.width(), 0.0);
     if n + m == 0 {
-        // Nothing to integrate: the outputs and their sensitivities at each output time.
-        let mut row = vec![0.0; system.output_count()];
-        let mut interrupted = None;
-        for t in settings.output_times() {
-            system.outputs(t, &y, &mut row);
-            if !record(t, &row) {
-                interrupted = Some(t);
-                break;
-            }
-        }
-        return Ok(Run {
-            solver: "nothing to integrate".to_string(),
-            interrupted,
-            ..Run::default()
-        });
+        // The outputs and their sensitivities at each output time.
+        return Ok(super::without_variables(
+            &mut system,
+            &y,
+            settings,
+            &mut record,
+        ));
     }
     let _flush = sundials::FlushSubnormals::new();
     // The modes from the start (the algebraic variables are settled by IDA, from 0).

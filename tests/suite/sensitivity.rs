@@ -508,3 +508,19 @@ fn the_readmes_sensitivity_and_fit_output_is_what_bgl_prints() {
         assert_eq!(stdout(&o), shown, "{line}");
     }
 }
+
+/// A model without states: i = U·sin(t)/R, so ∂i/∂U = sin(t)/R exactly at every row.
+#[test]
+fn a_model_without_states_has_the_sensitivities_of_its_outputs() {
+    let s = session("tests/data/exports/nostate.bgl");
+    let sens = s.sensitivities(&tight(), &["U"]).expect("sensitivities");
+    let i = sens
+        .trajectory
+        .names
+        .iter()
+        .position(|n| n == "i")
+        .expect("i");
+    for (t, by) in sens.trajectory.times.iter().zip(&sens.by[0]) {
+        assert!((by[i] - t.sin() / 4.0).abs() < 1e-15, "{t}: {}", by[i]);
+    }
+}
