@@ -140,8 +140,14 @@ impl Document {
         let g = &a.model.graph;
         let inside =
             |s: Span| s.file == self.file && s.start as usize <= offset && offset <= s.end as usize;
-        let text = self.text();
-        let declaration = |s: Span| text[s.start as usize..s.end as usize].trim().to_string();
+        // A flattened component's parts are declared in the library's file.
+        let declaration = |s: Span| {
+            let text = self.source(s.file).1;
+            text.get(s.start as usize..s.end as usize)
+                .unwrap_or("")
+                .trim()
+                .to_string()
+        };
         // The name under the cursor, wherever it is written (`mass.p` is `mass`'s).
         let word = self.word_at(offset).map_or("", |(_, w)| w);
         let named = |n: &&crate::graph::Node| {
@@ -182,8 +188,12 @@ impl Document {
             .nodes()
             .map(|n| g.node(n))
             .filter(|n| {
+                let of = |w: &str| !w.is_empty() && n.name.starts_with(&format!("{w}."));
                 n.instance.is_some_and(inside)
-                    || (!word.is_empty() && n.name.starts_with(&format!("{word}.")))
+                    || of(word)
+                    || word
+                        .rsplit_once('.')
+                        .is_some_and(|(instance, _)| of(instance))
             })
             .map(|n| n.name.as_str())
             .collect();

@@ -252,7 +252,10 @@ fn the_language_server_answers_as_an_editor_asks() {
 fn definition_reaches_into_the_standard_library() {
     let mut c = Client::start();
     let uri = "file:///tmp/bgl-lsp-test/landing_gear_components.bgl";
-    let text = common::read("examples/landing_gear_components.bgl");
+    let text = common::read("examples/landing_gear_components.bgl").replace(
+        "  experiment(",
+        "  output Real speed = body.mass.f;\n  experiment(",
+    );
     c.notify(
         "textDocument/didOpen",
         json!({"textDocument": {"uri": uri, "languageId": "bgl", "version": 1, "text": text}}),
@@ -281,6 +284,19 @@ fn definition_reaches_into_the_standard_library() {
     let shown = hover["result"]["contents"]["value"].as_str().unwrap_or("");
     assert!(
         shown.contains("a component instance") && shown.contains("tyre."),
+        "{shown}"
+    );
+    // A component's port, written in a bond, is its instance's.
+    let (line, column) = find(&text, "bond tyre.b", 6);
+    let hover = c.request("textDocument/hover", at(uri, line, column));
+    let shown = hover["result"]["contents"]["value"].as_str().unwrap_or("");
+    assert!(shown.contains("`tyre.spring`"), "{shown}");
+    // A component's element, declared in the library: its declaration quoted from there.
+    let (line, column) = find(&text, "body.mass.f", 3);
+    let hover = c.request("textDocument/hover", at(uri, line, column));
+    let shown = hover["result"]["contents"]["value"].as_str().unwrap_or("");
+    assert!(
+        shown.contains("**I** `body.mass`") && shown.contains("I mass("),
         "{shown}"
     );
     c.finish();
