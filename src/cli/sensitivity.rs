@@ -7,6 +7,7 @@ use super::run_args::RunArgs;
 use super::{apply_set, load, Format, Outcome};
 use crate::diagnostics::Diagnostic;
 use crate::report::{self, SummarySensitivity};
+use crate::study::Scale;
 use crate::Session;
 use std::path::PathBuf;
 
@@ -31,9 +32,13 @@ pub struct Args {
     #[arg(short, long = "output-file", value_name = "OUT.csv")]
     output: Option<PathBuf>,
     /// Also draw each column's sensitivities against time, scaled by the parameter
-    /// (k*d(x)/d(k), in x's unit), a panel a column
+    /// (k*d(x)/d(k), in x's unit; with --relative dln(x)/dln(k)), a panel a column
     #[arg(long, value_name = "OUT.svg")]
     plot: Option<PathBuf>,
+    /// Relative sensitivities, dln(x)/dln(k), in the CSV and the plot (NaN where x is
+    /// zero)
+    #[arg(long)]
+    relative: bool,
     /// The form of the --of table
     #[arg(long, value_enum, default_value_t = Format::Text)]
     format: Format,
@@ -99,7 +104,12 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
     }
     super::output::print_diagnostics(&sens.trajectory.warnings, session.sources());
     if let Some(p) = &args.plot {
-        let (scaled, groups) = sens.as_trajectory(&chosen, true);
+        let scale = if args.relative {
+            Scale::Relative
+        } else {
+            Scale::ByParameter
+        };
+        let (scaled, groups) = sens.as_trajectory(&chosen, scale);
         let units = session.analysis().map(|a| report::column_units(&a.model));
         let units = units.unwrap_or_default();
         // Each sensitivity has its column's unit.
@@ -118,7 +128,12 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
         }
     }
     if wanted.is_empty() || args.output.is_some() {
-        let (t, _) = sens.as_trajectory(&chosen, false);
+        let scale = if args.relative {
+            Scale::Relative
+        } else {
+            Scale::Absolute
+        };
+        let (t, _) = sens.as_trajectory(&chosen, scale);
         if let Outcome::UsageError =
             write_output(args.output.as_deref(), &report::trajectory_csv(&t))
         {

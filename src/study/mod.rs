@@ -10,7 +10,7 @@ mod values;
 
 pub use fit::{fit, levenberg_marquardt, Fit, Fitted, Measurements, Unknown};
 pub use sample::{draw, Law};
-pub use sensitivity::{sensitivities, Sensitivities, MAX_VALUES};
+pub use sensitivity::{sensitivities, Scale, Sensitivities, MAX_VALUES};
 pub use statistics::{percentile, spread, Spread};
 pub use sweep::{
     sweep, wanted, Axis, Plan, Sampled, Spec, Statistic, Summarised, SweepRow, Wanted,

@@ -200,12 +200,23 @@ impl Sensitivities {
     }
 }
 
+/// How [`Sensitivities::as_trajectory`] gives a sensitivity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Scale {
+    /// `d(x)/d(k)`.
+    Absolute,
+    /// `k*d(x)/d(k)`: the change of `x` for a relative change of `k`, in `x`'s unit, so
+    /// that parameters compare on one axis.
+    ByParameter,
+    /// `dln(x)/dln(k)`, 20-sim's relative sensitivity: not a number where `x` is zero.
+    Relative,
+}
+
 impl Sensitivities {
     /// The sensitivities of the `columns` (indices into the run's) as a trajectory, a
-    /// column for each column and parameter: `d(x)/d(k)`, or with `scaled` `k*d(x)/d(k)`
-    /// (the change of `x` for a relative change of `k`, in `x`'s unit: parameters compare
-    /// on one axis). Also, for each column, the indices of its sensitivities.
-    pub fn as_trajectory(&self, columns: &[usize], scaled: bool) -> (Trajectory, Vec<Vec<usize>>) {
+    /// column for each column and parameter, scaled as asked; also, for each column, the
+    /// indices of its sensitivities.
+    pub fn as_trajectory(&self, columns: &[usize], scale: Scale) -> (Trajectory, Vec<Vec<usize>>) {
         let t = &self.trajectory;
         let mut names = Vec::new();
         let mut groups = Vec::new();
@@ -213,10 +224,11 @@ impl Sensitivities {
             let mut group = Vec::new();
             for (p, _) in &self.parameters {
                 group.push(names.len());
-                names.push(if scaled {
-                    format!("{p}*d({})/d({p})", t.names[c])
-                } else {
-                    format!("d({})/d({p})", t.names[c])
+                let x = &t.names[c];
+                names.push(match scale {
+                    Scale::Absolute => format!("d({x})/d({p})"),
+                    Scale::ByParameter => format!("{p}*d({x})/d({p})"),
+                    Scale::Relative => format!("dln({x})/dln({p})"),
                 });
             }
             groups.push(group);
@@ -226,12 +238,14 @@ impl Sensitivities {
                 columns
                     .iter()
                     .flat_map(|&c| {
-                        self.by
-                            .iter()
-                            .zip(&self.parameters)
-                            .map(move |(by, (_, value))| {
-                                by[r][c] * if scaled { *value } else { 1.0 }
-                            })
+                        self.by.iter().zip(&self.parameters).map(
+                            move |(by, (_, value))| match scale {
+                                Scale::Absolute => by[r][c],
+                                Scale::ByParameter => by[r][c] * value,
+                                Scale::Relative if t.rows[r][c] == 0.0 => f64::NAN,
+                                Scale::Relative => by[r][c] * value / t.rows[r][c],
+                            },
+                        )
                     })
                     .collect()
             })

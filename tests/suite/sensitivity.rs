@@ -524,3 +524,57 @@ fn a_model_without_states_has_the_sensitivities_of_its_outputs() {
         assert!((by[i] - t.sin() / 4.0).abs() < 1e-15, "{t}: {}", by[i]);
     }
 }
+
+/// Relative sensitivities over time (`--relative`): a capacitor discharging through a
+/// resistor, q = q0·exp(−t/(R·C)), has ∂ln q/∂ln R = ∂ln q/∂ln C = t/(R·C) (here t) and
+/// ∂ln q/∂ln q0 = 1 at every time. Bound: 1e-8 (rtol 1e-10 of q, over q's own scale).
+#[test]
+fn relative_sensitivities_over_time_follow_the_closed_form() {
+    let dir = std::env::temp_dir().join(format!("bgl-relative-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a folder");
+    let model = dir.join("discharge.bgl");
+    std::fs::write(
+        &model,
+        r#"model Discharge
+  parameter Real R = 2;
+  parameter Real Cap = 0.5;
+  parameter Real q0 = 3;
+  C c(C = Cap, q0 = q0);
+  R r(R = R);
+  bond c -> r;
+  experiment(stop = 2, interval = 0.1);
+end Discharge;
+"#,
+    )
+    .expect("the model");
+    let o = bgl(&[
+        "sensitivity",
+        model.to_str().expect("a path"),
+        "--params",
+        "R,Cap,q0",
+        "--relative",
+        "--rtol",
+        "1e-10",
+    ]);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = stdout(&o);
+    let mut lines = out.lines();
+    assert_eq!(
+        lines.next(),
+        Some("time,dln(c.q)/dln(R),dln(c.q)/dln(Cap),dln(c.q)/dln(q0)")
+    );
+    let mut rows = 0;
+    for line in lines {
+        let v: Vec<f64> = line
+            .split(',')
+            .map(|x| x.parse().expect("a number"))
+            .collect();
+        let t = v[0];
+        for (got, want) in [(v[1], t), (v[2], t), (v[3], 1.0)] {
+            assert!((got - want).abs() < 1e-8, "t = {t}: {got} against {want}");
+        }
+        rows += 1;
+    }
+    assert_eq!(rows, 21);
+}
