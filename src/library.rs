@@ -42,7 +42,7 @@ pub fn load(sources: &mut Sources, dirs: &[PathBuf]) -> Result<Vec<(FileId, ast:
         match files_in(dir) {
             Ok(files) => {
                 for f in files {
-                    match std::fs::read_to_string(&f) {
+                    match crate::source::read_text(&f) {
                         Ok(t) => texts.push((f.display().to_string(), t)),
                         Err(e) => errors.push(unreadable(&f, &e)),
                     }

@@ -95,7 +95,7 @@ impl Session {
 
     /// Reads and analyses a model file; a file that cannot be read is a usage error.
     pub fn load_file(&mut self, path: &Path) -> Result<&Analysis> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
+        let text = crate::source::read_text(path).map_err(|e| {
             vec![Diagnostic::error(
                 code::USAGE,
                 format!("cannot read `{}`: {e}", path.display()),

@@ -118,3 +118,25 @@ fn floor_char_boundary(text: &str, mut i: usize) -> usize {
     }
     i
 }
+
+/// The largest input file bgl reads (a model, a library file, measurements): far above
+/// any real one, so that a device or a runaway file (`/dev/zero`) is an error, not a hang.
+pub const MAX_FILE_BYTES: u64 = 64 << 20;
+
+/// A text file's contents, or an error if it is not UTF-8 or larger than
+/// [`MAX_FILE_BYTES`].
+pub fn read_text(path: &std::path::Path) -> std::io::Result<String> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?
+        .take(MAX_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > MAX_FILE_BYTES {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("larger than {} MiB", MAX_FILE_BYTES >> 20),
+        ));
+    }
+    String::from_utf8(bytes)
+        .map_err(|_| std::io::Error::new(std::io::ErrorKind::InvalidData, "not UTF-8 text"))
+}

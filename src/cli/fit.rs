@@ -62,7 +62,7 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
     if let Err(o) = apply_set(session, &args.set) {
         return o;
     }
-    let text = match std::fs::read_to_string(&args.data) {
+    let text = match crate::source::read_text(&args.data) {
         Ok(t) => t,
         Err(e) => {
             return usage(

@@ -220,3 +220,22 @@ end CompBlow;";
         d[0].notes
     );
 }
+
+/// A file without end (a device) is refused once it passes the size bgl reads, rather
+/// than read until memory runs out: as a model and as measurements.
+#[test]
+fn an_endless_input_file_is_refused_not_read_forever() {
+    let o = crate::common::bgl(&["check", "/dev/zero"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(crate::common::stderr(&o).contains("larger than 64 MiB"));
+    let o = crate::common::bgl(&[
+        "fit",
+        "examples/mass_spring_damper.bgl",
+        "--data",
+        "/dev/zero",
+        "--params",
+        "k",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(crate::common::stderr(&o).contains("larger than 64 MiB"));
+}
