@@ -34,6 +34,8 @@ pub mod code {
     pub const SHADOWED: Code = Code::warning(215);
     pub const UNUSED: Code = Code::warning(216);
     pub const SUSPICIOUS_MODULUS: Code = Code::warning(217);
+    pub const UNITS: Code = Code::warning(218);
+    pub const BAD_UNIT: Code = Code::warning(219);
     pub const PORT: Code = Code::model(308);
 
     pub const UNKNOWN_BOND_END: Code = Code::model(301);
@@ -101,6 +103,8 @@ pub mod code {
         SHADOWED,
         UNUSED,
         SUSPICIOUS_MODULUS,
+        UNITS,
+        BAD_UNIT,
         PORT,
         UNKNOWN_BOND_END,
         BOND_TO_PARAMETER,

@@ -89,6 +89,7 @@ pub mod study;
 pub use session::Session;
 pub mod symbolic;
 pub mod syntax;
+pub mod units;
 
 #[cfg(test)]
 mod tests {

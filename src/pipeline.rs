@@ -120,6 +120,7 @@ fn stages(
         errors
     };
     let mut model = elaborate(ast, file, &components).map_err(with_warnings)?;
+    let units = crate::units::check(ast, file, &components);
     crate::lint::add_table_checks(&mut model);
     if energy {
         crate::audit::add_energy(&mut model);
@@ -146,6 +147,7 @@ fn stages(
             &model, &equations, &causality, *n, divisor,
         ));
     }
+    warnings.extend(units);
     warnings.extend(crate::lint::lint(&model, file));
     Ok(Analysis {
         file,

@@ -62,6 +62,9 @@ pub struct Cli {
     /// Treat the model's warnings as errors: the command stops before it runs (exit 1)
     #[arg(long, global = true)]
     deny_warnings: bool,
+    /// Treat units that disagree (W0218, W0219) as errors: the command stops before it runs (exit 1)
+    #[arg(long, global = true)]
+    strict_units: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -296,8 +299,12 @@ fn library_folders(lib: &[PathBuf]) -> Vec<PathBuf> {
 /// `--deny-warnings`, for every command that loads a model.
 static DENY_WARNINGS: AtomicBool = AtomicBool::new(false);
 
+/// `--strict-units`, for every command that loads a model.
+static STRICT_UNITS: AtomicBool = AtomicBool::new(false);
+
 fn run(cli: Cli) -> Outcome {
     DENY_WARNINGS.store(cli.deny_warnings, Ordering::Relaxed);
+    STRICT_UNITS.store(cli.strict_units, Ordering::Relaxed);
     let session = match Session::with_libraries(&library_folders(&cli.lib)) {
         Ok(s) => s,
         Err(d) => return fail(&d, &Sources::new()),
@@ -345,6 +352,19 @@ fn load<'s>(session: &'s mut Session, path: &Path) -> Result<&'s Analysis, Outco
         return Err(fail(&d, session.sources()));
     }
     let a = session.analysis().map_err(|d| fail(&d, &Sources::new()))?;
+    let is_unit = |d: &Diagnostic| d.code == code::UNITS || d.code == code::BAD_UNIT;
+    if STRICT_UNITS.load(Ordering::Relaxed) && a.warnings.iter().any(is_unit) {
+        let mut shown = a.warnings.clone();
+        for d in shown.iter_mut().filter(|d| is_unit(d)) {
+            d.severity = crate::diagnostics::Severity::Error;
+        }
+        print_diagnostics(&shown, session.sources());
+        output::tell(&format!(
+            "error: {} unit problem(s) and --strict-units: nothing was run\n",
+            shown.iter().filter(|d| d.is_error()).count()
+        ));
+        return Err(Outcome::ModelError);
+    }
     print_diagnostics(&a.warnings, session.sources());
     if DENY_WARNINGS.load(Ordering::Relaxed) && !a.warnings.is_empty() {
         output::tell(&format!(

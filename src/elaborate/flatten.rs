@@ -27,7 +27,7 @@ impl<'a> Library<'a> {
 
     /// The component a type name means: in the packages around the component being
     /// expanded (`package`, innermost first), then as written, then through the imports.
-    fn resolve(
+    pub(crate) fn resolve(
         &self,
         name: &str,
         package: &str,
@@ -410,7 +410,7 @@ fn instantiate(
                     .map(|p| ast::ParameterDecl {
                         name: renamer.ident(&p.name),
                         value: p.value.map(|v| renamer.expr(&v)),
-                        doc: p.doc,
+                        ..p
                     })
                     .collect(),
             ),
@@ -532,12 +532,12 @@ impl Renamer<'_> {
             Statement::Output(o) => Statement::Output(ast::OutputDecl {
                 name: self.ident(&o.name),
                 value: self.expr(&o.value),
-                doc: o.doc,
+                ..o
             }),
             Statement::Input(o) => Statement::Input(ast::OutputDecl {
                 name: self.ident(&o.name),
                 value: self.expr(&o.value),
-                doc: o.doc,
+                ..o
             }),
             Statement::State(s) => Statement::State(ast::StateDecl {
                 name: self.ident(&s.name),

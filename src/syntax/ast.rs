@@ -119,6 +119,8 @@ pub enum Statement {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParameterDecl {
     pub name: Ident,
+    /// `(unit = "kg")`; a unit may also be given in brackets in the documentation.
+    pub unit: Option<Doc>,
     /// None for a component's required parameter.
     pub value: Option<Expr>,
     pub doc: Option<Doc>,
@@ -166,6 +168,9 @@ pub struct PortDecl {
     /// or out of it.
     pub direction: Option<Ident>,
     pub names: Vec<Ident>,
+    /// `port a: rotation;`: the physical domain, which gives the port's effort and flow
+    /// their units.
+    pub domain: Option<Ident>,
     pub span: Span,
 }
 
@@ -186,6 +191,8 @@ pub struct ExperimentDecl {
 #[derive(Clone, Debug, PartialEq)]
 pub struct TableDecl {
     pub name: Ident,
+    /// `(x = "m", y = "N")`: the units of the argument and of the value.
+    pub units: Vec<(Ident, Doc)>,
     pub rows: Vec<Vec<Expr>>,
     pub span: Span,
 }
@@ -193,6 +200,7 @@ pub struct TableDecl {
 #[derive(Clone, Debug, PartialEq)]
 pub struct OutputDecl {
     pub name: Ident,
+    pub unit: Option<Doc>,
     pub value: Expr,
     pub doc: Option<Doc>,
 }

@@ -204,6 +204,40 @@ pub(crate) fn stop_keyword(word: &ast::Ident, diags: &mut Vec<Diagnostic>) {
     }
 }
 
+/// Text-valued modifiers (`(x = "m", y = "N")`), each named one of `allowed`; another
+/// name is an error.
+pub(crate) fn modifiers(
+    given: Option<Vec<(ast::Ident, ast::Doc)>>,
+    allowed: &[&str],
+    diags: &mut Vec<Diagnostic>,
+) -> Vec<(ast::Ident, ast::Doc)> {
+    let mut kept = Vec::new();
+    for (name, text) in given.unwrap_or_default() {
+        if allowed.contains(&name.name.as_str()) {
+            kept.push((name, text));
+        } else {
+            let list = allowed.iter().map(|a| format!("`{a}`")).collect::<Vec<_>>();
+            diags.push(
+                Diagnostic::error(
+                    code::UNKNOWN_ARGUMENT,
+                    format!("`{}` is not a modifier here", name.name),
+                )
+                .primary(name.span, "unknown modifier")
+                .help(format!("the modifiers here are {}", list.join(" and "))),
+            );
+        }
+    }
+    kept
+}
+
+/// `(unit = "kg")` on a parameter, an output or an input.
+pub(crate) fn unit_modifier(
+    given: Option<Vec<(ast::Ident, ast::Doc)>>,
+    diags: &mut Vec<Diagnostic>,
+) -> Option<ast::Doc> {
+    modifiers(given, &["unit"], diags).pop().map(|(_, d)| d)
+}
+
 pub(crate) fn binary(op: BinOp, a: Expr, b: Expr, span: Span) -> Expr {
     Expr {
         kind: ExprKind::Binary(op, Box::new(a), Box::new(b)),

@@ -29,6 +29,10 @@ pub fn statement_text(st: &Statement) -> Option<String> {
         d.as_ref()
             .map_or(String::new(), |d| format!(" \"{}\"", d.text))
     };
+    let unit = |d: &Option<super::ast::Doc>| {
+        d.as_ref()
+            .map_or(String::new(), |d| format!("(unit = \"{}\")", d.text))
+    };
     let args = |args: &[super::ast::Argument]| {
         args.iter()
             .map(|a| format!("{} = {}", a.name.name, expr_text(&a.value)))
@@ -44,9 +48,12 @@ pub fn statement_text(st: &Statement) -> Option<String> {
     };
     Some(match st {
         Statement::Parameters(ps) => {
-            let one = |p: &ParameterDecl| match &p.value {
-                Some(v) => format!("{} = {}{}", p.name.name, expr_text(v), doc(&p.doc)),
-                None => format!("{}{}", p.name.name, doc(&p.doc)),
+            let one = |p: &ParameterDecl| {
+                let unit = unit(&p.unit);
+                match &p.value {
+                    Some(v) => format!("{}{unit} = {}{}", p.name.name, expr_text(v), doc(&p.doc)),
+                    None => format!("{}{unit}{}", p.name.name, doc(&p.doc)),
+                }
             };
             let list: Vec<String> = ps.iter().map(one).collect();
             format!("parameter Real {};", list.join(", "))
@@ -80,17 +87,29 @@ pub fn statement_text(st: &Statement) -> Option<String> {
                 .iter()
                 .map(|r| r.iter().map(expr_text).collect::<Vec<_>>().join(", "))
                 .collect();
-            format!("table {} = [{}];", t.name.name, rows.join("; "))
+            let units: Vec<String> = t
+                .units
+                .iter()
+                .map(|(n, d)| format!("{} = \"{}\"", n.name, d.text))
+                .collect();
+            let units = if units.is_empty() {
+                String::new()
+            } else {
+                format!("({})", units.join(", "))
+            };
+            format!("table {}{units} = [{}];", t.name.name, rows.join("; "))
         }
         Statement::Output(o) => format!(
-            "output Real {} = {}{};",
+            "output Real {}{} = {}{};",
             o.name.name,
+            unit(&o.unit),
             expr_text(&o.value),
             doc(&o.doc)
         ),
         Statement::Input(o) => format!(
-            "input Real {} = {}{};",
+            "input Real {}{} = {}{};",
             o.name.name,
+            unit(&o.unit),
             expr_text(&o.value),
             doc(&o.doc)
         ),
@@ -110,7 +129,11 @@ pub fn statement_text(st: &Statement) -> Option<String> {
                 .direction
                 .as_ref()
                 .map_or(String::new(), |d| format!("{} ", d.name));
-            format!("port {direction}{};", names(&p.names))
+            let domain = p
+                .domain
+                .as_ref()
+                .map_or(String::new(), |d| format!(": {}", d.name));
+            format!("port {direction}{}{domain};", names(&p.names))
         }
         Statement::Import(i) => format!(
             "import {}{};",

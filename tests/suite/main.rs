@@ -20,3 +20,4 @@ mod repl;
 mod robustness;
 mod sensitivity;
 mod studies;
+mod units;
