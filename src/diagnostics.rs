@@ -36,6 +36,7 @@ pub mod code {
     pub const SUSPICIOUS_MODULUS: Code = Code::warning(217);
     pub const UNITS: Code = Code::warning(218);
     pub const BAD_UNIT: Code = Code::warning(219);
+    pub const JUMP: Code = Code::warning(220);
     pub const PORT: Code = Code::model(308);
 
     pub const UNKNOWN_BOND_END: Code = Code::model(301);
@@ -105,6 +106,7 @@ pub mod code {
         SUSPICIOUS_MODULUS,
         UNITS,
         BAD_UNIT,
+        JUMP,
         PORT,
         UNKNOWN_BOND_END,
         BOND_TO_PARAMETER,
@@ -339,9 +341,7 @@ fn render_one(d: &Diagnostic, sources: &Sources, color: bool, out: &mut Vec<u8>)
         // Nothing in the source to point at (a usage or I/O error).
         let word = if d.is_error() { "Error" } else { "Warning" };
         out.extend(format!("[{}] {}: {}\n", d.code, word, d.message).into_bytes());
-        if let Some(help) = &d.help {
-            out.extend(format!("    Help: {help}\n").into_bytes());
-        }
+        out.extend(format!("    Help: {}\n", help_line(d)).into_bytes());
         for note in &d.notes {
             out.extend(format!("    Note: {note}\n").into_bytes());
         }
@@ -383,15 +383,24 @@ fn render_one(d: &Diagnostic, sources: &Sources, color: bool, out: &mut Vec<u8>)
         }
         report = report.with_label(l);
     }
-    if let Some(help) = &d.help {
-        report = report.with_help(help);
-    }
+    report = report.with_help(help_line(d));
     for note in &d.notes {
         report = report.with_note(note);
     }
     let cache = ariadne::sources(sources.files().map(|f| (f.name.clone(), f.text.clone())));
     // Writing into a Vec cannot fail; a failure would only lose this one report.
     let _ = report.finish().write(cache, &mut *out);
+}
+
+/// A diagnostic's hint, with the command that explains its code.
+fn help_line(d: &Diagnostic) -> String {
+    match &d.help {
+        Some(help) => format!("{help} (`bgl explain {}`)", d.code),
+        None => format!(
+            "`bgl explain {}` says what this means and how to fix it",
+            d.code
+        ),
+    }
 }
 
 /// Diagnostics as JSON objects with byte offsets and 1-based lines and columns.

@@ -8,24 +8,30 @@ use crate::graph::{ElementKind, LawForm};
 use crate::model::Model;
 use crate::source::FileId;
 use crate::symbolic::{format_number, Sym};
+use crate::syntax::ast;
 use std::collections::HashSet;
 
 /// The model's warnings; only what the model in `file` declares itself (not a library's
 /// or a component's).
-pub fn lint(model: &Model, file: FileId) -> Vec<Diagnostic> {
-    let mut warnings = unused_parameters(model, file);
+pub fn lint(model: &Model, tree: &ast::Model, file: FileId) -> Vec<Diagnostic> {
+    let mut warnings = unused(model, tree, file);
     warnings.extend(moduli(model, file));
+    warnings.extend(jumps(model, file));
     warnings
 }
 
-/// Parameters that no law, start value, output, state, limit, stop condition, setting or
-/// other parameter reads.
-fn unused_parameters(model: &Model, file: FileId) -> Vec<Diagnostic> {
+/// Parameters, inputs and tables that no law, start value, output, state, limit, stop
+/// condition, setting or other parameter reads.
+fn unused(model: &Model, tree: &ast::Model, file: FileId) -> Vec<Diagnostic> {
     let mut read: HashSet<Sym> = HashSet::new();
+    let mut tables: HashSet<String> = HashSet::new();
     let mut visit = |e: &crate::symbolic::Expr| {
         e.for_each_sym(&mut |s| {
             read.insert(s);
-        })
+        });
+        e.for_each_table(&mut |t, _| {
+            tables.insert(t.name.clone());
+        });
     };
     let g = &model.graph;
     for n in g.nodes() {
@@ -53,10 +59,11 @@ fn unused_parameters(model: &Model, file: FileId) -> Vec<Diagnostic> {
     {
         visit(&setting.value);
     }
-    model
+    let own = |span: crate::source::Span, name: &str| span.file == file && !name.contains('.');
+    let mut warnings: Vec<Diagnostic> = model
         .parameters
         .iter()
-        .filter(|p| p.span.file == file && !p.name.contains('.') && !read.contains(&p.sym))
+        .filter(|p| own(p.span, &p.name) && !read.contains(&p.sym))
         .map(|p| {
             Diagnostic::warning(
                 code::UNUSED,
@@ -64,6 +71,97 @@ fn unused_parameters(model: &Model, file: FileId) -> Vec<Diagnostic> {
             )
             .primary(p.span, "declared here, read nowhere")
             .help("use it in a law, or remove it")
+        })
+        .collect();
+    warnings.extend(
+        model
+            .inputs
+            .iter()
+            .filter(|i| own(i.span, &i.name) && !read.contains(&i.sym))
+            .map(|i| {
+                Diagnostic::warning(code::UNUSED, format!("input `{}` is never used", i.name))
+                    .primary(i.span, "declared here, read by no law")
+                    .help("read it in a law, or make it an output to record it")
+            }),
+    );
+    for st in &tree.statements {
+        if let ast::Statement::Table(t) = st {
+            if own(t.span, &t.name.name) && !tables.contains(&t.name.name) {
+                warnings.push(
+                    Diagnostic::warning(
+                        code::UNUSED,
+                        format!("table `{}` is never read", t.name.name),
+                    )
+                    .primary(t.name.span, "declared here, read by no `interp`")
+                    .help(format!(
+                        "read it with `interp({}, x)` in a law or an output, or remove it",
+                        t.name.name
+                    )),
+                );
+            }
+        }
+    }
+    warnings
+}
+
+/// Laws that jump without an event (`sign`, `floor` and what is written with it): the
+/// solver steps across the jump without knowing where it is.
+fn jumps(model: &Model, file: FileId) -> Vec<Diagnostic> {
+    use crate::symbolic::{Expr, Func};
+    let jumping = |e: &Expr| {
+        let mut found = None;
+        e.for_each_node(&mut |n| {
+            if let Expr::Call(f @ (Func::Sign | Func::Floor), _) = n {
+                found = found.or(Some(*f));
+            }
+        });
+        found
+    };
+    let g = &model.graph;
+    let laws = g.nodes().filter_map(|n| g.node(n).law()).map(|law| {
+        (
+            &law.value,
+            law.span,
+            "jumps here, where the solver does not look for it",
+        )
+    });
+    let rates = model.aux_states.iter().map(|s| {
+        (
+            &s.derivative,
+            s.span,
+            "its rate, `der(…) = …`, jumps where the solver does not look for it",
+        )
+    });
+    let inputs = model.inputs.iter().map(|i| {
+        (
+            &i.value,
+            i.span,
+            "jumps where the solver does not look for it",
+        )
+    });
+    laws.chain(rates)
+        .chain(inputs)
+        .filter(|(_, span, _)| span.file == file)
+        .filter_map(|(e, span, label)| {
+            let f = jumping(e)?;
+            let (what, instead) = match f {
+                Func::Sign => (
+                    "`sign`",
+                    "write it with `if`, whose comparison is an event: `if x > 0 then 1 else -1`",
+                ),
+                _ => (
+                    "`floor` (or `ceil`, `integer`, `mod`, `rem`, `div`)",
+                    "write the steps with `if` on a comparison, which is an event, or give `--max-step` below the width of a step",
+                ),
+            };
+            Some(
+                Diagnostic::warning(
+                    code::JUMP,
+                    format!("{what} jumps without an event: the solver steps across the jump"),
+                )
+                .primary(span, label)
+                .help(instead),
+            )
         })
         .collect()
 }

@@ -148,7 +148,9 @@ fn stages(
         ));
     }
     warnings.extend(units);
-    warnings.extend(crate::lint::lint(&model, file));
+    if let Some(tree) = ast.models.first() {
+        warnings.extend(crate::lint::lint(&model, tree, file));
+    }
     Ok(Analysis {
         file,
         warnings,

@@ -916,9 +916,11 @@ impl<'a> Body<'a> {
         };
         let scale_only = have.same_dimension(want);
         // In the unit it is compared with, where only the size differs: `12 lb`.
-        let named = !want.to_string().starts_with(|c: char| c.is_ascii_digit());
-        let have_text = if scale_only && named {
-            format!("{} {want}", significant(have.scale_to(want)))
+        // A unit without a name of its own is said in the other's (`12 lb`).
+        let named = |u: Unit| !u.to_string().starts_with(|c: char| c.is_ascii_digit());
+        let ratio = significant(have.scale_to(want));
+        let have_text = if scale_only && !named(have) && named(want) {
+            format!("{ratio} {want}")
         } else {
             have.to_string()
         };
@@ -932,7 +934,9 @@ impl<'a> Body<'a> {
         .primary(
             constraint.span,
             if scale_only {
-                format!("in {have_text}: the same kind of quantity in another size")
+                format!(
+                    "in {have_text}: the same kind of quantity as {want}, {ratio} times its size"
+                )
             } else {
                 format!("in {have}")
             },
@@ -958,7 +962,7 @@ impl<'a> Body<'a> {
         let help = if scale_only {
             "convert one of them: bgl does not convert units, it checks them"
         } else {
-            "check the law and the units declared; `bgl explain W0218` says how units are found"
+            "check the law and the units declared"
         };
         self.warn(d.help(help), constraint.span);
     }
