@@ -336,9 +336,9 @@ impl std::fmt::Display for Unit {
     /// A named unit where one fits (`N`, `Pa`, `m/s`), else SI base units
     /// (`kg m2/s2`), with the scale in front when it is not 1 (`0.3048 m`).
     fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-        const SHOWN: [&str; 22] = [
-            "1", "kg", "m", "s", "A", "K", "N", "Pa", "N m", "W", "V", "Ohm", "F", "H", "V s",
-            "m/s", "m/s2", "N/m", "N s/m", "N s", "m3/s", "kg m2",
+        const SHOWN: [&str; 24] = [
+            "1", "kg", "m", "m2", "m3", "s", "A", "K", "N", "Pa", "N m", "W", "V", "Ohm", "F", "H",
+            "V s", "m/s", "m/s2", "N/m", "N s/m", "N s", "m3/s", "kg m2",
         ];
         const OTHERS: [&str; 16] = [
             "ft", "in", "lb", "slug", "ft/s", "ft/s2", "lb/ft", "lb s/ft", "lb s", "lb ft", "psi",
@@ -354,7 +354,24 @@ impl std::fmt::Display for Unit {
         for name in SHOWN {
             if let Some(u) = parse(name) {
                 if u.same_dimension(*self) {
-                    return write_scaled(f, self.scale / u.scale, name);
+                    let ratio = self.scale / u.scale;
+                    // A prefix where it makes the size exact: `mm`, `cm2`, `kN`.
+                    let (symbol, power) = name.split_at(
+                        name.find(|c: char| c.is_ascii_digit())
+                            .unwrap_or(name.len()),
+                    );
+                    let power: i32 = power.parse().unwrap_or(1);
+                    let simple = symbol != "kg" && symbol.chars().all(char::is_alphabetic);
+                    let prefix = PREFIXES.iter().find(|(p, by)| {
+                        simple
+                            && *p != "µ"
+                            && *p != "μ"
+                            && (by.powi(power) - ratio).abs() <= 1e-9 * ratio
+                    });
+                    if let Some((p, _)) = prefix {
+                        return write!(f, "{p}{name}");
+                    }
+                    return write_scaled(f, ratio, name);
                 }
             }
         }
@@ -464,7 +481,10 @@ mod tests {
         assert_eq!(shown("ft"), "ft");
         assert_eq!(shown("lb/ft"), "lb/ft");
         assert_eq!(shown("lb/in"), "175.127 N/m");
-        assert_eq!(shown("mm"), "0.001 m");
+        assert_eq!(shown("mm"), "mm");
+        assert_eq!(shown("cm2"), "cm2");
+        assert_eq!(shown("kN"), "kN");
+        assert_eq!(shown("g"), "0.001 kg");
         assert_eq!(shown("m^(1/2)"), "m^(1/2)");
         assert_eq!(shown("J/(kg K)"), "m2/(s2 K)");
     }
