@@ -33,10 +33,40 @@ pub const STANDARD: [(&str, &str); 6] = [
 
 /// Parses the standard library and every `.bgl` file in `dirs`.
 pub fn load(sources: &mut Sources, dirs: &[PathBuf]) -> Result<Vec<(FileId, ast::File)>> {
-    let mut texts: Vec<(String, String)> = STANDARD
+    let mut files = load_standard(sources);
+    files.extend(load_folders(sources, dirs)?);
+    Ok(files)
+}
+
+/// Parses the standard library (which has no errors: a test holds it to that).
+pub fn load_standard(sources: &mut Sources) -> Vec<(FileId, ast::File)> {
+    STANDARD
         .iter()
-        .map(|(n, t)| (n.to_string(), t.to_string()))
-        .collect();
+        .filter_map(|(name, text)| {
+            let id = sources.add(*name, *text);
+            parse_file(sources, id).ok().map(|f| (id, f))
+        })
+        .collect()
+}
+
+/// Whether a model file needs a library: an import, or an element whose type is not a
+/// bond-graph element, in its model or its own components.
+pub fn uses_components(tree: &ast::File) -> bool {
+    use crate::graph::ElementKind;
+    let models = tree
+        .models
+        .iter()
+        .chain(tree.components.iter().map(|(_, c)| c));
+    models.flat_map(|m| &m.statements).any(|st| match st {
+        ast::Statement::Import(_) => true,
+        ast::Statement::Element(e) => ElementKind::from_name(&ast::dotted(&e.type_name)).is_none(),
+        _ => false,
+    })
+}
+
+/// Parses every `.bgl` file in `dirs`.
+pub fn load_folders(sources: &mut Sources, dirs: &[PathBuf]) -> Result<Vec<(FileId, ast::File)>> {
+    let mut texts: Vec<(String, String)> = Vec::new();
     let mut errors = Vec::new();
     for dir in dirs {
         match files_in(dir) {

@@ -31,6 +31,9 @@ pub struct Session {
     draft: Option<(ast::File, Vec<Diagnostic>)>,
     /// Models are analysed with the energy audit's outputs (see [`crate::audit`]).
     energy: bool,
+    /// The standard library is parsed when a model first uses a component (see
+    /// [`Session::with_libraries_on_demand`]).
+    standard_pending: bool,
 }
 
 struct Loaded {
@@ -54,6 +57,7 @@ impl Session {
             history: Vec::new(),
             draft: None,
             energy: false,
+            standard_pending: false,
         })
     }
 
@@ -71,7 +75,37 @@ impl Session {
             history: Vec::new(),
             draft: None,
             energy: false,
+            standard_pending: false,
         })
+    }
+
+    /// The same, with the standard library parsed only when a model first uses a
+    /// component or an import: a one-shot command on a model of plain elements does not
+    /// pay for it. What lists the libraries' components (completion) sees it from then on.
+    pub fn with_libraries_on_demand(folders: &[PathBuf]) -> Result<Session> {
+        let mut sources = Sources::new();
+        let libraries = library::load_folders(&mut sources, folders)?;
+        Ok(Session {
+            sources,
+            libraries,
+            model: None,
+            overrides: Vec::new(),
+            history: Vec::new(),
+            draft: None,
+            energy: false,
+            standard_pending: true,
+        })
+    }
+
+    /// Parses the standard library if it waits and `tree` uses components; it comes
+    /// before the folders' libraries, as when parsed first.
+    fn standard_for(&mut self, tree: &ast::File) {
+        if self.standard_pending && library::uses_components(tree) {
+            self.standard_pending = false;
+            let mut standard = library::load_standard(&mut self.sources);
+            standard.append(&mut self.libraries);
+            self.libraries = standard;
+        }
     }
 
     /// Analyses models with the energy audit's outputs and state, or without; the loaded
@@ -127,6 +161,7 @@ impl Session {
     /// Analyses `tree` and makes it the loaded model; on errors the session keeps what
     /// it had.
     fn analyse(&mut self, tree: ast::File, file: FileId) -> Result<&Analysis> {
+        self.standard_for(&tree);
         let analysis = pipeline::analyse_tree_with(&tree, file, &self.libraries, self.energy)?;
         Ok(self.install(tree, analysis))
     }
@@ -197,6 +232,7 @@ impl Session {
     /// stays as it was.
     fn change(&mut self, tree: ast::File, file: FileId) -> Result<&Analysis> {
         let before = self.loaded()?.tree.clone();
+        self.standard_for(&tree);
         match pipeline::analyse_tree_with(&tree, file, &self.libraries, self.energy) {
             Ok(analysis) => {
                 self.draft = None;
@@ -635,6 +671,42 @@ mod tests {
       bond n -> c;  bond n -> r;
       experiment(stop = 1, interval = 0.5);
     end Decay;";
+
+    /// On demand, the standard library is parsed for the first model that uses it, and
+    /// models of plain elements never parse it.
+    #[test]
+    fn the_standard_library_is_parsed_when_a_model_first_uses_it() {
+        let stdlib = |s: &Session| {
+            s.sources()
+                .files()
+                .filter(|f| f.name.starts_with("stdlib/"))
+                .count()
+        };
+        let mut s = Session::with_libraries_on_demand(&[]).expect("a session");
+        s.load_text("decay.bgl", MODEL).expect("loads");
+        assert_eq!(stdlib(&s), 0);
+        assert!(!s.names().iter().any(|n| n == "Mechanical.Mass"));
+        let mistyped = "model M import Mechanical.*; Mas cart(m = 1); end M;";
+        let errors = s
+            .load_text("m.bgl", mistyped)
+            .expect_err("an unknown component");
+        assert!(
+            errors[0]
+                .help
+                .as_deref()
+                .is_some_and(|h| h.contains("Mass")),
+            "{errors:?}"
+        );
+        assert_eq!(stdlib(&s), crate::library::STANDARD.len());
+        let parts = "model M import Mechanical.*; Mass cart(m = 1); Force push(F = 1); bond push.a -> cart.a; end M;";
+        s.load_text("m.bgl", parts).expect("loads");
+        assert!(s.names().iter().any(|n| n == "Mechanical.Mass"));
+        s.load_text("decay.bgl", MODEL).expect("loads again");
+        let files = s.sources().len();
+        s.load_text("decay.bgl", MODEL).expect("and again");
+        assert_eq!(s.sources().len(), files, "the sources do not grow");
+        assert_eq!(stdlib(&s), crate::library::STANDARD.len());
+    }
 
     /// q = exp(−t/(R C0)) at t = 1.
     fn final_charge(session: &Session) -> f64 {

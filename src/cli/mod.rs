@@ -305,7 +305,15 @@ static STRICT_UNITS: AtomicBool = AtomicBool::new(false);
 fn run(cli: Cli) -> Outcome {
     DENY_WARNINGS.store(cli.deny_warnings, Ordering::Relaxed);
     STRICT_UNITS.store(cli.strict_units, Ordering::Relaxed);
-    let session = match Session::with_libraries(&library_folders(&cli.lib)) {
+    // A one-shot command parses the standard library only for a model that uses it; the
+    // REPL offers its components from the start.
+    let folders = library_folders(&cli.lib);
+    let session = if matches!(cli.command, Command::Repl(_)) {
+        Session::with_libraries(&folders)
+    } else {
+        Session::with_libraries_on_demand(&folders)
+    };
+    let session = match session {
         Ok(s) => s,
         Err(d) => return fail(&d, &Sources::new()),
     };

@@ -1218,6 +1218,11 @@ mod tests {
     fn the_standard_library_agrees_with_its_units() {
         let mut sources = Sources::new();
         let libraries = crate::library::load(&mut sources, &[]).expect("the standard library");
+        assert_eq!(
+            libraries.len(),
+            crate::library::STANDARD.len(),
+            "every file parses"
+        );
         let mut library = Library::default();
         for (_, file) in &libraries {
             for (name, component) in &file.components {
