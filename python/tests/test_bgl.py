@@ -85,6 +85,19 @@ def test_model_errors_carry_their_codes_and_spans():
     assert caught.value.code == "E0601"
 
 
+def test_deep_expressions_run_within_pythons_stack_and_deeper_ones_are_refused():
+    """Python's thread has an ordinary stack: an expression as deep as bgl reads runs
+    (the same numbers as the CLI's), and a deeper one is a syntax error, not a crash."""
+    def model(law):
+        return f"model Deep\n  Se s(e = {law}); R r(R = 1);\n  bond s -> r;\n  output Real i = r.f;\nend Deep;\n"
+    within = model("+".join(["time"] * 3990))
+    run = bgl.Model(within).simulate()
+    np.testing.assert_allclose(run["i"], 3990 * run.time, rtol=1e-12)
+    with pytest.raises(bgl.ModelError) as caught:
+        bgl.Model(model("+".join(["time"] * 100_000)))
+    assert caught.value.code == "E0101"
+
+
 def test_runs_in_threads_equal_runs_in_turn():
     """The interpreter is released while the solver runs: two threads each simulate a
     model of their own, and each gets what it gets alone."""

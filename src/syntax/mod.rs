@@ -54,16 +54,46 @@ fn parse<'s, T>(
     let text = &sources.get(file).text;
     let mut diags = Vec::new();
     let mut lexical = Vec::new();
-    let mut tokens = lexer::lex(text).filter_map(|t| match t {
-        Ok(t) => Some(Ok(t)),
-        Err(e) => {
-            lexical.push(lex_diagnostic(file, &e));
-            None
-        }
-    });
+    // Expressions are trees that every stage walks recursively: a statement with more
+    // operators than a tree may be deep is cut off here, before its tree is built.
+    let (mut operators, mut parentheses) = (0, 0usize);
+    let mut too_deep = None;
+    let mut tokens = lexer::lex(text)
+        .filter_map(|t| match t {
+            Ok(t) => Some(Ok(t)),
+            Err(e) => {
+                lexical.push(lex_diagnostic(file, &e));
+                None
+            }
+        })
+        .map_while(|t| {
+            if let Ok((l, token, r)) = &t {
+                // A statement's parts (`I m1(I = 1), m2(I = 2);`) are counted apart.
+                match token {
+                    Token::Semi => (operators, parentheses) = (0, 0),
+                    Token::Comma if parentheses == 0 => operators = 0,
+                    Token::RParen => parentheses = parentheses.saturating_sub(1),
+                    t if nests(t) => {
+                        operators += 1;
+                        parentheses += usize::from(*t == Token::LParen);
+                    }
+                    _ => {}
+                }
+                if operators > MAX_DEPTH {
+                    too_deep = Some(deep_diagnostic(Span::new(file, *l, *r)));
+                    return None;
+                }
+            }
+            Some(t)
+        })
+        .fuse();
     let parsed = run(&mut diags, &mut tokens);
     // A parser that gave up early leaves the rest unlexed: its lexical errors count too.
     tokens.for_each(drop);
+    if let Some(d) = too_deep {
+        lexical.push(d);
+        return Err(lexical);
+    }
     diags.append(&mut lexical);
     match parsed {
         Ok(v) if diags.is_empty() => return Ok(v),
@@ -73,6 +103,43 @@ fn parse<'s, T>(
     // Lexical errors were found first: report everything in the order of the text.
     diags.sort_by_key(|d| d.labels.iter().find(|l| l.primary).map(|l| l.span.start));
     Err(diags)
+}
+
+/// The most operators, calls and `if`s one expression may have: the deepest tree it can
+/// make, which every stage (and a front end on a thread with an ordinary stack, as
+/// Python's) walks without running out of stack.
+pub const MAX_DEPTH: usize = 4000;
+
+/// The tokens that can put one more level into an expression's tree.
+fn nests(t: &Token) -> bool {
+    matches!(
+        t,
+        Token::Plus
+            | Token::Minus
+            | Token::Star
+            | Token::Slash
+            | Token::Caret
+            | Token::Lt
+            | Token::Le
+            | Token::Gt
+            | Token::Ge
+            | Token::EqEq
+            | Token::Ne
+            | Token::And
+            | Token::Or
+            | Token::Not
+            | Token::If
+            | Token::LParen
+    )
+}
+
+fn deep_diagnostic(at: Span) -> Diagnostic {
+    Diagnostic::error(
+        code::SYNTAX,
+        format!("this expression has more than {MAX_DEPTH} operators, calls and parentheses"),
+    )
+    .primary(at, "the file is read up to here")
+    .help("split the expression: give parts of it names with `parameter`, `output` or `input`")
 }
 
 fn lex_diagnostic(file: FileId, e: &LexError) -> Diagnostic {

@@ -239,3 +239,48 @@ fn an_endless_input_file_is_refused_not_read_forever() {
     assert_eq!(o.status.code(), Some(2));
     assert!(crate::common::stderr(&o).contains("larger than 64 MiB"));
 }
+
+/// Expressions are trees every stage walks recursively: one deeper than bgl reads (a sum
+/// of two million terms, a million nested calls or minus signs) is a syntax error, not a
+/// stack overflow; one just within the bound runs, here and from Python's ordinary stack
+/// (python/tests).
+#[test]
+fn absurdly_deep_expressions_are_refused_not_overflowed() {
+    let dir = std::env::temp_dir().join(format!("bgl-deep-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a folder");
+    let model = |law: &str| {
+        format!("model Deep\n  Se s(e = {law}); R r(R = 1);\n  bond s -> r;\nend Deep;\n")
+    };
+    let deep = [
+        vec!["time"; 2_000_000].join("+"),
+        format!(
+            "{}time{}",
+            "max(1, ".repeat(1_000_000),
+            ")".repeat(1_000_000)
+        ),
+        format!("{}time", "-".repeat(1_000_000)),
+    ];
+    for (k, law) in deep.iter().enumerate() {
+        let file = dir.join(format!("deep{k}.bgl"));
+        std::fs::write(&file, model(law)).expect("writes");
+        let o = crate::common::bgl(&["check", &file.display().to_string()]);
+        assert_eq!(o.status.code(), Some(1), "{}", crate::common::stderr(&o));
+        let err = crate::common::stderr(&o);
+        assert!(
+            err.contains("[E0101]") && err.contains("more than 4000"),
+            "{err}"
+        );
+    }
+    let within = dir.join("within.bgl");
+    let law = vec!["time"; bgl::syntax::MAX_DEPTH - 10].join("+");
+    std::fs::write(&within, model(&law)).expect("writes");
+    let out = dir.join("within.csv");
+    let o = crate::common::bgl(&[
+        "simulate",
+        &within.display().to_string(),
+        "-o",
+        &out.display().to_string(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", crate::common::stderr(&o));
+    let _ = std::fs::remove_dir_all(&dir);
+}
