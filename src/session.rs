@@ -49,16 +49,8 @@ struct Loaded {
 impl Session {
     /// A session with the standard library.
     pub fn new() -> Session {
-        Session::with_libraries(&[]).unwrap_or_else(|_| Session {
-            sources: Sources::new(),
-            libraries: Vec::new(),
-            model: None,
-            overrides: Vec::new(),
-            history: Vec::new(),
-            draft: None,
-            energy: false,
-            standard_pending: false,
-        })
+        Session::with_libraries(&[])
+            .unwrap_or_else(|_| Session::holding(Sources::new(), Vec::new(), false))
     }
 
     /// A session with the standard library and the `.bgl` files in `folders` (as `--lib`
@@ -67,16 +59,7 @@ impl Session {
     pub fn with_libraries(folders: &[PathBuf]) -> Result<Session> {
         let mut sources = Sources::new();
         let libraries = library::load(&mut sources, folders)?;
-        Ok(Session {
-            sources,
-            libraries,
-            model: None,
-            overrides: Vec::new(),
-            history: Vec::new(),
-            draft: None,
-            energy: false,
-            standard_pending: false,
-        })
+        Ok(Session::holding(sources, libraries, false))
     }
 
     /// The same, with the standard library parsed only when a model first uses a
@@ -85,7 +68,15 @@ impl Session {
     pub fn with_libraries_on_demand(folders: &[PathBuf]) -> Result<Session> {
         let mut sources = Sources::new();
         let libraries = library::load_folders(&mut sources, folders)?;
-        Ok(Session {
+        Ok(Session::holding(sources, libraries, true))
+    }
+
+    fn holding(
+        sources: Sources,
+        libraries: Vec<(FileId, ast::File)>,
+        standard_pending: bool,
+    ) -> Session {
+        Session {
             sources,
             libraries,
             model: None,
@@ -93,8 +84,8 @@ impl Session {
             history: Vec::new(),
             draft: None,
             energy: false,
-            standard_pending: true,
-        })
+            standard_pending,
+        }
     }
 
     /// Parses the standard library if it waits and `tree` uses components; it comes

@@ -134,14 +134,7 @@ impl<'l> Checker<'l> {
             doc.as_ref()
                 .is_some_and(|d| d.text.contains('[') && unit::in_doc(&d.text).is_some())
         };
-        let imports: Vec<&ast::Import> = model
-            .statements
-            .iter()
-            .filter_map(|st| match st {
-                Statement::Import(i) => Some(i),
-                _ => None,
-            })
-            .collect();
+        let imports = imports_of(model);
         let mut knows = false;
         for st in &model.statements {
             knows |= match st {
@@ -388,14 +381,7 @@ impl<'a> Body<'a> {
     }
 
     fn declare(&mut self, model: &'a Model, package: &str, checker: &mut Checker) {
-        let imports: Vec<&ast::Import> = model
-            .statements
-            .iter()
-            .filter_map(|st| match st {
-                Statement::Import(i) => Some(i),
-                _ => None,
-            })
-            .collect();
+        let imports = imports_of(model);
         let mut elements: Vec<(&ast::ElementDecl, ElementKind)> = Vec::new();
         let mut junctions: Vec<&Ident> = Vec::new();
         let mut port_domains: Vec<(&Ident, Option<&Ident>)> = Vec::new();
@@ -632,81 +618,27 @@ impl<'a> Body<'a> {
                 continue;
             };
             self.nodes.insert(name, (e, f));
-            let (e, f) = (Term::slot(e), Term::slot(f));
-            let p = e.clone().times(&second);
-            let q = f.clone().times(&second);
             for a in &decl.args {
-                let (rhs, own, what, need): (Term, Vec<(&'static str, Term)>, &str, &str) =
-                    match (kind, a.name.name.as_str()) {
-                        (ElementKind::Se, "e") => {
-                            (e.clone(), vec![], "the effort of", "its bond's effort")
+                let law = ONE_PORT_LAWS
+                    .iter()
+                    .find(|l| l.kind == *kind && l.argument == a.name.name);
+                let Some(law) = law else { continue };
+                let own = law
+                    .own
+                    .iter()
+                    .filter_map(|var| Some((*var, variable(e, f, var)?)))
+                    .collect();
+                let rhs = law
+                    .unit
+                    .iter()
+                    .fold(Term::known(Unit::ONE), |t, (var, power)| {
+                        match variable(e, f, var) {
+                            Some(v) => t.times(&v.powi(*power)),
+                            None => t,
                         }
-                        (ElementKind::Sf, "f") => {
-                            (f.clone(), vec![], "the flow of", "its bond's flow")
-                        }
-                        (ElementKind::C, "C") => (
-                            q.over(&e),
-                            vec![],
-                            "the capacitance of",
-                            "its bond's flow × time / effort",
-                        ),
-                        (ElementKind::C, "e") => (
-                            e.clone(),
-                            vec![("q", q.clone())],
-                            "the law of",
-                            "its bond's effort",
-                        ),
-                        (ElementKind::C, "q0") => (
-                            q.clone(),
-                            vec![],
-                            "the start value of",
-                            "its bond's flow × time",
-                        ),
-                        (ElementKind::I, "I") => (
-                            p.over(&f),
-                            vec![],
-                            "the inertia of",
-                            "its bond's effort × time / flow",
-                        ),
-                        (ElementKind::I, "f") => (
-                            f.clone(),
-                            vec![("p", p.clone())],
-                            "the law of",
-                            "its bond's flow",
-                        ),
-                        (ElementKind::I, "p0") => (
-                            p.clone(),
-                            vec![],
-                            "the start value of",
-                            "its bond's effort × time",
-                        ),
-                        (ElementKind::R, "R") => (
-                            e.over(&f),
-                            vec![],
-                            "the resistance of",
-                            "its bond's effort / flow",
-                        ),
-                        (ElementKind::R, "e") => (
-                            e.clone(),
-                            vec![("f", f.clone())],
-                            "the law of",
-                            "its bond's effort",
-                        ),
-                        (ElementKind::R, "f") => (
-                            f.clone(),
-                            vec![("e", e.clone())],
-                            "the law of",
-                            "its bond's flow",
-                        ),
-                        _ => continue,
-                    };
-                self.relation_with(
-                    &a.value,
-                    rhs,
-                    own,
-                    format!("{what} `{name}`"),
-                    need.to_string(),
-                );
+                    });
+                let what = format!("{} `{name}`", law.what);
+                self.relation_with(&a.value, rhs, own, what, law.need.to_string());
             }
         }
 
@@ -1183,6 +1115,65 @@ impl<'a> Body<'a> {
             children: self.children.clone(),
         }
     }
+}
+
+/// What a one-port element's argument must be in: a product of powers of its bond's
+/// variables (`e`, `f`, `p` = e·time, `q` = f·time), and the own variable its law reads.
+struct OnePortLaw {
+    kind: ElementKind,
+    argument: &'static str,
+    unit: &'static [(&'static str, i32)],
+    own: Option<&'static str>,
+    what: &'static str,
+    need: &'static str,
+}
+
+const fn law(
+    kind: ElementKind,
+    argument: &'static str,
+    unit: &'static [(&'static str, i32)],
+    own: Option<&'static str>,
+    what: &'static str,
+    need: &'static str,
+) -> OnePortLaw {
+    OnePortLaw {
+        kind,
+        argument,
+        unit,
+        own,
+        what,
+        need,
+    }
+}
+
+#[rustfmt::skip]
+const ONE_PORT_LAWS: [OnePortLaw; 11] = {
+    use ElementKind::*;
+    [
+        law(Se, "e", &[("e", 1)], None, "the effort of", "its bond's effort"),
+        law(Sf, "f", &[("f", 1)], None, "the flow of", "its bond's flow"),
+        law(C, "C", &[("q", 1), ("e", -1)], None, "the capacitance of", "its bond's flow × time / effort"),
+        law(C, "e", &[("e", 1)], Some("q"), "the law of", "its bond's effort"),
+        law(C, "q0", &[("q", 1)], None, "the start value of", "its bond's flow × time"),
+        law(I, "I", &[("p", 1), ("f", -1)], None, "the inertia of", "its bond's effort × time / flow"),
+        law(I, "f", &[("f", 1)], Some("p"), "the law of", "its bond's flow"),
+        law(I, "p0", &[("p", 1)], None, "the start value of", "its bond's effort × time"),
+        law(R, "R", &[("e", 1), ("f", -1)], None, "the resistance of", "its bond's effort / flow"),
+        law(R, "e", &[("e", 1)], Some("f"), "the law of", "its bond's effort"),
+        law(R, "f", &[("f", 1)], Some("e"), "the law of", "its bond's flow"),
+    ]
+};
+
+/// A model's or component's `import`s, for resolving its components' names.
+fn imports_of(model: &Model) -> Vec<&ast::Import> {
+    model
+        .statements
+        .iter()
+        .filter_map(|st| match st {
+            Statement::Import(i) => Some(i),
+            _ => None,
+        })
+        .collect()
 }
 
 /// A node's variable: its bond's effort or flow, or their integrals (an I's momentum, a

@@ -245,26 +245,9 @@ fn help_shows_examples() {
     assert!(stdout(&o).contains("bgl simulate examples/landing_gear.bgl"));
 }
 
-/// The example models, as paths from the project's root.
-fn example_files() -> Vec<String> {
-    let mut found: Vec<String> = std::fs::read_dir(common::root().join("examples"))
-        .expect("examples")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().and_then(|e| e.to_str()) == Some("bgl"))
-        .filter_map(|p| {
-            p.file_name()
-                .and_then(|n| n.to_str())
-                .map(|n| format!("examples/{n}"))
-        })
-        .collect();
-    found.sort();
-    assert!(found.len() >= 5, "only {} examples", found.len());
-    found
-}
-
 #[test]
 fn every_example_checks_and_simulates() {
-    let examples = example_files();
+    let examples = common::example_files();
     for rel in &examples {
         let o = bgl(&["check", rel]);
         assert_eq!(o.status.code(), Some(0), "{rel}: {}", stderr(&o));
@@ -846,7 +829,7 @@ fn completion_scripts_name_every_command() {
 /// number, and each bond's bar sits where `bgl causality` says effort is received.
 #[test]
 fn every_example_draws_as_a_graph_graphviz_reads() {
-    let examples = example_files();
+    let examples = common::example_files();
     for rel in &examples {
         let o = bgl(&["graph", rel]);
         assert_eq!(o.status.code(), Some(0), "{rel}: {}", stderr(&o));
@@ -919,7 +902,7 @@ fn every_example_draws_as_a_graph_graphviz_reads() {
 fn every_example_draws_as_an_svg_bond_graph() {
     let dir = std::env::temp_dir().join(format!("bgl-graph-svg-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("a folder");
-    for rel in &example_files() {
+    for rel in &common::example_files() {
         let causality = bgl(&["causality", rel, "--format", "json"]);
         let json: serde_json::Value = serde_json::from_str(&stdout(&causality)).expect("JSON");
         let bonds = json["bonds"].as_array().expect("bonds");

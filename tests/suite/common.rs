@@ -250,3 +250,20 @@ pub fn python_with(module: &str) -> Option<String> {
     missing(&format!("{python} with {module}"));
     None
 }
+
+/// The example models, as paths from the project's root.
+pub fn example_files() -> Vec<String> {
+    let mut found: Vec<String> = std::fs::read_dir(root().join("examples"))
+        .expect("examples")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().and_then(|e| e.to_str()) == Some("bgl"))
+        .filter_map(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .map(|n| format!("examples/{n}"))
+        })
+        .collect();
+    found.sort();
+    assert!(found.len() >= 5, "only {} examples", found.len());
+    found
+}

@@ -448,12 +448,7 @@ fn every_example_s_json_reads_in_sympy() {
     let Some(python) = common::python_with("sympy") else {
         return;
     };
-    let mut examples: Vec<std::path::PathBuf> = std::fs::read_dir(common::root().join("examples"))
-        .expect("examples")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "bgl"))
-        .collect();
-    examples.sort();
+    let examples = common::example_files();
     // Names that sympy takes for its own, and a dotted one.
     let clash = "model Clash
       parameter Real E = 2; parameter Real I = 3; parameter Real S = 5; parameter Real Re = 7;
@@ -463,12 +458,7 @@ fn every_example_s_json_reads_in_sympy() {
     end Clash;";
     let mut models: Vec<(String, String)> = examples
         .iter()
-        .map(|p| {
-            (
-                p.display().to_string(),
-                std::fs::read_to_string(p).expect("example"),
-            )
-        })
+        .map(|p| (p.clone(), common::read(p)))
         .collect();
     models.push(("clash.bgl".to_string(), clash.to_string()));
     // Every model in both styles, read by one run of Python.

@@ -396,14 +396,9 @@ proptest! {
 /// gives the same state equations.
 #[test]
 fn every_example_printed_analyses_to_the_same_equations() {
-    let dir = crate::common::root().join("examples");
     let mut checked = 0;
-    for entry in std::fs::read_dir(dir).expect("examples") {
-        let path = entry.expect("entry").path();
-        if path.extension().is_none_or(|x| x != "bgl") {
-            continue;
-        }
-        let text = std::fs::read_to_string(&path).expect("reads");
+    for path in crate::common::example_files() {
+        let text = crate::common::read(&path);
         let mut sources = Sources::new();
         let file = sources.add("example.bgl", &text);
         let tree = bgl::syntax::parse_file(&sources, file).expect("parses");
@@ -417,8 +412,7 @@ fn every_example_printed_analyses_to_the_same_equations() {
         assert_eq!(
             bgl::report::equations_text(&a, style),
             bgl::report::equations_text(&b, style),
-            "{}",
-            path.display()
+            "{path}"
         );
         checked += 1;
     }

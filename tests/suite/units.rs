@@ -34,18 +34,12 @@ fn messages(text: &str) -> Vec<String> {
 
 #[test]
 fn every_example_agrees_with_its_units() {
-    let dir = crate::common::root().join("examples");
-    let mut checked = 0;
-    for entry in std::fs::read_dir(dir).expect("examples") {
-        let path = entry.expect("entry").path();
-        if path.extension().is_none_or(|x| x != "bgl") {
-            continue;
-        }
-        let text = std::fs::read_to_string(&path).expect("reads");
-        assert_eq!(messages(&text), Vec::<String>::new(), "{}", path.display());
-        checked += 1;
+    let examples = crate::common::example_files();
+    for path in &examples {
+        let text = crate::common::read(path);
+        assert_eq!(messages(&text), Vec::<String>::new(), "{path}");
     }
-    assert!(checked >= 15, "only {checked} examples");
+    assert!(examples.len() >= 15, "only {} examples", examples.len());
 }
 
 /// The arresting gear with the pendant's stiffness in lb/in instead of lb/ft: its law
