@@ -24,6 +24,8 @@ pub struct Analysis {
     pub model: Model,
     pub causality: Causality,
     pub equations: Equations,
+    /// The units of the model's variables, as far as its units say (see [`crate::units`]).
+    pub units: crate::units::KnownUnits,
 }
 
 /// Adds `text` to `sources` and analyses it, with the standard library.
@@ -120,7 +122,7 @@ fn stages(
         errors
     };
     let mut model = elaborate(ast, file, &components).map_err(with_warnings)?;
-    let units = crate::units::check(ast, file, &components);
+    let (units, known_units) = crate::units::check(ast, file, &components);
     crate::lint::add_table_checks(&mut model);
     if energy {
         crate::audit::add_energy(&mut model);
@@ -157,6 +159,7 @@ fn stages(
         model,
         causality,
         equations,
+        units: known_units,
     })
 }
 

@@ -542,7 +542,7 @@ impl Renamer<'_> {
             Statement::State(s) => Statement::State(ast::StateDecl {
                 name: self.ident(&s.name),
                 args: self.args(&s.args),
-                doc: s.doc,
+                ..s
             }),
             Statement::Der(d) => Statement::Der(ast::DerDecl {
                 name: self.ident(&d.name),

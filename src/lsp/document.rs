@@ -161,6 +161,15 @@ impl Document {
                 node.name,
                 declaration(node.span)
             );
+            let units: Vec<String> = [("effort", "e"), ("flow", "f")]
+                .iter()
+                .filter_map(|(what, var)| {
+                    Some(format!("{what} in {}", a.units.of(&node.name, var)?))
+                })
+                .collect();
+            if !units.is_empty() {
+                out += &format!("\nunits: {}\n", units.join(", "));
+            }
             let causality = crate::report::causality_text(a);
             let mentions = |line: &str| {
                 let (head, _) = line.split_once("stroke").unwrap_or((line, ""));
@@ -209,8 +218,12 @@ impl Document {
         parameter
             .or_else(|| a.model.parameters.iter().find(|p| inside(p.span)))
             .map(|p| {
+                let unit = a
+                    .units
+                    .of(&p.name, "")
+                    .map_or(String::new(), |u| format!(" {u}"));
                 format!(
-                    "parameter `{}` = {}{}",
+                    "parameter `{}` = {}{unit}{}",
                     p.name,
                     crate::symbolic::format_number(values[p.sym.0 as usize]),
                     p.doc

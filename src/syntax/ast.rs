@@ -209,6 +209,8 @@ pub struct OutputDecl {
 pub struct StateDecl {
     pub name: Ident,
     pub args: Vec<Argument>,
+    /// `state Real x(start = 0, unit = "m")`.
+    pub unit: Option<Doc>,
     pub doc: Option<Doc>,
 }
 

@@ -114,10 +114,16 @@ pub fn statement_text(st: &Statement) -> Option<String> {
             doc(&o.doc)
         ),
         Statement::State(s) => {
-            let a = if s.args.is_empty() {
+            let mut parts: Vec<String> = s
+                .args
+                .iter()
+                .map(|a| format!("{} = {}", a.name.name, expr_text(&a.value)))
+                .collect();
+            parts.extend(s.unit.iter().map(|u| format!("unit = \"{}\"", u.text)));
+            let a = if parts.is_empty() {
                 String::new()
             } else {
-                format!("({})", args(&s.args))
+                format!("({})", parts.join(", "))
             };
             format!("state Real {}{a}{};", s.name.name, doc(&s.doc))
         }

@@ -37,9 +37,14 @@ pub const DOMAINS: [(&str, &str, &str); 5] = [
     ("thermal", "K", "W"),
 ];
 
-/// The unit warnings of the model in `file` and of the components its file defines.
-/// Library components are checked for their instances' sake, silently.
-pub fn check(file: &ast::File, file_id: FileId, library: &Library) -> Vec<Diagnostic> {
+/// The unit warnings of the model in `file` and of the components its file defines, and
+/// the units found for the model's variables. Library components are checked for their
+/// instances' sake, silently.
+pub fn check(
+    file: &ast::File,
+    file_id: FileId,
+    library: &Library,
+) -> (Vec<Diagnostic>, KnownUnits) {
     let mut checker = Checker {
         library,
         file: file_id,
@@ -47,20 +52,43 @@ pub fn check(file: &ast::File, file_id: FileId, library: &Library) -> Vec<Diagno
         active: HashSet::default(),
         warnings: Vec::new(),
     };
+    let mut known = KnownUnits::default();
     for model in &file.models {
-        checker.body(model, "", false);
+        known = KnownUnits(checker.body(model, ""));
     }
     for (name, component) in &file.components {
         if component.span.file == file_id {
             checker.interface(name, component);
         }
     }
-    checker.warnings
+    (checker.warnings, known)
+}
+
+/// The units of a model's variables that its units determine: `of("cart.mass", "p")`.
+#[derive(Clone, Default)]
+pub struct KnownUnits(Interface);
+
+impl KnownUnits {
+    /// The unit of `var` (`e`, `f`, `p`, `q`) of the element `element`, or of a
+    /// parameter, output, input or state when `var` is empty.
+    pub fn of(&self, element: &str, var: &str) -> Option<Unit> {
+        let mut path: Vec<&str> = element.split('.').collect();
+        if !var.is_empty() {
+            path.push(var);
+        }
+        self.0.lookup(&path)
+    }
+}
+
+impl std::fmt::Debug for KnownUnits {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(f, "KnownUnits({} names)", self.0.names.len())
+    }
 }
 
 /// What an instance shows of its component: the units of its parameters, ports,
 /// outputs and parts, as far as they are known.
-#[derive(Default)]
+#[derive(Clone, Default)]
 struct Interface {
     parameters: HashMap<String, Unit>,
     names: HashMap<String, Unit>,
@@ -102,7 +130,7 @@ impl<'l> Checker<'l> {
             return None;
         }
         let package = qualified.rsplit_once('.').map_or("", |(p, _)| p);
-        let interface = Rc::new(self.body(component, package, true));
+        let interface = Rc::new(self.body(component, package));
         self.active.remove(qualified);
         self.interfaces
             .insert(qualified.to_string(), interface.clone());
@@ -112,7 +140,7 @@ impl<'l> Checker<'l> {
     /// Checks one model or component, reporting what is wrong where it is the user's file.
     /// A body that declares no unit and has no part that knows one is skipped: nothing
     /// in it could disagree.
-    fn body(&mut self, model: &Model, package: &str, component: bool) -> Interface {
+    fn body(&mut self, model: &Model, package: &str) -> Interface {
         if !self.knows_units(model, package) {
             return Interface::default();
         }
@@ -122,11 +150,7 @@ impl<'l> Checker<'l> {
         if model.span.file == self.file {
             self.warnings.extend(body.found.take());
         }
-        if component {
-            body.interface()
-        } else {
-            Interface::default()
-        }
+        body.interface()
     }
 
     fn knows_units(&mut self, model: &Model, package: &str) -> bool {
@@ -144,7 +168,7 @@ impl<'l> Checker<'l> {
                 Statement::Output(o) | Statement::Input(o) => {
                     o.unit.is_some() || documented(&o.doc)
                 }
-                Statement::State(x) => documented(&x.doc),
+                Statement::State(x) => x.unit.is_some() || documented(&x.doc),
                 Statement::Table(t) => !t.units.is_empty(),
                 Statement::Ports(p) => p.domain.is_some(),
                 Statement::Element(e) => {
@@ -418,7 +442,7 @@ impl<'a> Body<'a> {
                     );
                 }
                 Statement::State(x) => {
-                    let declared = self.declared(None, x.doc.as_ref());
+                    let declared = self.declared(x.unit.as_ref(), x.doc.as_ref());
                     let s = self.declare_slot(&x.name, "state", declared);
                     for a in x.args.iter().filter(|a| a.name.name == "start") {
                         self.relation(
@@ -516,7 +540,7 @@ impl<'a> Body<'a> {
             self.ports.push((port.name.clone(), e, f));
             self.nodes.insert(&port.name, (e, f));
             if let Some(d) = domain {
-                match DOMAINS.iter().find(|(n, _, _)| *n == d.name) {
+                match domain_named(&d.name) {
                     Some((name, effort, flow)) => {
                         for (slot, unit, which) in [(e, effort, "effort"), (f, flow, "flow")] {
                             self.constraints.push(Constraint {
@@ -1164,6 +1188,18 @@ const ONE_PORT_LAWS: [OnePortLaw; 11] = {
     ]
 };
 
+/// A domain by its name, or by the names Modelica and 20-sim give it (`Translational`,
+/// `mechanical`, `electric`), whatever the case.
+fn domain_named(name: &str) -> Option<&'static (&'static str, &'static str, &'static str)> {
+    let name = match name.to_lowercase().as_str() {
+        "translational" | "mechanical" => "translation".to_string(),
+        "rotational" => "rotation".to_string(),
+        "electric" => "electrical".to_string(),
+        other => other.to_string(),
+    };
+    DOMAINS.iter().find(|(n, _, _)| *n == name)
+}
+
 /// A model's or component's `import`s, for resolving its components' names.
 fn imports_of(model: &Model) -> Vec<&ast::Import> {
     model
@@ -1221,7 +1257,7 @@ mod tests {
             }
         }
         for (id, file) in &libraries {
-            let warnings = check(file, *id, &library);
+            let (warnings, _) = check(file, *id, &library);
             let text: Vec<String> = warnings.iter().map(|d| d.message.clone()).collect();
             assert!(warnings.is_empty(), "{}: {text:#?}", sources.get(*id).name);
         }

@@ -134,14 +134,14 @@ fn named(symbol: &str) -> Option<(Unit, bool)> {
         "Hz" => (s.powi(-1), true),
         "rad" => (Unit::ONE, true),
         "sr" => (Unit::ONE, false),
-        "deg" => (scaled(Unit::ONE, std::f64::consts::PI / 180.0), false),
+        "deg" | "°" => (scaled(Unit::ONE, std::f64::consts::PI / 180.0), false),
         "rev" => (scaled(Unit::ONE, 2.0 * std::f64::consts::PI), false),
         "rpm" => (scaled(s.powi(-1), std::f64::consts::PI / 30.0), false),
         "min" => (scaled(s, 60.0), false),
         "h" => (scaled(s, 3600.0), false),
         "l" | "L" => (scaled(m.powi(3), 1e-3), true),
         "bar" => (scaled(newton.over(m.powi(2)), 1e5), true),
-        "degC" => (k, false),
+        "degC" | "°C" => (k, false),
         "ft" => (scaled(m, 0.3048), false),
         "in" => (scaled(m, 0.0254), false),
         "lb" | "lbf" => (scaled(newton, 4.448_221_615_260_5), false),
@@ -266,7 +266,7 @@ impl Reader {
             if self.peek() == Some('1') {
                 self.at += 1;
             } else {
-                while self.peek().is_some_and(char::is_alphabetic) {
+                while self.peek().is_some_and(|c| c.is_alphabetic() || c == '°') {
                     self.at += 1;
                 }
             }
@@ -299,6 +299,15 @@ impl Reader {
         }
         if self.peek().is_some_and(|c| c == '-' || c.is_ascii_digit()) {
             return Some((self.integer()?, 1));
+        }
+        let superscript = match self.peek() {
+            Some('²') => Some(2),
+            Some('³') => Some(3),
+            _ => None,
+        };
+        if let Some(n) = superscript {
+            self.at += 1;
+            return Some((n, 1));
         }
         Some((1, 1))
     }
@@ -454,6 +463,9 @@ mod tests {
         assert!(root.times(root).same(parse("m6/s2/Pa").unwrap()));
         assert!(!parse("ft").unwrap().same(parse("m").unwrap()));
         assert!(parse("ft").unwrap().same_dimension(parse("m").unwrap()));
+        assert!(parse("m/s²").unwrap().same(parse("m/s2").unwrap()));
+        assert!(parse("N·m").unwrap().same(parse("J").unwrap()));
+        assert!(parse("°").unwrap().same(parse("deg").unwrap()));
         for not_a_unit in ["see table 2", "", "0, 6.44; 50", "kgg", "m/", "N m)"] {
             assert_eq!(parse(not_a_unit), None, "{not_a_unit}");
         }

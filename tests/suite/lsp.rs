@@ -299,5 +299,7 @@ fn definition_reaches_into_the_standard_library() {
         shown.contains("**I** `body.mass`") && shown.contains("I mass("),
         "{shown}"
     );
+    // With its bond's units, from the Mass's translation port.
+    assert!(shown.contains("units: effort in N, flow in m/s"), "{shown}");
     c.finish();
 }

@@ -166,6 +166,20 @@ fn mistakes_are_found_with_both_units() {
              end M;",
             "units disagree: the modulus of `motor` is in N m, but its bonds' effort in / flow out is in V s",
         ),
+        // The same with Modelica's modifier on the state, and a domain named as
+        // Modelica names it: a shaft's speed (rad/s) is not a length per second.
+        (
+            "component Shaft
+               port in a: Rotational;
+               parameter Real J = 1 \"[kg m2]\";
+               I j(I = J); bond a -> j;
+             end Shaft;
+             model M
+               Shaft s; Se t(e = 1); bond t -> s.a;
+               state Real angle(start = 0, unit = \"m\"); der(angle) = s.j.f;
+             end M;",
+            "units disagree: the rate of `angle` is in 1/s, but `angle` per second is in m/s",
+        ),
         // A mistaken domain, and an unknown unit.
         (
             "component Shaft
@@ -211,6 +225,7 @@ fn models_without_units_or_with_right_ones_are_not_bothered() {
            output Real power(unit = \"W\") = push.e*v.f;
            bond push -> v; bond v -> mass; bond v -> spring; bond v -> d;
            bond v -> lever; bond lever -> arm;
+           state Real x(start = 0, unit = \"m\"); der(x) = mass.f;
          end M;"
             .to_string(),
     ] {
@@ -232,6 +247,7 @@ fn units_and_domains_print_back() {
                   table t(x = \"s\", y = \"N m\") = [0, 0; 1, 1];
                   Shaft s(J = J); Se torque(e = interp(t, time)); bond torque -> s.a;
                   output Real w(unit = \"rad/s\") = torque.f;
+                  state Real turns(start = 0, unit = \"rad\"); der(turns) = torque.f;
                 end M;";
     let before = messages(text);
     assert_eq!(before.len(), 1, "{before:#?}");
@@ -243,6 +259,7 @@ fn units_and_domains_print_back() {
         "J(unit = \"kg m2\")",
         "table t(x = \"s\", y = \"N m\")",
         "output Real w(unit = \"rad/s\")",
+        "state Real turns(start = 0, unit = \"rad\")",
     ] {
         assert!(printed.contains(written), "{written} in\n{printed}");
     }
