@@ -198,6 +198,7 @@ pub fn parse(text: &str) -> Option<Unit> {
     let mut reader = Reader {
         chars: text.chars().collect(),
         at: 0,
+        depth: 0,
     };
     let u = reader.quotient()?;
     reader.skip_space();
@@ -207,6 +208,9 @@ pub fn parse(text: &str) -> Option<Unit> {
 struct Reader {
     chars: Vec<char>,
     at: usize,
+    /// Parentheses open: a unit nested deeper than any unit is not one (and would
+    /// otherwise take the stack).
+    depth: usize,
 }
 
 impl Reader {
@@ -254,7 +258,12 @@ impl Reader {
     fn factor(&mut self) -> Option<Unit> {
         let base = if self.peek() == Some('(') {
             self.at += 1;
+            self.depth += 1;
+            if self.depth > 8 {
+                return None;
+            }
             let u = self.quotient()?;
+            self.depth -= 1;
             self.skip_space();
             if self.peek() != Some(')') {
                 return None;
@@ -466,7 +475,8 @@ mod tests {
         assert!(parse("m/s²").unwrap().same(parse("m/s2").unwrap()));
         assert!(parse("N·m").unwrap().same(parse("J").unwrap()));
         assert!(parse("°").unwrap().same(parse("deg").unwrap()));
-        for not_a_unit in ["see table 2", "", "0, 6.44; 50", "kgg", "m/", "N m)"] {
+        let deep = format!("{}m{}", "(".repeat(1_000_000), ")".repeat(1_000_000));
+        for not_a_unit in ["see table 2", "", "0, 6.44; 50", "kgg", "m/", "N m)", &deep] {
             assert_eq!(parse(not_a_unit), None, "{not_a_unit}");
         }
     }
