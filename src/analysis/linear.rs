@@ -120,7 +120,7 @@ pub fn linearize(a: &Analysis, style: Style) -> Result<Linear> {
         }
         e
     };
-    let rhs: Vec<Expr> = eqs.rhs.iter().map(substitute).collect();
+    let rhs: Vec<Expr> = eqs.rhs().iter().map(substitute).collect();
     let name = |s: Sym| naming_of(&a.model, &eqs.symbols, style, s);
     let (outputs, output_exprs): (Vec<String>, Vec<Expr>) = if a.model.outputs.is_empty() {
         state_syms.iter().map(|s| (name(*s), Expr::Sym(*s))).unzip()
@@ -128,8 +128,8 @@ pub fn linearize(a: &Analysis, style: Style) -> Result<Linear> {
         a.model
             .outputs
             .iter()
-            .zip(&eqs.outputs_kept)
-            .map(|(o, e)| (o.name.clone(), substitute(e)))
+            .zip(eqs.outputs_kept())
+            .map(|(o, e)| (o.name.clone(), substitute(&e)))
             .unzip()
     };
     let matrices = [

@@ -15,7 +15,7 @@ use petgraph::stable_graph::NodeIndex;
 use resolve::{resolve, Definition, Rule};
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
-pub use resolve::{Algebraic, LoopSolution, SolvedLoop};
+pub use resolve::{Algebraic, Kept, LoopSolution, SolvedLoop};
 
 pub use divisors::{vanishing as vanishing_divisors, warning as divisor_warning};
 pub use naming::{derivative as derivative_name, name as naming_of, Style};
@@ -43,16 +43,18 @@ pub struct State {
 pub struct Equations {
     pub symbols: Symbols,
     pub states: Vec<State>,
-    /// CAMP-G form: the moduli and source values of linear laws kept as symbols.
-    pub rhs: Vec<Expr>,
+    /// The symbol of each state's rate, `der(x)`.
+    pub rates: Vec<Sym>,
     /// Every law substituted: in states, time, parameters and constants.
     pub rhs_full: Vec<Expr>,
     /// Start values, in parameters and constants.
     pub starts: Vec<Expr>,
     /// Outputs in order, fully substituted.
     pub outputs: Vec<Expr>,
-    /// Outputs with the law symbols kept (CAMP-G form).
-    pub outputs_kept: Vec<Expr>,
+    /// The outputs' symbols, in order.
+    pub output_syms: Vec<Sym>,
+    /// Everything in CAMP-G's form (see [`Equations::rhs`]).
+    pub kept: Kept,
     /// `stop when` conditions, fully substituted.
     pub stops: Vec<Expr>,
     /// `assert` conditions, then the tables' range checks, fully substituted, and how far
@@ -352,8 +354,8 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
         return Err(errors);
     }
 
-    let resolution = resolve(model, &symbols, &definitions, &state_syms, &rates)?;
-    let (kept, full) = (&resolution.kept, &resolution.full);
+    let resolution = resolve(model, &symbols, definitions, &state_syms, &rates)?;
+    let full = &resolution.full;
     let in_full = |x: &Expr| simplify_substituted(x, &|s| full.get(&s).cloned());
     let laws = law_sym
         .values()
@@ -361,10 +363,10 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
         .map(|s| (*s, full[s].clone()))
         .collect();
     Ok(Equations {
-        rhs: rates.iter().map(|r| kept[r].clone()).collect(),
         rhs_full: rates.iter().map(|r| full[r].clone()).collect(),
+        rates,
         outputs: model.outputs.iter().map(|o| full[&o.sym].clone()).collect(),
-        outputs_kept: model.outputs.iter().map(|o| kept[&o.sym].clone()).collect(),
+        output_syms: model.outputs.iter().map(|o| o.sym).collect(),
         stops: model.stops.iter().map(|s| in_full(&s.condition)).collect(),
         limits: model
             .limits
@@ -383,12 +385,28 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
             .iter()
             .map(|n| (*n, model.storage[n], full[&model.storage[n]].clone()))
             .collect(),
+        kept: resolution.kept,
         loops: resolution.loops,
         algebraic: resolution.algebraic,
         states,
         symbols,
         laws,
     })
+}
+
+impl Equations {
+    /// The state equations in CAMP-G's form: the moduli and source values of linear laws
+    /// kept as symbols.
+    pub fn rhs(&self) -> Vec<Expr> {
+        let kept = self.kept.resolved();
+        self.rates.iter().map(|r| kept[r].clone()).collect()
+    }
+
+    /// The outputs with the law symbols kept (CAMP-G form).
+    pub fn outputs_kept(&self) -> Vec<Expr> {
+        let kept = self.kept.resolved();
+        self.output_syms.iter().map(|o| kept[o].clone()).collect()
+    }
 }
 
 fn symbols_own(symbols: &Symbols, v: OwnVar) -> Sym {

@@ -63,22 +63,68 @@ pub struct Algebraic {
 }
 
 pub struct Resolution {
-    /// Law symbols kept.
-    pub kept: Resolved,
+    /// Law symbols kept, worked out when first asked for.
+    pub kept: Kept,
     /// Everything substituted.
     pub full: Resolved,
     pub loops: Vec<SolvedLoop>,
     pub algebraic: Vec<Algebraic>,
 }
 
+/// CAMP-G's form, with the moduli and source values kept as symbols: what printing,
+/// linear analysis and the Octave export show, and a simulation never reads. Only an
+/// algebraic loop needs it at once (its kept form is solved with it); past the last loop
+/// the definitions wait until [`Kept::resolved`] is first called, so a model without
+/// loops is simulated without it.
+#[derive(Clone, Debug)]
+pub struct Kept {
+    /// The values up to the last loop.
+    partial: Resolved,
+    /// The definitions after it, in order.
+    pending: Vec<Sym>,
+    definitions: HashMap<Sym, Definition>,
+    states: Vec<Sym>,
+    rates: Vec<Sym>,
+    done: std::cell::OnceCell<Resolved>,
+}
+
+impl Kept {
+    /// Every symbol's value with the law symbols kept.
+    pub fn resolved(&self) -> &Resolved {
+        self.done.get_or_init(|| {
+            let mut kept = self.partial.clone();
+            for &s in &self.pending {
+                keep(s, &self.definitions, &mut kept, &self.states, &self.rates);
+            }
+            kept
+        })
+    }
+}
+
+/// Adds the kept form of `s`, a definition outside any loop, to `kept`.
+fn keep(
+    s: Sym,
+    definitions: &HashMap<Sym, Definition>,
+    kept: &mut Resolved,
+    states: &[Sym],
+    rates: &[Sym],
+) {
+    let d = &definitions[&s];
+    if !d.kept {
+        let v = evaluate(&d.rule, kept, &[], states, rates);
+        kept.insert(s, v);
+    }
+}
+
 /// `states[j]` is the symbol of state j and `rates[j]` that of its derivative.
 pub fn resolve(
     model: &Model,
     symbols: &Symbols,
-    definitions: &HashMap<Sym, Definition>,
+    owned: HashMap<Sym, Definition>,
     states: &[Sym],
     rates: &[Sym],
 ) -> Result<Resolution> {
+    let definitions = &owned;
     let state_index: HashMap<Sym, usize> =
         states.iter().enumerate().map(|(i, s)| (*s, i)).collect();
     let mut deps = DiGraph::<Sym, ()>::new();
@@ -88,14 +134,15 @@ pub fn resolve(
     for &s in &keys {
         index.insert(s, deps.add_node(s));
     }
-    for &s in &keys {
-        // Each dependency once: `update_edge` would scan the node's edges every time,
-        // quadratic in a junction of many bonds.
-        let mut seen = rustc_hash::FxHashSet::default();
+    // Each dependency once: `update_edge` would scan the node's edges every time,
+    // quadratic in a junction of many bonds. `last_user[u]` is the last definition that
+    // took `u` in.
+    let mut last_user = vec![usize::MAX; keys.len()];
+    for (k, &s) in keys.iter().enumerate() {
         let mut edge = |used: Sym| {
             if let Some(&u) = index.get(&used) {
-                if seen.insert(u) {
-                    deps.add_edge(u, index[&s], ());
+                if std::mem::replace(&mut last_user[u.index()], k) != k {
+                    deps.add_edge(u, NodeIndex::new(k), ());
                 }
             }
         };
@@ -110,12 +157,9 @@ pub fn resolve(
             }
         }
     }
-    let mut r = Resolution {
-        kept: HashMap::default(),
-        full: HashMap::default(),
-        loops: Vec::new(),
-        algebraic: Vec::new(),
-    };
+    let mut r = Found::default();
+    // Definitions outside loops whose kept form waits (see [`Kept`]).
+    let mut pending = Vec::new();
     let mut errors = Vec::new();
     // Tarjan's algorithm yields the components in reverse topological order.
     for component in tarjan_scc(&deps).into_iter().rev() {
@@ -123,14 +167,14 @@ pub fn resolve(
         let is_loop = syms.len() > 1 || deps.contains_edge(component[0], component[0]);
         if !is_loop {
             let s = syms[0];
-            let d = &definitions[&s];
-            r.full
-                .insert(s, evaluate(&d.rule, &r.full, &[], states, rates));
-            if !d.kept {
-                let v = evaluate(&d.rule, &r.kept, &[], states, rates);
-                r.kept.insert(s, v);
-            }
+            let value = evaluate(&definitions[&s].rule, &r.full, &[], states, rates);
+            r.full.insert(s, value);
+            pending.push(s);
             continue;
+        }
+        // The loop's kept form is solved with it, from the kept form of all before it.
+        for s in pending.drain(..) {
+            keep(s, definitions, &mut r.kept, states, rates);
         }
         let mut nodes: Vec<NodeIndex> = syms.iter().filter_map(|s| definitions[s].node).collect();
         nodes.sort();
@@ -206,11 +250,31 @@ pub fn resolve(
             solution,
         });
     }
-    if errors.is_empty() {
-        Ok(r)
-    } else {
-        Err(errors)
+    if !errors.is_empty() {
+        return Err(errors);
     }
+    Ok(Resolution {
+        kept: Kept {
+            partial: r.kept,
+            pending,
+            definitions: owned,
+            states: states.to_vec(),
+            rates: rates.to_vec(),
+            done: std::cell::OnceCell::new(),
+        },
+        full: r.full,
+        loops: r.loops,
+        algebraic: r.algebraic,
+    })
+}
+
+/// What the resolution has found so far.
+#[derive(Default)]
+struct Found {
+    full: Resolved,
+    kept: Resolved,
+    loops: Vec<SolvedLoop>,
+    algebraic: Vec<Algebraic>,
 }
 
 /// Tearing: the smallest set of a nonlinear loop's unknowns found greedily (starting from

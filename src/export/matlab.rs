@@ -86,8 +86,9 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
     let (rhs, outputs, laws): (Vec<Expr>, Vec<Expr>, Vec<Sym>) = match style {
         Style::Element => (eqs.rhs_full.clone(), eqs.outputs.clone(), Vec::new()),
         Style::Campg => {
+            let (rhs, outputs) = (eqs.rhs(), eqs.outputs_kept());
             let mut used: Vec<Sym> = Vec::new();
-            for e in eqs.rhs.iter().chain(&eqs.outputs_kept) {
+            for e in rhs.iter().chain(&outputs) {
                 e.for_each_sym(&mut |s| {
                     if eqs.laws.contains_key(&s) && !used.contains(&s) {
                         used.push(s);
@@ -95,7 +96,7 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
                 });
             }
             used.sort();
-            (eqs.rhs.clone(), eqs.outputs_kept.clone(), used)
+            (rhs, outputs, used)
         }
     };
     let parameter_syms: Vec<Sym> = model.parameters.iter().map(|p| p.sym).collect();

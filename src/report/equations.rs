@@ -27,7 +27,7 @@ pub fn loop_solution(s: LoopSolution) -> &'static str {
 fn rhs(a: &Analysis, style: Style) -> Vec<Expr> {
     match style {
         Style::Element => a.equations.rhs_full.clone(),
-        Style::Campg => a.equations.rhs.clone(),
+        Style::Campg => a.equations.rhs(),
     }
 }
 
