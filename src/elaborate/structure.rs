@@ -46,8 +46,8 @@ pub fn add_bonds(
             continue;
         }
         numbers.insert(number, number_span);
-        let from = resolve_end(&b.from, scope, errors, incomplete);
-        let to = resolve_end(&b.to, scope, errors, incomplete);
+        let from = resolve_end(&b.from, graph, scope, errors, incomplete);
+        let to = resolve_end(&b.to, graph, scope, errors, incomplete);
         let (Some(from), Some(to)) = (from, to) else {
             incomplete.extend(from.into_iter().chain(to));
             continue;
@@ -77,6 +77,7 @@ pub fn add_bonds(
 /// not reported against it a second time.
 fn resolve_end(
     path: &[ast::Ident],
+    graph: &BondGraph,
     scope: &Scope,
     errors: &mut Vec<Diagnostic>,
     incomplete: &mut HashSet<NodeIndex>,
@@ -104,12 +105,34 @@ fn resolve_end(
             None
         }
         None => {
-            let mut d = Diagnostic::error(
-                code::UNKNOWN_BOND_END,
-                format!("a bond ends at `{name}`, which is not declared"),
-            )
-            .primary(span, "no element or junction of this name");
             let nodes: Vec<(&str, NodeIndex)> = scope.nodes().collect();
+            // `inst.x` where `inst` is an instance without a port `x`: say which it has.
+            let (instance, last) = name.rsplit_once('.').unwrap_or(("", &name));
+            let mut ports: Vec<&str> = nodes
+                .iter()
+                .filter(|(n, node)| {
+                    graph.node(*node).port
+                        && n.strip_prefix(instance)
+                            .and_then(|rest| rest.strip_prefix('.'))
+                            .is_some_and(|port| !port.contains('.'))
+                })
+                .map(|(n, _)| &n[instance.len() + 1..])
+                .collect();
+            ports.sort_unstable();
+            let mut d = if !instance.is_empty() && !ports.is_empty() {
+                let list = ports.iter().map(|p| format!("`{p}`")).collect::<Vec<_>>();
+                Diagnostic::error(
+                    code::UNKNOWN_BOND_END,
+                    format!("`{instance}` has no port `{last}`"),
+                )
+                .primary(span, format!("its ports are {}", list.join(", ")))
+            } else {
+                Diagnostic::error(
+                    code::UNKNOWN_BOND_END,
+                    format!("a bond ends at `{name}`, which is not declared"),
+                )
+                .primary(span, "no element or junction of this name")
+            };
             let near = closest(&name, nodes.iter().map(|(n, _)| *n));
             d = match near {
                 Some(n) => {

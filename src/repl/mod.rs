@@ -167,6 +167,9 @@ impl Repl {
         if let Some(command) = trimmed.strip_prefix(':') {
             return self.command(command);
         }
+        if self.is_bare_command(trimmed) {
+            return self.command(trimmed);
+        }
         if looks_like_declaration(trimmed) {
             if !ends_declaration(trimmed) {
                 self.pending = line.to_string();
@@ -175,6 +178,16 @@ impl Repl {
             return self.declarations(line);
         }
         self.expression(trimmed)
+    }
+
+    /// Whether `line` is a command typed without its colon, as OMShell's and Python's
+    /// prompts take `quit` and `help`: its first word names a command (or is `exit`), and
+    /// the line is no declaration (those end with `;`) and no name of the model's.
+    fn is_bare_command(&self, line: &str) -> bool {
+        let first = line.split_whitespace().next().unwrap_or("");
+        (first == "exit" || COMMANDS.iter().any(|(c, _, _)| &c[1..] == first))
+            && !line.ends_with(';')
+            && !(first == line && self.session.names().iter().any(|n| n == first))
     }
 
     /// Loads a model file, as `:load` does.
@@ -642,7 +655,7 @@ fn help(command: &str) -> String {
             return line(c);
         }
     }
-    let mut out = String::from("Commands:\n");
+    let mut out = String::from("Commands (the colon may be left out: `sim 10`, `quit`):\n");
     COMMANDS.iter().for_each(|c| out.push_str(&line(c)));
     out.push_str(
         "Declarations change the model: `R leak(R = 1e4);`, `bond v -> leak;`.\n\

@@ -81,6 +81,27 @@ fn a_parameter_set_at_the_prompt_changes_the_next_run() {
 }
 
 #[test]
+fn commands_may_be_typed_without_their_colon() {
+    let (mut repl, dir) = repl_with(OSCILLATOR);
+    // As at OMShell's or Python's prompt: `load FILE`, `set`, `sim`, `help`, `quit`.
+    let path = dir.0.join("oscillator.bgl");
+    let loaded = repl.line(&format!("load {}", path.display())).text;
+    assert!(loaded.contains("2 states"), "{loaded}");
+    assert_eq!(repl.line("set k = 400").text, "k = 400\n");
+    assert!(repl.line("sim").text.contains("101 rows"));
+    let q = value(&mut repl, "spring.q");
+    let exact = (1.0 - 20f64.cos()) / 400.0;
+    assert!((q - exact).abs() < 1e-4 * 2.0 / 400.0, "{q} against {exact}");
+    assert!(repl.line("help").text.contains(":load FILE"));
+    assert_eq!(repl.prompt(), "bgl> ");
+    // A name of the model's stays a name: a parameter called `check` is evaluated.
+    repl.line("parameter Real check = 7;");
+    assert_eq!(value(&mut repl, "check"), 7.0);
+    assert!(repl.line("check k").text.contains("2 states"));
+    assert!(repl.line("quit").quit && repl.line("exit").quit);
+}
+
+#[test]
 fn declarations_over_several_lines_and_changes_build_a_model() {
     let (mut repl, dir) = repl_with(OSCILLATOR);
     // An element typed before its bond: the model is incomplete, not refused.
