@@ -91,7 +91,10 @@ fn commands_may_be_typed_without_their_colon() {
     assert!(repl.line("sim").text.contains("101 rows"));
     let q = value(&mut repl, "spring.q");
     let exact = (1.0 - 20f64.cos()) / 400.0;
-    assert!((q - exact).abs() < 1e-4 * 2.0 / 400.0, "{q} against {exact}");
+    assert!(
+        (q - exact).abs() < 1e-4 * 2.0 / 400.0,
+        "{q} against {exact}"
+    );
     assert!(repl.line("help").text.contains(":load FILE"));
     assert_eq!(repl.prompt(), "bgl> ");
     // A name of the model's stays a name: a parameter called `check` is evaluated.
