@@ -260,9 +260,23 @@ impl Session {
     }
 
     /// The loaded model as it now stands, as the text of a `.bgl` file (its components
-    /// first) that loads again to the same equations.
+    /// first) that loads again to the same equations: the values given by
+    /// [`Session::set`] are written as the parameters' bindings.
     pub fn model_text(&self) -> Result<String> {
-        let tree = &self.loaded()?.tree;
+        let mut tree = self.loaded()?.tree.clone();
+        if let Some(model) = tree.models.first_mut() {
+            for st in &mut model.statements {
+                let ast::Statement::Parameters(ps) = st else {
+                    continue;
+                };
+                for p in ps {
+                    let set = self.overrides.iter().find(|(n, _)| *n == p.name.name);
+                    if let (Some((_, v)), Some(e)) = (set, &mut p.value) {
+                        e.kind = ast::ExprKind::Number(*v);
+                    }
+                }
+            }
+        }
         let mut text = String::new();
         for (name, component) in &tree.components {
             // Packages were unfolded: a component in one is written under its full name.

@@ -50,9 +50,10 @@ fn script(repl: &mut Repl) -> Outcome {
     for line in std::io::stdin().lock().lines() {
         let Ok(line) = line else { break };
         if answer(repl, &line) {
-            break;
+            return Outcome::Ok;
         }
     }
+    show(&repl.finish().text);
     Outcome::Ok
 }
 

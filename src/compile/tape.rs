@@ -229,14 +229,20 @@ impl Tape {
     /// not finite.
     pub fn run_into(&mut self, inputs: &[f64], out: &mut [f64]) -> Option<usize> {
         self.run(inputs);
-        let mut bad = None;
-        for (k, o) in out.iter_mut().enumerate().take(self.results.len()) {
-            *o = self.result(k);
-            if !o.is_finite() && bad.is_none() {
-                bad = Some(k);
-            }
+        let r = &self.registers;
+        // One test for the whole copy, without a branch per value; the search only when
+        // something is not finite.
+        let mut finite = true;
+        for (o, &x) in out.iter_mut().zip(&self.run_results) {
+            *o = r[x as usize];
+            finite &= o.is_finite();
         }
-        bad
+        if finite {
+            return None;
+        }
+        out.iter()
+            .take(self.run_results.len())
+            .position(|v| !v.is_finite())
     }
 }
 

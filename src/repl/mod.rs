@@ -66,7 +66,7 @@ pub const COMMANDS: &[(&str, &str, &str)] = &[
     (
         ":save",
         "FILE",
-        "write the model as it now stands to a .bgl file",
+        "write the model as it now stands, `:set` values included, to a .bgl file",
     ),
     (":help", "[COMMAND]", "this list, or one command"),
     (":quit", "", "leave (so does Ctrl-D)"),
@@ -99,8 +99,10 @@ pub struct Repl {
     session: Session,
     file: Option<PathBuf>,
     last_run: Option<Trajectory>,
-    /// Lines of a declaration that is not complete yet (no `;` at its end).
+    /// Lines of a declaration that is not complete yet (no `;` at its end), or of an
+    /// expression (a bracket open, or an operator last).
     pending: String,
+    pending_expression: bool,
     /// Colours in diagnostics (a terminal).
     pub color: bool,
     /// Set (by Ctrl-C) to stop the run under way.
@@ -119,6 +121,7 @@ impl Repl {
             file: None,
             last_run: None,
             pending: String::new(),
+            pending_expression: false,
             color: false,
             cancel: Arc::new(AtomicBool::new(false)),
         }
@@ -128,7 +131,7 @@ impl Repl {
         &self.session
     }
 
-    /// The prompt: `bgl> `, or `...> ` while a declaration continues.
+    /// The prompt: `bgl> `, or `...> ` while a declaration or an expression continues.
     pub fn prompt(&self) -> &'static str {
         if self.pending.is_empty() {
             "bgl> "
@@ -142,18 +145,44 @@ impl Repl {
         !std::mem::take(&mut self.pending).is_empty()
     }
 
+    /// Ends the input: a declaration or an expression still unfinished is answered as it
+    /// stands, so its error says what is missing rather than nothing being said.
+    pub fn finish(&mut self) -> Reply {
+        if self.pending.is_empty() {
+            return Reply::default();
+        }
+        let text = std::mem::take(&mut self.pending);
+        if self.pending_expression {
+            self.expression(text.trim())
+        } else {
+            self.declarations(&text)
+        }
+    }
+
     /// Answers one line.
     pub fn line(&mut self, line: &str) -> Reply {
         // A command ends an unfinished declaration, which is dropped.
         if !self.pending.is_empty() && line.trim_start().starts_with(':') {
             self.pending.clear();
+            let what = if self.pending_expression {
+                "expression"
+            } else {
+                "declaration"
+            };
             let mut reply = self.line(line);
-            reply.text = format!("(the unfinished declaration was dropped)\n{}", reply.text);
+            reply.text = format!("(the unfinished {what} was dropped)\n{}", reply.text);
             return reply;
         }
         if !self.pending.is_empty() {
             self.pending.push('\n');
             self.pending.push_str(line);
+            if self.pending_expression {
+                if !ends_expression(&self.pending) {
+                    return Reply::default();
+                }
+                let text = std::mem::take(&mut self.pending);
+                return self.expression(text.trim());
+            }
             if !ends_declaration(&self.pending) {
                 return Reply::default();
             }
@@ -170,11 +199,18 @@ impl Repl {
         if self.is_bare_command(trimmed) {
             return self.command(trimmed);
         }
-        if looks_like_declaration(trimmed) {
-            if !ends_declaration(trimmed) {
-                self.pending = line.to_string();
-                return Reply::default();
-            }
+        let declaration = looks_like_declaration(trimmed);
+        let complete = if declaration {
+            ends_declaration(trimmed)
+        } else {
+            ends_expression(trimmed)
+        };
+        if !complete {
+            self.pending = line.to_string();
+            self.pending_expression = !declaration;
+            return Reply::default();
+        }
+        if declaration {
             return self.declarations(line);
         }
         self.expression(trimmed)
@@ -712,6 +748,22 @@ fn looks_like_declaration(line: &str) -> bool {
 /// Whether declarations end here: the last thing typed is a `;` outside parentheses and
 /// strings.
 fn ends_declaration(text: &str) -> bool {
+    let (closed, last) = brackets_closed(text);
+    closed && last == ';'
+}
+
+/// Whether an expression typed so far is complete: its brackets closed and no operator
+/// or keyword at its end waiting for an operand (`k *`, `if x > 0 then`).
+fn ends_expression(text: &str) -> bool {
+    const WAITING: &[&str] = &["and", "or", "not", "if", "then", "else"];
+    let (closed, last) = brackets_closed(text);
+    let last_word = text.split_whitespace().last().unwrap_or("");
+    closed && !"+-*/^(,<>=".contains(last) && !WAITING.contains(&last_word)
+}
+
+/// Whether every bracket and string of `text` is closed, and its last character that is
+/// not white space.
+fn brackets_closed(text: &str) -> (bool, char) {
     let (mut depth, mut quoted, mut last) = (0i32, false, ' ');
     for c in text.chars() {
         match c {
@@ -724,5 +776,5 @@ fn ends_declaration(text: &str) -> bool {
             last = c;
         }
     }
-    !quoted && depth <= 0 && last == ';'
+    (!quoted && depth <= 0, last)
 }

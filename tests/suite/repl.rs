@@ -141,6 +141,12 @@ fn declarations_over_several_lines_and_changes_build_a_model() {
     let mut again = Repl::new(Session::new());
     again.load(&saved);
     assert_eq!(again.line(":eq").text, equations);
+    // A value set at the prompt is saved as the parameter's binding.
+    repl.line(":set k = 250");
+    repl.line(&format!(":save {}", saved.display()));
+    let mut again = Repl::new(Session::new());
+    again.load(&saved);
+    assert_eq!(value(&mut again, "k"), 250.0);
     // Plotted in the terminal, and to an SVG file with the column named in it.
     let plot = repl.line(":plot spring.q").text;
     assert!(
@@ -182,7 +188,7 @@ fn mistakes_are_diagnostics_and_the_session_goes_on() {
         (":show", "E0601"),
         ("nosuch + 1", "E0201"),
         ("sin(1, 2)", "E0208"),
-        ("1 +", "E0102"),
+        ("1 + )", "E0101"),
         (":tf push.e nowhere", "E0601"),
         (":sim -1", "E0601"),
     ] {
@@ -202,6 +208,16 @@ fn mistakes_are_diagnostics_and_the_session_goes_on() {
     assert_eq!(repl.prompt(), "bgl> ");
     repl.line("R leak(");
     assert!(repl.clear_pending() && !repl.clear_pending());
+    // An expression with a bracket open or an operator last continues on the next line.
+    assert_eq!(repl.line("k *"), bgl::repl::Reply::default());
+    assert_eq!(repl.prompt(), "...> ");
+    assert_eq!(repl.line("(2"), bgl::repl::Reply::default());
+    assert_eq!(value(&mut repl, "+ 1)"), 300.0);
+    assert_eq!(repl.prompt(), "bgl> ");
+    // At the end of the input, what is unfinished is answered as it stands.
+    repl.line("k +");
+    assert!(repl.finish().text.contains("E0102"));
+    assert_eq!(repl.finish(), bgl::repl::Reply::default());
     // Nothing to do is no error.
     for nothing in ["", "  ", ";", " ; ", "// a comment"] {
         assert_eq!(
