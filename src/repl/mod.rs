@@ -339,7 +339,7 @@ impl Repl {
     }
 
     fn set(&mut self, rest: &str) -> Reply {
-        let Some((name, value)) = rest.split_once('=') else {
+        let Some((name, value)) = rest.split_once('=').filter(|(n, _)| !n.trim().is_empty()) else {
             return self.usage(
                 format!("`:set {rest}` sets nothing"),
                 "write `:set NAME = VALUE`",
@@ -691,7 +691,17 @@ fn help(command: &str) -> String {
             return line(c);
         }
     }
-    let mut out = String::from("Commands (the colon may be left out: `sim 10`, `quit`):\n");
+    let mut out = String::new();
+    if !command.is_empty() {
+        let known = COMMANDS.iter().map(|(c, _, _)| &c[1..]);
+        let name = command.trim_start_matches(':');
+        out.push_str(&format!("`:{name}` is not a command"));
+        if let Some(c) = closest(name, known) {
+            out.push_str(&format!(" (did you mean `:{c}`?)"));
+        }
+        out.push_str(". ");
+    }
+    out.push_str("Commands (the colon may be left out: `sim 10`, `quit`):\n");
     COMMANDS.iter().for_each(|c| out.push_str(&line(c)));
     out.push_str(
         "Declarations change the model: `R leak(R = 1e4);`, `bond v -> leak;`.\n\

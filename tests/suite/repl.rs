@@ -195,6 +195,15 @@ fn mistakes_are_diagnostics_and_the_session_goes_on() {
         let text = repl.line(line).text;
         assert!(text.contains(code), "`{line}` gave {text}");
     }
+    // A parameter left out is no parameter called ``; help on what is not a command says so.
+    let unnamed = repl.line(":set = 3").text;
+    assert!(unnamed.contains("sets nothing"), "{unnamed}");
+    let help = repl.line(":help simm").text;
+    assert!(
+        help.starts_with("`:simm` is not a command (did you mean `:sim`?)")
+            && help.contains(":load"),
+        "{help}"
+    );
     // Printed to twelve digits.
     let pi = value(&mut repl, "if k > 50 then atan2(1, 1)*4 else 0");
     assert!((pi - std::f64::consts::PI).abs() < 1e-11, "{pi}");
