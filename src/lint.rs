@@ -1,8 +1,10 @@
 //! Warnings about a model that is valid but likely wrong: a parameter nothing reads, a
 //! storage element with a capacity or inertia that is not positive, a resistor that
-//! gives power, a transformer or gyrator of modulus zero; and the checks, watched during
+//! gives power or whose flow is its effort divided by zero, a transformer or gyrator of
+//! modulus zero; and the checks, watched during
 //! a run, that each table is read inside its points.
 
+use crate::causality::Causality;
 use crate::diagnostics::{code, Diagnostic};
 use crate::graph::{ElementKind, LawForm};
 use crate::model::Model;
@@ -13,9 +15,14 @@ use std::collections::HashSet;
 
 /// The model's warnings; only what the model in `file` declares itself (not a library's
 /// or a component's).
-pub fn lint(model: &Model, tree: &ast::Model, file: FileId) -> Vec<Diagnostic> {
+pub fn lint(
+    model: &Model,
+    causality: &Causality,
+    tree: &ast::Model,
+    file: FileId,
+) -> Vec<Diagnostic> {
     let mut warnings = unused(model, tree, file);
-    warnings.extend(moduli(model, file));
+    warnings.extend(moduli(model, causality, file));
     warnings.extend(jumps(model, file));
     warnings
 }
@@ -166,8 +173,9 @@ fn jumps(model: &Model, file: FileId) -> Vec<Diagnostic> {
         .collect()
 }
 
-/// Linear moduli whose value, from the parameters, makes the element unphysical.
-fn moduli(model: &Model, file: FileId) -> Vec<Diagnostic> {
+/// Linear moduli whose value, from the parameters, makes the element unphysical, or
+/// (a resistance of zero that must give its flow) makes the equations divide by zero.
+fn moduli(model: &Model, causality: &Causality, file: FileId) -> Vec<Diagnostic> {
     let Ok(values) = model.constant_values(&[]) else {
         return Vec::new();
     };
@@ -196,6 +204,17 @@ fn moduli(model: &Model, file: FileId) -> Vec<Diagnostic> {
                 "a negative resistance gives power to the model instead of dissipating it",
                 "write the resistance positive; a source of power is an Se or an Sf",
             )),
+            // Given a flow, `e = 0·f` is a short and harmless; given an effort, the flow
+            // is `e/0`.
+            ElementKind::R
+                if v == 0.0
+                    && g.ports(n).first().is_some_and(|p| causality.receives_effort(p)) =>
+            {
+                Some((
+                "causality has this resistor give its flow from its effort, f = e/R: the equations divide by zero",
+                "give it a resistance; a short circuit is a bond straight to the junction",
+                ))
+            }
             ElementKind::TF | ElementKind::GY if v == 0.0 => Some((
                 "a modulus of zero cuts the transformer or gyrator: one side sees nothing of the other",
                 "check the value; leave the element out if the sides are not coupled",

@@ -151,7 +151,7 @@ fn stages(
     }
     warnings.extend(units);
     if let Some(tree) = ast.models.first() {
-        warnings.extend(crate::lint::lint(&model, tree, file));
+        warnings.extend(crate::lint::lint(&model, &causality, tree, file));
     }
     Ok(Analysis {
         file,
