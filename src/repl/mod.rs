@@ -176,18 +176,16 @@ impl Repl {
         if !self.pending.is_empty() {
             self.pending.push('\n');
             self.pending.push_str(line);
-            if self.pending_expression {
-                if !ends_expression(&self.pending) {
-                    return Reply::default();
-                }
-                let text = std::mem::take(&mut self.pending);
-                return self.expression(text.trim());
-            }
-            if !ends_declaration(&self.pending) {
-                return Reply::default();
-            }
-            let text = std::mem::take(&mut self.pending);
-            return self.declarations(&text);
+            let complete = if self.pending_expression {
+                ends_expression(&self.pending)
+            } else {
+                ends_declaration(&self.pending)
+            };
+            return if complete {
+                self.finish()
+            } else {
+                Reply::default()
+            };
         }
         let trimmed = line.trim();
         if trimmed.trim_matches(';').trim().is_empty() || trimmed.starts_with("//") {
