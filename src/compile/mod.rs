@@ -6,6 +6,7 @@
 
 mod c;
 mod ordering;
+mod schedule;
 mod tape;
 
 pub use c::{c_number, c_string, C_PRELUDE};

@@ -3,6 +3,7 @@
 //! constants are folded, and evaluation writes into registers allocated at compile time,
 //! so a solver callback allocates nothing.
 
+use super::schedule::{Schedule, Step, Terms};
 use crate::symbolic::{CmpOp, Expr, Func, Table};
 use rustc_hash::FxHashMap as HashMap;
 use std::ops::Range;
@@ -54,22 +55,9 @@ pub struct Tape {
     parameters: Range<usize>,
     /// What runs at every evaluation, specialised to the parameters' values (a product
     /// with a parameter that is 1 is its other factor, sums of terms scaled by known
-    /// values are one step): each with the register it writes.
-    run_code: Vec<(Reg, Step)>,
-    /// The terms of the run's linear combinations: a coefficient and a register.
-    terms: Terms,
+    /// values are one step).
+    run_code: Schedule,
     run_results: Vec<Reg>,
-}
-
-/// Coefficients and the registers they multiply.
-type Terms = Vec<(f64, Reg)>;
-
-/// One step of the specialised run.
-#[derive(Clone, Copy, Debug)]
-enum Step {
-    Op(Op<Reg>),
-    /// `Σ c·r[x]` over `terms[start..end]`.
-    Lin(u32, u32),
 }
 
 /// The most terms one linear combination takes: past it, the sum is left in steps.
@@ -136,8 +124,7 @@ impl Tape {
             tables: b.tables.iter().map(|t| Arc::new((**t).clone())).collect(),
             results: results.into_iter().map(reg).collect(),
             parameters,
-            run_code: Vec::new(),
-            terms: Vec::new(),
+            run_code: Schedule::default(),
             run_results: Vec::new(),
         };
         // What depends on constants alone (a NaN left to run time) is right from here on.
@@ -186,9 +173,8 @@ impl Tape {
             }
         }
         self.run_results = self.results.iter().map(|&x| alias[x as usize]).collect();
-        let (run_code, terms) = combine(&code, &self.run_results, self.registers.len(), known);
-        self.run_code = run_code;
-        self.terms = terms;
+        let (steps, terms) = combine(&code, &self.run_results, self.registers.len(), known);
+        self.run_code = Schedule::new(&steps, terms, self.registers.len());
     }
 
     pub fn len(&self) -> usize {
@@ -208,16 +194,7 @@ impl Tape {
     /// [`Tape::result`].
     pub fn run(&mut self, inputs: &[f64]) {
         self.registers[..self.inputs].copy_from_slice(&inputs[..self.inputs]);
-        let r = &mut self.registers;
-        for &(dest, step) in &self.run_code {
-            let v = match step {
-                Step::Op(op) => op.eval(|i| r[i as usize], &self.tables),
-                Step::Lin(start, end) => self.terms[start as usize..end as usize]
-                    .iter()
-                    .fold(0.0, |acc, &(c, x)| acc + c * r[x as usize]),
-            };
-            r[dest as usize] = v;
-        }
+        self.run_code.run(&mut self.registers, &self.tables);
     }
 
     /// Expression `k`'s value from the last [`Tape::run`].
@@ -330,7 +307,7 @@ fn combine(
 
 impl<R: Copy> Op<R> {
     /// The same instruction over `f` of each operand.
-    fn map<S>(self, mut f: impl FnMut(R) -> S) -> Op<S> {
+    pub(super) fn map<S>(self, mut f: impl FnMut(R) -> S) -> Op<S> {
         match self {
             Op::Add(a, b) => Op::Add(f(a), f(b)),
             Op::Sub(a, b) => Op::Sub(f(a), f(b)),
@@ -355,7 +332,7 @@ impl<R: Copy> Op<R> {
     /// The instruction's result, with `x` giving each operand's value: the one definition
     /// of what each instruction does, for running a tape and for folding constants.
     #[inline(always)]
-    fn eval<T: AsRef<Table>>(self, x: impl Fn(R) -> f64, tables: &[T]) -> f64 {
+    pub(super) fn eval<T: AsRef<Table>>(self, x: impl Fn(R) -> f64, tables: &[T]) -> f64 {
         let truth = |b: bool| if b { 1.0 } else { 0.0 };
         match self {
             Op::Add(a, b) => x(a) + x(b),

@@ -1,0 +1,183 @@
+//! The order a tape's steps run in: grouped by depth and then by kind, so that a model's
+//! thousand `p_i - p_j` run as one loop of subtractions and its thousand rows as one loop
+//! of linear combinations, instead of a branch on the kind of every step. Steps of one
+//! depth read only registers written at lesser depths, so any order among them gives the
+//! same values, bit for bit.
+
+use super::tape::{Op, Reg};
+use crate::symbolic::Table;
+use std::sync::Arc;
+
+/// A step before scheduling: what it writes and how it computes it.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum Step {
+    Op(Op<Reg>),
+    /// `Σ c·r[x]` over the terms `start..end`.
+    Lin(u32, u32),
+}
+
+/// Coefficients and the registers they multiply.
+pub(super) type Terms = Vec<(f64, Reg)>;
+
+/// What one loop runs: a kind of step, over `start..end` of that kind's list.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Kind {
+    Lin,
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Other,
+}
+
+/// Steps in loops of one kind.
+#[derive(Clone, Debug, Default)]
+pub(super) struct Schedule {
+    loops: Vec<(Kind, u32, u32)>,
+    /// `(dest, start, end)` into `terms`.
+    lins: Vec<(Reg, u32, u32)>,
+    /// `(dest, a, b)` of the additions, subtractions, products and quotients.
+    binaries: Vec<(Reg, Reg, Reg)>,
+    others: Vec<(Reg, Op<Reg>)>,
+    terms: Terms,
+}
+
+impl Schedule {
+    /// Schedules `steps`, a valid order over `registers` registers (each reads only
+    /// registers that are inputs, constants or written by an earlier step).
+    pub fn new(steps: &[(Reg, Step)], terms: Terms, registers: usize) -> Schedule {
+        let kind = |step: &Step| match step {
+            Step::Lin(..) => Kind::Lin,
+            Step::Op(Op::Add(..)) => Kind::Add,
+            Step::Op(Op::Sub(..)) => Kind::Sub,
+            Step::Op(Op::Mul(..)) => Kind::Mul,
+            Step::Op(Op::Div(..)) => Kind::Div,
+            Step::Op(_) => Kind::Other,
+        };
+        // A step's depth: one more than the deepest step it reads.
+        let mut depth = vec![0u32; registers];
+        let mut order: Vec<(u32, Kind, usize)> = Vec::with_capacity(steps.len());
+        for (k, (dest, step)) in steps.iter().enumerate() {
+            let mut d = 0;
+            match *step {
+                Step::Op(op) => {
+                    op.map(|x| d = d.max(depth[x as usize]));
+                }
+                Step::Lin(start, end) => {
+                    for &(_, x) in &terms[start as usize..end as usize] {
+                        d = d.max(depth[x as usize]);
+                    }
+                }
+            }
+            depth[*dest as usize] = d + 1;
+            order.push((d + 1, kind(step), k));
+        }
+        order.sort_unstable();
+        let mut s = Schedule {
+            terms,
+            ..Schedule::default()
+        };
+        for &(_, kind, k) in &order {
+            let (dest, step) = steps[k];
+            let start = match kind {
+                Kind::Lin => s.lins.len(),
+                Kind::Other => s.others.len(),
+                _ => s.binaries.len(),
+            } as u32;
+            match step {
+                Step::Lin(a, b) => s.lins.push((dest, a, b)),
+                Step::Op(Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b)) => {
+                    s.binaries.push((dest, a, b))
+                }
+                Step::Op(op) => s.others.push((dest, op)),
+            }
+            match s.loops.last_mut() {
+                Some((last, _, end)) if *last == kind => *end = start + 1,
+                _ => s.loops.push((kind, start, start + 1)),
+            }
+        }
+        s
+    }
+
+    /// Steps run at each evaluation.
+    pub fn len(&self) -> usize {
+        self.lins.len() + self.binaries.len() + self.others.len()
+    }
+
+    /// Runs every step on the registers `r`.
+    pub fn run(&self, r: &mut [f64], tables: &[Arc<Table>]) {
+        for &(kind, start, end) in &self.loops {
+            let range = start as usize..end as usize;
+            match kind {
+                Kind::Lin => {
+                    for &(dest, a, b) in &self.lins[range] {
+                        r[dest as usize] = self.terms[a as usize..b as usize]
+                            .iter()
+                            .fold(0.0, |acc, &(c, x)| acc + c * r[x as usize]);
+                    }
+                }
+                Kind::Add => binary(r, &self.binaries[range], |a, b| a + b),
+                Kind::Sub => binary(r, &self.binaries[range], |a, b| a - b),
+                Kind::Mul => binary(r, &self.binaries[range], |a, b| a * b),
+                Kind::Div => binary(r, &self.binaries[range], |a, b| a / b),
+                Kind::Other => {
+                    for &(dest, op) in &self.others[range] {
+                        r[dest as usize] = op.eval(|i| r[i as usize], tables);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// One loop of one binary operation.
+#[inline(always)]
+fn binary(r: &mut [f64], steps: &[(Reg, Reg, Reg)], f: impl Fn(f64, f64) -> f64) {
+    for &(dest, a, b) in steps {
+        r[dest as usize] = f(r[a as usize], r[b as usize]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Interleaved kinds at one depth become one loop each; a step that reads another
+    /// runs after it whatever its kind; the values are those of the steps in order.
+    #[test]
+    fn steps_of_one_depth_and_kind_run_as_one_loop() {
+        // Registers 0..3 inputs; 3.. written by the steps, in order.
+        let terms = vec![(2.0, 0), (-1.0, 1), (0.5, 3), (3.0, 2)];
+        let steps = [
+            (3, Step::Op(Op::Sub(0, 1))), // x0 - x1
+            (4, Step::Lin(0, 2)),         // 2·x0 - x1
+            (5, Step::Op(Op::Sub(1, 2))), // x1 - x2
+            (6, Step::Lin(2, 4)),         // 0.5·r3 + 3·x2: depth 2
+            (7, Step::Op(Op::Mul(6, 4))), // depth 3
+            (8, Step::Op(Op::Call1(crate::symbolic::Func::Sin, 0))),
+        ];
+        let schedule = Schedule::new(&steps, terms, 9);
+        assert_eq!(schedule.len(), 6);
+        let kinds: Vec<Kind> = schedule.loops.iter().map(|l| l.0).collect();
+        assert_eq!(
+            kinds,
+            [Kind::Lin, Kind::Sub, Kind::Other, Kind::Lin, Kind::Mul]
+        );
+        let mut r = [1.5, -2.0, 0.25, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        schedule.run(&mut r, &[]);
+        let (x0, x1, x2) = (1.5, -2.0, 0.25);
+        let r3 = x0 - x1;
+        let r6 = 0.5 * r3 + 3.0 * x2;
+        assert_eq!(
+            r[3..],
+            [
+                r3,
+                2.0 * x0 - x1,
+                x1 - x2,
+                r6,
+                r6 * (2.0 * x0 - x1),
+                f64::sin(x0)
+            ]
+        );
+    }
+}
