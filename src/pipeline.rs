@@ -1108,38 +1108,57 @@ pub fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> R
     require(
         stop.is_finite() && stop > start,
         stop_span,
-        format!("the stop time {stop} is not after the start time {start}"),
+        format!(
+            "the stop time {} is not after the start time {}",
+            format_number(stop),
+            format_number(start)
+        ),
         "give a stop time after the start",
     );
     require(
         interval.is_finite() && interval > 0.0,
         interval_span,
-        format!("the output interval {interval} is not positive"),
+        format!(
+            "the output interval {} is not a positive number",
+            format_number(interval)
+        ),
         "give an interval greater than zero",
     );
     require(
         rtol.is_finite() && rtol > 0.0,
         rtol_span,
-        format!("the tolerance {rtol} is not positive"),
+        format!(
+            "the tolerance {} is not a positive number",
+            format_number(rtol)
+        ),
         "a relative tolerance such as 1e-6",
     );
     require(
         !(rtol > 0.0 && rtol < MIN_RTOL),
         rtol_span,
-        format!("the tolerance {rtol} is below what floating point resolves"),
+        format!(
+            "the tolerance {} is below what floating point resolves",
+            format_number(rtol)
+        ),
         "a relative tolerance of at least 1e-14",
     );
     require(
         atol.is_finite() && atol > 0.0,
         None,
-        format!("the absolute tolerance {atol} is not positive"),
+        format!(
+            "the absolute tolerance {} is not a positive number",
+            format_number(atol)
+        ),
         "an absolute tolerance such as 1e-8",
     );
     if let Some(h) = max_step {
         require(
             h.is_finite() && h > 0.0,
             max_step_span,
-            format!("the largest step {h} is not positive"),
+            format!(
+                "the largest step {} is not a positive number",
+                format_number(h)
+            ),
             "give a largest step greater than zero, such as a tenth of the shortest input pulse",
         );
     }

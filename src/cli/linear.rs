@@ -90,11 +90,13 @@ pub struct BodeArgs {
     /// Highest frequency [rad/s] [default: a decade above the fastest pole]
     #[arg(long, allow_hyphen_values = true)]
     to: Option<f64>,
+    /// How many frequencies, spaced evenly on the log scale (2 to 1000000)
     #[arg(long, default_value_t = 200)]
     points: usize,
     /// Write the CSV here instead of standard output
     #[arg(short, long, value_name = "OUT.csv")]
     output_file: Option<PathBuf>,
+    /// Also draw the magnitude and the phase against frequency as SVG
     #[arg(long, value_name = "OUT.svg")]
     plot: Option<PathBuf>,
 }
@@ -105,8 +107,10 @@ pub struct StepArgs {
     point: PointArgs,
     #[command(flatten)]
     channel: ChannelArgs,
+    /// Stop time [s]
     #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
     stop: f64,
+    /// Output interval [default: stop/500]
     #[arg(long, allow_hyphen_values = true)]
     interval: Option<f64>,
     /// Relative tolerance
@@ -120,6 +124,7 @@ pub struct StepArgs {
     /// Absolute tolerance
     #[arg(long, default_value_t = 1e-10, allow_hyphen_values = true)]
     atol: f64,
+    /// Write the CSV here instead of standard output
     #[arg(short, long, value_name = "OUT.csv")]
     output_file: Option<PathBuf>,
 }

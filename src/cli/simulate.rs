@@ -6,7 +6,7 @@ use super::output::{
 use super::progress::Bar;
 use super::run_args::RunArgs;
 use super::{apply_set, load, Format, Outcome};
-use crate::pipeline::SimulationOptions;
+use crate::pipeline::{self, SimulationOptions};
 use crate::report::{self, format_value};
 use crate::Session;
 use std::path::PathBuf;
@@ -96,6 +96,14 @@ fn streamed(args: &Args, session: &mut Session) -> Outcome {
         Ok(c) => c,
         Err(o) => return o,
     };
+    let bar = Bar::new(args.quiet);
+    let options = args.options(&bar);
+    // Settings and start values are checked before the CSV's header is written, so that
+    // a run that cannot start prints nothing on standard output.
+    let prepared = match session.prepare(&options) {
+        Ok(p) => p,
+        Err(d) => return fail(&d, session.sources()),
+    };
     let mut picked = Vec::with_capacity(names.len());
     let to_csv = !args.summary || args.output.is_some();
     let mut csv = None;
@@ -106,9 +114,8 @@ fn streamed(args: &Args, session: &mut Session) -> Outcome {
         }
     }
     let mut summary = report::Summary::new(names.len());
-    let bar = Bar::new(args.quiet);
-    let run = super::while_running(|| {
-        session.simulate_with(&args.options(&bar), &mut |t, row| {
+    let ran = super::while_running(|| {
+        pipeline::run_prepared(prepared, &options, &mut |t, row| {
             picked.clear();
             picked.extend(chosen.iter().map(|&i| row[i]));
             summary.add(t, &picked);
@@ -116,6 +123,7 @@ fn streamed(args: &Args, session: &mut Session) -> Outcome {
         })
     });
     drop(bar);
+    let run = session.conclude(&options, ran);
     // A closed pipe (`| head`) ends the run quietly.
     let broken_pipe = csv
         .as_ref()

@@ -1,7 +1,9 @@
 use crate::pipeline::Trajectory;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+use std::sync::Arc;
 use std::thread::JoinHandle;
 
 /// A value with 12 significant digits, as `%.12g` would print it.
@@ -196,6 +198,9 @@ pub struct CsvWriter {
     rename: Option<(PathBuf, PathBuf)>,
     /// The first write that failed; the run stops there.
     pub error: Option<io::Error>,
+    /// Set by [`CsvWriter::finish`]: only a finished run's last buffer is written, so a
+    /// run that fails early prints nothing on standard output.
+    finished: Arc<AtomicBool>,
 }
 
 /// At most this many bytes of rows wait for the writer.
@@ -210,6 +215,8 @@ impl CsvWriter {
         let capacity = (QUEUED_BYTES / (8 * (names.len() + 1))).clamp(2, 1024);
         let (rows, queue) = sync_channel::<(f64, Vec<f64>)>(capacity);
         let (done, spare) = sync_channel::<Vec<f64>>(capacity + 1);
+        let finished = Arc::new(AtomicBool::new(false));
+        let finishing = finished.clone();
         let worker = std::thread::Builder::new()
             .name("csv".into())
             .spawn(move || {
@@ -226,7 +233,13 @@ impl CsvWriter {
                     out.write_all(line.as_bytes())?;
                     let _ = done.try_send(values);
                 }
-                out.flush()
+                if finishing.load(Ordering::Acquire) {
+                    out.flush()
+                } else {
+                    // What is still buffered is dropped unwritten.
+                    drop(out.into_parts());
+                    Ok(())
+                }
             })?;
         Ok(CsvWriter {
             rows: Some(rows),
@@ -234,6 +247,7 @@ impl CsvWriter {
             worker: Some(worker),
             rename,
             error: None,
+            finished,
         })
     }
 
@@ -267,6 +281,7 @@ impl CsvWriter {
 
     /// Writes what is queued, flushes, and gives the file its name.
     pub fn finish(mut self) -> io::Result<()> {
+        self.finished.store(true, Ordering::Release);
         self.join();
         if let Some(e) = self.error.take() {
             return Err(e);

@@ -1296,3 +1296,38 @@ fn deny_warnings_makes_warnings_stop_the_command() {
     let o = bgl(&["--deny-warnings", "check", "examples/landing_gear.bgl"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }
+
+/// A run that cannot start, or fails at its first step, prints no CSV on standard
+/// output (not even the header), and settings far out of range read as numbers.
+#[test]
+fn a_run_that_fails_early_prints_no_partial_csv() {
+    let model = "examples/mass_spring_damper.bgl";
+    for (args, code, says) in [
+        (
+            &["--stop", "-1e300"][..],
+            2,
+            "the stop time -1e300 is not after",
+        ),
+        (
+            &["--rtol", "1e-300"][..],
+            2,
+            "the tolerance 1e-300 is below",
+        ),
+        (
+            &["--interval", "inf"][..],
+            2,
+            "the output interval inf is not",
+        ),
+        // 1/m is infinite at the first evaluation.
+        (&["--set", "m=0"][..], 1, "`1/m` is inf at t = 0"),
+    ] {
+        let o = bgl(&[&["simulate", model][..], args].concat());
+        assert_eq!(o.status.code(), Some(code), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+        assert_eq!(stdout(&o), "", "{args:?}");
+    }
+    // The same run that works still streams its header and rows.
+    let o = bgl(&["simulate", model, "--stop", "1"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stdout(&o).starts_with("time,mass.p,spring.q\n0,0,0\n"));
+}
