@@ -15,6 +15,7 @@ use crate::syntax::{parse_declarations, parse_file};
 use std::path::{Path, PathBuf};
 
 /// A model being worked on.
+#[derive(Clone)]
 pub struct Session {
     sources: Sources,
     /// The standard library and the folders given, parsed once.
@@ -36,6 +37,7 @@ pub struct Session {
     standard_pending: bool,
 }
 
+#[derive(Clone)]
 struct Loaded {
     /// The model file's syntax tree, with what was added and removed since it was loaded.
     tree: ast::File,

@@ -99,14 +99,24 @@ pub struct Repl {
     session: Session,
     file: Option<PathBuf>,
     last_run: Option<Trajectory>,
-    /// Lines of a declaration that is not complete yet (no `;` at its end), or of an
-    /// expression (a bracket open, or an operator last).
+    /// Lines of a declaration that is not complete yet (no `;` at its end), of an
+    /// expression (a bracket open, or an operator last), or of a model being typed.
     pending: String,
-    pending_expression: bool,
+    unfinished: Unfinished,
     /// Colours in diagnostics (a terminal).
     pub color: bool,
     /// Set (by Ctrl-C) to stop the run under way.
     pub cancel: Arc<AtomicBool>,
+}
+
+/// What the lines typed so far make, once complete.
+#[derive(Clone, Debug, PartialEq)]
+enum Unfinished {
+    Declaration,
+    Expression,
+    /// A whole model, `model Name` … `end Name;`, as OMShell takes a class typed at its
+    /// prompt: it replaces the one loaded.
+    Model(String),
 }
 
 /// The columns of `run` that `items` choose, checked already.
@@ -121,7 +131,7 @@ impl Repl {
             file: None,
             last_run: None,
             pending: String::new(),
-            pending_expression: false,
+            unfinished: Unfinished::Declaration,
             color: false,
             cancel: Arc::new(AtomicBool::new(false)),
         }
@@ -152,10 +162,10 @@ impl Repl {
             return Reply::default();
         }
         let text = std::mem::take(&mut self.pending);
-        if self.pending_expression {
-            self.expression(text.trim())
-        } else {
-            self.declarations(&text)
+        match self.unfinished {
+            Unfinished::Expression => self.expression(text.trim()),
+            Unfinished::Declaration => self.declarations(&text),
+            Unfinished::Model(_) => self.typed_model(&text),
         }
     }
 
@@ -164,10 +174,10 @@ impl Repl {
         // A command ends an unfinished declaration, which is dropped.
         if !self.pending.is_empty() && line.trim_start().starts_with(':') {
             self.pending.clear();
-            let what = if self.pending_expression {
-                "expression"
-            } else {
-                "declaration"
+            let what = match self.unfinished {
+                Unfinished::Expression => "expression",
+                Unfinished::Declaration => "declaration",
+                Unfinished::Model(_) => "model",
             };
             let mut reply = self.line(line);
             reply.text = format!("(the unfinished {what} was dropped)\n{}", reply.text);
@@ -176,10 +186,10 @@ impl Repl {
         if !self.pending.is_empty() {
             self.pending.push('\n');
             self.pending.push_str(line);
-            let complete = if self.pending_expression {
-                ends_expression(&self.pending)
-            } else {
-                ends_declaration(&self.pending)
+            let complete = match &self.unfinished {
+                Unfinished::Expression => ends_expression(&self.pending),
+                Unfinished::Declaration => ends_declaration(&self.pending),
+                Unfinished::Model(name) => ends_model(line, name),
             };
             return if complete {
                 self.finish()
@@ -197,6 +207,11 @@ impl Repl {
         if self.is_bare_command(trimmed) {
             return self.command(trimmed);
         }
+        if let Some(name) = starts_model(trimmed) {
+            self.pending = line.to_string();
+            self.unfinished = Unfinished::Model(name.to_string());
+            return Reply::default();
+        }
         let declaration = looks_like_declaration(trimmed);
         let complete = if declaration {
             ends_declaration(trimmed)
@@ -205,7 +220,11 @@ impl Repl {
         };
         if !complete {
             self.pending = line.to_string();
-            self.pending_expression = !declaration;
+            self.unfinished = if declaration {
+                Unfinished::Declaration
+            } else {
+                Unfinished::Expression
+            };
             return Reply::default();
         }
         if declaration {
@@ -226,16 +245,48 @@ impl Repl {
 
     /// Loads a model file, as `:load` does.
     pub fn load(&mut self, path: &Path) -> Reply {
-        self.last_run = None;
-        let warnings = self.session.load_file(path).map(|a| a.warnings.clone());
+        self.replace_model(Some(path), |s| s.load_file(path))
+    }
+
+    /// A whole model typed at the prompt.
+    fn typed_model(&mut self, text: &str) -> Reply {
+        self.replace_model(None, |s| s.load_text("<typed model>", text))
+    }
+
+    /// Loads a model in place of the one loaded. One that does not load leaves the model
+    /// before as it was, with its changes, its values and its last run, as OMShell's
+    /// `loadFile` does.
+    fn replace_model(
+        &mut self,
+        file: Option<&Path>,
+        load: impl FnOnce(&mut Session) -> crate::diagnostics::Result<&crate::pipeline::Analysis>,
+    ) -> Reply {
+        let before = self
+            .session
+            .analysis()
+            .map(|a| a.model.name.clone())
+            .ok()
+            .map(|name| (name, self.session.clone()));
+        let warnings = load(&mut self.session).map(|a| a.warnings.clone());
         match warnings {
             Ok(warnings) => {
-                self.file = Some(path.to_path_buf());
+                self.last_run = None;
+                self.file = file.map(Path::to_path_buf);
                 let mut text = self.warnings(&warnings);
                 text.push_str(&self.summary());
                 Reply::text(text)
             }
-            Err(d) => Reply::text(self.errors(&d)),
+            Err(d) => {
+                let mut text = self.errors(&d);
+                match before {
+                    Some((name, session)) => {
+                        self.session = session;
+                        text.push_str(&format!("`{name}` is still loaded, as it was\n"));
+                    }
+                    None => self.last_run = None,
+                }
+                Reply::text(text)
+            }
         }
     }
 
@@ -703,6 +754,7 @@ fn help(command: &str) -> String {
     COMMANDS.iter().for_each(|c| out.push_str(&line(c)));
     out.push_str(
         "Declarations change the model: `R leak(R = 1e4);`, `bond v -> leak;`.\n\
+         A model typed whole, `model Name` to `end Name;`, replaces the one loaded.\n\
          An expression is evaluated: `k/m`, or `mass.p/m` at the end of the last run.\n",
     );
     out
@@ -755,6 +807,22 @@ fn looks_like_declaration(line: &str) -> bool {
 
 /// Whether declarations end here: the last thing typed is a `;` outside parentheses and
 /// strings.
+/// The name of the model that `line` starts (`model Tank`, `model Tank "a tank"`).
+fn starts_model(line: &str) -> Option<&str> {
+    let mut words = line.split_whitespace();
+    (words.next() == Some("model"))
+        .then(|| words.next())
+        .flatten()
+        .filter(|name| name.chars().all(|c| c.is_alphanumeric() || c == '_'))
+}
+
+/// Whether `line` ends the model `name`: `end name;`.
+fn ends_model(line: &str, name: &str) -> bool {
+    let code = line.split("//").next().unwrap_or("");
+    let mut words = code.split_whitespace();
+    words.next() == Some("end") && words.collect::<String>().strip_suffix(';') == Some(name)
+}
+
 fn ends_declaration(text: &str) -> bool {
     let (closed, last) = brackets_closed(text);
     closed && last == ';'

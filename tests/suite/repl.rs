@@ -311,3 +311,69 @@ fn a_session_transcript() {
     }
     insta::assert_snapshot!(transcript);
 }
+
+/// A file that does not load, or cannot be read, leaves the model before it loaded with
+/// its values, its additions and its last run, as OMShell's `loadFile` does.
+#[test]
+fn a_failed_load_keeps_the_model_loaded_before() {
+    let (mut repl, dir) = repl_with(OSCILLATOR);
+    assert_eq!(repl.line(":set k = 400").text, "k = 400\n");
+    let added = repl.line("R drag(R = 2); bond v -> drag;").text;
+    assert!(added.contains("Oscillator: 4 elements"), "{added}");
+    assert!(repl.line(":sim 1").text.contains("101 rows"));
+    let before = value(&mut repl, "spring.q");
+    let broken = dir.0.join("broken.bgl");
+    std::fs::write(&broken, "model Broken\n  R r(R = );\nend Broken;\n").expect("write");
+    for path in [broken, dir.0.join("missing.bgl")] {
+        let text = repl.line(&format!(":load {}", path.display())).text;
+        assert!(text.contains("Error"), "{text}");
+        assert!(
+            text.contains("`Oscillator` is still loaded, as it was"),
+            "{text}"
+        );
+        assert_eq!(value(&mut repl, "k"), 400.0);
+        assert_eq!(value(&mut repl, "spring.q"), before);
+        assert!(repl.line(":check").text.contains("Oscillator: 4 elements"));
+    }
+    // A file that loads replaces it.
+    let other = dir.0.join("other.bgl");
+    std::fs::write(&other, OSCILLATOR.replace("Oscillator", "Other")).expect("write");
+    assert!(repl
+        .line(&format!(":load {}", other.display()))
+        .text
+        .contains("Other:"));
+}
+
+/// A model typed whole at the prompt replaces the one loaded; its run is the RC
+/// discharge q(t) = q0·exp(−t/(RC)), within the default tolerance (rtol 1e-6, whose
+/// global error over one time constant stays below 1e-5 relative).
+#[test]
+fn a_model_typed_at_the_prompt_replaces_the_one_loaded() {
+    let (mut repl, _dir) = repl_with(OSCILLATOR);
+    for line in [
+        "model Decay \"an RC discharge\"",
+        "  parameter Real R = 2, C = 0.5;",
+        "  C cap(C = C, q0 = 1);  R res(R = R);  0 node;",
+        "  bond node -> cap;",
+        "  bond node -> res;",
+    ] {
+        assert_eq!(repl.line(line).text, "", "{line}");
+        assert_eq!(repl.prompt(), "...> ");
+    }
+    let loaded = repl.line("end Decay;  // RC = 1 s").text;
+    assert!(loaded.starts_with("Decay: 2 elements"), "{loaded}");
+    assert!(repl.line(":sim 1").text.contains("rows"));
+    let q = value(&mut repl, "cap.q");
+    let exact = (-1.0f64).exp();
+    assert!((q - exact).abs() < 1e-5 * exact, "{q} against {exact}");
+    // One with an error leaves it; a command drops one unfinished.
+    repl.line("model Bad");
+    repl.line("  R r(R = );");
+    let text = repl.line("end Bad;").text;
+    assert!(text.contains("`Decay` is still loaded"), "{text}");
+    repl.line("model Half");
+    assert!(repl
+        .line(":check")
+        .text
+        .starts_with("(the unfinished model was dropped)\nDecay:"));
+}
