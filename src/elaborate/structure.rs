@@ -118,6 +118,8 @@ fn resolve_end(
                 })
                 .map(|(n, _)| &n[instance.len() + 1..])
                 .collect();
+            // In the scope's order: the nearest of equals is the one declared first.
+            let declared = ports.clone();
             ports.sort_unstable();
             let mut d = if !instance.is_empty() && !ports.is_empty() {
                 let list = ports.iter().map(|p| format!("`{p}`")).collect::<Vec<_>>();
@@ -133,7 +135,23 @@ fn resolve_end(
                 )
                 .primary(span, "no element or junction of this name")
             };
-            let near = closest(&name, nodes.iter().map(|(n, _)| *n));
+            // Within a known instance, only its own ports are near; one of a single port
+            // (a mass's `b`) wants a junction rather than another name.
+            let own_port = !instance.is_empty() && !ports.is_empty();
+            let near = if own_port {
+                // The instance is in error: its ports add no errors of their own.
+                for (n, node) in &nodes {
+                    if n.strip_prefix(instance).is_some_and(|r| r.starts_with('.')) {
+                        incomplete.insert(*node);
+                    }
+                }
+                closest(last, declared.iter().copied())
+                    .filter(|_| ports.len() > 1)
+                    .map(|p| format!("{instance}.{p}"))
+            } else {
+                closest(&name, nodes.iter().map(|(n, _)| *n)).map(str::to_string)
+            };
+            let near = near.as_deref();
             d = match near {
                 Some(n) => {
                     if let Some((_, node)) = nodes.iter().find(|(m, _)| *m == n) {
@@ -141,6 +159,12 @@ fn resolve_end(
                     }
                     d.help(format!("did you mean `{n}`?"))
                 }
+                None if own_port => d.help(format!(
+                    "a port takes one bond: to join several at `{instance}.{}`, bond them to a \
+                     junction (a 1-junction where they share a flow such as a speed, a 0-junction \
+                     where they share an effort) and bond that to the port",
+                    ports[0]
+                )),
                 None if path.len() > 1 => d.help(
                     "a bond ends at an element, a junction, or an instance's port such as `wheel.a`",
                 ),
