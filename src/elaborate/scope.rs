@@ -2,7 +2,7 @@
 
 use crate::diagnostics::closest;
 use crate::diagnostics::{code, Diagnostic};
-use crate::graph::{BondGraph, ElementKind, JunctionKind};
+use crate::graph::{BondGraph, ElementKind, JunctionKind, NodeKind};
 use crate::model::{OwnVar, SymKind, Symbols};
 use crate::source::Span;
 use crate::symbolic::{CmpOp, Expr, Func, Sym, Table};
@@ -343,6 +343,36 @@ impl Lowering<'_> {
     }
 
     /// Time-varying values are not allowed in constants.
+    /// What to say of `instance.x` that names nothing: the elements `instance` holds,
+    /// whose efforts and flows are its variables, or that it is no instance.
+    fn inside(&self, instance: &str) -> String {
+        let mut elements: Vec<&str> = self
+            .scope
+            .nodes()
+            .filter(|(n, node)| {
+                let node = self.graph.node(*node);
+                !node.port
+                    && matches!(node.kind, NodeKind::Element(..))
+                    && n.strip_prefix(instance).is_some_and(|r| r.starts_with('.'))
+            })
+            .map(|(n, _)| n)
+            .collect();
+        elements.sort_unstable();
+        let Some(first) = elements.first() else {
+            return format!("nothing called `{instance}` is declared: a dotted name reads a variable of an element or of an instance's element (`mass.p`, `cart.mass.p`)");
+        };
+        let shown = elements
+            .iter()
+            .take(6)
+            .map(|e| format!("`{e}`"))
+            .collect::<Vec<_>>();
+        let more = if elements.len() > 6 { ", …" } else { "" };
+        format!(
+            "`{instance}` holds {}{more}: read an element's effort or flow, such as `{first}.e` or `{first}.f` (`.p`, `.q` for a storage element's state)",
+            shown.join(", ")
+        )
+    }
+
     fn varying(&self, context: Context, span: Span, errors: &mut Vec<Diagnostic>) -> bool {
         if context == Context::Constant {
             errors.push(
@@ -415,7 +445,10 @@ impl Lowering<'_> {
                     .primary(span, "not declared in this model");
                 d = match closest(&name, self.scope.value_names()) {
                     Some(s) => d.help(format!("did you mean `{s}`?")),
-                    None => d.help(format!("declare it: `parameter Real {name} = …;`")),
+                    None => match name.rsplit_once('.') {
+                        Some((instance, _)) => d.help(self.inside(instance)),
+                        None => d.help(format!("declare it: `parameter Real {name} = …;`")),
+                    },
                 };
                 errors.push(d);
                 Expr::zero()
