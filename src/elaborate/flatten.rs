@@ -260,10 +260,24 @@ fn check_outside(
         let name = format!("{}.{}", e.name.name, port.name);
         for (b, points_in) in outside.get(&name).into_iter().flatten() {
             if *points_in != into {
+                // The bond's other end, as written.
+                let other = if *points_in { &b.from } else { &b.to };
+                let other = other
+                    .iter()
+                    .map(|i| i.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(".");
                 let (way, write) = if into {
-                    ("into", format!("bond x -> {name};"))
+                    ("into", format!("bond {other} -> {name};"))
                 } else {
-                    ("out of", format!("bond {name} -> x;"))
+                    ("out of", format!("bond {name} -> {other};"))
+                };
+                // Two parts that both take power in (or both give it out) meet at a
+                // junction instead.
+                let junction = if into {
+                    format!("bond p -> {name}; bond p -> {other};")
+                } else {
+                    format!("bond {name} -> p; bond {other} -> p;")
                 };
                 errors.push(
                     Diagnostic::error(
@@ -272,7 +286,16 @@ fn check_outside(
                     )
                     .primary(b.span, "this bond's half-arrow")
                     .secondary(port.span, format!("declared `port {} {}` here", direction.name, port.name))
-                    .help(format!("turn the bond around: `{write}`")),
+                    .help(if other.contains('.') {
+                        format!(
+                            "turn the bond around: `{write}`; or, where `{other}` takes power {way} \
+                             its part too, join both at a junction `p`: `{junction}` (`0 p;` where \
+                             they share an effort such as a pressure, `1 p;` a flow such as a \
+                             velocity)"
+                        )
+                    } else {
+                        format!("turn the bond around: `{write}`")
+                    }),
                 );
             }
         }
