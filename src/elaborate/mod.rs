@@ -801,3 +801,9 @@ fn simplify_junctions(model: &mut Model) {
     }
     model.simplified = done.junctions;
 }
+
+/// What follows `instance.` in a flattened name (`cart.mass.p` in `cart` is `mass.p`),
+/// when the name lies inside that instance.
+fn inside_instance<'a>(name: &'a str, instance: &str) -> Option<&'a str> {
+    name.strip_prefix(instance)?.strip_prefix('.')
+}

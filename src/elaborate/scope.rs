@@ -342,7 +342,6 @@ impl Lowering<'_> {
         }
     }
 
-    /// Time-varying values are not allowed in constants.
     /// What to say of `instance.x` that names nothing: the elements `instance` holds,
     /// whose efforts and flows are its variables, or that it is no instance.
     fn inside(&self, instance: &str) -> String {
@@ -353,7 +352,7 @@ impl Lowering<'_> {
                 let node = self.graph.node(*node);
                 !node.port
                     && matches!(node.kind, NodeKind::Element(..))
-                    && n.strip_prefix(instance).is_some_and(|r| r.starts_with('.'))
+                    && super::inside_instance(n, instance).is_some()
             })
             .map(|(n, _)| n)
             .collect();
@@ -373,6 +372,7 @@ impl Lowering<'_> {
         )
     }
 
+    /// Time-varying values are not allowed in constants.
     fn varying(&self, context: Context, span: Span, errors: &mut Vec<Diagnostic>) -> bool {
         if context == Context::Constant {
             errors.push(

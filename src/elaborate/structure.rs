@@ -112,11 +112,9 @@ fn resolve_end(
                 .iter()
                 .filter(|(n, node)| {
                     graph.node(*node).port
-                        && n.strip_prefix(instance)
-                            .and_then(|rest| rest.strip_prefix('.'))
-                            .is_some_and(|port| !port.contains('.'))
+                        && super::inside_instance(n, instance).is_some_and(|p| !p.contains('.'))
                 })
-                .map(|(n, _)| &n[instance.len() + 1..])
+                .filter_map(|(n, _)| super::inside_instance(n, instance))
                 .collect();
             // In the scope's order: the nearest of equals is the one declared first.
             let declared = ports.clone();
@@ -141,7 +139,7 @@ fn resolve_end(
             let near = if own_port {
                 // The instance is in error: its ports add no errors of their own.
                 for (n, node) in &nodes {
-                    if n.strip_prefix(instance).is_some_and(|r| r.starts_with('.')) {
+                    if super::inside_instance(n, instance).is_some() {
                         incomplete.insert(*node);
                     }
                 }
