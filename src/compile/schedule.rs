@@ -22,7 +22,8 @@ pub(super) type Terms = Vec<(f64, Reg)>;
 /// What one loop runs: a kind of step, over `start..end` of that kind's list.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 enum Kind {
-    Lin,
+    /// Linear combinations of this many terms, or of any number when 0.
+    Lin(u8),
     Add,
     Sub,
     Mul,
@@ -30,24 +31,31 @@ enum Kind {
     Other,
 }
 
+/// The most terms of a linear combination whose loop is unrolled: the rows of a loop of
+/// one size run without a branch on where each ends.
+const UNROLLED: usize = 8;
+
 /// Steps in loops of one kind.
 #[derive(Clone, Debug, Default)]
 pub(super) struct Schedule {
     loops: Vec<(Kind, u32, u32)>,
-    /// `(dest, start, end)` into `terms`.
+    /// `(dest, start, end)` into `coefficients` and `registers`, laid out in the order
+    /// the steps run, so that a loop's terms are one run of both.
     lins: Vec<(Reg, u32, u32)>,
+    coefficients: Vec<f64>,
+    registers: Vec<Reg>,
     /// `(dest, a, b)` of the additions, subtractions, products and quotients.
     binaries: Vec<(Reg, Reg, Reg)>,
     others: Vec<(Reg, Op<Reg>)>,
-    terms: Terms,
 }
 
 impl Schedule {
     /// Schedules `steps`, a valid order over `registers` registers (each reads only
     /// registers that are inputs, constants or written by an earlier step).
     pub fn new(steps: &[(Reg, Step)], terms: Terms, registers: usize) -> Schedule {
-        let kind = |step: &Step| match step {
-            Step::Lin(..) => Kind::Lin,
+        let kind = |step: &Step| match *step {
+            Step::Lin(a, b) if b - a <= UNROLLED as u32 => Kind::Lin((b - a) as u8),
+            Step::Lin(..) => Kind::Lin(0),
             Step::Op(Op::Add(..)) => Kind::Add,
             Step::Op(Op::Sub(..)) => Kind::Sub,
             Step::Op(Op::Mul(..)) => Kind::Mul,
@@ -73,19 +81,23 @@ impl Schedule {
             order.push((d + 1, kind(step), k));
         }
         order.sort_unstable();
-        let mut s = Schedule {
-            terms,
-            ..Schedule::default()
-        };
+        let mut s = Schedule::default();
         for &(_, kind, k) in &order {
             let (dest, step) = steps[k];
             let start = match kind {
-                Kind::Lin => s.lins.len(),
+                Kind::Lin(_) => s.lins.len(),
                 Kind::Other => s.others.len(),
                 _ => s.binaries.len(),
             } as u32;
             match step {
-                Step::Lin(a, b) => s.lins.push((dest, a, b)),
+                Step::Lin(a, b) => {
+                    let first = s.coefficients.len() as u32;
+                    for &(c, x) in &terms[a as usize..b as usize] {
+                        s.coefficients.push(c);
+                        s.registers.push(x);
+                    }
+                    s.lins.push((dest, first, first + b - a));
+                }
                 Step::Op(Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b)) => {
                     s.binaries.push((dest, a, b))
                 }
@@ -109,11 +121,28 @@ impl Schedule {
         for &(kind, start, end) in &self.loops {
             let range = start as usize..end as usize;
             match kind {
-                Kind::Lin => {
+                Kind::Lin(0) => {
                     for &(dest, a, b) in &self.lins[range] {
-                        r[dest as usize] = self.terms[a as usize..b as usize]
+                        let (a, b) = (a as usize, b as usize);
+                        r[dest as usize] = self.coefficients[a..b]
                             .iter()
-                            .fold(0.0, |acc, &(c, x)| acc + c * r[x as usize]);
+                            .zip(&self.registers[a..b])
+                            .fold(0.0, |acc, (&c, &x)| acc + c * r[x as usize]);
+                    }
+                }
+                Kind::Lin(n) => {
+                    let lins = &self.lins[range];
+                    let terms = lins[0].1 as usize..lins[lins.len() - 1].2 as usize;
+                    let (c, x) = (&self.coefficients[terms.clone()], &self.registers[terms]);
+                    match n {
+                        1 => unrolled::<1>(r, lins, c, x),
+                        2 => unrolled::<2>(r, lins, c, x),
+                        3 => unrolled::<3>(r, lins, c, x),
+                        4 => unrolled::<4>(r, lins, c, x),
+                        5 => unrolled::<5>(r, lins, c, x),
+                        6 => unrolled::<6>(r, lins, c, x),
+                        7 => unrolled::<7>(r, lins, c, x),
+                        _ => unrolled::<UNROLLED>(r, lins, c, x),
                     }
                 }
                 Kind::Add => binary(r, &self.binaries[range], |a, b| a + b),
@@ -127,6 +156,20 @@ impl Schedule {
                 }
             }
         }
+    }
+}
+
+/// One loop of linear combinations of `N` terms each, whose coefficients and registers
+/// are `c` and `x` in order: the same sums, term by term, as the loop over any number.
+#[inline(always)]
+fn unrolled<const N: usize>(r: &mut [f64], lins: &[(Reg, u32, u32)], c: &[f64], x: &[Reg]) {
+    let (c, x) = (c.as_chunks::<N>().0, x.as_chunks::<N>().0);
+    for ((&(dest, ..), c), x) in lins.iter().zip(c).zip(x) {
+        let mut acc = 0.0;
+        for k in 0..N {
+            acc += c[k] * r[x[k] as usize];
+        }
+        r[dest as usize] = acc;
     }
 }
 
@@ -161,7 +204,13 @@ mod tests {
         let kinds: Vec<Kind> = schedule.loops.iter().map(|l| l.0).collect();
         assert_eq!(
             kinds,
-            [Kind::Lin, Kind::Sub, Kind::Other, Kind::Lin, Kind::Mul]
+            [
+                Kind::Lin(2),
+                Kind::Sub,
+                Kind::Other,
+                Kind::Lin(2),
+                Kind::Mul
+            ]
         );
         let mut r = [1.5, -2.0, 0.25, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
         schedule.run(&mut r, &[]);
@@ -179,5 +228,34 @@ mod tests {
                 f64::sin(x0)
             ]
         );
+    }
+
+    /// Rows of every length, the unrolled ones and the longer, interleaved at one depth:
+    /// each is its terms summed in order, whichever loop runs it.
+    #[test]
+    fn linear_combinations_of_every_length_sum_their_terms_in_order() {
+        let inputs = 12;
+        let value = |x: usize| 1.0 / (x as f64 + 0.3) - 0.7;
+        let mut terms = Vec::new();
+        let mut steps = Vec::new();
+        let mut expected = Vec::new();
+        for (k, len) in [3, 11, 1, 8, 3, 5, 0, 9, 2, 3, 7, 4, 6, 1]
+            .into_iter()
+            .enumerate()
+        {
+            let start = terms.len() as u32;
+            let mut sum = 0.0;
+            for j in 0..len {
+                let (c, x) = (0.5 + (k * 7 + j) as f64 / 3.0, (k + 5 * j) % inputs);
+                terms.push((c, x as Reg));
+                sum += c * value(x);
+            }
+            steps.push(((inputs + k) as Reg, Step::Lin(start, terms.len() as u32)));
+            expected.push(sum);
+        }
+        let schedule = Schedule::new(&steps, terms, inputs + steps.len());
+        let mut r: Vec<f64> = (0..inputs + steps.len()).map(value).collect();
+        schedule.run(&mut r, &[]);
+        assert_eq!(r[inputs..], expected);
     }
 }

@@ -193,8 +193,13 @@ impl Tape {
     /// Runs the program on `inputs` (its parameters as last set); read the results with
     /// [`Tape::result`].
     pub fn run(&mut self, inputs: &[f64]) {
-        self.registers[..self.inputs].copy_from_slice(&inputs[..self.inputs]);
-        self.run_code.run(&mut self.registers, &self.tables);
+        // The parameters' registers hold the values last set: the code is specialised to
+        // them, so copying them again at every evaluation would change nothing.
+        let (p, n) = (self.parameters.clone(), self.inputs);
+        let r = &mut self.registers;
+        r[..p.start].copy_from_slice(&inputs[..p.start]);
+        r[p.end..n].copy_from_slice(&inputs[p.end..n]);
+        self.run_code.run(r, &self.tables);
     }
 
     /// Expression `k`'s value from the last [`Tape::run`].
@@ -207,19 +212,19 @@ impl Tape {
     pub fn run_into(&mut self, inputs: &[f64], out: &mut [f64]) -> Option<usize> {
         self.run(inputs);
         let r = &self.registers;
-        // One test for the whole copy, without a branch per value; the search only when
-        // something is not finite.
-        let mut finite = true;
+        let k = self.run_results.len().min(out.len());
+        let out = &mut out[..k];
         for (o, &x) in out.iter_mut().zip(&self.run_results) {
             *o = r[x as usize];
-            finite &= o.is_finite();
         }
-        if finite {
+        // One test over the copy, on the exponent bits so that it runs in vector lanes;
+        // the search only when something is not finite.
+        const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+        let not_finite = |v: &f64| v.to_bits() & EXPONENT == EXPONENT;
+        if !out.iter().fold(false, |any, v| any | not_finite(v)) {
             return None;
         }
-        out.iter()
-            .take(self.run_results.len())
-            .position(|v| !v.is_finite())
+        out.iter().position(not_finite)
     }
 }
 
