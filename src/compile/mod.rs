@@ -78,6 +78,16 @@ pub struct Program {
     /// The relation that can switch fastest and the time between its switches, for
     /// these parameters.
     fastest: Option<(usize, f64)>,
+    /// For each relation whose gap varies in time of itself (an input's sine, a ramp),
+    /// the gap's rate along the trajectory (in `slopes`): where it is zero the gap peaks,
+    /// and a gap that peaked across zero within one step changed and changed back
+    /// without a sign change at either end.
+    slope_relations: Vec<usize>,
+    slopes: Tape,
+    /// Whether each slope is watched over this run: not where its relation switches so
+    /// fast (a sine of time) that following every switch would take too long
+    /// (W0505 says so instead).
+    watched: Vec<bool>,
     /// The rate `a` of every sine, cosine and tangent of `a·time + …` in the right-hand
     /// sides and residuals, and the shortest of their periods for these parameters.
     input_rates: Tape,
@@ -247,6 +257,7 @@ impl Program {
         let jacobian = jacobian_of(&rhs, width, &tape);
         let residual_jacobian = jacobian_of(&residuals, width, &tape);
         let gaps: Vec<Expr> = relations.iter().map(|r| r.gap.clone()).collect();
+        let (slope_relations, slope_exprs) = slopes(&gaps, &rhs, n, width);
         let live: Vec<Expr> = relations.iter().map(|r| r.live.clone()).collect();
         let (corner_tables, corner_exprs) =
             time_tables(rhs.iter().chain(&residuals), Sym(width as u32), first_mode);
@@ -299,6 +310,9 @@ impl Program {
             time_relations,
             crossings: tape(&crossing_exprs),
             fastest: None,
+            slope_relations,
+            watched: vec![true; slope_exprs.len()],
+            slopes: tape(&slope_exprs),
             sensitivity,
             parameters: src.parameters.to_vec(),
             first_parameter,
@@ -344,6 +358,7 @@ impl Program {
             &mut self.rates,
             &mut self.input_rates,
             &mut self.crossings,
+            &mut self.slopes,
         ] {
             tape.set_parameters(slots);
         }
@@ -509,6 +524,58 @@ impl Program {
         self.gaps.run_into(&self.slots, out);
     }
 
+    /// The relations whose gaps' peaks the solver watches, in the order of
+    /// [`Program::slopes`].
+    pub fn slope_relations(&self) -> &[usize] {
+        &self.slope_relations
+    }
+
+    /// The rate in time of each gap of [`Program::slope_relations`] along the trajectory
+    /// (1 where it is not watched).
+    pub fn slopes(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
+        if self.watched.iter().any(|w| *w) {
+            self.load(t, y);
+            self.slopes.run_into(&self.slots, out);
+        }
+        for (v, _) in out.iter_mut().zip(&self.watched).filter(|(_, w)| !**w) {
+            *v = 1.0;
+        }
+    }
+
+    /// Watches the peaks of the gaps over a run of `span`, but not of those that would
+    /// switch more than [`MOST_WATCHED_SWITCHES`] times (for these parameters).
+    pub fn watch_peaks(&mut self, span: f64) {
+        for (j, &k) in self.slope_relations.iter().enumerate() {
+            let every = self
+                .rate_relations
+                .iter()
+                .enumerate()
+                .filter(|(_, &r)| r == k)
+                .map(|(i, _)| std::f64::consts::PI / self.rates.result(i).abs())
+                .fold(f64::INFINITY, f64::min);
+            // NaN (no span, no rate) watches.
+            self.watched[j] = (span / every).partial_cmp(&MOST_WATCHED_SWITCHES)
+                != Some(std::cmp::Ordering::Greater);
+        }
+    }
+
+    /// Relation `k`'s gap at `(t, y)`.
+    pub fn gap(&mut self, k: usize, t: f64, y: &[f64]) -> f64 {
+        self.load(t, y);
+        self.gaps.run(&self.slots);
+        self.gaps.result(k)
+    }
+
+    /// Whether relation `k` holds at `(t, y)` against its mode: it changed since the
+    /// mode was set (false on its edge).
+    pub fn disagrees(&mut self, k: usize, t: f64, y: &[f64]) -> bool {
+        if self.gap(k, t, y) == 0.0 {
+            return false;
+        }
+        self.live.run(&self.slots);
+        (self.live.result(k) != 0.0) != self.mode(k)
+    }
+
     pub fn outputs(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
         self.load(t, y);
         self.outputs.run_into(&self.slots, out);
@@ -652,6 +719,31 @@ impl Entries {
             set(i, j, v);
         }
     }
+}
+
+/// The most switches of one relation whose every crossing the solver goes back for.
+pub const MOST_WATCHED_SWITCHES: f64 = 1e5;
+
+/// For each gap that varies in time of itself and reads no algebraic variable (slots
+/// `n..width`), its relation and its rate along the trajectory, `∂g/∂t + Σ ∂g/∂xᵢ·ẋᵢ`.
+fn slopes(gaps: &[Expr], rhs: &[Expr], n: usize, width: usize) -> (Vec<usize>, Vec<Expr>) {
+    let time = Sym(width as u32);
+    let mut relations = Vec::new();
+    let mut rates = Vec::new();
+    for (k, gap) in gaps.iter().enumerate() {
+        let used = gap.symbols();
+        let algebraic = used.iter().any(|s| (n..width).contains(&(s.0 as usize)));
+        if algebraic || !used.contains(&time) {
+            continue;
+        }
+        let mut terms = vec![diff(gap, time)];
+        for s in used.iter().filter(|s| (s.0 as usize) < n) {
+            terms.push(diff(gap, *s) * rhs[s.0 as usize].clone());
+        }
+        relations.push(k);
+        rates.push(simplify(&Expr::add(terms)));
+    }
+    (relations, rates)
 }
 
 /// Every table read at an affine function of time (`interp(road, time)`,

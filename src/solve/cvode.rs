@@ -48,6 +48,7 @@ static API: Api = Api {
     local_errors: sun::CVodeGetEstLocalErrors,
     err_weights: sun::CVodeGetErrWeights,
     root_info: sun::CVodeGetRootInfo,
+    dky: sun::CVodeGetDky,
     steps: sun::CVodeGetNumSteps,
     rhs_evals: sun::CVodeGetNumRhsEvals,
     jacobian_evals: sun::CVodeGetNumJacEvals,
@@ -294,6 +295,19 @@ impl<S: HybridSystem> Stepper for Cvode<'_, S> {
 
     fn roots(&mut self, found: &mut [i32]) {
         self.mem.roots(found)
+    }
+
+    fn step_start(&self) -> f64 {
+        self.mem.step_start()
+    }
+
+    fn interpolate(&mut self, t: f64, y: &mut [f64]) -> bool {
+        let Ok(mut v) = self.ctx.vector(y) else {
+            return false;
+        };
+        let ok = self.mem.interpolate(t, &mut v);
+        y.copy_from_slice(v.slice());
+        ok
     }
 
     fn restart(&mut self, t: f64) -> Result<(), Failure> {

@@ -20,6 +20,11 @@ pub trait Stepper {
     fn advance(&mut self, tout: f64, one_step: bool) -> Result<Step, Failure>;
     /// Which event functions crossed zero at the last root, and in which direction.
     fn roots(&mut self, found: &mut [i32]);
+    /// Where the last internal step began.
+    fn step_start(&self) -> f64;
+    /// `y(t)` from the solver's interpolant, for `t` within the last step (`y` has the
+    /// problem's length); false where it cannot.
+    fn interpolate(&mut self, t: f64, y: &mut [f64]) -> bool;
     /// Restarts at `t` from the current `y` after the modes changed.
     fn restart(&mut self, t: f64) -> Result<(), Failure>;
     fn set_stop_time(&mut self, t: f64) -> Result<(), Failure>;
@@ -50,6 +55,7 @@ pub fn drive(
         };
     let mut run = Run::default();
     let start = settings.start;
+    stepper.system().watch_peaks(settings.stop - start);
     if !emit(stepper, start, record) {
         run.interrupted = Some(start);
         return Ok(run);
@@ -94,21 +100,42 @@ pub fn drive(
                 stepper.set_stop_time(tout.min(corner))?;
             }
             let step = stepper.advance(tout.min(corner), on_edge)?;
-            let t = step.time;
+            let mut t = step.time;
             y.clear();
             y.extend_from_slice(stepper.y());
             let mut changed = false;
             if step.root {
                 stepper.roots(&mut found);
-                for (k, &direction) in found.iter().enumerate().filter(|(_, d)| **d != 0) {
-                    let value = stepper.system().cross(k, f64::from(direction));
+                let relations = stepper.system().relation_count();
+                if let Some((k, at, direction)) =
+                    stepped_over(stepper, &found[relations..], t, &mut y)
+                {
+                    // Back to where the relation first changed; the roots after it are
+                    // found again from there.
+                    t = at;
+                    stepper.set_y(&y);
+                    let value = stepper.system().cross(k, direction);
                     run.events.push(Event {
                         time: t,
                         relation: k,
                         value,
                     });
+                    changed = true;
+                } else {
+                    for (k, &direction) in found[..relations]
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, d)| **d != 0)
+                    {
+                        let value = stepper.system().cross(k, f64::from(direction));
+                        run.events.push(Event {
+                            time: t,
+                            relation: k,
+                            value,
+                        });
+                        changed = true;
+                    }
                 }
-                changed = true;
             }
             // A relation may also have changed without a sign change the solver could see.
             for (k, value) in stepper.system().resync_modes(t, &y) {
@@ -168,6 +195,58 @@ pub fn drive(
     run.stats = counted + stepper.stats();
     run.limits = limits.records;
     Ok(run)
+}
+
+/// At a stop where some watched gap peaked (`peaks`, one per slope root): the first
+/// relation whose gap went across zero within the last step and came back unseen by the
+/// root finder (it disagrees with its mode at the peak), the time it first crossed, found
+/// by bisection on the solver's interpolant, and the direction. `y` becomes the state
+/// then.
+fn stepped_over(
+    stepper: &mut dyn Stepper,
+    peaks: &[i32],
+    t: f64,
+    y: &mut Vec<f64>,
+) -> Option<(usize, f64, f64)> {
+    let mut first: Option<(usize, f64, Vec<f64>, f64)> = None;
+    for j in (0..peaks.len()).filter(|&j| peaks[j] != 0) {
+        let k = stepper.system().peaked(j);
+        if !stepper.system().disagrees(k, t, y) {
+            continue;
+        }
+        let mut a = stepper.step_start();
+        let mut at = y.clone();
+        if !(a < t && stepper.interpolate(a, &mut at)) {
+            continue;
+        }
+        let (ga, gb) = (
+            stepper.system().gap(k, a, &at),
+            stepper.system().gap(k, t, y),
+        );
+        // Of opposite signs (NaN is not).
+        if (ga * gb).partial_cmp(&0.0) != Some(std::cmp::Ordering::Less) {
+            continue;
+        }
+        let (mut b, mut yb) = (t, y.clone());
+        loop {
+            let m = 0.5 * (a + b);
+            if m <= a || m >= b || !stepper.interpolate(m, &mut at) {
+                break;
+            }
+            if stepper.system().gap(k, m, &at) * ga > 0.0 {
+                a = m;
+            } else {
+                b = m;
+                yb.copy_from_slice(&at);
+            }
+        }
+        if first.as_ref().is_none_or(|f| b < f.1) {
+            first = Some((k, b, yb, gb.signum()));
+        }
+    }
+    let (k, at, state, direction) = first?;
+    *y = state;
+    Some((k, at, direction))
 }
 
 /// The limits watched over a run.

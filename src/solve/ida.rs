@@ -47,6 +47,7 @@ static API: Api = Api {
     local_errors: sun::IDAGetEstLocalErrors,
     err_weights: sun::IDAGetErrWeights,
     root_info: sun::IDAGetRootInfo,
+    dky: sun::IDAGetDky,
     steps: sun::IDAGetNumSteps,
     rhs_evals: sun::IDAGetNumResEvals,
     jacobian_evals: sun::IDAGetNumJacEvals,
@@ -352,6 +353,19 @@ impl<S: HybridSystem> Stepper for Ida<'_, S> {
 
     fn roots(&mut self, found: &mut [i32]) {
         self.mem.roots(found)
+    }
+
+    fn step_start(&self) -> f64 {
+        self.mem.step_start()
+    }
+
+    fn interpolate(&mut self, t: f64, y: &mut [f64]) -> bool {
+        let Ok(mut v) = self.ctx.vector(y) else {
+            return false;
+        };
+        let ok = self.mem.interpolate(t, &mut v);
+        y.copy_from_slice(v.slice());
+        ok
     }
 
     fn restart(&mut self, t: f64) -> Result<(), Failure> {

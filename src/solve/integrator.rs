@@ -2,7 +2,7 @@
 //! time and roots, and the explanation of a failure (when, which variable, why). Each
 //! integrator names its own calls in an [`Api`].
 
-use super::sundials::{flag_name, largest_weighted, setup_failure, Context, DirectSolver};
+use super::sundials::{flag_name, largest_weighted, setup_failure, Context, DirectSolver, Vector};
 use super::{Failure, Settings, Stats};
 use std::ffi::{c_char, c_int, c_long, c_void};
 use sundials_sys as sun;
@@ -28,6 +28,8 @@ pub struct Api {
     pub local_errors: Set<sun::N_Vector>,
     pub err_weights: Set<sun::N_Vector>,
     pub root_info: Get<c_int>,
+    /// The interpolant's `k`-th derivative at a time within the last step.
+    pub dky: unsafe extern "C" fn(Mem, f64, c_int, sun::N_Vector) -> c_int,
     pub steps: Get<c_long>,
     pub rhs_evals: Get<c_long>,
     pub jacobian_evals: Get<c_long>,
@@ -135,6 +137,24 @@ impl Memory {
         self.check("the stop time", unsafe {
             (self.api.set_stop_time)(self.mem, t)
         })
+    }
+
+    /// Where the last internal step began: the interpolant holds from there on.
+    pub fn step_start(&self) -> f64 {
+        let (mut time, mut step) = (f64::NAN, f64::NAN);
+        // SAFETY: counters of valid memory, written into locals.
+        unsafe {
+            (self.api.current_time)(self.mem, &mut time);
+            (self.api.last_step)(self.mem, &mut step);
+        }
+        time - step
+    }
+
+    /// The interpolated `y(t)`, within the last step, into `into`; false where the
+    /// solver cannot give it.
+    pub fn interpolate(&self, t: f64, into: &mut Vector) -> bool {
+        // SAFETY: valid memory and a vector of the problem's length.
+        unsafe { (self.api.dky)(self.mem, t, 0, into.0) >= 0 }
     }
 
     /// Which event functions crossed zero at the last root, and in which direction.

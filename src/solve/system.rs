@@ -54,6 +54,24 @@ pub trait HybridSystem: DaeSystem {
     fn breakpoints(&self) -> &[f64];
     /// What relation `k` says, for messages.
     fn relation(&self, k: usize) -> &str;
+    /// How many of the event functions are relations; event function
+    /// `relation_count() + j` is the slope in time of relation `peaked(j)`'s gap.
+    fn relation_count(&self) -> usize {
+        self.event_count()
+    }
+    fn peaked(&self, j: usize) -> usize {
+        j
+    }
+    /// Relation `k`'s gap at `(t, y)`.
+    fn gap(&mut self, _k: usize, _t: f64, _y: &[f64]) -> f64 {
+        f64::NAN
+    }
+    /// Whether relation `k` at `(t, y)` disagrees with its mode.
+    fn disagrees(&mut self, _k: usize, _t: f64, _y: &[f64]) -> bool {
+        false
+    }
+    /// Before a run of `span`: which peaks to watch.
+    fn watch_peaks(&mut self, _span: f64) {}
     /// After relations changed their modes at an event at `t`: whether the system changed
     /// `y` (a sensitivity jumps where the right-hand side does).
     fn after_modes_changed(&mut self, _t: f64, _y: &mut [f64]) -> bool {
@@ -74,12 +92,15 @@ impl OdeSystem for Program {
         Program::jacobian(self, t, y, set)
     }
 
+    /// The relations, then the slopes of those whose peaks are watched.
     fn event_count(&self) -> usize {
-        Program::event_count(self)
+        Program::event_count(self) + self.slope_relations().len()
     }
 
     fn gaps(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
-        Program::gaps(self, t, y, out)
+        let (gaps, slopes) = out.split_at_mut(Program::event_count(self));
+        Program::gaps(self, t, y, gaps);
+        Program::slopes(self, t, y, slopes);
     }
 }
 
@@ -124,6 +145,26 @@ impl HybridSystem for Program {
 
     fn cross(&mut self, k: usize, direction: f64) -> bool {
         Program::cross(self, k, direction)
+    }
+
+    fn relation_count(&self) -> usize {
+        Program::event_count(self)
+    }
+
+    fn peaked(&self, j: usize) -> usize {
+        self.slope_relations()[j]
+    }
+
+    fn gap(&mut self, k: usize, t: f64, y: &[f64]) -> f64 {
+        Program::gap(self, k, t, y)
+    }
+
+    fn disagrees(&mut self, k: usize, t: f64, y: &[f64]) -> bool {
+        Program::disagrees(self, k, t, y)
+    }
+
+    fn watch_peaks(&mut self, span: f64) {
+        Program::watch_peaks(self, span)
     }
 
     fn resync_modes(&mut self, t: f64, y: &[f64]) -> Vec<(usize, bool)> {

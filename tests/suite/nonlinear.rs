@@ -297,3 +297,59 @@ end Rectifier;
         );
     }
 }
+
+/// A capacitor charged through a sharp diode from a 50 Hz sine: the diode conducts only
+/// while the supply is within 2 % of its crest (about 1.3 ms of each 20 ms period), so
+/// a solver whose steps are longer sees the diode off at both ends of every step. The
+/// run must still find each window (one rising and one falling crossing in each of the
+/// 50 periods, as `v` stays below U - 4.9 = 0.1 V) and charge as a fixed-step RK4 of
+/// the same equation does. Tolerance: 1e-3 relative at the default rtol 1e-6 (the global
+/// error of 100 switchings; measured 5e-4), 2e-5 at rtol 1e-8 (measured 3e-6). Missing
+/// the crests gave 0.008 instead of 0.0897.
+#[test]
+fn a_relation_true_only_between_steps_is_not_stepped_over() {
+    let text = "model Crest
+      parameter Real U = 5; parameter Real fr = 50; parameter Real Ron = 10;
+      Se supply(e = U*sin(2*pi*fr*time));
+      R diode(f = if e > 4.9 then (e - 4.9)/Ron else 0);
+      C cap(C = 1e-3);
+      1 loop;
+      bond supply -> loop; bond loop -> diode; bond loop -> cap;
+      output Real v = cap.e;
+      experiment(stop = 1, interval = 0.5);
+    end Crest;";
+    let a = analyse_text("crest.bgl", text);
+    // C dv/dt = max(0, U sin(2π fr t) - v - 4.9)/Ron, by RK4 with 10⁶ steps (10⁷ agree
+    // to 3e-10).
+    let rate = |t: f64, v: f64| {
+        let e = 5.0 * (2.0 * std::f64::consts::PI * 50.0 * t).sin() - v;
+        if e > 4.9 {
+            (e - 4.9) / 10.0 / 1e-3
+        } else {
+            0.0
+        }
+    };
+    let (steps, mut v) = (1_000_000, 0.0);
+    let h = 1.0 / steps as f64;
+    for i in 0..steps {
+        let t = i as f64 * h;
+        let k1 = rate(t, v);
+        let k2 = rate(t + h / 2.0, v + h / 2.0 * k1);
+        let k3 = rate(t + h / 2.0, v + h / 2.0 * k2);
+        let k4 = rate(t + h, v + h * k3);
+        v += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    }
+    for (rtol, tolerance) in [(None, 1e-3), (Some(1e-8), 2e-5)] {
+        let options = SimulationOptions {
+            rtol,
+            ..SimulationOptions::default()
+        };
+        let t = common::simulate(&a, &options);
+        let got = *t.column("v").expect("v").last().expect("rows");
+        assert!(
+            (got - v).abs() <= tolerance * v,
+            "rtol {rtol:?}: v(1) = {got}, RK4 {v}"
+        );
+        assert_eq!(t.events.len(), 100, "rtol {rtol:?}: {:?}", t.events.len());
+    }
+}
