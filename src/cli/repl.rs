@@ -45,16 +45,26 @@ fn show(text: &str) {
     let _ = out.flush();
 }
 
-/// Commands from standard input, one a line; the replies on standard output.
+/// Commands from standard input, one a line; the replies on standard output. The exit
+/// code says whether any reply was an error (1 a model error, 2 a usage error alone), so
+/// that a script that went wrong fails.
 fn script(repl: &mut Repl) -> Outcome {
     for line in std::io::stdin().lock().lines() {
         let Ok(line) = line else { break };
         if answer(repl, &line) {
-            return Outcome::Ok;
+            return failure(repl);
         }
     }
     show(&repl.finish().text);
-    Outcome::Ok
+    failure(repl)
+}
+
+fn failure(repl: &Repl) -> Outcome {
+    match repl.failure() {
+        None => Outcome::Ok,
+        Some(crate::diagnostics::Category::Usage) => Outcome::UsageError,
+        Some(_) => Outcome::ModelError,
+    }
 }
 
 /// Completion from the names the REPL knows when the line is read.

@@ -7,7 +7,7 @@
 mod evaluate;
 
 use crate::analysis::{self, Needs, OperatingPoint};
-use crate::diagnostics::{closest, code, render, Diagnostic};
+use crate::diagnostics::{category, closest, code, render, Category, Diagnostic};
 use crate::equations::Style;
 use crate::pipeline::{SimulationOptions, Trajectory};
 use crate::report;
@@ -107,6 +107,8 @@ pub struct Repl {
     pub color: bool,
     /// Set (by Ctrl-C) to stop the run under way.
     pub cancel: Arc<AtomicBool>,
+    /// The worst error any reply gave so far: a script's exit code.
+    failure: std::cell::Cell<Option<Category>>,
 }
 
 /// What the lines typed so far make, once complete.
@@ -134,7 +136,13 @@ impl Repl {
             unfinished: Unfinished::Declaration,
             color: false,
             cancel: Arc::new(AtomicBool::new(false)),
+            failure: std::cell::Cell::new(None),
         }
+    }
+
+    /// The worst error a reply has given (a model error over a usage error), if any.
+    pub fn failure(&self) -> Option<Category> {
+        self.failure.get()
     }
 
     pub fn session(&self) -> &Session {
@@ -687,6 +695,11 @@ impl Repl {
     }
 
     fn errors(&self, d: &[Diagnostic]) -> String {
+        let worst = match (self.failure.get(), category(d)) {
+            (Some(Category::Model), _) | (_, Some(Category::Model)) => Some(Category::Model),
+            (a, b) => a.or(b),
+        };
+        self.failure.set(worst);
         render(d, self.session.sources(), self.color)
     }
 

@@ -360,12 +360,7 @@ impl<S: HybridSystem> Stepper for Ida<'_, S> {
     }
 
     fn interpolate(&mut self, t: f64, y: &mut [f64]) -> bool {
-        let Ok(mut v) = self.ctx.vector(y) else {
-            return false;
-        };
-        let ok = self.mem.interpolate(t, &mut v);
-        y.copy_from_slice(v.slice());
-        ok
+        self.mem.interpolate(&self.ctx, t, y)
     }
 
     fn restart(&mut self, t: f64) -> Result<(), Failure> {

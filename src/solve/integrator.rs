@@ -2,7 +2,7 @@
 //! time and roots, and the explanation of a failure (when, which variable, why). Each
 //! integrator names its own calls in an [`Api`].
 
-use super::sundials::{flag_name, largest_weighted, setup_failure, Context, DirectSolver, Vector};
+use super::sundials::{flag_name, largest_weighted, setup_failure, Context, DirectSolver};
 use super::{Failure, Settings, Stats};
 use std::ffi::{c_char, c_int, c_long, c_void};
 use sundials_sys as sun;
@@ -150,11 +150,16 @@ impl Memory {
         time - step
     }
 
-    /// The interpolated `y(t)`, within the last step, into `into`; false where the
-    /// solver cannot give it.
-    pub fn interpolate(&self, t: f64, into: &mut Vector) -> bool {
+    /// The interpolated `y(t)`, within the last step, into `y` (the problem's length);
+    /// false where the solver cannot give it.
+    pub fn interpolate(&self, ctx: &Context, t: f64, y: &mut [f64]) -> bool {
+        let Ok(v) = ctx.vector(y) else {
+            return false;
+        };
         // SAFETY: valid memory and a vector of the problem's length.
-        unsafe { (self.api.dky)(self.mem, t, 0, into.0) >= 0 }
+        let ok = unsafe { (self.api.dky)(self.mem, t, 0, v.0) >= 0 };
+        y.copy_from_slice(v.slice());
+        ok
     }
 
     /// Which event functions crossed zero at the last root, and in which direction.

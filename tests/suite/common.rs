@@ -185,6 +185,21 @@ pub fn rk4(rate: impl Fn(f64) -> f64, x0: f64, h: f64, steps: usize, outputs: us
     out
 }
 
+/// `x' = rate(t, x)` from `x(0) = x0` by classical RK4 with `steps` steps of `h`: the
+/// value at the end.
+pub fn rk4_in_time(rate: impl Fn(f64, f64) -> f64, x0: f64, h: f64, steps: usize) -> f64 {
+    let mut x = x0;
+    for k in 0..steps {
+        let t = k as f64 * h;
+        let k1 = rate(t, x);
+        let k2 = rate(t + h / 2.0, x + h / 2.0 * k1);
+        let k3 = rate(t + h / 2.0, x + h / 2.0 * k2);
+        let k4 = rate(t + h, x + h * k3);
+        x += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    }
+    x
+}
+
 /// The same for a system `x' = rate(x)`: the state at each output time, the start included.
 pub fn rk4_system(
     rate: impl Fn(&[f64]) -> Vec<f64>,

@@ -255,16 +255,7 @@ fn a_diode_conducting_only_on_the_crests_is_not_stepped_over() {
         0.5 * (lo + hi)
     };
     let steps = 20_000;
-    let h = 0.04 / steps as f64;
-    let mut q = 0.0;
-    for k in 0..steps {
-        let t = k as f64 * h;
-        let k1 = current(t, q);
-        let k2 = current(t + h / 2.0, q + h / 2.0 * k1);
-        let k3 = current(t + h / 2.0, q + h / 2.0 * k2);
-        let k4 = current(t + h, q + h * k3);
-        q += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-    }
+    let q = common::rk4_in_time(current, 0.0, 0.04 / steps as f64, steps);
     let a = analyse_text(
         "rectifier.bgl",
         r#"
@@ -329,16 +320,7 @@ fn a_relation_true_only_between_steps_is_not_stepped_over() {
             0.0
         }
     };
-    let (steps, mut v) = (1_000_000, 0.0);
-    let h = 1.0 / steps as f64;
-    for i in 0..steps {
-        let t = i as f64 * h;
-        let k1 = rate(t, v);
-        let k2 = rate(t + h / 2.0, v + h / 2.0 * k1);
-        let k3 = rate(t + h / 2.0, v + h / 2.0 * k2);
-        let k4 = rate(t + h, v + h * k3);
-        v += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-    }
+    let v = common::rk4_in_time(rate, 0.0, 1e-6, 1_000_000);
     for (rtol, tolerance) in [(None, 1e-3), (Some(1e-8), 2e-5)] {
         let options = SimulationOptions {
             rtol,

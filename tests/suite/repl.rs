@@ -282,6 +282,45 @@ fn the_command_runs_a_script_from_standard_input() {
     );
 }
 
+/// A script from a pipe fails as a command does: 1 if a reply was a model error, 2 if
+/// its errors were all usage errors, 0 if none (a warning is not an error).
+#[test]
+fn a_script_with_an_error_exits_with_its_code() {
+    use std::io::Write;
+    let dir = tempfile_path::Dir::new();
+    let path = dir.0.join("oscillator.bgl");
+    std::fs::write(&path, OSCILLATOR).expect("write the model");
+    let run = |script: &str| {
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_bgl"))
+            .arg("repl")
+            .arg(&path)
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .expect("bgl runs");
+        child
+            .stdin
+            .take()
+            .expect("stdin")
+            .write_all(script.as_bytes())
+            .expect("the script");
+        let out = child.wait_with_output().expect("bgl ends");
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).to_string(),
+        )
+    };
+    let (code, text) = run(":params\nk*2\n");
+    assert_eq!(code, Some(0), "{text}");
+    // An unknown command, then a model error (a bond to nothing), then a good line: the
+    // script goes on to the end, and the model error decides.
+    let (code, text) = run(":frobnicate\nbond v -> nowhere;\nk*2\n");
+    assert_eq!(code, Some(1), "{text}");
+    assert!(text.contains("\n200\n"), "the script went on: {text}");
+    let (code, text) = run(":frobnicate\n:quit\n");
+    assert_eq!(code, Some(2), "{text}");
+}
+
 /// A whole session as a person sees it (the snapshot was read line by line: each value
 /// is checked above or follows from the model by hand).
 #[test]
