@@ -254,8 +254,8 @@ fn completion_offers_commands_and_the_models_names() {
     assert!(found.iter().any(|c| c == "Mechanical.Mass"), "{found:?}");
 }
 
-#[test]
-fn the_command_runs_a_script_from_standard_input() {
+/// `bgl repl` on the oscillator with `script` on standard input: its exit code and output.
+fn run_script(script: &str) -> (Option<i32>, String) {
     use std::io::Write;
     let dir = tempfile_path::Dir::new();
     let path = dir.0.join("oscillator.bgl");
@@ -271,11 +271,19 @@ fn the_command_runs_a_script_from_standard_input() {
         .stdin
         .take()
         .expect("stdin")
-        .write_all(b":params\n:eq campg\nk*2\n")
+        .write_all(script.as_bytes())
         .expect("the script");
     let out = child.wait_with_output().expect("bgl ends");
-    assert!(out.status.success());
-    let text = String::from_utf8_lossy(&out.stdout);
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).to_string(),
+    )
+}
+
+#[test]
+fn the_command_runs_a_script_from_standard_input() {
+    let (code, text) = run_script(":params\n:eq campg\nk*2\n");
+    assert_eq!(code, Some(0), "{text}");
     assert!(
         text.contains("k = 100\nm = 1\n") && text.contains("\n200\n"),
         "{text}"
@@ -286,38 +294,14 @@ fn the_command_runs_a_script_from_standard_input() {
 /// its errors were all usage errors, 0 if none (a warning is not an error).
 #[test]
 fn a_script_with_an_error_exits_with_its_code() {
-    use std::io::Write;
-    let dir = tempfile_path::Dir::new();
-    let path = dir.0.join("oscillator.bgl");
-    std::fs::write(&path, OSCILLATOR).expect("write the model");
-    let run = |script: &str| {
-        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_bgl"))
-            .arg("repl")
-            .arg(&path)
-            .stdin(std::process::Stdio::piped())
-            .stdout(std::process::Stdio::piped())
-            .spawn()
-            .expect("bgl runs");
-        child
-            .stdin
-            .take()
-            .expect("stdin")
-            .write_all(script.as_bytes())
-            .expect("the script");
-        let out = child.wait_with_output().expect("bgl ends");
-        (
-            out.status.code(),
-            String::from_utf8_lossy(&out.stdout).to_string(),
-        )
-    };
-    let (code, text) = run(":params\nk*2\n");
+    let (code, text) = run_script(":params\nk*2\n");
     assert_eq!(code, Some(0), "{text}");
     // An unknown command, then a model error (a bond to nothing), then a good line: the
     // script goes on to the end, and the model error decides.
-    let (code, text) = run(":frobnicate\nbond v -> nowhere;\nk*2\n");
+    let (code, text) = run_script(":frobnicate\nbond v -> nowhere;\nk*2\n");
     assert_eq!(code, Some(1), "{text}");
     assert!(text.contains("\n200\n"), "the script went on: {text}");
-    let (code, text) = run(":frobnicate\n:quit\n");
+    let (code, text) = run_script(":frobnicate\n:quit\n");
     assert_eq!(code, Some(2), "{text}");
 }
 
