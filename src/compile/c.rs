@@ -181,6 +181,9 @@ impl Program {
             ("BGL_STOPS", self.stops.len()),
             ("BGL_JACOBIAN_ENTRIES", self.jacobian.positions.len()),
             ("BGL_TIME_RELATIONS", self.time_relations.len()),
+            ("BGL_SLOPES", self.slope_relations.len()),
+            ("BGL_RATES", self.rate_relations.len()),
+            ("BGL_INPUT_RATES", self.input_rates.len()),
         ];
         for (name, value) in defines {
             let _ = writeln!(out, "#define {name} {value}");
@@ -230,7 +233,27 @@ impl Program {
              static const int bgl_time_relation[] = {{{}}};\n",
             list(&mut self.time_relations.iter().map(|k| k.to_string()))
         );
+        let _ = writeln!(
+            out,
+            "/* The relations whose gaps' peaks are watched (their rates in bgl_slopes), and\n   \
+             those with a sine of time (its rate a in bgl_switch_rates: they switch every\n   \
+             pi/|a|); a relation that would switch more than BGL_MOST_WATCHED_SWITCHES\n   \
+             times in a run is not watched. */\n\
+             static const int bgl_slope_relation[] = {{{}}};\n\
+             static const int bgl_rate_relation[] = {{{}}};\n\
+             #define BGL_MOST_WATCHED_SWITCHES {}\n\
+             /* Steps the shortest period of the inputs' sines (rates in bgl_input_rates)\n   \
+             holds at least, unless the experiment gives a largest step. */\n\
+             #define BGL_STEPS_PER_INPUT_PERIOD {}\n",
+            list(&mut self.slope_relations.iter().map(|k| k.to_string())),
+            list(&mut self.rate_relations.iter().map(|k| k.to_string())),
+            c_number(super::MOST_WATCHED_SWITCHES),
+            c_number(super::STEPS_PER_INPUT_PERIOD),
+        );
         self.rhs.write_c("bgl_rhs", out);
+        self.slopes.write_c("bgl_slopes", out);
+        self.rates.write_c("bgl_switch_rates", out);
+        self.input_rates.write_c("bgl_input_rates", out);
         self.crossings.write_c("bgl_crossings", out);
         self.jacobian.values.write_c("bgl_jacobian_analytic", out);
         self.outputs.write_c("bgl_outputs", out);

@@ -84,6 +84,10 @@ pub struct Program {
     /// without a sign change at either end.
     slope_relations: Vec<usize>,
     slopes: Tape,
+    /// The slopes (their places in `slopes`) of gaps that read algebraic variables: their
+    /// rate needs the algebraic variables' too, which only the DAE solver finds
+    /// ([`Program::slopes_along`]); the tape gives 1 for them.
+    along: Vec<usize>,
     /// Whether each slope is watched over this run: not where its relation switches so
     /// fast (a sine of time) that following every switch would take too long
     /// (W0505 says so instead).
@@ -257,14 +261,17 @@ impl Program {
         let jacobian = jacobian_of(&rhs, width, &tape);
         let residual_jacobian = jacobian_of(&residuals, width, &tape);
         let gaps: Vec<Expr> = relations.iter().map(|r| r.gap.clone()).collect();
-        let (slope_relations, slope_exprs) = slopes(&gaps, &rhs, n, width);
+        let time = Sym(width as u32);
+        let driven = rhs.iter().chain(&residuals).any(|e| e.depends_on(time));
+        let (slope_relations, slope_exprs, along) = slopes(&gaps, &rhs, n, width, driven);
         let live: Vec<Expr> = relations.iter().map(|r| r.live.clone()).collect();
         let (corner_tables, corner_exprs) =
             time_tables(rhs.iter().chain(&residuals), Sym(width as u32), first_mode);
         let (rate_relations, rate_exprs) =
             switching_rates(&relations, Sym(width as u32), first_mode);
         let inputs_in_time = rhs.iter().chain(&residuals).enumerate();
-        let (_, input_rate_exprs) = sine_rates(inputs_in_time, Sym(width as u32), first_mode);
+        let parameter = |s: &Sym| s.0 > width as u32 && (s.0 as usize) < first_mode;
+        let (_, input_rate_exprs) = sine_rates(inputs_in_time, Sym(width as u32), &parameter);
         let (time_relations, crossing_exprs) =
             time_relations(&relations, Sym(width as u32), first_mode);
         let sensitivity = src.sensitivity.then(|| {
@@ -311,6 +318,7 @@ impl Program {
             crossings: tape(&crossing_exprs),
             fastest: None,
             slope_relations,
+            along,
             watched: vec![true; slope_exprs.len()],
             slopes: tape(&slope_exprs),
             sensitivity,
@@ -537,9 +545,23 @@ impl Program {
             self.load(t, y);
             self.slopes.run_into(&self.slots, out);
         }
-        for (v, _) in out.iter_mut().zip(&self.watched).filter(|(_, w)| !**w) {
-            *v = 1.0;
+        for (v, w) in out.iter_mut().zip(&self.watched) {
+            // A slope that is zero over a stretch (a variable at rest) would be a root
+            // found at and near the same time, which the solvers refuse.
+            if !*w || *v == 0.0 {
+                *v = if *w { f64::MIN_POSITIVE } else { 1.0 };
+            }
         }
+    }
+
+    /// The watched slopes (their places among [`Program::slopes`]) of gaps that read
+    /// algebraic variables, with their relations: the tape gives them no rate, the DAE
+    /// solver does (from the algebraic variables settled along the trajectory).
+    pub fn slopes_along(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.along
+            .iter()
+            .filter(|&&j| self.watched[j])
+            .map(|&j| (j, self.slope_relations[j]))
     }
 
     /// Watches the peaks of the gaps over a run of `span`, but not of those that would
@@ -724,26 +746,51 @@ impl Entries {
 /// The most switches of one relation whose every crossing the solver goes back for.
 pub const MOST_WATCHED_SWITCHES: f64 = 1e5;
 
+/// Steps a period of an input sine may hold at most, unless a largest step is given: a
+/// solver whose variables are at rest at both ends of a long step (a diode that conducts
+/// only on the sine's crest) sees nothing of what happened in between and would step
+/// over whole half-waves.
+pub const STEPS_PER_INPUT_PERIOD: f64 = 8.0;
+
 /// For each gap that varies in time of itself and reads no algebraic variable (slots
-/// `n..width`), its relation and its rate along the trajectory, `∂g/∂t + Σ ∂g/∂xᵢ·ẋᵢ`.
-fn slopes(gaps: &[Expr], rhs: &[Expr], n: usize, width: usize) -> (Vec<usize>, Vec<Expr>) {
+/// `n..width`), its relation and its rate along the trajectory ([`gap_rate`]); and each
+/// gap that reads an algebraic variable where the gap or the model (`driven`) reads time,
+/// with 1 in place of its rate and its place among the slopes in the third list.
+fn slopes(
+    gaps: &[Expr],
+    rhs: &[Expr],
+    n: usize,
+    width: usize,
+    driven: bool,
+) -> (Vec<usize>, Vec<Expr>, Vec<usize>) {
     let time = Sym(width as u32);
-    let mut relations = Vec::new();
-    let mut rates = Vec::new();
+    let (mut relations, mut rates, mut along) = (Vec::new(), Vec::new(), Vec::new());
     for (k, gap) in gaps.iter().enumerate() {
         let used = gap.symbols();
         let algebraic = used.iter().any(|s| (n..width).contains(&(s.0 as usize)));
-        if algebraic || !used.contains(&time) {
-            continue;
+        if algebraic && (driven || used.contains(&time)) {
+            along.push(relations.len());
+            relations.push(k);
+            rates.push(Expr::Num(1.0));
+        } else if !algebraic && used.contains(&time) {
+            relations.push(k);
+            rates.push(gap_rate(gap, time, &|s| rhs.get(s.0 as usize)));
         }
-        let mut terms = vec![diff(gap, time)];
-        for s in used.iter().filter(|s| (s.0 as usize) < n) {
-            terms.push(diff(gap, *s) * rhs[s.0 as usize].clone());
-        }
-        relations.push(k);
-        rates.push(simplify(&Expr::add(terms)));
     }
-    (relations, rates)
+    (relations, rates, along)
+}
+
+/// A gap's rate in time along the trajectory, `∂g/∂t + Σ ∂g/∂xᵢ·ẋᵢ`, where `rate`
+/// gives each state's derivative (and nothing for the symbols that do not vary): where
+/// it is zero the gap peaks.
+pub fn gap_rate<'e>(gap: &Expr, time: Sym, rate: &dyn Fn(Sym) -> Option<&'e Expr>) -> Expr {
+    let mut terms = vec![diff(gap, time)];
+    for s in gap.symbols() {
+        if let Some(dx) = rate(s).filter(|_| s != time) {
+            terms.push(diff(gap, s) * dx.clone());
+        }
+    }
+    simplify(&Expr::add(terms))
 }
 
 /// Every table read at an affine function of time (`interp(road, time)`,
@@ -806,18 +853,21 @@ fn time_relations(relations: &[Frozen], time: Sym, first_mode: usize) -> (Vec<us
 /// The rate in time of every sine, cosine and tangent argument in each relation's gap,
 /// where it depends on parameters alone: `(relation, a)` for `sin(a·time + c)`.
 fn switching_rates(relations: &[Frozen], time: Sym, first_mode: usize) -> (Vec<usize>, Vec<Expr>) {
-    let gaps = relations.iter().map(|r| &r.gap).enumerate();
-    sine_rates(gaps, time, first_mode)
+    let parameter = |s: &Sym| s.0 > time.0 && (s.0 as usize) < first_mode;
+    sine_rates(
+        relations.iter().map(|r| &r.gap).enumerate(),
+        time,
+        &parameter,
+    )
 }
 
 /// The same for any expressions, each numbered: `(k, a)` for each `sin(a·time + c)` in
-/// expression `k`.
-fn sine_rates<'a>(
+/// expression `k` whose `a` reads only symbols that are `parameter`s.
+pub fn sine_rates<'a>(
     exprs: impl Iterator<Item = (usize, &'a Expr)>,
     time: Sym,
-    first_mode: usize,
+    parameter: &dyn Fn(&Sym) -> bool,
 ) -> (Vec<usize>, Vec<Expr>) {
-    let parameter = |s: &Sym| s.0 > time.0 && (s.0 as usize) < first_mode;
     let (mut which, mut rates) = (Vec::new(), Vec::new());
     for (k, e) in exprs {
         e.for_each_node(&mut |node| {

@@ -211,6 +211,74 @@ static inline void bgl_jacobian(double *in, double *values)
     }
 }
 
+/* The largest step the inputs' sines allow: a fraction of their shortest period, as
+   bgl's solver takes it (0: none). A solver whose variables are at rest at both ends of
+   a long step would see nothing of a crest between them. */
+static inline double bgl_input_step(double *in)
+{
+    double rate[BGL_INPUT_RATES + 1], period = INFINITY;
+    int i;
+    bgl_input_rates(in, rate);
+    for (i = 0; i < BGL_INPUT_RATES; i++) {
+        double p = 6.283185307179586 / fabs(rate[i]);
+        if (isfinite(p) && p > 0.0 && p < period) period = p;
+    }
+    return isfinite(period) ? period / BGL_STEPS_PER_INPUT_PERIOD : 0.0;
+}
+
+/* Which gaps' peaks are watched over a run of `span`: all but those of relations that
+   would switch more than BGL_MOST_WATCHED_SWITCHES times. */
+static inline void bgl_watch(double *in, double span, int *watched)
+{
+    double rate[BGL_RATES + 1];
+    int i, j;
+    bgl_switch_rates(in, rate);
+    for (j = 0; j < BGL_SLOPES; j++) {
+        double every = INFINITY;
+        for (i = 0; i < BGL_RATES; i++)
+            if (bgl_rate_relation[i] == bgl_slope_relation[j])
+                every = fmin(every, 3.141592653589793 / fabs(rate[i]));
+        watched[j] = !(span / every > BGL_MOST_WATCHED_SWITCHES);
+    }
+}
+
+/* Puts the state at time s (within the last step) into `in`. */
+typedef void (*bgl_state_at)(void *solver, double s, double *in);
+
+/* Where a relation turned and turned back unseen within the step from t0 (slopes
+   `slope0` there) to t1: a watched gap whose rate changed sign peaked within the step;
+   its peak, placed by bisection on `state_at`, goes into *peak if some relation
+   disagrees with its mode there (the earliest such peak). Returns whether one did: the
+   crossing then lies between t0 and the peak. */
+static inline int bgl_missed_peak(void *solver, bgl_state_at state_at, double *in,
+                                  double t0, double t1, const double *slope0,
+                                  const int *watched, double *peak)
+{
+    double slope1[BGL_SLOPES + 1], slope[BGL_SLOPES + 1];
+    int j, found = 0;
+    if (BGL_SLOPES == 0) return 0;
+    state_at(solver, t1, in);
+    bgl_slopes(in, slope1);
+    for (j = 0; j < BGL_SLOPES; j++) {
+        double lo = t0, hi = t1;
+        if (!watched[j] || slope0[j] == 0.0 || (slope0[j] > 0.0) == (slope1[j] > 0.0)) continue;
+        while (hi - lo > 1e-13 * fmax(1.0, fabs(hi))) {
+            double mid = 0.5 * (lo + hi);
+            if (mid <= lo || mid >= hi) break;
+            state_at(solver, mid, in);
+            bgl_slopes(in, slope);
+            if ((slope[j] > 0.0) == (slope0[j] > 0.0)) lo = mid; else hi = mid;
+        }
+        state_at(solver, hi, in);
+        if (bgl_crossed(in) && (!found || hi < *peak)) {
+            *peak = hi;
+            found = 1;
+        }
+    }
+    state_at(solver, t1, in);
+    return found;
+}
+
 /* Whether a stop condition holds. */
 static inline int bgl_stopped(const double *in)
 {
@@ -284,6 +352,22 @@ static double step(double t, const double *x, double h, double *out, double rtol
     return N > 0 ? sqrt(norm / N) : 0.0;
 }
 
+/* The start of the last step, for the state within it (bgl_state_at): a step from there. */
+typedef struct {
+    double t, rtol, atol;
+    const double *x;
+} Start;
+
+static void state_at(void *solver, double s, double *to)
+{
+    static double y[N + 1];
+    const Start *from = (const Start *)solver;
+    if (s == from->t) memcpy(y, from->x, N * sizeof(double));
+    else step(from->t, from->x, s - from->t, y, from->rtol, from->atol);
+    memcpy(to, y, N * sizeof(double));
+    to[BGL_TIME] = s;
+}
+
 static void row(double t, const double *x)
 {
     double y[BGL_OUTPUTS + 1];
@@ -339,7 +423,8 @@ int main(int argc, char **argv)
     double t = bgl_start_time, stop = bgl_stop_time, interval = bgl_interval;
     double rtol = bgl_tolerance, atol = -1, h, next;
     double x[N + 1], trial[N + 1], lower[N + 1], before[BGL_RELATIONS + 1];
-    int check = 0, i;
+    double slope[BGL_SLOPES + 1], largest;
+    int check = 0, i, watched[BGL_SLOPES + 1];
     long steps = 0, outputs = 0;
     bgl_defaults(in);
     for (i = 1; i < argc; i++) {
@@ -374,6 +459,8 @@ int main(int argc, char **argv)
     in[BGL_TIME] = t;
     memcpy(in, x, N * sizeof(double));
     bgl_init_modes(in, 1e-9 * (stop - t));
+    largest = bgl_max_step > 0 ? bgl_max_step : bgl_input_step(in);
+    bgl_watch(in, stop - t, watched);
     if (check) fprintf(stderr, "jacobian error at the start: %.3g\n", jacobian_error(t, x));
     printf("time");
     for (i = 0; i < N; i++) printf(",%s", bgl_state_names[i]);
@@ -383,9 +470,9 @@ int main(int argc, char **argv)
     h = interval * 1e-3;
     next = t + interval;
     while (t < stop) {
-        double target = next < stop ? next : stop, err;
-        int last = 0;
-        if (bgl_max_step > 0 && h > bgl_max_step) h = bgl_max_step;
+        double target = next < stop ? next : stop, err, peak = 0.0, reach;
+        int last = 0, crossed;
+        if (largest > 0 && h > largest) h = largest;
         if (t + h >= target - 1e-12 * fmax(1.0, fabs(target))) {
             h = target - t;
             last = 1;
@@ -393,6 +480,11 @@ int main(int argc, char **argv)
         if (++steps > 100000000L) {
             fprintf(stderr, "too many steps at t = %g\n", t);
             return 1;
+        }
+        if (BGL_SLOPES > 0) {
+            memcpy(in, x, N * sizeof(double));
+            in[BGL_TIME] = t;
+            bgl_slopes(in, slope);
         }
         err = step(t, x, h, trial, rtol, atol);
         if (!(err <= 1.0)) {
@@ -405,9 +497,20 @@ int main(int argc, char **argv)
         }
         memcpy(in, trial, N * sizeof(double));
         in[BGL_TIME] = t + h;
-        if (BGL_RELATIONS > 0 && bgl_crossed(in)) {
+        crossed = BGL_RELATIONS > 0 && bgl_crossed(in);
+        reach = h;
+        if (!crossed && BGL_SLOPES > 0) {
+            /* A gap that peaked within the step may have crossed and come back. */
+            Start from;
+            from.t = t; from.x = x; from.rtol = rtol; from.atol = atol;
+            crossed = bgl_missed_peak(&from, state_at, in, t, t + h, slope, watched, &peak);
+            if (crossed) reach = peak - t;
+            memcpy(in, trial, N * sizeof(double));
+            in[BGL_TIME] = t + h;
+        }
+        if (crossed) {
             /* Bisect for the crossing: none within lo, one within hi. */
-            double lo = 0.0, hi = h;
+            double lo = 0.0, hi = reach;
             memcpy(lower, x, N * sizeof(double));
             while (hi - lo > 1e-13 * fmax(1.0, fabs(t))) {
                 double mid = 0.5 * (lo + hi);

@@ -518,6 +518,7 @@ int CVodeSetLinearSolver(void *cvode, SUNLinearSolver solver, SUNMatrix A);
 int CVodeSetJacFn(void *cvode, int (*jacobian)(double, N_Vector, N_Vector, SUNMatrix, void *,
                                                N_Vector, N_Vector, N_Vector));
 int CVodeSetMaxNumSteps(void *cvode, long steps);
+int CVodeSetMaxStep(void *cvode, double hmax);
 int CVodeSetStopTime(void *cvode, double t);
 int CVode(void *cvode, double tout, N_Vector y, double *tret, int task);
 int CVodeGetDky(void *cvode, double t, int k, N_Vector dky);
@@ -545,6 +546,9 @@ typedef struct {
     double tolerance;
     int terminated;
     double last_time;
+    /* The run's length, and which gaps' peaks are watched over it (bgl_watch). */
+    double span;
+    int watched[BGL_SLOPES + 1];
 } Instance;
 
 #define V_STATES 0
@@ -600,6 +604,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     strncpy(m->name, name ? name : "", sizeof m->name - 1);
     m->cs = type == fmi2CoSimulation;
     m->tolerance = bgl_tolerance;
+    m->span = bgl_stop_time - bgl_start_time;
     bgl_defaults(m->in);
     starts(m);
     m->in[BGL_TIME] = bgl_start_time;
@@ -628,7 +633,7 @@ EXPORT void fmi2FreeInstance(fmi2Component c)
 EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolerance_defined, fmi2Real tolerance,
                                       fmi2Real start, fmi2Boolean stop_defined, fmi2Real stop)
 {
-    (void)stop_defined; (void)stop;
+    if (stop_defined && stop > start) ((Instance *)c)->span = stop - start;
     ((Instance *)c)->in[BGL_TIME] = start;
     if (tolerance_defined && tolerance > 0) ((Instance *)c)->tolerance = tolerance;
     return fmi2OK;
@@ -871,7 +876,7 @@ static int cs_jacobian(double t, N_Vector y, N_Vector fy, SUNMatrix J, void *dat
 
 static fmi2Status start_solver(Instance *m)
 {
-    double *x, *atol;
+    double *x, *atol, largest;
     int i;
     free_solver(m);
     if (BGL_STATES == 0) return fmi2OK;
@@ -896,6 +901,10 @@ static fmi2Status start_solver(Instance *m)
         CVodeSetJacFn(m->cvode, cs_jacobian) != 0 ||
         CVodeSetMaxNumSteps(m->cvode, 1000000) != 0)
         return fail(m, "cannot set up CVODE");
+    largest = bgl_max_step > 0 ? bgl_max_step : bgl_input_step(m->in);
+    if (largest > 0 && CVodeSetMaxStep(m->cvode, largest) != 0)
+        return fail(m, "cannot set up CVODE");
+    bgl_watch(m->in, m->span, m->watched);
     return fmi2OK;
 }
 
@@ -907,6 +916,13 @@ static void cs_state_at(Instance *m, double t)
     CVodeGetDky(m->cvode, t, 0, m->y);
     for (i = 0; i < BGL_STATES; i++) m->in[i] = x[i];
     m->in[BGL_TIME] = t;
+}
+
+/* cs_state_at for bgl_missed_peak. */
+static void cs_state_within(void *solver, double t, double *in)
+{
+    (void)in;
+    cs_state_at((Instance *)solver, t);
 }
 
 /* The next time after t (to `until`) where a relation in time switches or a table in time
@@ -955,9 +971,10 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real now, fmi2Real h, fmi2Bool
         return fmi2OK;
     }
     while (t < end - 1e-13 * fmax(1.0, fabs(end))) {
-        double stop_at = cs_next_time_event(m, t, end), reached, lo, hi;
-        int flag, changed = 0;
+        double stop_at = cs_next_time_event(m, t, end), reached, lo, hi, slope[BGL_SLOPES + 1];
+        int flag, changed = 0, crossed;
         bgl_gaps(m->in, before);
+        bgl_slopes(m->in, slope);
         CVodeSetStopTime(m->cvode, stop_at);
         flag = CVode(m->cvode, stop_at, m->y, &reached, CV_ONE_STEP);
         if (flag < 0) {
@@ -968,10 +985,15 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real now, fmi2Real h, fmi2Bool
         }
         cs_state_at(m, reached);
         for (i = 0; i < BGL_RELATIONS; i++) forced[i] = 0;
-        if (BGL_RELATIONS > 0 && bgl_crossed(m->in)) {
+        hi = reached;
+        crossed = BGL_RELATIONS > 0 && bgl_crossed(m->in);
+        /* A gap that peaked within the step may have crossed and come back: then the
+           crossing lies before the peak. */
+        if (!crossed && BGL_SLOPES > 0)
+            crossed = bgl_missed_peak(m, cs_state_within, m->in, t, reached, slope, m->watched, &hi);
+        if (crossed) {
             /* A relation crossed within the step: bisect CVODE's interpolant for it. */
             lo = t;
-            hi = reached;
             while (hi - lo > 1e-13 * fmax(1.0, fabs(hi))) {
                 double mid = 0.5 * (lo + hi);
                 cs_state_at(m, mid);

@@ -12,7 +12,7 @@
 
 use super::{unique_identifiers, Facts};
 use crate::analysis::linearize;
-use crate::compile::{Freezer, Frozen};
+use crate::compile::{gap_rate, sine_rates, Freezer, Frozen, STEPS_PER_INPUT_PERIOD};
 use crate::equations::{naming_of, Style};
 use crate::model::SymKind;
 use crate::symbolic::{format_number, CmpOp, Expr, Printer, Sym};
@@ -202,9 +202,12 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
         "The event functions: each relation's gap, watched in the direction that changes its mode.",
     );
     unpack(&mut f);
+    let slopes = peaks(&rhs, &laws, &law_values, relations, &state_syms, model.time);
     let _ = writeln!(
         f,
-        "value = zeros({r}, 1);\nisterminal = ones({r}, 1);\ndirection = zeros({r}, 1);"
+        "value = zeros({0}, 1);\nisterminal = [ones({r}, 1); zeros({1}, 1)];\ndirection = zeros({0}, 1);",
+        r + slopes.len(),
+        slopes.len()
     );
     for (k, Frozen { op, gap, .. }) in relations.iter().enumerate() {
         // A relation that holds above its edge changes when the gap falls, and back; a
@@ -222,8 +225,46 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
             printer.print(gap)
         );
     }
+    // Then, not ending the integration, each gap's rate where the gap varies in time of
+    // itself: where it is zero the gap peaks, and may have crossed its edge and come
+    // back within one step (the driver looks).
+    for (j, slope) in slopes.iter().enumerate() {
+        let _ = writeln!(f, "value({}) = {};", r + j + 1, printer.print(slope));
+    }
     f.push_str("end\n");
     files.push((format!("{base}_events.m"), f));
+
+    // The largest step: a fraction of the inputs' shortest period, as bgl takes it.
+    let mut f = String::new();
+    header(
+        &mut f,
+        &format!("h = {base}_max_step(p)"),
+        "The largest step: the experiment's, else a fraction of the inputs' shortest period (inf: none).",
+    );
+    for p in &parameter_syms {
+        let _ = writeln!(f, "{0} = p.{0};", id_of[p]);
+    }
+    match facts.experiment.max_step {
+        Some(h) => {
+            let _ = writeln!(f, "h = {};", format_number(h));
+        }
+        None => {
+            let is_constant = |s: &Sym| {
+                parameter_syms.contains(s) || matches!(eqs.symbols.kind(*s), SymKind::Constant(_))
+            };
+            let full: Vec<Expr> = rhs.iter().map(|e| through(e, &laws, &law_values)).collect();
+            let (_, rates) = sine_rates(full.iter().enumerate(), model.time, &is_constant);
+            let rates: Vec<String> = rates.iter().map(|a| printer.print(a)).collect();
+            let _ = writeln!(
+                f,
+                "rates = abs([{}]);\nh = 2*pi/max([rates(rates < inf), 0])/{};",
+                rates.join(", "),
+                format_number(STEPS_PER_INPUT_PERIOD)
+            );
+        }
+    }
+    f.push_str("end\n");
+    files.push((format!("{base}_max_step.m"), f));
 
     let mut f = String::new();
     header(
@@ -363,15 +404,49 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
 
     files.push(("bgl_if.m".to_string(), BGL_IF.to_string()));
     files.push(("bgl_table.m".to_string(), BGL_TABLE.to_string()));
+    files.push(("bgl_crossing.m".to_string(), BGL_CROSSING.to_string()));
     files.push((
-        "bgl_refine_event.m".to_string(),
-        BGL_REFINE_EVENT.to_string(),
+        "bgl_missed_crossing.m".to_string(),
+        BGL_MISSED_CROSSING.to_string(),
     ));
     files.push((
         format!("run_{base}.m"),
         driver(facts, &base, relations, !stops.is_empty()),
     ));
     files
+}
+
+/// `e` with CAMP-G's law symbols replaced by their laws, to the end.
+fn through(e: &Expr, laws: &[Sym], values: &[Expr]) -> Expr {
+    let mut e = e.clone();
+    for _ in 0..=laws.len() {
+        let next = e.substitute(&|s| laws.iter().position(|l| *l == s).map(|i| values[i].clone()));
+        if next == e {
+            break;
+        }
+        e = next;
+    }
+    e
+}
+
+/// The rate in time of each relation's gap that varies in time of itself, along the
+/// trajectory of `rhs` (over `states`), after the relations' own gaps as event functions.
+fn peaks(
+    rhs: &[Expr],
+    laws: &[Sym],
+    values: &[Expr],
+    relations: &[Frozen],
+    states: &[Sym],
+    time: Sym,
+) -> Vec<Expr> {
+    let full: Vec<Expr> = rhs.iter().map(|e| through(e, laws, values)).collect();
+    let rate = |s: Sym| states.iter().position(|x| *x == s).map(|i| &full[i]);
+    relations
+        .iter()
+        .map(|r| through(&r.gap, laws, values))
+        .filter(|gap| gap.depends_on(time))
+        .map(|gap| gap_rate(&gap, time, &rate))
+        .collect()
 }
 
 fn driver(facts: &Facts, base: &str, relations: &[Frozen], stops: bool) -> String {
@@ -398,6 +473,7 @@ fn driver(facts: &Facts, base: &str, relations: &[Frozen], stops: bool) -> Strin
          if ~exist('rtol', 'var'), rtol = {}; end\n\
          t0 = {};\n\
          interval = {};\n\
+         relations = {};\n\
          rising = [{}];  % each relation's truth after its gap rises through zero\n\
          falling = [{}];\n\
          states = {{{}}};\n\
@@ -408,6 +484,7 @@ fn driver(facts: &Facts, base: &str, relations: &[Frozen], stops: bool) -> Strin
         format_number(x.rtol),
         format_number(x.start),
         format_number(x.interval),
+        relations.len(),
         after(1.0),
         after(-1.0),
         names(&mut facts.states.iter().map(|s| s.name.as_str())),
@@ -426,6 +503,10 @@ grid = grid(:);
 x0 = {base}_start(p);
 [m, gap] = {base}_modes(t0, x0, p);
 options = odeset('RelTol', rtol, 'AbsTol', rtol*1e-3);
+% No step longer than a fraction of the inputs' period: a solver whose variables are at
+% rest at both ends of a long step sees nothing of a crest between them.
+hmax = {base}_max_step(p);
+if hmax < inf, options = odeset(options, 'MaxStep', hmax); end
 % A relation exactly on its edge at the start (a cable at rest) takes the side the run
 % leaves it to: its truth a moment later.
 if any(gap == 0)
@@ -458,19 +539,50 @@ while done < numel(grid)
   end
   span = [tc; grid(done + 1:end)];
   if numel(span) == 2, span = [tc; (tc + span(2))/2; span(2)]; end
+  % Octave's ode15s looks at the event functions only at the output times asked for:
+  % with a largest step, times that far apart too.
+  if hmax < inf
+    fine = (tc + hmax:hmax:span(end)).';
+    if ~isempty(fine)
+      near = interp1(span, span, fine, 'nearest');
+      span = sort([span; fine(abs(fine - near) > 1e-3*hmax)]);
+    end
+  end
   [tt, xx, te, xe, ie] = ode15s(f, span, xc, opts);
+  % Events past the relations' gaps are the peaks of gaps in time.
+  ie = ie(:); peak = find(ie > relations); tp = te(peak); xp = xe(peak, :);
+  xe = xe(ie <= relations, :); te = te(ie <= relations); ie = ie(ie <= relations);
+  flip = 0;
   % The first event: Octave's ode15s may go on past a terminal one and report more.
   if isempty(ie)
     te = inf;
   else
     first = abs(te - te(1)) <= 1e-12*max(1, abs(te(1)));
     ie = ie(first); xe = xe(find(first, 1), :); te = te(1);
-    % Octave places an event by interpolating between two steps, which can miss it by
-    % 1e-5 of the time: the secant method on the gap, integrating from the last row
-    % before it, places it to rounding.
-    before = find(tt < te, 1, 'last');
-    if ~isempty(before) && te > tt(before)
-      [te, xe] = bgl_refine_event(f, @(tt, xx) {base}_events(tt, xx, p, m), ie(1), tt(before), xx(before, :).', te, options);
+    % Octave places an event by interpolating between two output times, which can miss
+    % it by 1e-5 of the time (or, with two crossings between them, take the wrong one):
+    % regula falsi on the gap from the last row before it to the event, else to the
+    % next output time, places it to rounding.
+    % (Octave may report one where the segment starts: then from there.)
+    before = max([find(tt < te, 1, 'last'); 1]);
+    if te >= tt(before)
+      events = @(tt, xx) {base}_events(tt, xx, p, m);
+      [tr, xr, found] = bgl_crossing(f, events, ie(1), tt(before), xx(before, :).', te, [], options);
+      later = span(find(span > te, 1));
+      if ~found && ~isempty(later)
+        [tr, xr, found] = bgl_crossing(f, events, ie(1), tt(before), xx(before, :).', later, [], options);
+      end
+      if found, te = tr; xe = xr.'; end
+    end
+  end
+  % A gap that peaked before the event may have crossed its edge and come back unseen
+  % within a step: then the segment ends where it first crossed.
+  [tp, order] = sort(tp); xp = xp(order, :);
+  for q = find(tp(:).' < te)
+    [tm, xm, k, value] = bgl_missed_crossing(f, @(tt, xx) {base}_events(tt, xx, p, m), @(tt, xx) {base}_modes(tt, xx, p), m, [tc; tt], [xc.'; xx], tp(q), xp(q, :).', options);
+    if k > 0 && tm > tc
+      te = tm; xe = xm.'; ie = []; flip = k;
+      break;
     end
   end
   % Rows at grid times up to the event (ode15s may return one beyond it).
@@ -488,6 +600,7 @@ while done < numel(grid)
   for k = ie(:).'
     if watched(k) > 0, m(k) = rising(k); else m(k) = falling(k); end
   end
+  if flip > 0, m(flip) = value; end
   if {stopped}
     t(end + 1, 1) = tc; x(end + 1, :) = xc.'; y(end + 1, :) = {base}_outputs(tc, xc, p, m);
     break;
@@ -545,27 +658,76 @@ end
 end
 ";
 
-const BGL_REFINE_EVENT: &str =
-    "function [te, xe] = bgl_refine_event(f, events, k, ta, xa, te, options)
-% The time where event function k crosses zero, near te, integrating f from (ta, xa)
-% by ode15s: the secant method, to rounding. Returns the time and the state there.
-xe = state(te);
-g1 = gap(te, xe);
-s0 = te - 1e-3*(te - ta);
-g0 = gap(s0, state(s0));
-s1 = te;
-for iteration = 1:30
-  if g1 == g0, break; end
-  s2 = s1 - g1*(s1 - s0)/(g1 - g0);
-  s2 = min(max(s2, ta), te + (te - ta));
-  s0 = s1; g0 = g1;
-  s1 = s2; xe = state(s1); g1 = gap(s1, xe);
-  if abs(s1 - s0) <= 1e-14*max(1, abs(s1)), break; end
+const BGL_MISSED_CROSSING: &str =
+    "function [te, xe, k, value] = bgl_missed_crossing(f, events, modes, m, tt, xx, tp, xp, options)
+% Whether a relation turned and turned back unseen within a step, before the peak
+% (tp, xp) of a gap: k is the first relation that disagrees with its mode m there (0 if
+% none), value its truth there, te and xe the time and state where it first turned,
+% found between the last row of (tt, xx) before the peak where it still agreed and the
+% peak.
+[now, g] = modes(tp, xp);
+k = find(now(:) ~= m(:) & g(:) ~= 0, 1);
+te = tp; xe = xp; value = 0;
+if isempty(k)
+  k = 0;
+  return;
 end
-te = s1;
+value = now(k);
+j = find(tt < tp, 1, 'last');
+while j > 1 && disagrees(tt(j), xx(j, :).')
+  j = j - 1;
+end
+[te, xe, found] = bgl_crossing(f, events, k, tt(j), xx(j, :).', tp, xp, options);
+if ~found, k = 0; end
+function d = disagrees(s, x)
+  [live, all] = modes(s, x);
+  d = live(k) ~= m(k) && all(k) ~= 0;
+end
+end
+";
+
+const BGL_CROSSING: &str =
+    "function [te, xe, found] = bgl_crossing(f, events, k, ta, xa, tb, xb, options)
+% Where event function k changes sign between ta and tb (xb: the state at tb, or []):
+% regula falsi (Illinois, safeguarded by bisection), the state at each time by ode15s from (ta, xa).
+% found is false (te = tb) when the function has the same sign at both ends.
+if isempty(xb), xb = state(tb); end
+a = ta; ga = gap(ta, xa);
+b = tb; gb = gap(tb, xb);
+te = tb; xe = xb;
+found = (ga > 0) ~= (gb > 0);
+if ~found, return; end
+% To 1e-11 of the time: closer, the states of separate integrations differ by more than
+% the gap does.
+side = 0;
+widths = inf(1, 4);  % the bracket's, the last four steps
+for iteration = 1:100
+  tol = 1e-11*max(1, abs(b));
+  if b - a <= tol, break; end
+  % Never closer than tol/2 to an end, so that the end regula falsi does not move
+  % comes within tol of the one it does; bisection where the bracket has not halved in
+  % four steps.
+  s = b - gb*(b - a)/(gb - ga);
+  if ~(s > a && s < b) || b - a > widths(4)/2, s = (a + b)/2; end
+  s = min(max(s, a + tol/2), b - tol/2);
+  widths = [b - a, widths(1:3)];
+  xs = state(s);
+  gs = gap(s, xs);
+  if (gs > 0) == (gb > 0)
+    b = s; gb = gs; xe = xs;
+    if side == 1, ga = ga/2; end
+    side = 1;
+  else
+    a = s; ga = gs;
+    if side == -1, gb = gb/2; end
+    side = -1;
+  end
+end
+te = b;
 function x = state(s)
-  if s == ta
-    x = xa;
+  % Closer than IDA can step: a step of Euler's, exact to rounding there.
+  if abs(s - ta) <= 1e-12*max(1, abs(ta))
+    x = xa + (s - ta)*f(ta, xa);
     return;
   end
   [~, xs] = ode15s(f, [ta; (ta + s)/2; s], xa, odeset(options, 'InitialSlope', f(ta, xa)));

@@ -125,10 +125,29 @@ extern "C" fn weights_callback<S: DaeSystem>(
     })
 }
 
+/// The rate of every variable at a settled point `(t, y)`: the states' from the
+/// right-hand side, the algebraic variables' from where they settle a moment later along
+/// it (zero if they do not). IDA starts from them, and the gaps' slopes read them.
+fn rates<S: DaeSystem + ?Sized>(system: &mut S, t: f64, y: &[f64]) -> Vec<f64> {
+    let n = system.n();
+    let mut yp = vec![0.0; y.len()];
+    system.rhs(t, y, &mut yp[..n]);
+    if y.len() > n {
+        let h = 1e-8 * t.abs().max(1.0);
+        let mut ahead: Vec<f64> = y.iter().zip(&yp).map(|(v, d)| v + h * d).collect();
+        if settle(system, t + h, &mut ahead).is_ok() {
+            for i in n..y.len() {
+                yp[i] = (ahead[i] - y[i]) / h;
+            }
+        }
+    }
+    yp
+}
+
 extern "C" fn root_callback<S: DaeSystem>(
     t: f64,
     y: sun::N_Vector,
-    _yp: sun::N_Vector,
+    yp: sun::N_Vector,
     gout: *mut f64,
     data: *mut c_void,
 ) -> c_int {
@@ -138,7 +157,8 @@ extern "C" fn root_callback<S: DaeSystem>(
             let data = &mut *data.cast::<UserData<S>>();
             let w = data.system.width();
             let out = std::slice::from_raw_parts_mut(gout, data.system.event_count());
-            data.system.gaps(t, &*slice(y, w), out);
+            data.system
+                .gaps_along(t, &*slice(y, w), &*slice(yp, w), out);
         }
         0
     })
@@ -202,8 +222,7 @@ impl<'a, S: DaeSystem> Ida<'a, S> {
         let mut y_start = y0.to_vec();
         y_start.resize(w, 0.0);
         settle(system, settings.start, &mut y_start).map_err(|u| unsettled(settings.start, u))?;
-        let mut yp_start = vec![0.0; w];
-        system.rhs(settings.start, &y_start, &mut yp_start[..n]);
+        let yp_start = rates(system, settings.start, &y_start);
         let ctx = Context::new()?;
         let y = ctx.vector(&y_start)?;
         let yp = ctx.vector(&yp_start)?;
@@ -359,18 +378,19 @@ impl<S: HybridSystem> Stepper for Ida<'_, S> {
         self.mem.step_start()
     }
 
+    /// IDA's interpolant holds the states to its tolerance, not the algebraic variables
+    /// (they are out of its error test): those are settled at the states.
     fn interpolate(&mut self, t: f64, y: &mut [f64]) -> bool {
-        self.mem.interpolate(&self.ctx, t, y)
+        self.mem.interpolate(&self.ctx, t, y) && settle(self.data.system, t, y).is_ok()
     }
 
     fn restart(&mut self, t: f64) -> Result<(), Failure> {
         // The algebraic variables may jump at an event: settle them again, then restart
         // from a consistent point.
-        let n = self.data.system.n();
+
         let mut y = self.y.slice().to_vec();
         settle(self.data.system, t, &mut y).map_err(|u| unsettled(t, u))?;
-        let mut yp = vec![0.0; y.len()];
-        self.data.system.rhs(t, &y, &mut yp[..n]);
+        let yp = rates(self.data.system, t, &y);
         self.y.slice_mut().copy_from_slice(&y);
         self.yp.slice_mut().copy_from_slice(&yp);
         // SAFETY: valid memory and vectors.

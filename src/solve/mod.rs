@@ -245,12 +245,6 @@ pub fn integrate<S: OdeSystem>(
     Ok((cvode.y().to_vec(), cvode.stats()))
 }
 
-/// Steps a period of an input sine may hold at most, unless a largest step is given: a
-/// solver whose variables are at rest at both ends of a long step (a diode that conducts
-/// only on the sine's crest) sees nothing of what happened in between and would step
-/// over whole half-waves.
-const STEPS_PER_INPUT_PERIOD: f64 = 8.0;
-
 /// The settings with the largest step an input's period allows, unless one is given.
 pub(crate) fn limit_step<'s>(
     settings: &'s Settings,
@@ -258,7 +252,7 @@ pub(crate) fn limit_step<'s>(
 ) -> std::borrow::Cow<'s, Settings> {
     match (settings.max_step, program.shortest_input_period()) {
         (None, Some(period)) => std::borrow::Cow::Owned(Settings {
-            max_step: Some(period / STEPS_PER_INPUT_PERIOD),
+            max_step: Some(period / crate::compile::STEPS_PER_INPUT_PERIOD),
             ..settings.clone()
         }),
         _ => std::borrow::Cow::Borrowed(settings),

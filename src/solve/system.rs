@@ -3,6 +3,7 @@
 //! driver. A compiled [`Program`] is the model's implementation; a benchmark's
 //! hand-written equations implement [`OdeSystem`] alone.
 
+use super::newton::settle;
 use crate::compile::Program;
 
 /// `der(y) = f(t, y)`, its Jacobian and its event functions.
@@ -30,6 +31,11 @@ pub trait DaeSystem: OdeSystem {
     fn residuals(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize>;
     /// Calls `set(row, column, value)` for the non-zero entries of `∂g/∂y`.
     fn residual_jacobian(&mut self, t: f64, y: &[f64], set: &mut dyn FnMut(usize, usize, f64));
+    /// The event functions where the solver also has `yp`, the derivative of every
+    /// variable (the algebraic ones' too).
+    fn gaps_along(&mut self, t: f64, y: &[f64], _yp: &[f64], out: &mut [f64]) {
+        self.gaps(t, y, out)
+    }
 }
 
 /// What the driver needs besides the equations: outputs, the modes of relations, `stop
@@ -115,6 +121,40 @@ impl DaeSystem for Program {
 
     fn residual_jacobian(&mut self, t: f64, y: &[f64], set: &mut dyn FnMut(usize, usize, f64)) {
         Program::residual_jacobian(self, t, y, set)
+    }
+
+    /// IDA's `y` holds the algebraic variables only roughly (they are outside its error
+    /// test, and off by a tenth of a volt on a diode's crest between steps): the gaps read
+    /// them settled at the states. The slopes of gaps that read them are differences of
+    /// the gaps between there and a moment later along the states' rates, settled again
+    /// (IDA's `yp` of an algebraic variable lags by about a step).
+    fn gaps_along(&mut self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        let relations = Program::event_count(self);
+        let (gaps, slopes) = out.split_at_mut(relations);
+        let mut now = y.to_vec();
+        if self.m > 0 && settle(self, t, &mut now).is_err() {
+            now.copy_from_slice(y);
+        }
+        Program::gaps(self, t, &now, gaps);
+        Program::slopes(self, t, &now, slopes);
+        if self.slopes_along().next().is_none() {
+            return;
+        }
+        // A step in time small against any time scale a solver resolves, and large
+        // enough for the difference to keep its digits above the settling's 1e-12.
+        let h = 1e-8 * t.abs().max(1.0);
+        let mut ahead: Vec<f64> = now.iter().zip(yp).map(|(v, d)| v + h * d).collect();
+        if settle(self, t + h, &mut ahead).is_err() {
+            return;
+        }
+        let mut after = vec![0.0; relations];
+        Program::gaps(self, t + h, &ahead, &mut after);
+        let along: Vec<(usize, usize)> = self.slopes_along().collect();
+        for (j, k) in along {
+            let rate = (after[k] - gaps[k]) / h;
+            // Never exactly zero, as in `Program::slopes`.
+            slopes[j] = if rate == 0.0 { f64::MIN_POSITIVE } else { rate };
+        }
     }
 }
 

@@ -282,3 +282,41 @@ pub fn example_files() -> Vec<String> {
     assert!(found.len() >= 5, "only {} examples", found.len());
     found
 }
+
+/// A capacitor (1e-3) charged from `5 sin(2π·50·t)` through a diode that conducts above
+/// `drop` (10 Ω on), and with `wire` a resistor in series, which makes the diode's
+/// effort an algebraic variable: the model's text. Output `v`, the capacitor's voltage.
+pub fn crest_model(drop: f64, wire: Option<f64>) -> String {
+    let (element, bond) = match wire {
+        Some(r) => (format!("R wire(R = {r});"), " bond loop -> wire;"),
+        None => (String::new(), ""),
+    };
+    format!(
+        "model Crest\n\
+           parameter Real U = 5; parameter Real fr = 50; parameter Real Ron = 10;\n\
+           Se supply(e = U*sin(2*pi*fr*time));\n\
+           R diode(f = if e > {drop} then (e - {drop})/Ron else 0);\n\
+           {element}\n\
+           C cap(C = 1e-3);\n\
+           1 loop;\n\
+           bond supply -> loop; bond loop -> diode; bond loop -> cap;{bond}\n\
+           output Real v = cap.e;\n\
+           experiment(stop = 1, interval = 0.5);\n\
+         end Crest;\n"
+    )
+}
+
+/// [`crest_model`]'s `v(stop)`: while the diode conducts, C dv/dt = (5 sin(2π·50·t) - v
+/// - drop)/(10 + wire), by RK4 with 10⁶ steps a second (10⁷ agree to 3e-10).
+pub fn crest_voltage(drop: f64, wire: f64, stop: f64) -> f64 {
+    let rate = |t: f64, v: f64| {
+        let e = 5.0 * (2.0 * std::f64::consts::PI * 50.0 * t).sin() - v;
+        if e > drop {
+            (e - drop) / (10.0 + wire) / 1e-3
+        } else {
+            0.0
+        }
+    };
+    let steps = (stop * 1e6).round() as usize;
+    rk4_in_time(rate, 0.0, stop / steps as f64, steps)
+}

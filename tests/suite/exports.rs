@@ -592,3 +592,49 @@ fn fmu_runs_end_at_a_stop_condition() {
     agree(&before, &me_before, "fall, Model Exchange");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A capacitor charged through a sharp diode from a 50 Hz sine (the model of
+/// `nonlinear::a_relation_true_only_between_steps_is_not_stepped_over`): the diode conducts
+/// only within 2 % of each crest, so an integrator whose steps are longer sees it off at
+/// both ends of every step. Each export's own integration must still find every window:
+/// the C driver (Dormand–Prince at the default rtol 1e-6), the FMU's co-simulation (its
+/// CVODE at rtol 1e-10, in FMPy) and the MATLAB driver (ode15s in Octave at rtol 1e-10,
+/// over five periods, as Octave is slow), each against RK4 of the same equation with
+/// 10⁶ steps per second (10⁷ agree to 3e-10). Tolerances: 1e-3 relative at rtol 1e-6
+/// (the global error of 100 switchings; bgl's own is 5e-4), 2e-5 at rtol 1e-10. Missing
+/// the crests gave 0 in the C driver and in Octave.
+#[test]
+fn exports_find_a_relation_true_only_between_steps() {
+    if !have("cc", &["--version"]) {
+        return;
+    }
+    let dir = scratch("crest");
+    let file = dir.join("crest.bgl");
+    std::fs::write(&file, super::common::crest_model(4.9, None)).expect("the model");
+    let file = file.to_string_lossy().into_owned();
+    let reference = |stop: f64| super::common::crest_voltage(4.9, 0.0, stop);
+    let last_v = |table: &Table| {
+        let j = table.header.iter().position(|h| h == "v").expect("v");
+        table.rows.last().expect("rows")[j]
+    };
+    let check = |what: &str, got: f64, want: f64, tolerance: f64| {
+        assert!(
+            (got - want).abs() <= tolerance * want,
+            "{what}: v = {got}, RK4 {want}"
+        );
+    };
+    let v1 = reference(1.0);
+    let (table, _) = run_c(&file, &dir, &[]);
+    check("the C driver", last_v(&table), v1, 1e-3);
+    if let Some(python) = python_with("fmpy") {
+        let columns = ["time".to_string(), "v".to_string()];
+        let table = run_fmu(&python, &file, &dir, &columns, &["--cs"]);
+        check("the FMU's co-simulation", last_v(&table), v1, 2e-5);
+    }
+    if have("octave-cli", &["--version"]) {
+        let header: Vec<String> = ["time", "cap.q", "v"].map(String::from).to_vec();
+        let (table, _) = run_octave(&file, &dir, "tstop = 0.1;", &header, "element");
+        check("the MATLAB driver", last_v(&table), reference(0.1), 2e-5);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

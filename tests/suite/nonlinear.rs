@@ -299,29 +299,16 @@ end Rectifier;
 /// the crests gave 0.008 instead of 0.0897.
 #[test]
 fn a_relation_true_only_between_steps_is_not_stepped_over() {
-    let text = "model Crest
-      parameter Real U = 5; parameter Real fr = 50; parameter Real Ron = 10;
-      Se supply(e = U*sin(2*pi*fr*time));
-      R diode(f = if e > 4.9 then (e - 4.9)/Ron else 0);
-      C cap(C = 1e-3);
-      1 loop;
-      bond supply -> loop; bond loop -> diode; bond loop -> cap;
-      output Real v = cap.e;
-      experiment(stop = 1, interval = 0.5);
-    end Crest;";
+    let reference = common::crest_voltage(4.9, 0.0, 1.0);
+    charges_on_every_crest(&common::crest_model(4.9, None), reference, 1e-8);
+}
+
+/// Simulates a crest model at the default rtol and at `fine`, and checks its charge and its
+/// 100 crossings against `reference` (1e-3 relative at the default rtol, 2e-5 at `fine`,
+/// as the tests that use it explain).
+fn charges_on_every_crest(text: &str, reference: f64, fine: f64) {
     let a = analyse_text("crest.bgl", text);
-    // C dv/dt = max(0, U sin(2π fr t) - v - 4.9)/Ron, by RK4 with 10⁶ steps (10⁷ agree
-    // to 3e-10).
-    let rate = |t: f64, v: f64| {
-        let e = 5.0 * (2.0 * std::f64::consts::PI * 50.0 * t).sin() - v;
-        if e > 4.9 {
-            (e - 4.9) / 10.0 / 1e-3
-        } else {
-            0.0
-        }
-    };
-    let v = common::rk4_in_time(rate, 0.0, 1e-6, 1_000_000);
-    for (rtol, tolerance) in [(None, 1e-3), (Some(1e-8), 2e-5)] {
+    for (rtol, tolerance) in [(None, 1e-3), (Some(fine), 2e-5)] {
         let options = SimulationOptions {
             rtol,
             ..SimulationOptions::default()
@@ -329,9 +316,23 @@ fn a_relation_true_only_between_steps_is_not_stepped_over() {
         let t = common::simulate(&a, &options);
         let got = *t.column("v").expect("v").last().expect("rows");
         assert!(
-            (got - v).abs() <= tolerance * v,
-            "rtol {rtol:?}: v(1) = {got}, RK4 {v}"
+            (got - reference).abs() <= tolerance * reference,
+            "rtol {rtol:?}: v(1) = {got}, RK4 {reference}"
         );
         assert_eq!(t.events.len(), 100, "rtol {rtol:?}: {:?}", t.events.len());
     }
+}
+
+/// The same crest diode with a wire's resistance in series: the two resistors form an
+/// algebraic loop, so the diode's effort is an algebraic variable of a DAE (IDA). Its
+/// condition reads that variable, whose rate only the solver has: its peaks must be
+/// watched all the same, and the crossings placed on the algebraic variable settled at the
+/// states (IDA's interpolant held it 0.25 V off between steps, which put each rising
+/// crossing 0.4 ms late). Before, the run charged nothing (0 events, v = 3e-16); placing
+/// crossings on the unsettled variable gave 0.160 and three events at each falling edge.
+/// Tolerances as in the test above (measured 1.2e-5 and 7e-7).
+#[test]
+fn a_relation_on_an_algebraic_variable_true_only_between_steps_is_not_stepped_over() {
+    let reference = common::crest_voltage(4.8, 5.0, 1.0);
+    charges_on_every_crest(&common::crest_model(4.8, Some(5.0)), reference, 1e-9);
 }
