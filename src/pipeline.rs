@@ -351,6 +351,11 @@ fn compile_with(analysis: &Analysis, banded: bool, sensitivity: bool) -> Result<
         .map(|s| eqs.symbols.name(*s).to_string())
         .collect();
     let algebraic: Vec<_> = eqs.algebraic.iter().map(|a| a.sym).collect();
+    // As the user wrote them (`diode.e`), not as bond variables (`e2`), for messages.
+    let algebraic_names: Vec<String> = algebraic
+        .iter()
+        .map(|s| equations::naming_of(model, &eqs.symbols, equations::Style::Element, *s))
+        .collect();
     let residuals: Vec<_> = eqs.algebraic.iter().map(|a| a.residual.clone()).collect();
     let order = if banded {
         band_order(&states, &eqs.rhs_full)
@@ -365,6 +370,7 @@ fn compile_with(analysis: &Analysis, banded: bool, sensitivity: bool) -> Result<
     let program = Program::new(&Source {
         rhs: &solver_rhs,
         algebraic: &algebraic,
+        algebraic_names: &algebraic_names,
         residuals: &residuals,
         outputs: &eqs.outputs,
         stops: &eqs.stops,

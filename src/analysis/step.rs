@@ -36,6 +36,7 @@ pub fn step_response(
     let mut program = Program::new(&Source {
         rhs: &rhs,
         algebraic: &[],
+        algebraic_names: &[],
         residuals: &[],
         outputs: std::slice::from_ref(&y),
         stops: &[],

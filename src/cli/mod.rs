@@ -28,7 +28,7 @@ use output::{fail, print_diagnostics, usage};
 use std::mem::ManuallyDrop;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, OnceLock};
 
 const EXAMPLES: &str = "\
@@ -204,8 +204,14 @@ enum Outcome {
     Interrupted,
 }
 
+/// How long a run stopped by Ctrl-C may take to reach its next output time.
+const STOP_GRACE: std::time::Duration = std::time::Duration::from_secs(3);
+
 /// Whether a run that Ctrl-C can stop is under way.
 static RUNNING: AtomicBool = AtomicBool::new(false);
+
+/// How many such runs have started (the REPL makes many).
+static RUNS: AtomicUsize = AtomicUsize::new(0);
 
 /// What Ctrl-C sets to stop the run under way.
 fn cancel_flag() -> Arc<AtomicBool> {
@@ -216,6 +222,7 @@ fn cancel_flag() -> Arc<AtomicBool> {
 
 /// Runs `f` as a run that Ctrl-C stops (rather than ending the process).
 fn while_running<T>(f: impl FnOnce() -> T) -> T {
+    RUNS.fetch_add(1, Ordering::SeqCst);
     RUNNING.store(true, Ordering::SeqCst);
     let result = f();
     RUNNING.store(false, Ordering::SeqCst);
@@ -252,12 +259,16 @@ pub fn main() -> ExitCode {
         }
     };
     // Ctrl-C (or SIGTERM) stops a run at its next output time, which then writes
-    // nothing; anywhere else, or pressed again, it ends the process at once, removing any
-    // half-written file.
+    // nothing; anywhere else, pressed again, or if the run has not come to an output time
+    // within a grace period, it ends the process, removing any half-written file.
     let _ = ctrlc::set_handler(|| {
         let cancel = cancel_flag();
         if RUNNING.load(Ordering::SeqCst) && !cancel.swap(true, Ordering::SeqCst) {
-            return;
+            let run = RUNS.load(Ordering::SeqCst);
+            std::thread::sleep(STOP_GRACE);
+            if !RUNNING.load(Ordering::SeqCst) || RUNS.load(Ordering::SeqCst) != run {
+                return;
+            }
         }
         report::remove_pending();
         std::process::exit(130);

@@ -109,6 +109,8 @@ pub struct Source<'a> {
     pub rhs: &'a [Expr],
     /// The algebraic variables and their residuals (empty for an ODE).
     pub algebraic: &'a [Sym],
+    /// Their names, for labels.
+    pub algebraic_names: &'a [String],
     pub residuals: &'a [Expr],
     pub outputs: &'a [Expr],
     pub stops: &'a [Expr],
@@ -236,7 +238,7 @@ impl Program {
         let fold = |x: &Expr| simplify_substituted(x, &slot_of);
         let name = |s: Sym| match s.0 as usize {
             i if i < n => src.state_names[i].clone(),
-            i if i < width => format!("z{}", i - n),
+            i if i < width => src.algebraic_names[i - n].clone(),
             i if i == width => "time".to_string(),
             i if i < first_mode => src.parameter_names[i - first_parameter].clone(),
             i => format!("mode{}", i - first_mode),
@@ -546,10 +548,8 @@ impl Program {
             self.slopes.run_into(&self.slots, out);
         }
         for (v, w) in out.iter_mut().zip(&self.watched) {
-            // A slope that is zero over a stretch (a variable at rest) would be a root
-            // found at and near the same time, which the solvers refuse.
             if !*w || *v == 0.0 {
-                *v = if *w { f64::MIN_POSITIVE } else { 1.0 };
+                *v = if *w { RESTING_SLOPE } else { 1.0 };
             }
         }
     }
@@ -745,6 +745,13 @@ impl Entries {
 
 /// The most switches of one relation whose every crossing the solver goes back for.
 pub const MOST_WATCHED_SWITCHES: f64 = 1e5;
+
+/// What a watched slope that is exactly zero (a variable at rest) is given instead: a zero
+/// over a stretch would be a root found at and near the same time, which the solvers
+/// refuse. Not `f64::MIN_POSITIVE`: the root search divides the value by the difference of
+/// two gaps, and with subnormals flushed to zero (as `solve` runs) that quotient vanished,
+/// the search lost its bracket and divided by zero.
+pub const RESTING_SLOPE: f64 = 1e-150;
 
 /// Steps a period of an input sine may hold at most, unless a largest step is given: a
 /// solver whose variables are at rest at both ends of a long step (a diode that conducts

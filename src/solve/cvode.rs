@@ -4,7 +4,8 @@
 use super::driver::{Step, Stepper};
 use super::integrator::{Api, Memory};
 use super::sundials::{
-    guarded, largest_weighted, slice, write_jacobian, Context, DirectSolver, Vector, Weights,
+    guarded, largest_weighted, root_status, slice, write_jacobian, Context, DirectSolver, Vector,
+    Weights, ROOT_FAILED,
 };
 use super::system::{HybridSystem, OdeSystem};
 use super::{Failure, Matrix, Method, Settings, Stats};
@@ -66,6 +67,7 @@ fn cause(flag: c_int, max_steps: i64) -> String {
         sun::CV_RHSFUNC_FAIL | sun::CV_FIRST_RHSFUNC_ERR | sun::CV_REPTD_RHSFUNC_ERR | sun::CV_UNREC_RHSFUNC_ERR => {
             "a state derivative is not a finite number (a division by zero, or a function outside its domain)".to_string()
         }
+        sun::CV_RTFUNC_FAIL => ROOT_FAILED.to_string(),
         sun::CV_TOO_CLOSE => "the start and stop times are too close together".to_string(),
         sun::CV_ILL_INPUT => "the solver refused its input: a tolerance too small for floating point (an --rtol below about 1e-15), or a step that fell below what the time can resolve".to_string(),
         _ => "the solver stopped".to_string(),
@@ -134,8 +136,8 @@ extern "C" fn root_callback<S: OdeSystem>(
             let out = std::slice::from_raw_parts_mut(gout, data.system.event_count());
             let n = data.system.n();
             data.system.gaps(t, &*slice(y, n), out);
+            root_status(t, out)
         }
-        0
     })
 }
 

@@ -99,7 +99,9 @@ pub fn drive(
             if on_edge {
                 stepper.set_stop_time(tout.min(corner))?;
             }
-            let step = stepper.advance(tout.min(corner), on_edge)?;
+            let step = stepper
+                .advance(tout.min(corner), on_edge)
+                .map_err(|f| naming_gap(stepper, f))?;
             let mut t = step.time;
             y.clear();
             y.extend_from_slice(stepper.y());
@@ -195,6 +197,31 @@ pub fn drive(
     run.stats = counted + stepper.stats();
     run.limits = limits.records;
     Ok(run)
+}
+
+/// A failure where a gap was not a number says which relation's, if it still is one at
+/// the solver's state.
+fn naming_gap(stepper: &mut dyn Stepper, mut failure: Failure) -> Failure {
+    if failure.cause != super::sundials::ROOT_FAILED || !failure.time.is_finite() {
+        return failure;
+    }
+    let y = stepper.y().to_vec();
+    let system = stepper.system();
+    let mut gaps = vec![0.0; system.event_count()];
+    system.gaps(failure.time, &y, &mut gaps);
+    let Some(e) = gaps.iter().position(|g| g.is_nan()) else {
+        return failure;
+    };
+    let relations = system.relation_count();
+    let (k, what) = match e.checked_sub(relations) {
+        None => (e, "the condition"),
+        Some(j) => (system.peaked(j), "the rate in time of the condition"),
+    };
+    failure.cause = format!(
+        "{what} `{}` is not a number here (a division by zero, or a function outside its domain)",
+        system.relation(k)
+    );
+    failure
 }
 
 /// At a stop where some watched gap peaked (`peaks`, one per slope root): the first

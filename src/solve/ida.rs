@@ -4,7 +4,10 @@
 use super::driver::{Step, Stepper};
 use super::integrator::{Api, Memory};
 use super::newton::{settle, Unsettled};
-use super::sundials::{guarded, slice, write_jacobian, Context, DirectSolver, Vector, Weights};
+use super::sundials::{
+    guarded, root_status, slice, write_jacobian, Context, DirectSolver, Vector, Weights,
+    ROOT_FAILED,
+};
 use super::system::{DaeSystem, HybridSystem};
 use super::{Failure, Matrix, Settings, Stats};
 use std::ffi::{c_int, c_void};
@@ -65,6 +68,7 @@ fn cause(flag: c_int, max_steps: i64) -> String {
         sun::IDA_RES_FAIL | sun::IDA_REP_RES_ERR | sun::IDA_FIRST_RES_FAIL => {
             "a residual is not a finite number (a division by zero, or a function outside its domain)".to_string()
         }
+        sun::IDA_RTFUNC_FAIL => ROOT_FAILED.to_string(),
         _ => "the solver stopped".to_string(),
     }
 }
@@ -159,8 +163,8 @@ extern "C" fn root_callback<S: DaeSystem>(
             let out = std::slice::from_raw_parts_mut(gout, data.system.event_count());
             data.system
                 .gaps_along(t, &*slice(y, w), &*slice(yp, w), out);
+            root_status(t, out)
         }
-        0
     })
 }
 

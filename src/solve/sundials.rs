@@ -362,7 +362,20 @@ pub fn largest_weighted(errors: &[f64], weights: &[f64]) -> Option<usize> {
         .map(|(i, _)| i)
 }
 
-/// Runs a callback body, turning a panic into SUNDIALS' "unrecoverable" flag.
+/// Why a run stopped whose root callback failed.
+pub const ROOT_FAILED: &str = "a relation's condition (a comparison in an `if`, a `when` or an `assert`) is not a number here (a division by zero, or a function outside its domain)";
+
+/// What a root callback answers: failure (the run stops with the solver's "root function
+/// failed") where a gap is not a number or the time is not finite. The solvers' root
+/// search, given either, never narrows its interval and would not return.
+pub fn root_status(t: f64, gaps: &[f64]) -> c_int {
+    if t.is_finite() && !gaps.iter().any(|g| g.is_nan()) {
+        0
+    } else {
+        1
+    }
+}
+
 /// Error weights scaled by each variable's largest magnitude so far:
 /// `1/(rtol·max|y_i| + atol)`. A state that lives at 1e-4 is then held to `rtol` of its
 /// own size, not to an absolute tolerance larger than a tenth of it.
@@ -389,6 +402,7 @@ impl Weights {
     }
 }
 
+/// Runs a callback body, turning a panic into SUNDIALS' "unrecoverable" flag.
 pub fn guarded(body: impl FnOnce() -> c_int) -> c_int {
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(body)).unwrap_or(-1)
 }

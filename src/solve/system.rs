@@ -4,7 +4,7 @@
 //! hand-written equations implement [`OdeSystem`] alone.
 
 use super::newton::settle;
-use crate::compile::Program;
+use crate::compile::{Program, RESTING_SLOPE};
 
 /// `der(y) = f(t, y)`, its Jacobian and its event functions.
 pub trait OdeSystem {
@@ -152,8 +152,7 @@ impl DaeSystem for Program {
         let along: Vec<(usize, usize)> = self.slopes_along().collect();
         for (j, k) in along {
             let rate = (after[k] - gaps[k]) / h;
-            // Never exactly zero, as in `Program::slopes`.
-            slopes[j] = if rate == 0.0 { f64::MIN_POSITIVE } else { rate };
+            slopes[j] = if rate == 0.0 { RESTING_SLOPE } else { rate };
         }
     }
 }

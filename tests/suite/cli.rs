@@ -796,6 +796,42 @@ fn a_value_that_is_not_a_number_is_named_with_what_it_read() {
     assert!(stderr(&o).contains("below what floating point resolves"));
 }
 
+/// A condition that stops being a number mid-run stops the run there, naming it, and
+/// writes nothing (the solvers' root search would otherwise take the NaN for "no change",
+/// or, inside a search, never return).
+#[test]
+fn a_condition_that_is_not_a_number_stops_the_run_and_is_named() {
+    let out = std::env::temp_dir().join(format!("bgl-nan-condition-{}.csv", std::process::id()));
+    let o = common::within(std::time::Duration::from_secs(60), {
+        let out = out.clone();
+        move || {
+            bgl(&[
+                "simulate",
+                "tests/data/failing/nan_condition.bgl",
+                "-o",
+                out.to_str().expect("path"),
+            ])
+        }
+    });
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(err.contains("CV_RTFUNC_FAIL"), "{err}");
+    assert!(
+        err.contains("the condition `sqrt(0.5 - time) < 0.1` is not a number"),
+        "{err}"
+    );
+    // It fails where the root of 0.5 - time is taken of a negative number: after 0.5
+    // and within the step that crossed it.
+    let at: f64 = err
+        .split("failed at t = ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|t| t.parse().ok())
+        .expect("a time");
+    assert!((0.5..0.51).contains(&at), "{err}");
+    assert!(!out.exists());
+}
+
 /// The completion scripts load in their shells: bash registers `bgl` and offers the
 /// commands (zsh and fish are not on every machine; their scripts must name them too).
 #[test]

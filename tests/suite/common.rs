@@ -7,6 +7,7 @@ use bgl::symbolic::{simplify, Expr, Func, Sym};
 use bgl::syntax::ast::ExprKind;
 use std::collections::HashMap;
 use std::path::PathBuf;
+use std::time::Duration;
 
 /// Runs the `bgl` binary in the repository, without colours.
 pub fn bgl(args: &[&str]) -> std::process::Output {
@@ -68,6 +69,21 @@ pub fn tight() -> SimulationOptions {
 
 pub fn simulate(a: &Analysis, options: &SimulationOptions) -> Trajectory {
     pipeline::simulate(a, options).unwrap_or_else(|d| panic!("{d:?}"))
+}
+
+/// `f`'s answer, computed in a thread of its own, failing if it has not come within
+/// `limit`: for runs that once never returned, so that a regression fails its test instead
+/// of hanging the suite.
+pub fn within<T: Send + 'static>(limit: Duration, f: impl FnOnce() -> T + Send + 'static) -> T {
+    let (send, receive) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = send.send(f());
+    });
+    match receive.recv_timeout(limit) {
+        Ok(answer) => answer,
+        Err(std::sync::mpsc::RecvTimeoutError::Timeout) => panic!("no answer after {limit:?}"),
+        Err(_) => panic!("the thread failed (its message is above)"),
+    }
 }
 
 /// Symbols by name, made up as new names appear, so that two texts can be compared.

@@ -6,6 +6,7 @@ use crate::common;
 use bgl::pipeline::SimulationOptions;
 use bgl::report::summarise;
 use common::{analyse, analyse_text};
+use std::time::Duration;
 
 /// The reconstruction's table in tests/data/reference/arresting_gear.md: name → values at
 /// v0 = 200, 250, 300.
@@ -303,23 +304,39 @@ fn a_relation_true_only_between_steps_is_not_stepped_over() {
     charges_on_every_crest(&common::crest_model(4.9, None), reference, 1e-8);
 }
 
-/// Simulates a crest model at the default rtol and at `fine`, and checks its charge and its
-/// 100 crossings against `reference` (1e-3 relative at the default rtol, 2e-5 at `fine`,
-/// as the tests that use it explain).
+/// Simulates a crest model at the default rtol, at `fine`, and with steps of at most
+/// 10 µs, and checks its charge and its 100 crossings against `reference` (1e-3 relative
+/// at the default rtol, 2e-5 at `fine`, as the tests that use it explain). The short steps
+/// put many evaluations right at each trough, where a slope computed as a difference is
+/// exactly zero or a few rounding errors either side: the solver's root search once lost
+/// its bracket there and never returned (a `RESTING_SLOPE` of `f64::MIN_POSITIVE`
+/// vanished in its quotients); measured 1.5e-4 with them.
 fn charges_on_every_crest(text: &str, reference: f64, fine: f64) {
-    let a = analyse_text("crest.bgl", text);
-    for (rtol, tolerance) in [(None, 1e-3), (Some(fine), 2e-5)] {
+    let short = Some(1e-5);
+    for (rtol, max_step, tolerance) in [
+        (None, None, 1e-3),
+        (Some(fine), None, 2e-5),
+        (None, short, 1e-3),
+    ] {
         let options = SimulationOptions {
             rtol,
+            max_step,
             ..SimulationOptions::default()
         };
-        let t = common::simulate(&a, &options);
-        let got = *t.column("v").expect("v").last().expect("rows");
+        let text = text.to_string();
+        // Each takes well under a second (measured 0.3 s with the short steps).
+        let (got, events) = common::within(Duration::from_secs(60), move || {
+            let t = common::simulate(&analyse_text("crest.bgl", &text), &options);
+            (
+                *t.column("v").expect("v").last().expect("rows"),
+                t.events.len(),
+            )
+        });
         assert!(
             (got - reference).abs() <= tolerance * reference,
-            "rtol {rtol:?}: v(1) = {got}, RK4 {reference}"
+            "rtol {rtol:?}, max step {max_step:?}: v(1) = {got}, RK4 {reference}"
         );
-        assert_eq!(t.events.len(), 100, "rtol {rtol:?}: {:?}", t.events.len());
+        assert_eq!(events, 100, "rtol {rtol:?}, max step {max_step:?}");
     }
 }
 
