@@ -18,15 +18,17 @@ lalrpop_util::lalrpop_mod!(
 
 /// Parses one file; reports every syntax error it can recover from.
 pub fn parse_file(sources: &Sources, file: FileId) -> crate::diagnostics::Result<ast::File> {
+    let text = &sources.get(file).text;
     parse(sources, file, |diags, tokens| {
-        grammar::FileParser::new().parse(file, diags, tokens)
+        grammar::FileParser::new().parse(file, text, diags, tokens)
     })
 }
 
 /// Parses a lone expression (the REPL and tests use it).
 pub fn parse_expr(sources: &Sources, file: FileId) -> crate::diagnostics::Result<Expr> {
+    let text = &sources.get(file).text;
     parse(sources, file, |diags, tokens| {
-        grammar::ExprParser::new().parse(file, diags, tokens)
+        grammar::ExprParser::new().parse(file, text, diags, tokens)
     })
 }
 
@@ -36,8 +38,9 @@ pub fn parse_declarations(
     sources: &Sources,
     file: FileId,
 ) -> crate::diagnostics::Result<Vec<ast::Statement>> {
+    let text = &sources.get(file).text;
     parse(sources, file, |diags, tokens| {
-        grammar::DeclarationsParser::new().parse(file, diags, tokens)
+        grammar::DeclarationsParser::new().parse(file, text, diags, tokens)
     })
 }
 
@@ -187,12 +190,18 @@ fn parse_diagnostic(file: FileId, e: GrammarError<'_>, text: &str) -> Diagnostic
         ParseError::UnrecognizedToken {
             token: (l, t, r),
             expected,
-        } => Diagnostic::error(code::SYNTAX, format!("unexpected {t}"))
-            .primary(
-                Span::new(file, l, r),
-                format!("expected {}", expected_list(&expected)),
-            )
-            .help(statement_help(&expected)),
+        } => match missing_semicolon(text, l, &expected) {
+            Some(end) => Diagnostic::error(code::SYNTAX, "missing `;`")
+                .primary(Span::new(file, end - 1, end), "a `;` is missing after this")
+                .secondary(Span::new(file, l, r), format!("{t} comes next"))
+                .help(statement_help(&expected)),
+            None => Diagnostic::error(code::SYNTAX, format!("unexpected {t}"))
+                .primary(
+                    Span::new(file, l, r),
+                    format!("expected {}", expected_list(&expected)),
+                )
+                .help(statement_help(&expected)),
+        },
         ParseError::ExtraToken { token: (l, t, r) } => {
             Diagnostic::error(code::SYNTAX, format!("unexpected {t}"))
                 .primary(Span::new(file, l, r), "nothing more was expected here")
@@ -237,6 +246,29 @@ fn expected_list(expected: &[String]) -> String {
     }
 }
 
+/// Where a `;` was expected and the unexpected token starts a new line: the end of what
+/// came before it (past any `//` comment ending its line), where the `;` belongs.
+fn missing_semicolon(text: &str, at: usize, expected: &[String]) -> Option<usize> {
+    if !expected.iter().any(|e| e == "\";\"") {
+        return None;
+    }
+    let before = text.get(..at)?;
+    let mut end = before.trim_end().len();
+    if end == 0 || !before[end..].contains('\n') {
+        return None;
+    }
+    let line_start = before[..end].rfind('\n').map_or(0, |i| i + 1);
+    if let Some(comment) = before[line_start..end].find("//") {
+        end = before[..line_start + comment].trim_end().len();
+        if end <= line_start {
+            return None;
+        }
+    }
+    // The last character whole.
+    let last = before[..end].chars().next_back()?;
+    Some(end - last.len_utf8() + 1).filter(|_| last.len_utf8() == 1)
+}
+
 fn statement_help(expected: &[String]) -> String {
     if expected.iter().any(|e| e == "\";\"") {
         "a statement ends with `;`".to_string()
@@ -249,10 +281,11 @@ fn statement_help(expected: &[String]) -> String {
 
 pub(crate) fn recovered(
     file: FileId,
+    text: &str,
     e: ErrorRecovery<usize, Token<'_>, LexError>,
     diags: &mut Vec<Diagnostic>,
 ) -> Span {
-    let d = parse_diagnostic(file, e.error, "");
+    let d = parse_diagnostic(file, e.error, text);
     let mut span = d.labels.first().map(|l| l.span).unwrap_or_default();
     if let Some((_, _, r)) = e.dropped_tokens.last() {
         span = span.to(Span::new(file, *r, *r));
