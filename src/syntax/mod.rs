@@ -191,8 +191,8 @@ fn parse_diagnostic(file: FileId, e: GrammarError<'_>, text: &str) -> Diagnostic
             token: (l, t, r),
             expected,
         } => match missing_semicolon(text, l, &expected) {
-            Some(end) => Diagnostic::error(code::SYNTAX, "missing `;`")
-                .primary(Span::new(file, end - 1, end), "a `;` is missing after this")
+            Some((start, end)) => Diagnostic::error(code::SYNTAX, "missing `;`")
+                .primary(Span::new(file, start, end), "a `;` is missing after this")
                 .secondary(Span::new(file, l, r), format!("{t} comes next"))
                 .help(statement_help(&expected)),
             None => Diagnostic::error(code::SYNTAX, format!("unexpected {t}"))
@@ -246,27 +246,23 @@ fn expected_list(expected: &[String]) -> String {
     }
 }
 
-/// Where a `;` was expected and the unexpected token starts a new line: the end of what
-/// came before it (past any `//` comment ending its line), where the `;` belongs.
-fn missing_semicolon(text: &str, at: usize, expected: &[String]) -> Option<usize> {
+/// Where a `;` was expected and the unexpected token starts a new line: the last
+/// token of the line before (as the lexer sees it, so comments and strings are what they
+/// are), where the `;` belongs, as a byte range.
+fn missing_semicolon(text: &str, at: usize, expected: &[String]) -> Option<(usize, usize)> {
     if !expected.iter().any(|e| e == "\";\"") {
         return None;
     }
     let before = text.get(..at)?;
-    let mut end = before.trim_end().len();
-    if end == 0 || !before[end..].contains('\n') {
+    let code = before.trim_end();
+    if !before[code.len()..].contains('\n') {
         return None;
     }
-    let line_start = before[..end].rfind('\n').map_or(0, |i| i + 1);
-    if let Some(comment) = before[line_start..end].find("//") {
-        end = before[..line_start + comment].trim_end().len();
-        if end <= line_start {
-            return None;
-        }
-    }
-    // The last character whole.
-    let last = before[..end].chars().next_back()?;
-    Some(end - last.len_utf8() + 1).filter(|_| last.len_utf8() == 1)
+    let line_start = code.rfind('\n').map_or(0, |i| i + 1);
+    let (start, _, end) = lexer::lex(&before[line_start..])
+        .filter_map(Result::ok)
+        .last()?;
+    Some((line_start + start, line_start + end))
 }
 
 fn statement_help(expected: &[String]) -> String {
@@ -398,5 +394,35 @@ pub(crate) fn bond_number(text: &str, span: Span, diags: &mut Vec<Diagnostic>) -
             );
             (0, span)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::missing_semicolon;
+
+    /// The `;` belongs after the line's last token, whatever comments follow it (and a
+    /// `//` inside a block comment or a string is neither).
+    #[test]
+    fn a_missing_semicolon_is_placed_after_the_last_token_of_its_line() {
+        let expected = ["\";\"".to_string()];
+        for line in [
+            "C c(C = 1)",
+            "C c(C = 1) // the \"tank\"",
+            "C c(C = 1) /* a // tank */ // more",
+        ] {
+            let text = format!("model M\n  {line}\n  R r(R = 2);\n");
+            let at = text.find("  R").map(|i| i + 2).expect("next line");
+            let close = text.find(')').expect("a `)`");
+            assert_eq!(
+                missing_semicolon(&text, at, &expected),
+                Some((close, close + 1)),
+                "{line}"
+            );
+        }
+        // On the same line, or where no `;` would do, it is not this error.
+        let text = "C c(C = 1) R r(R = 2);";
+        assert_eq!(missing_semicolon(text, 11, &expected), None);
+        assert_eq!(missing_semicolon("a\nb", 2, &[]), None);
     }
 }
