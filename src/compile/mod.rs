@@ -466,8 +466,9 @@ impl Program {
 
     /// Writes `f(t, y)` into `out` (length n); returns the first component that is not finite.
     pub fn rhs(&mut self, t: f64, y: &[f64], out: &mut [f64]) -> Option<usize> {
-        self.load(t, y);
-        self.rhs.run_into(&self.slots, out)
+        // The slots are not loaded: every other evaluation loads them itself.
+        let w = self.width();
+        self.rhs.run_state_into(&y[..w], t, &self.slots, out)
     }
 
     /// Calls `set(row, column, value)` for every non-zero entry of `∂f/∂y`.

@@ -211,17 +211,50 @@ impl Tape {
     /// not finite.
     pub fn run_into(&mut self, inputs: &[f64], out: &mut [f64]) -> Option<usize> {
         self.run(inputs);
+        self.results_into(out)
+    }
+
+    /// [`Tape::run_into`] with the first inputs given apart: `y` in slots `0..y.len()`
+    /// and `t` in the next, the rest from `inputs` (whose first slots are not read), so
+    /// that a solver's state goes into the registers in one copy.
+    pub fn run_state_into(
+        &mut self,
+        y: &[f64],
+        t: f64,
+        inputs: &[f64],
+        out: &mut [f64],
+    ) -> Option<usize> {
+        let (p, n, w) = (self.parameters.clone(), self.inputs, y.len());
+        let r = &mut self.registers;
+        r[..w].copy_from_slice(y);
+        r[w] = t;
+        // What is neither the state, the time nor a parameter: the modes.
+        let after = (w + 1).max(p.end);
+        if p.start > w + 1 {
+            r[w + 1..p.start].copy_from_slice(&inputs[w + 1..p.start]);
+        }
+        r[after..n].copy_from_slice(&inputs[after..n]);
+        self.run_code.run(r, &self.tables);
+        self.results_into(out)
+    }
+
+    /// Copies the results of the last run into `out`; returns the first that is not
+    /// finite.
+    fn results_into(&self, out: &mut [f64]) -> Option<usize> {
         let r = &self.registers;
         let k = self.run_results.len().min(out.len());
         let out = &mut out[..k];
-        for (o, &x) in out.iter_mut().zip(&self.run_results) {
-            *o = r[x as usize];
-        }
-        // One test over the copy, on the exponent bits so that it runs in vector lanes;
-        // the search only when something is not finite.
+        // One test with the copy, on the exponent bits; the search only when something
+        // is not finite.
         const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
         let not_finite = |v: &f64| v.to_bits() & EXPONENT == EXPONENT;
-        if !out.iter().fold(false, |any, v| any | not_finite(v)) {
+        let mut any = false;
+        for (o, &x) in out.iter_mut().zip(&self.run_results) {
+            let v = r[x as usize];
+            any |= not_finite(&v);
+            *o = v;
+        }
+        if !any {
             return None;
         }
         out.iter().position(not_finite)

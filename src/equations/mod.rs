@@ -76,7 +76,11 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
     let mut symbols = model.symbols.clone();
     let own_syms = OwnVar::ALL.map(|v| symbols_own(&model.symbols, v));
     let own = |v: OwnVar| own_syms[v as usize];
-    let mut definitions: HashMap<Sym, Definition> = HashMap::default();
+    // About an effort and a flow for each bond, and a law for each element.
+    let mut definitions: HashMap<Sym, Definition> = HashMap::with_capacity_and_hasher(
+        2 * graph.bond_count() + graph.node_count(),
+        Default::default(),
+    );
     let mut errors = Vec::new();
     let value = |x: Expr, node: Option<NodeIndex>, kept: bool| Definition {
         rule: Rule::Value(x),

@@ -8,7 +8,7 @@ use crate::source::Span;
 use crate::symbolic::{
     diff, simplify, simplify_substituted, solve_linear_system, Expr, Sym, Unsolvable,
 };
-use petgraph::algo::tarjan_scc;
+use petgraph::algo::TarjanScc;
 use petgraph::graph::DiGraph;
 use petgraph::stable_graph::NodeIndex;
 use rustc_hash::FxHashMap as HashMap;
@@ -127,26 +127,30 @@ pub fn resolve(
     let definitions = &owned;
     let state_index: HashMap<Sym, usize> =
         states.iter().enumerate().map(|(i, s)| (*s, i)).collect();
-    let mut deps = DiGraph::<Sym, ()>::new();
-    let mut index = HashMap::default();
-    let mut keys: Vec<Sym> = definitions.keys().copied().collect();
-    keys.sort();
-    for &s in &keys {
-        index.insert(s, deps.add_node(s));
+    // The definitions in the order of their symbols, node `k` of the dependency graph
+    // being `keys[k]`; `node_of[s]` finds a symbol's node without hashing (the symbols
+    // are numbered densely).
+    let mut keys: Vec<(Sym, &Definition)> = definitions.iter().map(|(s, d)| (*s, d)).collect();
+    keys.sort_unstable_by_key(|(s, _)| *s);
+    let bound = keys.last().map_or(0, |(s, _)| s.0 as usize + 1);
+    let mut node_of = vec![u32::MAX; bound];
+    let mut deps = DiGraph::<Sym, ()>::with_capacity(keys.len(), 2 * keys.len());
+    for (k, (s, _)) in keys.iter().enumerate() {
+        deps.add_node(*s);
+        node_of[s.0 as usize] = k as u32;
     }
     // Each dependency once: `update_edge` would scan the node's edges every time,
     // quadratic in a junction of many bonds. `last_user[u]` is the last definition that
     // took `u` in.
     let mut last_user = vec![usize::MAX; keys.len()];
-    for (k, &s) in keys.iter().enumerate() {
+    for (k, (_, definition)) in keys.iter().enumerate() {
         let mut edge = |used: Sym| {
-            if let Some(&u) = index.get(&used) {
-                if std::mem::replace(&mut last_user[u.index()], k) != k {
-                    deps.add_edge(u, NodeIndex::new(k), ());
-                }
+            let u = node_of.get(used.0 as usize).map_or(u32::MAX, |u| *u);
+            if u != u32::MAX && std::mem::replace(&mut last_user[u as usize], k) != k {
+                deps.add_edge(NodeIndex::new(u as usize), NodeIndex::new(k), ());
             }
         };
-        match &definitions[&s].rule {
+        match &definition.rule {
             Rule::Value(e) | Rule::Implicit(e) => e.for_each_sym(&mut edge),
             Rule::Rate(of) => {
                 // Its value depends on the rates of the states that `of` depends on.
@@ -157,21 +161,32 @@ pub fn resolve(
             }
         }
     }
-    let mut r = Found::default();
+    let mut r = Found {
+        full: HashMap::with_capacity_and_hasher(keys.len(), Default::default()),
+        ..Found::default()
+    };
     // Definitions outside loops whose kept form waits (see [`Kept`]).
-    let mut pending = Vec::new();
+    let mut pending = Vec::with_capacity(keys.len());
     let mut errors = Vec::new();
-    // Tarjan's algorithm yields the components in reverse topological order.
-    for component in tarjan_scc(&deps).into_iter().rev() {
-        let syms: Vec<Sym> = component.iter().map(|n| deps[*n]).collect();
-        let is_loop = syms.len() > 1 || deps.contains_edge(component[0], component[0]);
-        if !is_loop {
-            let s = syms[0];
-            let value = evaluate(&definitions[&s].rule, &r.full, &[], states, rates);
-            r.full.insert(s, value);
-            pending.push(s);
-            continue;
+    // Tarjan's algorithm yields the components in reverse topological order: one list
+    // of them all, and where each ends.
+    let (mut members, mut ends) = (Vec::with_capacity(keys.len()), Vec::new());
+    TarjanScc::new().run(&deps, |c| {
+        members.extend_from_slice(c);
+        ends.push(members.len());
+    });
+    for k in (0..ends.len()).rev() {
+        let component = &members[if k == 0 { 0 } else { ends[k - 1] }..ends[k]];
+        if let [only] = component {
+            if !deps.contains_edge(*only, *only) {
+                let (s, definition) = keys[only.index()];
+                let value = evaluate(&definition.rule, &r.full, &[], states, rates);
+                r.full.insert(s, value);
+                pending.push(s);
+                continue;
+            }
         }
+        let syms: Vec<Sym> = component.iter().map(|n| deps[*n]).collect();
         // The loop's kept form is solved with it, from the kept form of all before it.
         for s in pending.drain(..) {
             keep(s, definitions, &mut r.kept, states, rates);

@@ -322,6 +322,10 @@ impl BondGraph {
         bonds
     }
 
+    pub fn node_count(&self) -> usize {
+        self.graph.node_count()
+    }
+
     pub fn bond_count(&self) -> usize {
         self.graph.edge_count()
     }

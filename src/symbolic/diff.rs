@@ -7,7 +7,35 @@ use std::rc::Rc;
 
 /// d e / d s, simplified.
 pub fn diff(e: &Expr, s: Sym) -> Expr {
-    simplify(&d(e, s))
+    match coefficient_of(e, s) {
+        Some(c) => Expr::Num(c),
+        None => simplify(&d(e, s)),
+    }
+}
+
+/// The number `c` when `s` appears in `e` only as one term `s` or `c·s` (a Jacobian's
+/// rows are mostly such sums): what differentiating and simplifying would give, exactly,
+/// found without either.
+fn coefficient_of(e: &Expr, s: Sym) -> Option<f64> {
+    let terms = match e {
+        Expr::Add(ts) => &ts[..],
+        one => std::slice::from_ref(one),
+    };
+    let mut found = None;
+    for t in terms {
+        let c = match t {
+            Expr::Sym(x) if *x == s => 1.0,
+            Expr::Mul(fs) if matches!(&fs[..], [Expr::Num(_), Expr::Sym(x)] if *x == s) => {
+                fs[0].as_num()?
+            }
+            t if t.depends_on(s) => return None,
+            _ => continue,
+        };
+        if found.replace(c).is_some() {
+            return None;
+        }
+    }
+    found
 }
 
 /// `e` as `a·s + c` when it is linear in `s` (`a` and `c` free of `s`, `a` not zero).
@@ -151,6 +179,38 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The shortcut for a symbol standing alone or times a number gives what
+    /// differentiating and simplifying give, bit for bit, and stands aside elsewhere.
+    #[test]
+    fn a_linear_term_gives_its_coefficient_as_differentiating_would() {
+        let s = |i: u32| Expr::Sym(Sym(i));
+        let cases = [
+            s(0),
+            Expr::Num(-2.5) * s(0),
+            s(0) - s(1) + Expr::Num(3.0),
+            Expr::Num(0.1) * s(0) + Expr::Num(0.2) * s(1) - Expr::Num(1e300) * s(2),
+            s(0) * s(1) + Expr::Num(4.0) * s(0),
+            Expr::call(Func::Sin, vec![s(0)]) + Expr::Num(2.0) * s(0),
+            s(0) / s(1) + s(1),
+            Expr::Num(f64::NAN) * s(0) + s(1),
+        ];
+        let mut shortcuts = 0;
+        for e in cases.iter().map(simplify) {
+            for v in 0..3 {
+                let slow = simplify(&d(&e, Sym(v)));
+                shortcuts += usize::from(coefficient_of(&e, Sym(v)).is_some());
+                let fast = diff(&e, Sym(v));
+                assert_eq!(fast, slow, "d/d{v} of {e:?}");
+                if let (Some(a), Some(b)) = (fast.as_num(), slow.as_num()) {
+                    assert_eq!(a.to_bits(), b.to_bits(), "d/d{v} of {e:?}");
+                }
+            }
+        }
+        // 1 + 1 + 2 + 3 for the sums of linear terms, 2 with the NaN; none where the
+        // symbol is also in a product, a call or a power.
+        assert_eq!(shortcuts, 9);
     }
 
     #[test]

@@ -380,12 +380,16 @@ impl Expr {
         found
     }
 
-    fn rank(&self) -> u8 {
+    /// Where a product stands among the kinds of expression.
+    pub(super) const MUL_RANK: u8 = 3;
+
+    /// The order of the kinds of expression.
+    pub(super) fn rank(&self) -> u8 {
         match self {
             Expr::Num(_) => 0,
             Expr::Sym(_) => 1,
             Expr::Pow(..) => 2,
-            Expr::Mul(_) => 3,
+            Expr::Mul(_) => Expr::MUL_RANK,
             Expr::Add(_) => 4,
             Expr::Call(..) => 5,
             Expr::Table(..) => 6,
@@ -452,6 +456,10 @@ impl Ord for Expr {
         match (self, other) {
             (Expr::Num(a), Expr::Num(b)) => a.total_cmp(b),
             (Expr::Sym(a), Expr::Sym(b)) => a.cmp(b),
+            // A shared subtree is equal to itself: no need to walk it.
+            (Expr::Add(a), Expr::Add(b)) | (Expr::Mul(a), Expr::Mul(b)) if Rc::ptr_eq(a, b) => {
+                Ordering::Equal
+            }
             (Expr::Add(a), Expr::Add(b)) | (Expr::Mul(a), Expr::Mul(b)) => a.cmp(b),
             (Expr::And(a), Expr::And(b)) | (Expr::Or(a), Expr::Or(b)) => a.cmp(b),
             (Expr::Pow(a, x), Expr::Pow(b, y)) => a.cmp(b).then_with(|| x.cmp(y)),

@@ -3,6 +3,7 @@
 //! of their symbols (and share their function calls) simplify to the same tree.
 
 use super::expr::{pow_value, Expr, Func, Sym};
+use std::cmp::Ordering;
 use std::rc::Rc;
 
 /// Products with more terms than this after distribution are left factored.
@@ -75,22 +76,48 @@ fn logic(xs: impl Iterator<Item = Expr>, decisive: bool) -> Expr {
     }
 }
 
-/// Splits a simplified term into its numeric coefficient and the rest.
-fn split_coefficient(t: Expr) -> (f64, Expr) {
-    match t {
-        Expr::Num(v) => (v, Expr::one()),
-        Expr::Mul(fs) => match fs.first() {
-            Some(Expr::Num(c)) => (
-                *c,
-                if fs.len() == 2 {
-                    fs[1].clone()
-                } else {
-                    Expr::Mul(fs[1..].into())
-                },
-            ),
-            _ => (1.0, Expr::Mul(fs)),
-        },
-        other => (1.0, other),
+/// A simplified term without its numeric coefficient, borrowed from the term: `c·a·b`
+/// stands for `a·b`. It is ordered as the expression it stands for, so that like terms
+/// are found without building that expression for every term.
+#[derive(Clone, Copy)]
+enum Rest<'a> {
+    Whole(&'a Expr),
+    /// Two or more factors after the coefficient: their product.
+    Factors(&'a [Expr]),
+}
+
+impl<'a> Rest<'a> {
+    /// The term's coefficient and the rest.
+    fn of(t: &'a Expr) -> (f64, Rest<'a>) {
+        match t {
+            Expr::Mul(fs) => match &fs[..] {
+                [Expr::Num(c), only] => (*c, Rest::Whole(only)),
+                [Expr::Num(c), more @ ..] => (*c, Rest::Factors(more)),
+                _ => (1.0, Rest::Whole(t)),
+            },
+            other => (1.0, Rest::Whole(other)),
+        }
+    }
+
+    /// The order of the expressions they stand for.
+    fn cmp(self, other: Rest) -> Ordering {
+        let factors_against = |a: &[Expr], e: &Expr| match e {
+            Expr::Mul(b) => a.cmp(b),
+            _ => Expr::MUL_RANK.cmp(&e.rank()),
+        };
+        match (self, other) {
+            (Rest::Whole(a), Rest::Whole(b)) => a.cmp(b),
+            (Rest::Factors(a), Rest::Factors(b)) => a.cmp(b),
+            (Rest::Factors(a), Rest::Whole(e)) => factors_against(a, e),
+            (Rest::Whole(e), Rest::Factors(a)) => factors_against(a, e).reverse(),
+        }
+    }
+
+    fn to_expr(self) -> Expr {
+        match self {
+            Rest::Whole(e) => e.clone(),
+            Rest::Factors(fs) => Expr::Mul(fs.into()),
+        }
     }
 }
 
@@ -117,33 +144,37 @@ fn sum(mut terms: Vec<Expr>) -> Expr {
         return terms.remove(0);
     }
     let mut constant = 0.0;
-    // Each term without its coefficient, the coefficient, and the term as given.
-    let mut split: Vec<(Expr, f64, Expr)> = Vec::with_capacity(terms.len());
+    let mut flat = Vec::with_capacity(terms.len());
     let mut stack = terms;
     while let Some(t) = stack.pop() {
         match t {
             Expr::Add(inner) => stack.extend(inner.iter().cloned()),
             Expr::Num(v) => constant += v,
-            t => {
-                let (c, rest) = split_coefficient(t.clone());
-                split.push((rest, c, t));
-            }
+            t => flat.push(t),
         }
     }
-    // Like terms side by side; a term without a like one is kept as it is.
-    split.sort_by(|a, b| a.0.cmp(&b.0));
+    // Each term's rest, its coefficient and the term; like terms side by side, and a
+    // term without a like one kept as it is.
+    let mut split: Vec<(Rest, f64, &Expr)> = flat
+        .iter()
+        .map(|t| {
+            let (c, rest) = Rest::of(t);
+            (rest, c, t)
+        })
+        .collect();
+    split.sort_by(|a, b| a.0.cmp(b.0));
     let mut out = Vec::with_capacity(split.len() + 1);
     if constant != 0.0 {
         out.push(Expr::Num(constant));
     }
-    for run in split.chunk_by(|a, b| a.0 == b.0) {
+    for run in split.chunk_by(|a, b| a.0.cmp(b.0) == Ordering::Equal) {
         if let [(_, _, t)] = run {
-            out.push(t.clone());
+            out.push((*t).clone());
             continue;
         }
         let c = run.iter().fold(0.0, |c, r| c + r.1);
         if c != 0.0 {
-            out.push(scaled(c, run[0].0.clone()));
+            out.push(scaled(c, run[0].0.to_expr()));
         }
     }
     match out.len() {

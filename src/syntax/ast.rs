@@ -295,10 +295,14 @@ pub enum ExprKind {
 
 /// `a.b.c` as written.
 pub fn dotted(path: &[Ident]) -> String {
-    path.iter()
-        .map(|i| i.name.as_str())
-        .collect::<Vec<_>>()
-        .join(".")
+    let mut name = String::with_capacity(path.iter().map(|i| i.name.len() + 1).sum());
+    for (k, i) in path.iter().enumerate() {
+        if k > 0 {
+            name.push('.');
+        }
+        name.push_str(&i.name);
+    }
+    name
 }
 
 /// The span covering a whole path.
