@@ -281,10 +281,14 @@ pub const MAX_ROWS: usize = 10_000_000;
 pub fn too_many_rows(rows: f64) -> Diagnostic {
     Diagnostic::error(
         code::USAGE,
-        format!(
-            "the run asks for {} output rows, more than the {MAX_ROWS} bgl keeps",
-            format_number(rows.floor())
-        ),
+        if rows.is_finite() {
+            format!(
+                "the run asks for {} output rows, more than the {MAX_ROWS} bgl keeps",
+                format_number(rows.floor())
+            )
+        } else {
+            format!("the run asks for more output rows than the {MAX_ROWS} bgl keeps")
+        },
     )
     .help("give a longer --interval or an earlier --stop")
 }
@@ -1114,11 +1118,18 @@ pub fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> R
     require(
         stop.is_finite() && stop > start,
         stop_span,
-        format!(
-            "the stop time {} is not after the start time {}",
-            format_number(stop),
-            format_number(start)
-        ),
+        if stop.is_finite() {
+            format!(
+                "the stop time {} is not after the start time {}",
+                format_number(stop),
+                format_number(start)
+            )
+        } else {
+            format!(
+                "the stop time {} is not a finite number",
+                format_number(stop)
+            )
+        },
         "give a stop time after the start",
     );
     require(
@@ -1148,8 +1159,9 @@ pub fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> R
         ),
         "a relative tolerance of at least 1e-14",
     );
+    // Without --atol it follows rtol, whose own check has spoken.
     require(
-        atol.is_finite() && atol > 0.0,
+        options.atol.is_none() || (atol.is_finite() && atol > 0.0),
         None,
         format!(
             "the absolute tolerance {} is not a positive number",

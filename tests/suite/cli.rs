@@ -553,6 +553,26 @@ fn option_values_out_of_bounds_are_usage_errors() {
     }
     let o = bgl(&["simulate", "examples/lever.bgl", "--stop", "1e20"]);
     assert!(stderr(&o).contains("output rows"), "{}", stderr(&o));
+    // One error for one bad value, saying what is wrong with it: a tolerance of 0 is not
+    // also blamed on the absolute tolerance that follows from it, an infinite stop is
+    // not "not after the start", and rows past counting are not "inf output rows".
+    for (args, says, not) in [
+        (&["--rtol", "0"][..], "the tolerance 0 is not", "absolute"),
+        (
+            &["--stop", "inf"],
+            "the stop time inf is not a finite number",
+            "not after",
+        ),
+        (&["--stop", "1e308"], "more output rows than", "inf"),
+    ] {
+        let mut all = vec!["simulate", "examples/lever.bgl"];
+        all.extend(args);
+        let o = bgl(&all);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.matches("Error:").count(), 1, "{args:?}: {err}");
+        assert!(err.contains(says) && !err.contains(not), "{args:?}: {err}");
+    }
 }
 
 #[test]
