@@ -205,13 +205,15 @@ impl OdeSystem for Sensitive<'_> {
         });
     }
 
+    // The program's event functions as a system: its relations, then the slopes of
+    // those whose peaks are watched, so that a sensitivity run sees what a plain one does.
     fn event_count(&self) -> usize {
-        self.program.event_count()
+        OdeSystem::event_count(&*self.program)
     }
 
     fn gaps(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
         self.gather(y);
-        self.program.gaps(t, &self.base, out)
+        OdeSystem::gaps(&mut *self.program, t, &self.base, out)
     }
 }
 
@@ -232,6 +234,13 @@ impl DaeSystem for Sensitive<'_> {
         program.residual_jacobian(t, base, |i, j, v| {
             set(i, if j < n { j } else { at + j - n }, v)
         });
+    }
+
+    fn gaps_along(&mut self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]) {
+        self.gather(yp);
+        let rates = std::mem::take(&mut self.base);
+        self.gather(y);
+        DaeSystem::gaps_along(&mut *self.program, t, &self.base, &rates, out);
     }
 }
 
@@ -273,6 +282,28 @@ impl HybridSystem for Sensitive<'_> {
     fn limits(&mut self, t: f64, y: &[f64], out: &mut [f64]) {
         self.gather(y);
         self.program.limits(t, &self.base, out)
+    }
+
+    fn relation_count(&self) -> usize {
+        HybridSystem::relation_count(&*self.program)
+    }
+
+    fn peaked(&self, j: usize) -> usize {
+        HybridSystem::peaked(&*self.program, j)
+    }
+
+    fn gap(&mut self, k: usize, t: f64, y: &[f64]) -> f64 {
+        self.gather(y);
+        HybridSystem::gap(&mut *self.program, k, t, &self.base)
+    }
+
+    fn disagrees(&mut self, k: usize, t: f64, y: &[f64]) -> bool {
+        self.gather(y);
+        HybridSystem::disagrees(&mut *self.program, k, t, &self.base)
+    }
+
+    fn watch_peaks(&mut self, span: f64) {
+        HybridSystem::watch_peaks(&mut *self.program, span)
     }
 
     fn cross(&mut self, k: usize, direction: f64) -> bool {

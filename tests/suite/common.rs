@@ -325,8 +325,13 @@ pub fn crest_model(drop: f64, wire: Option<f64>) -> String {
 /// [`crest_model`]'s `v(stop)`: while the diode conducts, C dv/dt = (5 sin(2π·50·t) - v
 /// - drop)/(10 + wire), by RK4 with 10⁶ steps a second (10⁷ agree to 3e-10).
 pub fn crest_voltage(drop: f64, wire: f64, stop: f64) -> f64 {
+    crest_voltage_from(5.0, drop, wire, stop)
+}
+
+/// The same from a supply of amplitude `u` (the model's `U`).
+pub fn crest_voltage_from(u: f64, drop: f64, wire: f64, stop: f64) -> f64 {
     let rate = |t: f64, v: f64| {
-        let e = 5.0 * (2.0 * std::f64::consts::PI * 50.0 * t).sin() - v;
+        let e = u * (2.0 * std::f64::consts::PI * 50.0 * t).sin() - v;
         if e > drop {
             (e - drop) / (10.0 + wire) / 1e-3
         } else {

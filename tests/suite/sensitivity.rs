@@ -578,3 +578,46 @@ end Discharge;
     }
     assert_eq!(rows, 21);
 }
+
+/// A sensitivity run watches what a plain run watches: a diode that conducts only near
+/// the supply's crests, for a fraction of each step, was stepped over by the sensitivity
+/// runs (v = 0.008 instead of 0.0897 without the wire; 2e-15 instead of 0.178 with it,
+/// where the diode's voltage is an algebraic variable and IDA integrates). Both models
+/// are checked against RK4 (`common::crest_voltage_from`, 10⁶ steps a second): the value
+/// to 1e-3 as the plain runs are (`nonlinear.rs`), and ∂v/∂U to 2e-3 of a central
+/// difference of RK4 runs at U ± 0.01 (the difference errs by about (0.01/5)² = 4e-6 of
+/// it; the rest is the solver's error over 100 switchings at its default rtol).
+#[test]
+fn a_sensitivity_run_does_not_step_over_a_relation_true_only_between_steps() {
+    for (drop, wire) in [(4.9, None), (4.8, Some(5.0))] {
+        let mut s = Session::new();
+        s.load_text("crest.bgl", &common::crest_model(drop, wire))
+            .expect("the model loads");
+        let sens = s
+            .sensitivities(&SimulationOptions::default(), &["U"])
+            .expect("sensitivities");
+        let v = sens
+            .trajectory
+            .names
+            .iter()
+            .position(|n| n == "v")
+            .expect("v");
+        let last = sens.trajectory.rows.len() - 1;
+        let r = wire.unwrap_or(0.0);
+        let reference = common::crest_voltage_from(5.0, drop, r, 1.0);
+        let got = sens.trajectory.rows[last][v];
+        assert!(
+            (got - reference).abs() < 1e-3 * reference,
+            "drop {drop}: v = {got} against RK4's {reference}"
+        );
+        let h = 0.01;
+        let slope = (common::crest_voltage_from(5.0 + h, drop, r, 1.0)
+            - common::crest_voltage_from(5.0 - h, drop, r, 1.0))
+            / (2.0 * h);
+        let by_u = sens.by[0][last][v];
+        assert!(
+            (by_u - slope).abs() < 2e-3 * slope,
+            "drop {drop}: dv/dU = {by_u} against RK4's difference {slope}"
+        );
+    }
+}
