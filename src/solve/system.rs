@@ -33,9 +33,7 @@ pub trait DaeSystem: OdeSystem {
     fn residual_jacobian(&mut self, t: f64, y: &[f64], set: &mut dyn FnMut(usize, usize, f64));
     /// The event functions where the solver also has `yp`, the derivative of every
     /// variable (the algebraic ones' too).
-    fn gaps_along(&mut self, t: f64, y: &[f64], _yp: &[f64], out: &mut [f64]) {
-        self.gaps(t, y, out)
-    }
+    fn gaps_along(&mut self, t: f64, y: &[f64], yp: &[f64], out: &mut [f64]);
 }
 
 /// What the driver needs besides the equations: outputs, the modes of relations, `stop
@@ -60,24 +58,18 @@ pub trait HybridSystem: DaeSystem {
     fn breakpoints(&self) -> &[f64];
     /// What relation `k` says, for messages.
     fn relation(&self, k: usize) -> &str;
+    // The peaks' methods have no defaults: a system that wraps another and forgets one
+    // steps over what the other watches (sensitivity runs once did).
     /// How many of the event functions are relations; event function
     /// `relation_count() + j` is the slope in time of relation `peaked(j)`'s gap.
-    fn relation_count(&self) -> usize {
-        self.event_count()
-    }
-    fn peaked(&self, j: usize) -> usize {
-        j
-    }
+    fn relation_count(&self) -> usize;
+    fn peaked(&self, j: usize) -> usize;
     /// Relation `k`'s gap at `(t, y)`.
-    fn gap(&mut self, _k: usize, _t: f64, _y: &[f64]) -> f64 {
-        f64::NAN
-    }
+    fn gap(&mut self, k: usize, t: f64, y: &[f64]) -> f64;
     /// Whether relation `k` at `(t, y)` disagrees with its mode.
-    fn disagrees(&mut self, _k: usize, _t: f64, _y: &[f64]) -> bool {
-        false
-    }
+    fn disagrees(&mut self, k: usize, t: f64, y: &[f64]) -> bool;
     /// Before a run of `span`: which peaks to watch.
-    fn watch_peaks(&mut self, _span: f64) {}
+    fn watch_peaks(&mut self, span: f64);
     /// After relations changed their modes at an event at `t`: whether the system changed
     /// `y` (a sensitivity jumps where the right-hand side does).
     fn after_modes_changed(&mut self, _t: f64, _y: &mut [f64]) -> bool {
