@@ -151,7 +151,10 @@ pub struct Mode {
     pub natural_frequency: f64,
     /// −Re λ / |λ|.
     pub damping: f64,
-    /// |v_i| / max |v|, per state.
+    /// Each state's participation factor `|l_i r_i| / Σ_j |l_j r_j|` (`r` and `l` the
+    /// right and left eigenvectors): its share of the mode, summing to 1, and the same
+    /// whatever units the states are in (an undamped oscillator's two states take half
+    /// each).
     pub participation: Vec<f64>,
 }
 
@@ -161,37 +164,59 @@ pub fn modes(a: &DMatrix<f64>) -> Vec<Mode> {
         return Vec::new();
     }
     let ac: DMatrix<Complex<f64>> = a.map(|v| Complex::new(v, 0.0));
+    let act = ac.transpose();
     let mut eigenvalues: Vec<Complex<f64>> = a.complex_eigenvalues().iter().copied().collect();
     eigenvalues.sort_by(|x, y| x.norm().total_cmp(&y.norm()).then(x.im.total_cmp(&y.im)));
     eigenvalues
         .into_iter()
         .map(|l| {
-            // Inverse iteration near λ gives its eigenvector.
-            let shift = l + Complex::new(1e-9 * (1.0 + l.norm()), 1e-9 * (1.0 + l.norm()));
-            let shifted = &ac - DMatrix::<Complex<f64>>::identity(n, n) * shift;
-            let lu = shifted.lu();
-            let mut v = nalgebra::DVector::from_element(n, Complex::new(1.0, 0.0));
-            for _ in 0..3 {
-                if let Some(next) = lu.solve(&v) {
-                    let norm = next.iter().fold(0.0_f64, |m, z| m.max(z.norm()));
-                    v = if norm > 0.0 {
-                        next / Complex::new(norm, 0.0)
-                    } else {
-                        next
-                    };
-                }
-            }
-            let largest = v
+            let right = eigenvector(&ac, l);
+            // Aᵀ·w = λ·w: the left eigenvector.
+            let left = eigenvector(&act, l);
+            let products: Vec<f64> = right
                 .iter()
-                .fold(0.0_f64, |m, z| m.max(z.norm()))
-                .max(f64::MIN_POSITIVE);
+                .zip(&left)
+                .map(|(r, w)| (r * w).norm())
+                .collect();
+            let total: f64 = products.iter().sum();
+            let participation = if total > 0.0 && total.is_finite() {
+                products.iter().map(|p| p / total).collect()
+            } else {
+                // A defective eigenvalue (no left eigenvector that meets the right one):
+                // the right eigenvector's shape.
+                let largest = right
+                    .iter()
+                    .fold(0.0_f64, |m, z| m.max(z.norm()))
+                    .max(f64::MIN_POSITIVE);
+                right.iter().map(|z| z.norm() / largest).collect()
+            };
             let norm = l.norm();
             Mode {
                 eigenvalue: l,
                 natural_frequency: norm,
                 damping: if norm > 0.0 { -l.re / norm } else { 0.0 },
-                participation: v.iter().map(|z| z.norm() / largest).collect(),
+                participation,
             }
         })
         .collect()
+}
+
+/// The eigenvector of `a` for its eigenvalue `l`, by inverse iteration just beside it,
+/// scaled to a largest component of 1.
+fn eigenvector(a: &DMatrix<Complex<f64>>, l: Complex<f64>) -> nalgebra::DVector<Complex<f64>> {
+    let n = a.nrows();
+    let shift = l + Complex::new(1e-9 * (1.0 + l.norm()), 1e-9 * (1.0 + l.norm()));
+    let lu = (a - DMatrix::<Complex<f64>>::identity(n, n) * shift).lu();
+    let mut v = nalgebra::DVector::from_element(n, Complex::new(1.0, 0.0));
+    for _ in 0..3 {
+        if let Some(next) = lu.solve(&v) {
+            let norm = next.iter().fold(0.0_f64, |m, z| m.max(z.norm()));
+            v = if norm > 0.0 && norm.is_finite() {
+                next / Complex::new(norm, 0.0)
+            } else {
+                next
+            };
+        }
+    }
+    v
 }

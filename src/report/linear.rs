@@ -215,11 +215,13 @@ pub fn modes_text(lin: &Linear, modes: &[Mode]) -> String {
         "eigenvalue                      natural frequency [rad/s]  damping  states taking part\n",
     );
     for m in modes {
+        // The states with at least a tenth of the largest share.
+        let most = m.participation.iter().fold(0.0_f64, |a, &p| a.max(p));
         let taking: Vec<String> = lin
             .states
             .iter()
             .zip(&m.participation)
-            .filter(|(_, p)| **p >= 0.1)
+            .filter(|(_, p)| **p >= 0.1 * most)
             .map(|(s, p)| format!("{s} ({p:.2})"))
             .collect();
         // A damping of -0.0000 is zero.

@@ -1387,3 +1387,69 @@ fn a_run_that_fails_early_prints_no_partial_csv() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(stdout(&o).starts_with("time,mass.p,spring.q\n0,0,0\n"));
 }
+
+/// `bgl modes` gives each state's participation factor, `|l_i r_i| / Σ |l_j r_j|`. For a
+/// mass m, spring k and damper b on one junction, A = [[-b/m, -k], [1/m, 0]] over
+/// (p, q): the right eigenvector of λ is (mλ, 1), the left (λ, -k), so the shares are
+/// mλ² and k over their sum. With m = 1, k = 9, b = 10 (λ = -1, -9): 1/10 and 9/10 for
+/// λ = -1, 9/10 and 1/10 for λ = -9. Undamped or underdamped (|λ|² = k/m), half each:
+/// the eigenvector's own sizes (1/(m|λ|) to 1) would say the spring takes no part.
+#[test]
+fn modes_give_each_states_participation_factor() {
+    let dir = scratch("participation");
+    let model = dir.join("overdamped.bgl");
+    let text = |b: f64| {
+        format!(
+            "model Overdamped
+  parameter Real m = 1, k = 9, b = {b};
+  Se push(e = 1); I mass(I = m); C spring(C = 1/k); R damper(R = b); 1 v;
+  bond push -> v; bond v -> mass; bond v -> spring; bond v -> damper;
+end Overdamped;"
+        )
+    };
+    let shares = |b: f64| -> Vec<(f64, Vec<(String, f64)>)> {
+        std::fs::write(&model, text(b)).expect("the model");
+        let o = bgl(&["modes", path(&model)]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        stdout(&o)
+            .lines()
+            .skip(1)
+            .map(|line| {
+                let re: f64 = line.split_whitespace().next().unwrap().parse().unwrap();
+                let part = line.split("  ").last().unwrap();
+                let states = part
+                    .split(", ")
+                    .map(|s| {
+                        let (name, share) = s.trim().split_once(" (").unwrap();
+                        (
+                            name.to_string(),
+                            share.trim_end_matches(')').parse().unwrap(),
+                        )
+                    })
+                    .collect();
+                (re, states)
+            })
+            .collect()
+    };
+    let by = |states: &[(String, f64)], name: &str| {
+        states.iter().find(|(n, _)| n == name).map_or(0.0, |s| s.1)
+    };
+    let over = shares(10.0);
+    assert_eq!(over.len(), 2, "{over:?}");
+    for (re, states) in &over {
+        let (p, q) = if (*re + 1.0).abs() < 1e-9 {
+            (0.1, 0.9)
+        } else {
+            assert!((*re + 9.0).abs() < 1e-9, "{over:?}");
+            (0.9, 0.1)
+        };
+        // Printed to two decimals.
+        assert!((by(states, "mass.p") - p).abs() < 0.006, "{over:?}");
+        assert!((by(states, "spring.q") - q).abs() < 0.006, "{over:?}");
+    }
+    for (_, states) in shares(1.0) {
+        assert!((by(&states, "mass.p") - 0.5).abs() < 0.006, "{states:?}");
+        assert!((by(&states, "spring.q") - 0.5).abs() < 0.006, "{states:?}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
