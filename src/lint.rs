@@ -37,7 +37,8 @@ fn unused(model: &Model, tree: &ast::Model, file: FileId) -> Vec<Diagnostic> {
             read.insert(s);
         });
         e.for_each_table(&mut |t, _| {
-            tables.insert(t.name.clone());
+            // `der(interp(t, time))` reads `t` through its slopes.
+            tables.insert(t.declared_name().to_string());
         });
     };
     let g = &model.graph;
@@ -252,7 +253,9 @@ pub fn add_table_checks(model: &mut Model) {
     )> = Vec::new();
     let mut look = |e: &Expr, span: crate::source::Span| {
         e.for_each_table(&mut |t, x| {
-            if !reads.iter().any(|(u, y, _)| u.name == t.name && y == x) {
+            // A table and its slopes (`der(interp(t, x))`) are one read.
+            let read = |u: &crate::symbolic::Table| u.declared_name() == t.declared_name();
+            if !reads.iter().any(|(u, y, _)| read(u) && y == x) {
                 reads.push((t.clone(), x.clone(), span));
             }
         })
@@ -284,7 +287,7 @@ pub fn add_table_checks(model: &mut Model) {
             condition,
             text: format!(
                 "table `{}` read within {} … {}",
-                table.name,
+                table.declared_name(),
                 format_number(lo),
                 format_number(hi)
             ),

@@ -69,6 +69,15 @@ impl Table {
         }
     }
 
+    /// The name of the table the model declares: a table of slopes is named after it
+    /// (see [`Table::slopes`]).
+    pub fn declared_name(&self) -> &str {
+        match self.interpolation {
+            Interpolation::Linear => &self.name,
+            Interpolation::Steps => self.name.strip_prefix('d').unwrap_or(&self.name),
+        }
+    }
+
     /// The derivative of a linear table: its slope on each segment, zero outside.
     pub fn slopes(&self) -> Table {
         let mut ys: Vec<f64> = self
@@ -107,6 +116,7 @@ mod tests {
         assert_eq!(t.at(3.0), 2.0);
         assert_eq!(t.at(9.0), 2.0);
         let s = t.slopes();
+        assert_eq!((t.declared_name(), s.declared_name()), ("t", "t"));
         assert_eq!(
             (s.at(-1.0), s.at(0.5), s.at(2.0), s.at(4.0)),
             (0.0, 2.0, -0.5, 0.0)

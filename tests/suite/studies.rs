@@ -1,6 +1,7 @@
 //! Design studies: limits (`assert`) over a run, checked against closed forms.
 
 use crate::common::{self, bgl, stderr, stdout};
+use bgl::diagnostics::code;
 use bgl::pipeline::SimulationOptions;
 
 /// A unit mass on a spring of stiffness k, pushed by a unit force from rest: the stretch
@@ -527,6 +528,40 @@ end Road;
         ..common::tight()
     };
     assert!(common::simulate(&a, &within).warnings.is_empty());
+}
+
+/// A position source reads its table through the table's slopes
+/// (`der(interp(bump, time))`): the table is read, not "never read" (W0216, which it
+/// was called), and a run past its end names it as the model does, once for both reads.
+#[test]
+fn a_table_read_through_its_slopes_is_read_and_named_as_declared() {
+    let text = r#"
+model Bump "a spring pushed by a position profile, and that profile recorded"
+  table bump = [0, 0; 1, 0; 1.1, 0.05; 2, 0.05];
+  Sf road(f = der(interp(bump, time)));
+  C spring(C = 1e-4);
+  bond road -> spring;
+  output Real height = interp(bump, time);
+  experiment(stop = 3);
+end Bump;
+"#;
+    let a = common::analyse_text("bump.bgl", text);
+    let alone = text.replace("  output Real height = interp(bump, time);\n", "");
+    for a in [&a, &common::analyse_text("alone.bgl", &alone)] {
+        assert!(
+            !a.warnings.iter().any(|w| w.code == code::UNUSED),
+            "{:?}",
+            a.warnings
+        );
+    }
+    let run = common::simulate(&a, &common::tight());
+    let said: Vec<&str> = run.warnings.iter().map(|w| w.message.as_str()).collect();
+    assert_eq!(said.len(), 1, "{said:?}");
+    assert!(
+        said[0].starts_with("table `bump` (points 0 … 2) is not kept: from t = 2 "),
+        "{}",
+        said[0]
+    );
 }
 
 /// A value set on the session sits under the swept ones: sweeping `v0` after setting it
