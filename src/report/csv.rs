@@ -211,7 +211,7 @@ impl CsvWriter {
     pub fn create(path: Option<&Path>, names: &[String]) -> io::Result<CsvWriter> {
         let (file, rename) = super::open_target(path)?;
         let mut out = BufWriter::with_capacity(1 << 16, file);
-        let header = format!("time,{}\n", names.join(","));
+        let header = header(names);
         let capacity = (QUEUED_BYTES / (8 * (names.len() + 1))).clamp(2, 1024);
         let (rows, queue) = sync_channel::<(f64, Vec<f64>)>(capacity);
         let (done, spare) = sync_channel::<Vec<f64>>(capacity + 1);
@@ -298,14 +298,20 @@ impl Drop for CsvWriter {
     }
 }
 
-/// `time,<names…>` then one row per output time.
-pub fn trajectory_csv(t: &Trajectory) -> String {
+/// `time,<names…>` and its line's end; `time` alone for a run without columns.
+fn header(names: &[String]) -> String {
     let mut out = String::from("time");
-    for n in &t.names {
+    for n in names {
         out.push(',');
         out.push_str(n);
     }
     out.push('\n');
+    out
+}
+
+/// `time,<names…>` then one row per output time.
+pub fn trajectory_csv(t: &Trajectory) -> String {
+    let mut out = header(&t.names);
     for (time, row) in t.times.iter().zip(&t.rows) {
         push_value(&mut out, *time);
         for v in row {

@@ -1453,3 +1453,22 @@ end Overdamped;"
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A model whose storage is all fixed by a source (two capacitors across an effort
+/// source: derivative causality, no states) and that records nothing has a CSV of its
+/// times alone: a header `time`, not `time,` with an empty column that no row fills.
+#[test]
+fn a_run_without_columns_writes_its_times_alone() {
+    let dir = scratch("no-columns");
+    let model = dir.join("fixed.bgl");
+    std::fs::write(
+        &model,
+        "model Fixed Se s(e = 1); C c1(C = 1); C c2(C = 2); 0 j;
+         bond s -> j; bond j -> c1; bond j -> c2; end Fixed;",
+    )
+    .expect("model");
+    let o = bgl(&["simulate", path(&model), "--stop", "1", "--interval", "0.5"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(stdout(&o), "time\n0\n0.5\n1\n");
+    let _ = std::fs::remove_dir_all(&dir);
+}
