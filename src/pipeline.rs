@@ -1151,6 +1151,15 @@ pub fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> R
         "a relative tolerance such as 1e-6",
     );
     require(
+        !(rtol >= 1.0 && rtol.is_finite()),
+        rtol_span,
+        format!(
+            "the tolerance {} asks for no correct digit (it is relative: 1e-6 is a millionth)",
+            format_number(rtol)
+        ),
+        "a relative tolerance below 1, such as 1e-6",
+    );
+    require(
         !(rtol > 0.0 && rtol < MIN_RTOL),
         rtol_span,
         format!(

@@ -564,6 +564,11 @@ fn option_values_out_of_bounds_are_usage_errors() {
             "not after",
         ),
         (&["--stop", "1e308"], "more output rows than", "inf"),
+        (
+            &["--rtol", "2"],
+            "the tolerance 2 asks for no correct digit",
+            "absolute",
+        ),
     ] {
         let mut all = vec!["simulate", "examples/lever.bgl"];
         all.extend(args);
