@@ -337,7 +337,13 @@ fn render_one(d: &Diagnostic, sources: &Sources, color: bool, out: &mut Vec<u8>)
         Severity::Error => ReportKind::Error,
         Severity::Warning => ReportKind::Warning,
     };
-    let Some(anchor) = d.labels.iter().find(|l| l.primary).or(d.labels.first()) else {
+    // Labels in files these sources do not hold are left out rather than looked up.
+    let known: Vec<&Label> = d
+        .labels
+        .iter()
+        .filter(|l| sources.contains(l.span.file))
+        .collect();
+    let Some(&anchor) = known.iter().find(|l| l.primary).or(known.first()) else {
         // Nothing in the source to point at (a usage or I/O error).
         let word = if d.is_error() { "Error" } else { "Warning" };
         out.extend(format!("[{}] {}: {}\n", d.code, word, d.message).into_bytes());
@@ -361,7 +367,7 @@ fn render_one(d: &Diagnostic, sources: &Sources, color: bool, out: &mut Vec<u8>)
                 .with_index_type(IndexType::Byte),
         );
     // In source order: ariadne starts a new section whenever a label goes back a line.
-    let mut labels: Vec<&Label> = d.labels.iter().collect();
+    let mut labels = known;
     // The primary label's file first: the user's model before a library file it uses.
     labels.sort_by_key(|l| {
         (
@@ -412,6 +418,7 @@ pub fn to_json(diagnostics: &[Diagnostic], sources: &Sources) -> Value {
                 let labels: Vec<Value> = d
                     .labels
                     .iter()
+                    .filter(|l| sources.contains(l.span.file))
                     .map(|l| {
                         let (line, column) = sources.line_col(l.span.file, l.span.start);
                         let (end_line, end_column) = sources.line_col(l.span.file, l.span.end);
@@ -484,5 +491,37 @@ mod suggestion_tests {
     fn suggests_near_names_only() {
         assert_eq!(closest("k_1", ["k1", "m2", "b1"]), Some("k1"));
         assert_eq!(closest("zzz", ["k1", "m2"]), None);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::source::FileId;
+
+    /// A label in a file these sources do not hold is left out, not looked up: the
+    /// message and hint still print, as text and as JSON.
+    #[test]
+    fn a_label_outside_the_sources_is_left_out() {
+        let span = Span {
+            file: FileId(3),
+            start: 0,
+            end: 4,
+        };
+        let d = Diagnostic::error(code::USAGE, "a message")
+            .primary(span, "here")
+            .help("a hint");
+        let sources = Sources::new();
+        let text = render(std::slice::from_ref(&d), &sources, false);
+        assert!(
+            text.contains("a message") && text.contains("a hint"),
+            "{text}"
+        );
+        let json = to_json(&[d], &sources);
+        assert_eq!(
+            json[0]["labels"].as_array().map(Vec::len),
+            Some(0),
+            "{json}"
+        );
     }
 }

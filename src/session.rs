@@ -525,19 +525,9 @@ impl Session {
     }
 
     fn parameter_index(&self, a: &Analysis, name: &str) -> std::result::Result<usize, Diagnostic> {
-        a.model.parameter(name).ok_or_else(|| {
-            let names: Vec<&str> = a.model.parameters.iter().map(|p| p.name.as_str()).collect();
-            let hint = match closest(name, names.iter().copied()) {
-                Some(c) => format!("did you mean `{c}`?"),
-                None if names.is_empty() => "this model has no parameters".to_string(),
-                None => format!("the parameters are {}", names.join(", ")),
-            };
-            Diagnostic::error(
-                code::USAGE,
-                format!("`{name}` is not a parameter of model `{}`", a.model.name),
-            )
-            .help(hint)
-        })
+        a.model
+            .parameter(name)
+            .ok_or_else(|| a.model.not_a_parameter(name))
     }
 
     /// The columns of a run after `time`: every state, then every output.

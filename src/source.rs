@@ -75,6 +75,11 @@ impl Sources {
         self.files.is_empty()
     }
 
+    /// Whether `id` is one of these files (a span from another set is not).
+    pub fn contains(&self, id: FileId) -> bool {
+        (id.0 as usize) < self.files.len()
+    }
+
     pub fn get(&self, id: FileId) -> &SourceFile {
         &self.files[id.0 as usize]
     }

@@ -420,7 +420,10 @@ fn apply_set(session: &mut Session, set: &[String]) -> Result<(), Outcome> {
                     .help("write for example `--set m1=300` or `--set k=2e4`"),
             ));
         };
-        session.set(name, v).map_err(usage)?;
+        // Its label may point into the model (an instance's arguments).
+        session
+            .set(name, v)
+            .map_err(|d| fail(&[d], session.sources()))?;
     }
     Ok(())
 }

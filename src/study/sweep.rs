@@ -122,15 +122,7 @@ impl Plan {
         // A parameter named once, by a known name: its index.
         let mut parameter_of = |name: &str| {
             let Some(parameter) = model.parameter(name) else {
-                let names = model.parameters.iter().map(|p| p.name.as_str());
-                let hint = match closest(name, names) {
-                    Some(c) => format!("did you mean `{c}`?"),
-                    None => "`bgl check` lists the model's parameters".to_string(),
-                };
-                return Err(usage(
-                    format!("`{name}` is not a parameter of the model"),
-                    hint,
-                ));
+                return Err(model.not_a_parameter(name));
             };
             if taken.contains(&parameter) {
                 return Err(usage(

@@ -1477,3 +1477,33 @@ fn a_run_without_columns_writes_its_times_alone() {
     assert_eq!(stdout(&o), "time\n0\n0.5\n1\n");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--set tyre.k=…` names an instance's argument, which the model fixes where it writes
+/// the instance: simulate and sweep both say so, pointing at that line, and tell how to
+/// make it a parameter (a usage error, exit 2; the label once made the usage printer,
+/// which had no sources to show it from, panic).
+#[test]
+fn an_instances_argument_set_from_outside_is_pointed_at() {
+    let model = "examples/landing_gear_components.bgl";
+    for args in [
+        &["simulate", model, "--set", "tyre.k=3"][..],
+        &[
+            "sweep",
+            model,
+            "--set",
+            "tyre.k=3,4",
+            "--summary",
+            "final:body.velocity",
+        ],
+    ] {
+        let o = bgl(args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("`tyre.k` is an argument of the instance `tyre`")
+                && err.contains("Spring tyre(k = k2);")
+                && err.contains("parameter Real tyre_k"),
+            "{args:?}: {err}"
+        );
+    }
+}
