@@ -939,6 +939,21 @@ static double cs_next_time_event(Instance *m, double t, double until)
     return next;
 }
 
+/* Whether t is a time event: a corner of a table in time or a relation in time switching.
+   The solver starts afresh from one, so that its first step after a corner (a pulse that
+   starts there) is not predicted from the history before it. */
+static int cs_is_time_event(Instance *m, double t)
+{
+    double crossing[2 * BGL_TIME_RELATIONS + 1], near = 1e-12 * fmax(1.0, fabs(t));
+    int i;
+    bgl_crossings(m->in, crossing);
+    for (i = 0; i < BGL_TIME_RELATIONS; i++)
+        if (fabs(crossing[2 * i] - t) <= near) return 1;
+    for (i = 0; i < BGL_BREAKPOINTS; i++)
+        if (fabs(bgl_breakpoints[i] - t) <= near) return 1;
+    return 0;
+}
+
 /* At a time event: the relations in time that switch here take their new value. */
 static int cs_time_modes(Instance *m, int *forced)
 {
@@ -972,7 +987,7 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real now, fmi2Real h, fmi2Bool
     }
     while (t < end - 1e-13 * fmax(1.0, fabs(end))) {
         double stop_at = cs_next_time_event(m, t, end), reached, lo, hi, slope[BGL_SLOPES + 1];
-        int flag, changed = 0, crossed;
+        int flag, changed = 0, crossed, corner = 0;
         bgl_gaps(m->in, before);
         bgl_slopes(m->in, slope);
         CVodeSetStopTime(m->cvode, stop_at);
@@ -1004,12 +1019,13 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real now, fmi2Real h, fmi2Bool
             cs_state_at(m, hi);
             reached = hi;
             changed = bgl_update_modes(m->in, before, 0);
-        } else if (reached >= stop_at && stop_at < end) {
+        } else if (reached >= stop_at && cs_is_time_event(m, reached)) {
             changed = cs_time_modes(m, forced);
             changed += bgl_update_modes(m->in, before, forced);
+            corner = 1;
         }
         t = reached;
-        if (changed) {
+        if (changed || corner) {
             if (bgl_stopped(m->in)) {
                 m->terminated = 1;
                 m->last_time = t;

@@ -416,6 +416,14 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
     files
 }
 
+/// Where tables read in time have corners, at the export's parameter values (as the
+/// FMU's are): each ends a segment of the driver's integration.
+fn corners(facts: &Facts) -> String {
+    let program = super::c::program(facts);
+    let times = program.as_ref().map_or(&[][..], |p| p.breakpoints());
+    list(times.iter().map(|t| format_number(*t)))
+}
+
 /// `e` with CAMP-G's law symbols replaced by their laws, to the end.
 fn through(e: &Expr, laws: &[Sym], values: &[Expr]) -> Expr {
     let mut e = e.clone();
@@ -474,6 +482,7 @@ fn driver(facts: &Facts, base: &str, relations: &[Frozen], stops: bool) -> Strin
          t0 = {};\n\
          interval = {};\n\
          relations = {};\n\
+         corners = [{}];  % where tables in time have corners: the solver starts afresh there\n\
          rising = [{}];  % each relation's truth after its gap rises through zero\n\
          falling = [{}];\n\
          states = {{{}}};\n\
@@ -485,6 +494,7 @@ fn driver(facts: &Facts, base: &str, relations: &[Frozen], stops: bool) -> Strin
         format_number(x.start),
         format_number(x.interval),
         relations.len(),
+        corners(facts),
         after(1.0),
         after(-1.0),
         names(&mut facts.states.iter().map(|s| s.name.as_str())),
@@ -538,6 +548,14 @@ while done < numel(grid)
     if done == numel(grid), break; end
   end
   span = [tc; grid(done + 1:end)];
+  % The next corner of a table in time ends the segment, as an event would: a step
+  % across it would be predicted from before it (and miss a pulse that starts there).
+  corner = corners(find(corners > tc + 1e-12*max(1, abs(tc)), 1));
+  if ~isempty(corner) && corner < span(end)
+    span = [span(span < corner); corner];
+  else
+    corner = inf;
+  end
   if numel(span) == 2, span = [tc; (tc + span(2))/2; span(2)]; end
   % Octave's ode15s looks at the event functions only at the output times asked for:
   % with a largest step, times that far apart too.
@@ -574,6 +592,10 @@ while done < numel(grid)
       end
       if found, te = tr; xe = xr.'; end
     end
+  end
+  % No event before the corner: the segment ends there all the same.
+  if isinf(te) && ~isinf(corner)
+    te = corner; xe = xx(end, :); ie = [];
   end
   % A gap that peaked before the event may have crossed its edge and come back unseen
   % within a step: then the segment ends where it first crossed.

@@ -638,3 +638,84 @@ fn exports_find_a_relation_true_only_between_steps() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A body (300 kg) on a spring (2e4 N/m) and damper (1500 N s/m) over a road that rises
+/// 5 cm between t = 1 and 1.1 (`der(interp(bump, time))`, a flow source of the table's
+/// slopes), with output times 0.5 apart: the corner at t = 1 is a communication point.
+/// The FMU's co-simulation and the MATLAB driver went on from there with the solver's
+/// history from before it, whose first implicit step, judged at its end (t = 1.1, where
+/// the road is still again), never saw the road move: both gave 0 at t = 1.5. Each
+/// export against RK4 of the same equations (10⁵ steps a second; 10⁶ differ from them
+/// by 7e-6 of the spring's largest stretch, RK4 being first order across the road's
+/// jumps in speed): 1e-3 of that stretch (0.035 m), at the default rtol.
+#[test]
+fn exports_start_afresh_at_a_tables_corner() {
+    if !have("cc", &["--version"]) {
+        return;
+    }
+    let dir = scratch("corner");
+    let file = dir.join("bump.bgl");
+    std::fs::write(
+        &file,
+        "model Bump
+  table bump = [0, 0; 1, 0; 1.1, 0.05; 5, 0.05];
+  Sf road(f = der(interp(bump, time)));
+  0 force; 1 rel; 1 top;
+  C spring(C = 1/2e4); R damper(R = 1500); I body(I = 300);
+  bond road -> force; bond force -> top; bond force -> rel;
+  bond rel -> spring; bond rel -> damper; bond top -> body;
+  experiment(stop = 1.5, interval = 0.5);
+end Bump;
+",
+    )
+    .expect("the model");
+    let file = file.to_string_lossy().into_owned();
+    // The spring's stretch q = road − body and the body's momentum p:
+    // q' = road' − p/m, p' = k·q + c·q'.
+    let (k, c, m) = (2e4, 1500.0, 300.0);
+    let road = |t: f64| if (1.0..1.1).contains(&t) { 0.5 } else { 0.0 };
+    let rate = |t: f64, q: f64, p: f64| {
+        let dq = road(t) - p / m;
+        (dq, k * q + c * dq)
+    };
+    let (mut q, mut p, h) = (0.0, 0.0, 1e-5);
+    for i in 0..150_000 {
+        let t = i as f64 * h;
+        let (a1, b1) = rate(t, q, p);
+        let (a2, b2) = rate(t + h / 2.0, q + h / 2.0 * a1, p + h / 2.0 * b1);
+        let (a3, b3) = rate(t + h / 2.0, q + h / 2.0 * a2, p + h / 2.0 * b2);
+        let (a4, b4) = rate(t + h, q + h * a3, p + h * b3);
+        q += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+        p += h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4);
+    }
+    let bound = 1e-3 * 0.035;
+    let check = |what: &str, got: f64| {
+        assert!(
+            (got - q).abs() <= bound,
+            "{what}: spring.q = {got}, RK4 {q}"
+        );
+    };
+    let last_q = |table: &Table| {
+        let j = table
+            .header
+            .iter()
+            .position(|h| h == "spring.q")
+            .expect("q");
+        table.rows.last().expect("rows")[j]
+    };
+    let (table, _) = run_c(&file, &dir, &[]);
+    check("the C driver", last_q(&table));
+    if let Some(python) = python_with("fmpy") {
+        let columns = ["time".to_string(), "spring.q".to_string()];
+        for kind in [&["--cs"][..], &[]] {
+            let table = run_fmu(&python, &file, &dir, &columns, kind);
+            check(&format!("the FMU {kind:?}"), last_q(&table));
+        }
+    }
+    if have("octave-cli", &["--version"]) {
+        let header: Vec<String> = ["time", "spring.q", "body.p"].map(String::from).to_vec();
+        let (table, _) = run_octave(&file, &dir, "", &header, "element");
+        check("the MATLAB driver", last_q(&table));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
