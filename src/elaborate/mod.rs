@@ -23,6 +23,7 @@ use std::rc::Rc;
 
 use crate::diagnostics::closest;
 pub use flatten::Library;
+pub(crate) use scope::derived_value;
 pub use scope::{article, binary};
 
 /// Elaborates the one model of a parsed file, with its components from `library`.

@@ -691,6 +691,13 @@ fn derived(name: &str, mut args: Vec<Expr>) -> Expr {
     }
 }
 
+/// A derived function's value at numbers (`mod(-7, 3)` at the REPL's prompt), by the same
+/// definition a law gets; `None` for another name or number of arguments.
+pub(crate) fn derived_value(name: &str, args: &[f64]) -> Option<f64> {
+    (derived_arity(name)? == args.len())
+        .then(|| derived(name, args.iter().map(|&v| Expr::Num(v)).collect()).eval(&[]))
+}
+
 /// Every function a law may call, for help texts.
 fn function_names() -> Vec<&'static str> {
     let mut names: Vec<&str> = Func::ALL.iter().map(|f| f.name()).collect();

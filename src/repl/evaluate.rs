@@ -62,7 +62,14 @@ pub fn evaluate(e: &Expr, names: &[(String, f64)]) -> Result<f64, Diagnostic> {
             }
         }
         ExprKind::Call(f, args) => {
-            let Some(func) = Func::from_name(&f.name).filter(|g| g.arity() == args.len()) else {
+            let values = args.iter().map(value).collect::<Result<Vec<_>, _>>()?;
+            let func = Func::from_name(&f.name).filter(|g| g.arity() == args.len());
+            let result = match func {
+                Some(func) => Some(func.apply(&values)),
+                // `mod`, `hypot`, …: as a law has them.
+                None => crate::elaborate::derived_value(&f.name, &values),
+            };
+            let Some(result) = result else {
                 return Err(Diagnostic::error(
                     code::BAD_CALL,
                     format!("`{}` of {} arguments cannot be evaluated here", f.name, args.len()),
@@ -70,8 +77,7 @@ pub fn evaluate(e: &Expr, names: &[(String, f64)]) -> Result<f64, Diagnostic> {
                 .primary(f.span, "not a function of that many arguments")
                 .help("the functions are those of the language (sin, exp, sqrt, atan2, min, …); tables are read in a model, not at the prompt"));
             };
-            let values = args.iter().map(value).collect::<Result<Vec<_>, _>>()?;
-            func.apply(&values)
+            result
         }
         ExprKind::BondVar(n, v) => {
             return Err(Diagnostic::error(

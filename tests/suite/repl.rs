@@ -400,3 +400,31 @@ fn a_model_typed_at_the_prompt_replaces_the_one_loaded() {
         .text
         .starts_with("(the unfinished model was dropped)\nDecay:"));
 }
+
+/// Every function a law may call can be evaluated at the prompt, with Modelica's
+/// definitions (the derived ones, `mod` to `integer`, were refused there as "not a
+/// function"): mod(a, b) = a − floor(a/b)·b, div truncates towards zero, rem(a, b) =
+/// a − div(a, b)·b, integer is floor, ceil(x) = −floor(−x).
+#[test]
+fn the_prompt_evaluates_every_function_of_the_language() {
+    let (mut repl, _dir) = repl_with(OSCILLATOR);
+    let (a, b) = (-7.0_f64, 3.0_f64);
+    let div = (a / b).trunc();
+    for (line, want) in [
+        ("mod(-7, 3)", a - (a / b).floor() * b),
+        ("rem(-7, 3)", a - div * b),
+        ("div(-7, 3)", div),
+        ("integer(-2.5)", (-2.5_f64).floor()),
+        ("ceil(-2.5)", (-2.5_f64).ceil()),
+        ("hypot(3, 4)", 5.0),
+        ("pow(2, 10)", 1024.0),
+        ("atan2(1, -1)", 1.0_f64.atan2(-1.0)),
+    ] {
+        let got = value(&mut repl, line);
+        assert!(
+            (got - want).abs() <= 1e-11 * want.abs().max(1.0),
+            "{line}: {got}, want {want}"
+        );
+    }
+    assert!(repl.line("mod(1)").text.contains("E0208"));
+}
