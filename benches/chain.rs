@@ -5,7 +5,7 @@
 
 use bgl::generate::HandChain as Chain;
 use bgl::pipeline::{self, SimulationOptions};
-use bgl::solve::{self, jacobian_pattern, matrix_for, LinearSolver, Matrix};
+use bgl::solve::{self, jacobian_pattern, matrix_for, LinearSolver, Matrix, OdeSystem};
 use bgl::source::Sources;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 
@@ -90,5 +90,33 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// One evaluation of the right-hand side at N = 1000, on a state that is not at rest:
+/// bgl's compiled tape against the hand-written loop.
+fn rhs(c: &mut Criterion) {
+    let n = if std::env::args().any(|a| a == "--bench") {
+        1000
+    } else {
+        10
+    };
+    let mut sources = Sources::new();
+    let analysis = pipeline::analyse(&mut sources, "chain.bgl", &bgl::generate::chain(n))
+        .expect("the chain analyses");
+    let mut prepared =
+        pipeline::prepare(&analysis, &SimulationOptions::default()).expect("prepares");
+    let mut chain = Chain { n };
+    let y: Vec<f64> = (0..2 * n)
+        .map(|i| ((i * 37 % 101) as f64 - 50.0) * 1e-3)
+        .collect();
+    let mut out = vec![0.0; 2 * n];
+    let mut group = c.benchmark_group("rhs");
+    group.bench_function(BenchmarkId::new("bgl", n), |b| {
+        b.iter(|| prepared.program.rhs(0.3, &y, &mut out))
+    });
+    group.bench_function(BenchmarkId::new("hand-written", n), |b| {
+        b.iter(|| chain.rhs(0.3, &y, &mut out))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, rhs);
 criterion_main!(benches);

@@ -73,7 +73,7 @@ impl Tape {
     /// Writes the tape as `static void NAME(const double *in, double *out)`: `in` holds
     /// its input slots, `out` gets one value per expression.
     pub fn write_c(&self, name: &str, out: &mut String) {
-        let first_temp = self.registers.len() - self.code.len();
+        let first_temp = self.first_temp();
         let x = |r: Reg| -> String {
             let r = r as usize;
             if r < self.inputs {

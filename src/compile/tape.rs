@@ -57,7 +57,15 @@ pub struct Tape {
     /// with a parameter that is 1 is its other factor, sums of terms scaled by known
     /// values are one step).
     run_code: Schedule,
+    /// The registers `run_code` reads and writes, numbered afresh so that they lie
+    /// together: `[inputs | the fixed values it reads | its steps' | one per result]`.
+    run_registers: Vec<f64>,
     run_results: Vec<Reg>,
+    /// The results that are not in their own place of the results' block (an input, a
+    /// fixed value, or a value that is also an earlier result), each copied on its own.
+    scattered: Vec<usize>,
+    /// Where the results' block starts in `run_registers`.
+    block: usize,
 }
 
 /// The most terms one linear combination takes: past it, the sum is left in steps.
@@ -125,7 +133,10 @@ impl Tape {
             results: results.into_iter().map(reg).collect(),
             parameters,
             run_code: Schedule::default(),
+            run_registers: Vec::new(),
             run_results: Vec::new(),
+            scattered: Vec::new(),
+            block: 0,
         };
         // What depends on constants alone (a NaN left to run time) is right from here on.
         tape.set_parameters(&vec![0.0; inputs]);
@@ -136,7 +147,7 @@ impl Tape {
     /// their values.
     pub fn set_parameters(&mut self, inputs: &[f64]) {
         self.registers[..self.inputs].copy_from_slice(&inputs[..self.inputs]);
-        let first = self.registers.len() - self.code.len();
+        let first = self.first_temp();
         let r = &mut self.registers;
         for (k, op) in self.code[..self.prologue].iter().enumerate() {
             let v = op.eval(|i| r[i as usize], &self.tables);
@@ -172,9 +183,76 @@ impl Tape {
                 None => code.push((dest, op)),
             }
         }
-        self.run_results = self.results.iter().map(|&x| alias[x as usize]).collect();
-        let (steps, terms) = combine(&code, &self.run_results, self.registers.len(), known);
-        self.run_code = Schedule::new(&steps, terms, self.registers.len());
+        let results: Vec<Reg> = self.results.iter().map(|&x| alias[x as usize]).collect();
+        let registers = self.registers.len();
+        let (mut steps, mut terms) = combine(&code, &results, registers, known);
+        // Each result a step computes is written in its place of a block at the end, so
+        // that the results are read out in one copy.
+        const NONE: Reg = Reg::MAX;
+        let mut result_of = vec![NONE; registers];
+        steps
+            .iter()
+            .for_each(|&(dest, _)| result_of[dest as usize] = 0);
+        self.scattered.clear();
+        for (k, &x) in results.iter().enumerate() {
+            if result_of[x as usize] == 0 {
+                result_of[x as usize] = k as Reg + 1;
+            } else {
+                self.scattered.push(k);
+            }
+        }
+        // The rest in the order the steps first touch them, after the inputs.
+        let mut place = vec![NONE; registers];
+        let mut file = self.registers[..self.inputs].to_vec();
+        (0..self.inputs).for_each(|i| place[i] = i as Reg);
+        let mut visit = |x: Reg| {
+            let x = x as usize;
+            if place[x] == NONE && matches!(result_of[x], 0 | NONE) {
+                place[x] = file.len() as Reg;
+                file.push(self.registers[x]);
+            }
+        };
+        for (dest, step) in &steps {
+            match step {
+                Step::Op(op) => {
+                    op.map(&mut visit);
+                }
+                Step::Lin(a, b) => terms[*a as usize..*b as usize]
+                    .iter()
+                    .for_each(|&(_, x)| visit(x)),
+            }
+            visit(*dest);
+        }
+        results.iter().for_each(|&x| visit(x));
+        let block = file.len();
+        self.block = block;
+        for (x, &k) in result_of.iter().enumerate() {
+            if !matches!(k, 0 | NONE) {
+                place[x] = (block + k as usize - 1) as Reg;
+            }
+        }
+        file.resize(block + results.len(), 0.0);
+        let moved = |x: Reg| place[x as usize];
+        for (dest, step) in &mut steps {
+            *dest = moved(*dest);
+            if let Step::Op(op) = step {
+                *op = op.map(moved);
+            }
+        }
+        terms.iter_mut().for_each(|(_, x)| *x = moved(*x));
+        self.run_results = results.into_iter().map(moved).collect();
+        self.run_code = Schedule::new(&steps, terms, file.len());
+        self.run_registers = file;
+    }
+
+    /// The first register of the results' block in `run_registers`.
+    fn block(&self) -> usize {
+        self.block
+    }
+
+    /// The first register written by an instruction.
+    pub(super) fn first_temp(&self) -> usize {
+        self.registers.len() - self.code.len()
     }
 
     pub fn len(&self) -> usize {
@@ -196,7 +274,7 @@ impl Tape {
         // The parameters' registers hold the values last set: the code is specialised to
         // them, so copying them again at every evaluation would change nothing.
         let (p, n) = (self.parameters.clone(), self.inputs);
-        let r = &mut self.registers;
+        let r = &mut self.run_registers;
         r[..p.start].copy_from_slice(&inputs[..p.start]);
         r[p.end..n].copy_from_slice(&inputs[p.end..n]);
         self.run_code.run(r, &self.tables);
@@ -204,7 +282,7 @@ impl Tape {
 
     /// Expression `k`'s value from the last [`Tape::run`].
     pub fn result(&self, k: usize) -> f64 {
-        self.registers[self.run_results[k] as usize]
+        self.run_registers[self.run_results[k] as usize]
     }
 
     /// Runs the program and writes every result into `out`; returns the first that is
@@ -225,7 +303,7 @@ impl Tape {
         out: &mut [f64],
     ) -> Option<usize> {
         let (p, n, w) = (self.parameters.clone(), self.inputs, y.len());
-        let r = &mut self.registers;
+        let r = &mut self.run_registers;
         r[..w].copy_from_slice(y);
         r[w] = t;
         // What is neither the state, the time nor a parameter: the modes.
@@ -241,20 +319,22 @@ impl Tape {
     /// Copies the results of the last run into `out`; returns the first that is not
     /// finite.
     fn results_into(&self, out: &mut [f64]) -> Option<usize> {
-        let r = &self.registers;
+        let r = &self.run_registers;
         let k = self.run_results.len().min(out.len());
         let out = &mut out[..k];
-        // One test with the copy, on the exponent bits; the search only when something
-        // is not finite.
+        let block = self.block();
+        out.copy_from_slice(&r[block..block + k]);
+        for &i in self.scattered.iter().take_while(|&&i| i < k) {
+            out[i] = r[self.run_results[i] as usize];
+        }
+        // One test over the exponent bits of all, in lanes the compiler can vectorise;
+        // the search only when something is not finite.
         const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
         let not_finite = |v: &f64| v.to_bits() & EXPONENT == EXPONENT;
-        let mut any = false;
-        for (o, &x) in out.iter_mut().zip(&self.run_results) {
-            let v = r[x as usize];
-            any |= not_finite(&v);
-            *o = v;
-        }
-        if !any {
+        let any = out
+            .iter()
+            .fold(0u64, |any, v| any | (!v.to_bits() & EXPONENT == 0) as u64);
+        if any == 0 {
             return None;
         }
         out.iter().position(not_finite)
@@ -768,5 +848,46 @@ mod tests {
         tape.set_parameters(&[0.0, 0.0, 0.0, 0.0, 1.0, 1.0]);
         tape.run(&[0.0, 1.0, f64::INFINITY, 0.0, 1.0, 1.0]);
         assert!(tape.result(0).is_nan());
+    }
+
+    /// Results of every kind read out together: computed ones (in the results' block),
+    /// an input, a constant, a parameter, a value that is also an earlier result and one
+    /// a parameter equal to 1 makes an alias of an input; and the first that is not
+    /// finite is the one named.
+    #[test]
+    fn results_of_every_kind_are_read_out_in_order() {
+        // Slots: x0, x1 (the state), t, p (a parameter).
+        let exprs = vec![
+            s(0) - s(1),
+            s(1),
+            Expr::Num(2.5),
+            s(3),
+            s(0) - s(1),
+            s(0) * s(3),
+            Expr::call(Func::Sin, vec![s(2)]) * s(0),
+            Expr::recip(s(1)),
+        ];
+        let mut tape = Tape::with_parameters(&exprs, 4, 3..4);
+        for p in [1.0, -0.5] {
+            tape.set_parameters(&[0.0, 0.0, 0.0, p]);
+            for y in [[0.75, -2.0], [3.0, 0.5]] {
+                let mut out = [f64::NAN; 8];
+                let point = [y[0], y[1], 0.3, p];
+                assert_eq!(tape.run_state_into(&y, 0.3, &point, &mut out), None);
+                for (k, e) in exprs.iter().enumerate() {
+                    assert_eq!(out[k], e.eval(&point), "result {k} at {point:?}");
+                    assert_eq!(tape.result(k), out[k], "result {k} at {point:?}");
+                }
+            }
+        }
+        let mut out = [0.0; 8];
+        assert_eq!(
+            tape.run_state_into(&[1.0, 0.0], 0.3, &[0.0; 4], &mut out),
+            Some(7)
+        );
+        assert_eq!(
+            tape.run_state_into(&[f64::NAN, 0.0], 0.3, &[0.0; 4], &mut out),
+            Some(0)
+        );
     }
 }
