@@ -8,15 +8,16 @@ use std::rc::Rc;
 /// d e / d s, simplified.
 pub fn diff(e: &Expr, s: Sym) -> Expr {
     match coefficient_of(e, s) {
-        Some(c) => Expr::Num(c),
+        Some(c) => c,
         None => simplify(&d(e, s)),
     }
 }
 
-/// The number `c` when `s` appears in `e` only as one term `s` or `c·s` (a Jacobian's
-/// rows are mostly such sums): what differentiating and simplifying would give, exactly,
-/// found without either.
-fn coefficient_of(e: &Expr, s: Sym) -> Option<f64> {
+/// The factor `c` when `s` appears in `e` only in one term, as a factor `s` of it whose
+/// other factors are free of `s` (a Jacobian's rows are mostly sums of such terms, `k·q`
+/// or `b·v/m`): what differentiating and simplifying would give, exactly, found without
+/// either.
+fn coefficient_of(e: &Expr, s: Sym) -> Option<Expr> {
     let terms = match e {
         Expr::Add(ts) => &ts[..],
         one => std::slice::from_ref(one),
@@ -24,9 +25,31 @@ fn coefficient_of(e: &Expr, s: Sym) -> Option<f64> {
     let mut found = None;
     for t in terms {
         let c = match t {
-            Expr::Sym(x) if *x == s => 1.0,
-            Expr::Mul(fs) if matches!(&fs[..], [Expr::Num(_), Expr::Sym(x)] if *x == s) => {
-                fs[0].as_num()?
+            Expr::Sym(x) if *x == s => Expr::one(),
+            Expr::Mul(fs) => {
+                let at = fs.iter().position(|f| matches!(f, Expr::Sym(x) if *x == s));
+                match at {
+                    Some(i)
+                        if !fs
+                            .iter()
+                            .enumerate()
+                            .any(|(j, f)| j != i && f.depends_on(s)) =>
+                    {
+                        let mut rest = fs.iter().enumerate().filter(|&(j, _)| j != i);
+                        match (rest.next(), rest.next()) {
+                            (Some((_, one)), None) => one.clone(),
+                            _ => Expr::mul(
+                                fs.iter()
+                                    .enumerate()
+                                    .filter(|&(j, _)| j != i)
+                                    .map(|(_, f)| f.clone())
+                                    .collect(),
+                            ),
+                        }
+                    }
+                    _ if t.depends_on(s) => return None,
+                    _ => continue,
+                }
             }
             t if t.depends_on(s) => return None,
             _ => continue,
@@ -181,7 +204,7 @@ mod tests {
         }
     }
 
-    /// The shortcut for a symbol standing alone or times a number gives what
+    /// The shortcut for a symbol standing alone or as a factor of one term gives what
     /// differentiating and simplifying give, bit for bit, and stands aside elsewhere.
     #[test]
     fn a_linear_term_gives_its_coefficient_as_differentiating_would() {
@@ -195,6 +218,9 @@ mod tests {
             Expr::call(Func::Sin, vec![s(0)]) + Expr::Num(2.0) * s(0),
             s(0) / s(1) + s(1),
             Expr::Num(f64::NAN) * s(0) + s(1),
+            // Parameters' products, as in a chain's rows: k·q − b·v/m.
+            s(1) * s(0) - s(2) * s(0) * Expr::recip(s(1)),
+            Expr::Num(-3.0) * s(1) * s(2) * s(0),
         ];
         let mut shortcuts = 0;
         for e in cases.iter().map(simplify) {
@@ -208,9 +234,10 @@ mod tests {
                 }
             }
         }
-        // 1 + 1 + 2 + 3 for the sums of linear terms, 2 with the NaN; none where the
-        // symbol is also in a product, a call or a power.
-        assert_eq!(shortcuts, 9);
+        // 1 + 1 + 2 + 3 for the sums of linear terms, 1 (x1) + 0 + 1 (x0) + 2 (the NaN) for
+        // the next, 1 (x2) in the chain's row and 3 in the product of all three; none
+        // where the symbol is also in another term, a call or a power.
+        assert_eq!(shortcuts, 15);
     }
 
     #[test]
