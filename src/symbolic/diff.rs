@@ -28,23 +28,13 @@ fn coefficient_of(e: &Expr, s: Sym) -> Option<Expr> {
             Expr::Sym(x) if *x == s => Expr::one(),
             Expr::Mul(fs) => {
                 let at = fs.iter().position(|f| matches!(f, Expr::Sym(x) if *x == s));
+                let others = |i: usize| fs.iter().enumerate().filter(move |&(j, _)| j != i);
                 match at {
-                    Some(i)
-                        if !fs
-                            .iter()
-                            .enumerate()
-                            .any(|(j, f)| j != i && f.depends_on(s)) =>
-                    {
-                        let mut rest = fs.iter().enumerate().filter(|&(j, _)| j != i);
-                        match (rest.next(), rest.next()) {
-                            (Some((_, one)), None) => one.clone(),
-                            _ => Expr::mul(
-                                fs.iter()
-                                    .enumerate()
-                                    .filter(|&(j, _)| j != i)
-                                    .map(|(_, f)| f.clone())
-                                    .collect(),
-                            ),
+                    Some(i) if !others(i).any(|(_, f)| f.depends_on(s)) => {
+                        let rest: Vec<Expr> = others(i).map(|(_, f)| f.clone()).collect();
+                        match <[Expr; 1]>::try_from(rest) {
+                            Ok([one]) => one,
+                            Err(rest) => Expr::mul(rest),
                         }
                     }
                     _ if t.depends_on(s) => return None,
