@@ -201,6 +201,13 @@ fn derivatives_of(
     }
 }
 
+/// Each parameter's value (NaN for one `values` lacks) into `slots`, in order.
+fn parameter_values(parameters: &[Sym], values: &[f64], slots: &mut [f64]) {
+    for (slot, s) in slots.iter_mut().zip(parameters) {
+        *slot = values.get(s.0 as usize).copied().unwrap_or(f64::NAN);
+    }
+}
+
 impl Program {
     pub fn new(src: &Source) -> Program {
         let n = src.states.len();
@@ -258,8 +265,11 @@ impl Program {
             .collect();
         let relations = freezer.relations;
         let inputs = first_mode + relations.len();
+        let mut slots = vec![0.0; inputs];
+        let parameter_slots = &mut slots[first_parameter..first_mode];
+        parameter_values(src.parameters, src.values, parameter_slots);
         let fixed = first_parameter..first_mode;
-        let tape = |exprs: &[Expr]| Tape::with_parameters(exprs, inputs, fixed.clone());
+        let tape = |exprs: &[Expr]| Tape::with_parameters(exprs, inputs, fixed.clone(), &slots);
         let jacobian = jacobian_of(&rhs, width, &tape);
         let residual_jacobian = jacobian_of(&residuals, width, &tape);
         let gaps: Vec<Expr> = relations.iter().map(|r| r.gap.clone()).collect();
@@ -308,7 +318,7 @@ impl Program {
                 .collect(),
             gaps: tape(&gaps),
             live: tape(&live),
-            slots: vec![0.0; inputs],
+            slots: slots.clone(),
             breakpoints: Vec::new(),
             corner_tables,
             corners: tape(&corner_exprs),
@@ -328,18 +338,23 @@ impl Program {
             first_parameter,
             first_mode,
         };
-        program.set_parameters(src.values);
+        program.timing_of_parameters();
         program
     }
 
     /// Gives the parameters new values (`values` by symbol, as
     /// [`crate::model::Model::constant_values`] makes them): only what depends on them
-    /// alone is computed again, nothing is compiled.
+    /// alone is computed again, nothing is compiled, and nothing at all when they are
+    /// the values the program has.
     pub fn set_parameters(&mut self, values: &[f64]) {
-        for (j, s) in self.parameters.iter().enumerate() {
-            self.slots[self.first_parameter + j] =
-                values.get(s.0 as usize).copied().unwrap_or(f64::NAN);
+        let mut given = vec![0.0; self.parameters.len()];
+        parameter_values(&self.parameters, values, &mut given);
+        let now = &mut self.slots[self.first_parameter..self.first_mode];
+        let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+        if same(now, &given) {
+            return;
         }
+        now.copy_from_slice(&given);
         let slots = &self.slots;
         if let Some(d) = &mut self.sensitivity {
             for e in [
@@ -372,6 +387,13 @@ impl Program {
         ] {
             tape.set_parameters(slots);
         }
+        self.timing_of_parameters();
+    }
+
+    /// What the parameters decide of the run's timing: the inputs' shortest period, the
+    /// fastest switching and the tables' corners in time.
+    fn timing_of_parameters(&mut self) {
+        let slots = &self.slots;
         self.input_rates.run(slots);
         self.input_period = (0..self.input_rates.len())
             .map(|i| std::f64::consts::TAU / self.input_rates.result(i).abs())

@@ -47,12 +47,22 @@ pub(super) struct Schedule {
     /// `(dest, a, b)` of the additions, subtractions, products and quotients.
     binaries: Vec<(Reg, Reg, Reg)>,
     others: Vec<(Reg, Op<Reg>)>,
+    /// The loops from `results` on write results (registers from `first_result` on).
+    results: usize,
+    first_result: Reg,
 }
 
 impl Schedule {
     /// Schedules `steps`, a valid order over `registers` registers (each reads only
-    /// registers that are inputs, constants or written by an earlier step).
-    pub fn new(steps: &[(Reg, Step)], terms: Terms, registers: usize) -> Schedule {
+    /// registers that are inputs, constants or written by an earlier step). The steps
+    /// that write registers from `first_result` on write results that no step reads:
+    /// they run last, and [`Schedule::run_into`] writes them into an output instead.
+    pub fn new(
+        steps: &[(Reg, Step)],
+        terms: Terms,
+        registers: usize,
+        first_result: Reg,
+    ) -> Schedule {
         let kind = |step: &Step| match *step {
             Step::Lin(a, b) if b - a <= UNROLLED as u32 => Kind::Lin((b - a) as u8),
             Step::Lin(..) => Kind::Lin(0),
@@ -62,7 +72,7 @@ impl Schedule {
             Step::Op(Op::Div(..)) => Kind::Div,
             Step::Op(_) => Kind::Other,
         };
-        // A step's depth: one more than the deepest step it reads.
+        // A step's depth: one more than the deepest step it reads; the results' last.
         let mut depth = vec![0u32; registers];
         let mut order: Vec<(u32, Kind, usize)> = Vec::with_capacity(steps.len());
         for (k, (dest, step)) in steps.iter().enumerate() {
@@ -78,7 +88,12 @@ impl Schedule {
                 }
             }
             depth[*dest as usize] = d + 1;
-            order.push((d + 1, kind(step), k));
+            let d = if *dest >= first_result {
+                u32::MAX
+            } else {
+                d + 1
+            };
+            order.push((d, kind(step), k));
         }
         order.sort_unstable();
         let mut s = Schedule::default();
@@ -103,11 +118,21 @@ impl Schedule {
                 }
                 Step::Op(op) => s.others.push((dest, op)),
             }
+            // A result's loop is not a temporary's, even of one kind.
+            let result = dest >= first_result;
+            if result && s.results == s.loops.len() {
+                s.loops.push((kind, start, start + 1));
+                continue;
+            }
             match s.loops.last_mut() {
                 Some((last, _, end)) if *last == kind => *end = start + 1,
                 _ => s.loops.push((kind, start, start + 1)),
             }
+            if !result {
+                s.results = s.loops.len();
+            }
         }
+        s.first_result = first_result;
         s
     }
 
@@ -118,16 +143,35 @@ impl Schedule {
 
     /// Runs every step on the registers `r`.
     pub fn run(&self, r: &mut [f64], tables: &[Arc<Table>]) {
-        for &(kind, start, end) in &self.loops {
+        self.run_on(&self.loops, r, tables)
+    }
+
+    /// Runs every step, writing the results (registers `first_result + k`) into
+    /// `out[k]` instead.
+    pub fn run_into(&self, r: &mut [f64], out: &mut [f64], tables: &[Arc<Table>]) {
+        let (temporaries, results) = self.loops.split_at(self.results);
+        self.run_on(temporaries, r, tables);
+        let offset = self.first_result;
+        self.run_on(results, &mut Apart { r, out, offset }, tables);
+    }
+
+    fn run_on<R: Registers + ?Sized>(
+        &self,
+        loops: &[(Kind, u32, u32)],
+        r: &mut R,
+        tables: &[Arc<Table>],
+    ) {
+        for &(kind, start, end) in loops {
             let range = start as usize..end as usize;
             match kind {
                 Kind::Lin(0) => {
                     for &(dest, a, b) in &self.lins[range] {
                         let (a, b) = (a as usize, b as usize);
-                        r[dest as usize] = self.coefficients[a..b]
+                        let v = self.coefficients[a..b]
                             .iter()
                             .zip(&self.registers[a..b])
-                            .fold(0.0, |acc, (&c, &x)| acc + c * r[x as usize]);
+                            .fold(0.0, |acc, (&c, &x)| acc + c * r.get(x));
+                        r.set(dest, v);
                     }
                 }
                 Kind::Lin(n) => {
@@ -135,14 +179,14 @@ impl Schedule {
                     let terms = lins[0].1 as usize..lins[lins.len() - 1].2 as usize;
                     let (c, x) = (&self.coefficients[terms.clone()], &self.registers[terms]);
                     match n {
-                        1 => unrolled::<1>(r, lins, c, x),
-                        2 => unrolled::<2>(r, lins, c, x),
-                        3 => unrolled::<3>(r, lins, c, x),
-                        4 => unrolled::<4>(r, lins, c, x),
-                        5 => unrolled::<5>(r, lins, c, x),
-                        6 => unrolled::<6>(r, lins, c, x),
-                        7 => unrolled::<7>(r, lins, c, x),
-                        _ => unrolled::<UNROLLED>(r, lins, c, x),
+                        1 => unrolled::<1, R>(r, lins, c, x),
+                        2 => unrolled::<2, R>(r, lins, c, x),
+                        3 => unrolled::<3, R>(r, lins, c, x),
+                        4 => unrolled::<4, R>(r, lins, c, x),
+                        5 => unrolled::<5, R>(r, lins, c, x),
+                        6 => unrolled::<6, R>(r, lins, c, x),
+                        7 => unrolled::<7, R>(r, lins, c, x),
+                        _ => unrolled::<UNROLLED, R>(r, lins, c, x),
                     }
                 }
                 Kind::Add => binary(r, &self.binaries[range], |a, b| a + b),
@@ -151,7 +195,8 @@ impl Schedule {
                 Kind::Div => binary(r, &self.binaries[range], |a, b| a / b),
                 Kind::Other => {
                     for &(dest, op) in &self.others[range] {
-                        r[dest as usize] = op.eval(|i| r[i as usize], tables);
+                        let v = op.eval(|i| r.get(i), tables);
+                        r.set(dest, v);
                     }
                 }
             }
@@ -159,25 +204,72 @@ impl Schedule {
     }
 }
 
+/// Where steps read their operands and write their values: the registers, or the
+/// registers and an output.
+trait Registers {
+    fn get(&self, x: Reg) -> f64;
+    fn set(&mut self, x: Reg, v: f64);
+}
+
+impl Registers for [f64] {
+    #[inline(always)]
+    fn get(&self, x: Reg) -> f64 {
+        self[x as usize]
+    }
+    #[inline(always)]
+    fn set(&mut self, x: Reg, v: f64) {
+        self[x as usize] = v
+    }
+}
+
+/// Operands read from the registers, values written into an output: register
+/// `offset + k` is `out[k]`.
+struct Apart<'a> {
+    r: &'a [f64],
+    out: &'a mut [f64],
+    offset: Reg,
+}
+
+impl Registers for Apart<'_> {
+    #[inline(always)]
+    fn get(&self, x: Reg) -> f64 {
+        self.r[x as usize]
+    }
+    #[inline(always)]
+    fn set(&mut self, x: Reg, v: f64) {
+        self.out[(x - self.offset) as usize] = v
+    }
+}
+
 /// One loop of linear combinations of `N` terms each, whose coefficients and registers
 /// are `c` and `x` in order: the same sums, term by term, as the loop over any number.
 #[inline(always)]
-fn unrolled<const N: usize>(r: &mut [f64], lins: &[(Reg, u32, u32)], c: &[f64], x: &[Reg]) {
+fn unrolled<const N: usize, R: Registers + ?Sized>(
+    r: &mut R,
+    lins: &[(Reg, u32, u32)],
+    c: &[f64],
+    x: &[Reg],
+) {
     let (c, x) = (c.as_chunks::<N>().0, x.as_chunks::<N>().0);
     for ((&(dest, ..), c), x) in lins.iter().zip(c).zip(x) {
         let mut acc = 0.0;
         for k in 0..N {
-            acc += c[k] * r[x[k] as usize];
+            acc += c[k] * r.get(x[k]);
         }
-        r[dest as usize] = acc;
+        r.set(dest, acc);
     }
 }
 
 /// One loop of one binary operation.
 #[inline(always)]
-fn binary(r: &mut [f64], steps: &[(Reg, Reg, Reg)], f: impl Fn(f64, f64) -> f64) {
+fn binary<R: Registers + ?Sized>(
+    r: &mut R,
+    steps: &[(Reg, Reg, Reg)],
+    f: impl Fn(f64, f64) -> f64,
+) {
     for &(dest, a, b) in steps {
-        r[dest as usize] = f(r[a as usize], r[b as usize]);
+        let v = f(r.get(a), r.get(b));
+        r.set(dest, v);
     }
 }
 
@@ -199,7 +291,7 @@ mod tests {
             (7, Step::Op(Op::Mul(6, 4))), // depth 3
             (8, Step::Op(Op::Call1(crate::symbolic::Func::Sin, 0))),
         ];
-        let schedule = Schedule::new(&steps, terms, 9);
+        let schedule = Schedule::new(&steps, terms, 9, Reg::MAX);
         assert_eq!(schedule.len(), 6);
         let kinds: Vec<Kind> = schedule.loops.iter().map(|l| l.0).collect();
         assert_eq!(
@@ -253,7 +345,7 @@ mod tests {
             steps.push(((inputs + k) as Reg, Step::Lin(start, terms.len() as u32)));
             expected.push(sum);
         }
-        let schedule = Schedule::new(&steps, terms, inputs + steps.len());
+        let schedule = Schedule::new(&steps, terms, inputs + steps.len(), Reg::MAX);
         let mut r: Vec<f64> = (0..inputs + steps.len()).map(value).collect();
         schedule.run(&mut r, &[]);
         assert_eq!(r[inputs..], expected);

@@ -74,12 +74,18 @@ const MAX_TERMS: usize = 32;
 impl Tape {
     /// Compiles `exprs`, whose symbols `Sym(i)` are input slot `i` (`i < inputs`).
     pub fn new(exprs: &[Expr], inputs: usize) -> Tape {
-        Tape::with_parameters(exprs, inputs, 0..0)
+        Tape::with_parameters(exprs, inputs, 0..0, &vec![0.0; inputs])
     }
 
     /// The same, with the input slots in `parameters` set only by
-    /// [`Tape::set_parameters`].
-    pub fn with_parameters(exprs: &[Expr], inputs: usize, parameters: Range<usize>) -> Tape {
+    /// [`Tape::set_parameters`], specialised to their values in `values` (one per input
+    /// slot; only the parameters' are read).
+    pub fn with_parameters(
+        exprs: &[Expr],
+        inputs: usize,
+        parameters: Range<usize>,
+        values: &[f64],
+    ) -> Tape {
         let mut b = Builder {
             inputs,
             constants: Vec::new(),
@@ -138,8 +144,7 @@ impl Tape {
             scattered: Vec::new(),
             block: 0,
         };
-        // What depends on constants alone (a NaN left to run time) is right from here on.
-        tape.set_parameters(&vec![0.0; inputs]);
+        tape.set_parameters(values);
         tape
     }
 
@@ -186,16 +191,34 @@ impl Tape {
         let results: Vec<Reg> = self.results.iter().map(|&x| alias[x as usize]).collect();
         let registers = self.registers.len();
         let (mut steps, mut terms) = combine(&code, &results, registers, known);
-        // Each result a step computes is written in its place of a block at the end, so
-        // that the results are read out in one copy.
+        // Each result a step computes and no step reads is written in its place of a
+        // block at the end, so that the results are read out in one copy, or written
+        // straight into the output (see `run_state_into`).
         const NONE: Reg = Reg::MAX;
         let mut result_of = vec![NONE; registers];
         steps
             .iter()
             .for_each(|&(dest, _)| result_of[dest as usize] = 0);
+        let mut read = vec![false; registers];
+        for (_, step) in &steps {
+            match *step {
+                Step::Op(op) => {
+                    op.map(|x| read[x as usize] = true);
+                }
+                Step::Lin(a, b) => terms[a as usize..b as usize]
+                    .iter()
+                    .for_each(|&(_, x)| read[x as usize] = true),
+            }
+        }
+        // A result given twice is read twice: it is a temporary too.
+        let mut given = vec![false; registers];
+        for &x in &results {
+            read[x as usize] |= given[x as usize];
+            given[x as usize] = true;
+        }
         self.scattered.clear();
         for (k, &x) in results.iter().enumerate() {
-            if result_of[x as usize] == 0 {
+            if result_of[x as usize] == 0 && !read[x as usize] {
                 result_of[x as usize] = k as Reg + 1;
             } else {
                 self.scattered.push(k);
@@ -241,13 +264,8 @@ impl Tape {
         }
         terms.iter_mut().for_each(|(_, x)| *x = moved(*x));
         self.run_results = results.into_iter().map(moved).collect();
-        self.run_code = Schedule::new(&steps, terms, file.len());
+        self.run_code = Schedule::new(&steps, terms, file.len(), block as Reg);
         self.run_registers = file;
-    }
-
-    /// The first register of the results' block in `run_registers`.
-    fn block(&self) -> usize {
-        self.block
     }
 
     /// The first register written by an instruction.
@@ -292,9 +310,10 @@ impl Tape {
         self.results_into(out)
     }
 
-    /// [`Tape::run_into`] with the first inputs given apart: `y` in slots `0..y.len()`
-    /// and `t` in the next, the rest from `inputs` (whose first slots are not read), so
-    /// that a solver's state goes into the registers in one copy.
+    /// [`Tape::run_into`] with the first inputs given apart: the state `y` in slots
+    /// `0..y.len()` and `t` in the next, the rest from `inputs` (whose first slots are not
+    /// read). The results no step reads are written straight into `out`, so
+    /// [`Tape::result`] reads what [`Tape::run`] left, not this.
     pub fn run_state_into(
         &mut self,
         y: &[f64],
@@ -312,8 +331,12 @@ impl Tape {
             r[w + 1..p.start].copy_from_slice(&inputs[w + 1..p.start]);
         }
         r[after..n].copy_from_slice(&inputs[after..n]);
-        self.run_code.run(r, &self.tables);
-        self.results_into(out)
+        let Some(out) = out.get_mut(..self.run_results.len()) else {
+            self.run_code.run(r, &self.tables);
+            return self.results_into(out);
+        };
+        self.run_code.run_into(r, out, &self.tables);
+        self.scattered_into(out)
     }
 
     /// Copies the results of the last run into `out`; returns the first that is not
@@ -322,10 +345,16 @@ impl Tape {
         let r = &self.run_registers;
         let k = self.run_results.len().min(out.len());
         let out = &mut out[..k];
-        let block = self.block();
-        out.copy_from_slice(&r[block..block + k]);
+        out.copy_from_slice(&r[self.block..self.block + k]);
+        self.scattered_into(out)
+    }
+
+    /// Copies the results that are not in their place of the block into `out`, whose
+    /// others are there; returns the first result that is not finite.
+    fn scattered_into(&self, out: &mut [f64]) -> Option<usize> {
+        let k = out.len();
         for &i in self.scattered.iter().take_while(|&&i| i < k) {
-            out[i] = r[self.run_results[i] as usize];
+            out[i] = self.run_registers[self.run_results[i] as usize];
         }
         // One test over the exponent bits of all, in lanes the compiler can vectorise;
         // the search only when something is not finite.
@@ -760,6 +789,65 @@ mod tests {
         }
     }
 
+    /// The results no step reads are written straight into the output; beside them a
+    /// result another result's step reads, a state as a result, a result given twice,
+    /// a row whose terms pass the most one step takes. Every result equals the tree's,
+    /// by either way of running, and into an output too short for them all.
+    #[test]
+    fn results_no_step_reads_go_straight_to_the_output() {
+        // Slots: x0..x5 (the state), t, k and b (parameters).
+        let (k, b) = (s(7), s(8));
+        let row = |i: u32, j: u32| k.clone() * s(i) - b.clone() * s(j);
+        let shared = Expr::call(Func::Sin, vec![row(1, 2)]);
+        let long = Expr::add(
+            (0..40)
+                .map(|i| Expr::Num(i as f64 + 0.5) * s(i % 6))
+                .collect(),
+        );
+        let exprs = vec![
+            row(0, 1),
+            shared.clone(),
+            Expr::call(Func::Sin, vec![s(6)]) + k.clone() * s(3),
+            shared * s(4),
+            s(5),
+            row(4, 5),
+            long,
+            row(0, 1),
+        ];
+        let values = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0, 0.25];
+        let mut tape = Tape::with_parameters(&exprs, 9, 7..9, &values);
+        // The sine read by result 3, the state and both places of the repeated row are
+        // copied apart.
+        assert_eq!(tape.scattered, [0, 1, 4, 7]);
+        for y in [
+            [0.75, -2.0, 0.5, 3.0, -1.25, 4.0],
+            [0.0, 1.0, 2.0, 3.0, 4.0, 5.0],
+        ] {
+            let mut point = values;
+            point[..6].copy_from_slice(&y);
+            point[6] = 0.3;
+            let want: Vec<f64> = exprs.iter().map(|e| e.eval(&point)).collect();
+            let mut out = [f64::NAN; 8];
+            assert_eq!(tape.run_state_into(&y, 0.3, &point, &mut out), None);
+            assert_eq!(out.to_vec(), want);
+            let mut out = [f64::NAN; 8];
+            assert_eq!(tape.run_into(&point, &mut out), None);
+            assert_eq!(out.to_vec(), want);
+            assert!((0..8).all(|i| tape.result(i) == want[i]));
+            let mut short = [f64::NAN; 5];
+            assert_eq!(tape.run_state_into(&y, 0.3, &point, &mut short), None);
+            assert_eq!(short, want[..5]);
+        }
+        // The first result that is not finite is named, whichever way it is written.
+        let mut y = [0.75, -2.0, 0.5, 3.0, -1.25, 4.0];
+        let mut out = [0.0; 8];
+        y[4] = f64::INFINITY;
+        assert_eq!(tape.run_state_into(&y, 0.3, &values, &mut out), Some(3));
+        y[4] = 0.0;
+        y[0] = f64::NAN;
+        assert_eq!(tape.run_state_into(&y, 0.3, &values, &mut out), Some(0));
+    }
+
     #[test]
     fn shared_subexpressions_are_computed_once() {
         let common = s(0) * s(1);
@@ -793,7 +881,7 @@ mod tests {
         // x·m/k + c, parameters m, k, c in slots 1, 2, 3: m/k is known once they are
         // set, so the run is one linear combination, (m/k)·x + c.
         let exprs = vec![s(0) * s(1) * Expr::recip(s(2)) + s(3)];
-        let mut tape = Tape::with_parameters(&exprs, 4, 1..4);
+        let mut tape = Tape::with_parameters(&exprs, 4, 1..4, &[0.0; 4]);
         let mut out = [0.0];
         tape.set_parameters(&[0.0, 3.0, 2.0, 1.0]);
         tape.run_into(&[5.0, 3.0, 2.0, 1.0], &mut out);
@@ -821,7 +909,7 @@ mod tests {
             k.clone() * s(2) - b.clone() * s(1) * Expr::recip(m.clone()),
             Expr::call(Func::Sin, vec![force(0, 2)]),
         ];
-        let mut tape = Tape::with_parameters(&exprs, 6, 3..6);
+        let mut tape = Tape::with_parameters(&exprs, 6, 3..6, &[0.0; 6]);
         let mut x = 0x2545_f491_4f6c_dd1d_u64;
         for _ in 0..100 {
             let mut point = [0.0; 6];
@@ -867,13 +955,14 @@ mod tests {
             Expr::call(Func::Sin, vec![s(2)]) * s(0),
             Expr::recip(s(1)),
         ];
-        let mut tape = Tape::with_parameters(&exprs, 4, 3..4);
+        let mut tape = Tape::with_parameters(&exprs, 4, 3..4, &[0.0; 4]);
         for p in [1.0, -0.5] {
             tape.set_parameters(&[0.0, 0.0, 0.0, p]);
             for y in [[0.75, -2.0], [3.0, 0.5]] {
                 let mut out = [f64::NAN; 8];
                 let point = [y[0], y[1], 0.3, p];
                 assert_eq!(tape.run_state_into(&y, 0.3, &point, &mut out), None);
+                tape.run(&point);
                 for (k, e) in exprs.iter().enumerate() {
                     assert_eq!(out[k], e.eval(&point), "result {k} at {point:?}");
                     assert_eq!(tape.result(k), out[k], "result {k} at {point:?}");
