@@ -356,17 +356,23 @@ impl Tape {
         for &i in self.scattered.iter().take_while(|&&i| i < k) {
             out[i] = self.run_registers[self.run_results[i] as usize];
         }
-        // One test over the exponent bits of all, in lanes the compiler can vectorise;
-        // the search only when something is not finite.
-        const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
-        let not_finite = |v: &f64| v.to_bits() & EXPONENT == EXPONENT;
-        let any = out
+        // A value times zero is zero when it is finite and NaN otherwise: summed in four
+        // lanes the compiler vectorises, one test for all; the search only when something
+        // is not finite.
+        let (fours, rest) = out.as_chunks::<4>();
+        let mut lanes = [0.0f64; 4];
+        for four in fours {
+            for (lane, v) in lanes.iter_mut().zip(four) {
+                *lane += v * 0.0;
+            }
+        }
+        let all = rest
             .iter()
-            .fold(0u64, |any, v| any | (!v.to_bits() & EXPONENT == 0) as u64);
-        if any == 0 {
+            .fold(lanes.iter().sum::<f64>(), |a, v| a + v * 0.0);
+        if !all.is_nan() {
             return None;
         }
-        out.iter().position(not_finite)
+        out.iter().position(|v| !v.is_finite())
     }
 }
 

@@ -228,6 +228,23 @@ fn product(factors: Vec<Expr>) -> Expr {
     if flat.len() == 1 {
         return scaled(coefficient, flat.remove(0));
     }
+    // Few factors of distinct bases (the next commonest): nothing to collect either;
+    // the collection below would give these factors, sorted.
+    fn base(f: &Expr) -> &Expr {
+        match f {
+            Expr::Pow(b, _) => b,
+            f => f,
+        }
+    }
+    let distinct =
+        |fs: &[Expr]| (1..fs.len()).all(|i| fs[..i].iter().all(|g| base(g) != base(&fs[i])));
+    if (2..=8).contains(&flat.len()) && distinct(&flat) {
+        flat.sort();
+        if coefficient != 1.0 {
+            flat.insert(0, Expr::Num(coefficient));
+        }
+        return Expr::mul(flat);
+    }
     // Powers of the same base side by side; a base that appears once keeps its factor.
     let mut powers: Vec<(Expr, Expr, Expr)> = flat
         .into_iter()
@@ -358,6 +375,41 @@ mod tests {
         assert_eq!(simplify(&e), simplify(&(s(1) * s(0))));
         let n = (Expr::Num(2.0) * Expr::Num(3.0)) + Expr::one();
         assert_eq!(simplify(&n), Expr::Num(7.0));
+    }
+
+    /// Factors of distinct bases come out sorted behind their coefficient, as the
+    /// collection of powers gives them; numbers alone fold to a number.
+    #[test]
+    fn products_of_distinct_factors_are_sorted_and_numbers_fold() {
+        let e = s(2) * Expr::Num(2.0) * Expr::pow(s(1), Expr::Num(-1.0)) * s(0);
+        let want = Expr::mul(vec![
+            Expr::Num(2.0),
+            s(0),
+            s(2),
+            Expr::pow(s(1), Expr::Num(-1.0)),
+        ]);
+        let mut sorted = vec![s(0), s(2), Expr::pow(s(1), Expr::Num(-1.0))];
+        sorted.sort();
+        assert_eq!(
+            simplify(&e),
+            Expr::mul([vec![Expr::Num(2.0)], sorted].concat())
+        );
+        assert_eq!(simplify(&e), simplify(&want));
+        // The same factors in another order, and with a base given twice: collected.
+        assert_eq!(
+            simplify(&(s(0) * s(2) * Expr::Num(2.0) / s(1))),
+            simplify(&e)
+        );
+        assert_eq!(
+            simplify(&(s(0) * s(1) * s(0))),
+            simplify(&(Expr::pow(s(0), Expr::Num(2.0)) * s(1)))
+        );
+        let one = Expr::Num(-1.0) * Expr::Num(-1.0);
+        assert_eq!(simplify(&one), Expr::one());
+        assert_eq!(
+            simplify(&(s(0) / (Expr::one() / s(1)))),
+            simplify(&(s(1) * s(0)))
+        );
     }
 
     #[test]
