@@ -627,6 +627,9 @@ impl Program {
     }
 
     pub fn stopped(&mut self, t: f64, y: &[f64]) -> bool {
+        if self.stops.is_empty() {
+            return false;
+        }
         self.load(t, y);
         self.stops.run(&self.slots);
         (0..self.stops.len()).any(|k| self.stops.result(k) != 0.0)
@@ -688,6 +691,9 @@ impl Program {
     /// Brings modes that disagree with the state (away from their edge) back in line;
     /// returns those that changed, with their new value.
     pub fn resync_modes(&mut self, t: f64, y: &[f64]) -> Vec<(usize, bool)> {
+        if self.relations.is_empty() {
+            return Vec::new();
+        }
         self.load(t, y);
         self.gaps.run(&self.slots);
         self.live.run(&self.slots);

@@ -289,6 +289,10 @@ impl Tape {
     /// Runs the program on `inputs` (its parameters as last set); read the results with
     /// [`Tape::result`].
     pub fn run(&mut self, inputs: &[f64]) {
+        // A tape of nothing (a model without stops, events or limits) has nothing to read.
+        if self.results.is_empty() {
+            return;
+        }
         // The parameters' registers hold the values last set: the code is specialised to
         // them, so copying them again at every evaluation would change nothing.
         let (p, n) = (self.parameters.clone(), self.inputs);
