@@ -62,7 +62,7 @@ pub struct Tape {
     run_registers: Vec<f64>,
     run_results: Vec<Reg>,
     /// The results that are not in their own place of the results' block (an input, a
-    /// fixed value, or a value that is also an earlier result), each copied on its own.
+    /// fixed value, a value a step reads or that is given twice), each copied on its own.
     scattered: Vec<usize>,
     /// Where the results' block starts in `run_registers`.
     block: usize,
