@@ -9,7 +9,7 @@ use crate::diagnostics::{code, Diagnostic};
 use crate::graph::{ElementKind, LawForm};
 use crate::model::Model;
 use crate::source::FileId;
-use crate::symbolic::{format_number, Sym};
+use crate::symbolic::{format_number, simplify, Expr, Func, Sym};
 use crate::syntax::ast;
 use std::collections::HashSet;
 
@@ -112,19 +112,53 @@ fn unused(model: &Model, tree: &ast::Model, file: FileId) -> Vec<Diagnostic> {
     warnings
 }
 
+/// The first call in `e` that jumps: `sign` or `floor`. A `sign(x)` times factors that
+/// vanish where `x` is zero (`sign(e)*sqrt(abs(e)/c)`, `x*sign(x)`) does not jump.
+fn jumping(e: &Expr) -> Option<Func> {
+    let mut found = None;
+    match e {
+        Expr::Call(f @ (Func::Sign | Func::Floor), _) => return Some(*f),
+        Expr::Mul(_) => {
+            let mut fs = Vec::new();
+            factors(e, &mut fs);
+            for (k, f) in fs.iter().enumerate() {
+                let inner = match f {
+                    Expr::Call(Func::Sign, x) if vanishes_with(&fs, k, &x[0]) => &x[0],
+                    f => f,
+                };
+                found = found.or_else(|| jumping(inner));
+            }
+        }
+        e => e.for_each_child(&mut |c| found = found.or_else(|| jumping(c))),
+    }
+    found
+}
+
+/// The factors of a product, nested products taken apart.
+fn factors<'e>(e: &'e Expr, out: &mut Vec<&'e Expr>) {
+    match e {
+        Expr::Mul(fs) => fs.iter().for_each(|f| factors(f, out)),
+        e => out.push(e),
+    }
+}
+
+/// Whether the factors of `fs` other than the `k`th are zero where the symbol `x` is.
+fn vanishes_with(fs: &[&Expr], k: usize, x: &Expr) -> bool {
+    let &Expr::Sym(s) = x else {
+        return false;
+    };
+    let others: Vec<Expr> = (0..fs.len())
+        .filter(|&j| j != k)
+        .map(|j| fs[j].clone())
+        .collect();
+    // Simplified first, so that `x/x` is 1 and not a zero over a zero.
+    let others = simplify(&Expr::mul(others));
+    simplify(&others.substitute(&|y| (y == s).then(Expr::zero))).is_zero()
+}
+
 /// Laws that jump without an event (`sign`, `floor` and what is written with it): the
 /// solver steps across the jump without knowing where it is.
 fn jumps(model: &Model, file: FileId) -> Vec<Diagnostic> {
-    use crate::symbolic::{Expr, Func};
-    let jumping = |e: &Expr| {
-        let mut found = None;
-        e.for_each_node(&mut |n| {
-            if let Expr::Call(f @ (Func::Sign | Func::Floor), _) = n {
-                found = found.or(Some(*f));
-            }
-        });
-        found
-    };
     let g = &model.graph;
     let laws = g.nodes().filter_map(|n| g.node(n).law()).map(|law| {
         (
@@ -310,4 +344,33 @@ pub fn table_warning(check: &crate::model::Limit, failed: f64, worst: f64) -> Di
     )
     .primary(check.span, "the table is read here")
     .help("extend the table to cover the run, or keep the run within it (--stop, or a limit with `assert`)")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `sign(x)` jumps unless what multiplies it vanishes with `x`: nested products count
+    /// as one, and `x/x` is 1, not a zero.
+    #[test]
+    fn a_sign_times_what_vanishes_with_its_argument_does_not_jump() {
+        let (x, c) = (Expr::Sym(Sym(0)), Expr::Sym(Sym(1)));
+        let sign = || Expr::call(Func::Sign, vec![x.clone()]);
+        let root = Expr::call(
+            Func::Sqrt,
+            vec![Expr::call(Func::Abs, vec![x.clone()]) / c.clone()],
+        );
+        assert_eq!(jumping(&(sign() * root.clone())), None);
+        assert_eq!(jumping(&(x.clone() * sign())), None);
+        assert_eq!(jumping(&(sign() * x.clone() / x.clone())), Some(Func::Sign));
+        assert_eq!(jumping(&(Expr::Num(2.0) * sign())), Some(Func::Sign));
+        assert_eq!(jumping(&(sign() * c.clone())), Some(Func::Sign));
+        // Its argument is still looked into, and so is what multiplies it.
+        let floor = Expr::call(Func::Floor, vec![x.clone()]);
+        assert_eq!(
+            jumping(&(sign() * floor.clone() * x.clone())),
+            Some(Func::Floor)
+        );
+        assert_eq!(jumping(&(sign() * root + floor)), Some(Func::Floor));
+    }
 }

@@ -400,7 +400,10 @@ fn load<'s>(session: &'s mut Session, path: &Path) -> Result<&'s Analysis, Outco
 fn apply_set(session: &mut Session, set: &[String]) -> Result<(), Outcome> {
     let mut seen: Vec<&str> = Vec::new();
     for s in set {
-        let Some((name, value)) = s.split_once('=') else {
+        let pair = s
+            .split_once('=')
+            .filter(|(name, _)| !name.trim().is_empty());
+        let Some((name, value)) = pair else {
             return Err(usage(
                 Diagnostic::error(code::USAGE, format!("`--set {s}` is not NAME=VALUE"))
                     .help("write for example `--set m1=300`"),

@@ -134,7 +134,8 @@ impl Plan {
             Ok(parameter)
         };
         for set in spec.sets {
-            let Some((name, values)) = set.split_once('=') else {
+            let named = set.split_once('=').filter(|(n, _)| !n.trim().is_empty());
+            let Some((name, values)) = named else {
                 return Err(usage(
                     format!("`{set}`: a swept parameter is NAME=VALUES"),
                     "for example --set M=120:240:7 or --set v0=200,250,300",
@@ -156,7 +157,8 @@ impl Plan {
         }
         let mut sampled = Vec::new();
         for sample in spec.samples {
-            let Some((name, law)) = sample.split_once('=') else {
+            let named = sample.split_once('=').filter(|(n, _)| !n.trim().is_empty());
+            let Some((name, law)) = named else {
                 return Err(usage(
                     format!("`{sample}`: a random parameter is NAME=LAW"),
                     "for example --sample K1=normal(4550,200) or --sample M=uniform(150,220)",

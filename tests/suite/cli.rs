@@ -185,6 +185,14 @@ fn set_changes_a_parameter_and_rejects_unknown_names() {
         "m=heavy",
     ]);
     assert_eq!(o.status.code(), Some(2));
+    // A pair without a name is no pair.
+    let o = bgl(&["simulate", "examples/mass_spring_damper.bgl", "--set", "=3"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("`--set =3` is not NAME=VALUE"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]

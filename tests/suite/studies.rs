@@ -279,6 +279,7 @@ fn bad_sweeps_are_usage_errors_and_write_nothing() {
         (vec!["--set", "k=1:2:0"], "has no points"),
         (vec!["--set", "k=1:x:3"], "is not a number"),
         (vec!["--set", "k"], "NAME=VALUES"),
+        (vec!["--set", "=1,2"], "NAME=VALUES"),
         (
             vec!["--set", "k=1,2", "--summary", "top:spring.q"],
             "not a statistic",
