@@ -142,10 +142,25 @@ fn factors<'e>(e: &'e Expr, out: &mut Vec<&'e Expr>) {
     }
 }
 
-/// Whether the factors of `fs` other than the `k`th are zero where the symbol `x` is.
+/// Whether the factors of `fs` other than the `k`th are zero where `x` is, `x` a symbol
+/// or a symbol times numbers and reciprocals (`e/K`: zero where the symbol is, and only
+/// there).
 fn vanishes_with(fs: &[&Expr], k: usize, x: &Expr) -> bool {
-    let &Expr::Sym(s) = x else {
-        return false;
+    let never_zero = |f: &Expr| match f {
+        Expr::Num(v) => *v != 0.0,
+        Expr::Pow(_, n) => matches!(**n, Expr::Num(n) if n < 0.0),
+        _ => false,
+    };
+    let s = match simplify(x) {
+        Expr::Sym(s) => s,
+        Expr::Mul(xs) => match xs.iter().partition::<Vec<_>, _>(|f| never_zero(f)) {
+            (_, rest) if rest.len() == 1 => match rest[0] {
+                Expr::Sym(s) => *s,
+                _ => return false,
+            },
+            _ => return false,
+        },
+        _ => return false,
     };
     let others: Vec<Expr> = (0..fs.len())
         .filter(|&j| j != k)
@@ -365,6 +380,14 @@ mod tests {
         assert_eq!(jumping(&(sign() * x.clone() / x.clone())), Some(Func::Sign));
         assert_eq!(jumping(&(Expr::Num(2.0) * sign())), Some(Func::Sign));
         assert_eq!(jumping(&(sign() * c.clone())), Some(Func::Sign));
+        // A multiple of the symbol is zero where it is; what else can be zero is not.
+        let scaled = Expr::call(Func::Sign, vec![x.clone() / c.clone()]);
+        assert_eq!(jumping(&(scaled * root.clone())), None);
+        let other = Expr::call(Func::Sign, vec![x.clone() * (x.clone() - c.clone())]);
+        assert_eq!(jumping(&(other * root.clone())), Some(Func::Sign));
+        let square = Expr::pow(x.clone(), Expr::Num(2.0));
+        let other = Expr::call(Func::Sign, vec![square * c.clone()]);
+        assert_eq!(jumping(&(other * c.clone())), Some(Func::Sign));
         // Its argument is still looked into, and so is what multiplies it.
         let floor = Expr::call(Func::Floor, vec![x.clone()]);
         assert_eq!(
