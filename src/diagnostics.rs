@@ -448,6 +448,31 @@ pub fn to_json(diagnostics: &[Diagnostic], sources: &Sources) -> Value {
     )
 }
 
+/// The most names a message lists: a model of thousands of columns or parameters gets a
+/// hint of a line or two, not all of them.
+pub const LISTED: usize = 12;
+
+/// `names` separated by commas, the first [`LISTED`] of them and how many more there are:
+/// `a, b, c` or `a, b, …, l and 1988 more`.
+pub fn listing<S: AsRef<str>>(names: impl IntoIterator<Item = S>) -> String {
+    let mut text = String::new();
+    let mut more = 0usize;
+    for (i, n) in names.into_iter().enumerate() {
+        if i >= LISTED {
+            more += 1;
+            continue;
+        }
+        if i > 0 {
+            text.push_str(", ");
+        }
+        text.push_str(n.as_ref());
+    }
+    if more > 0 {
+        text.push_str(&format!(" and {more} more"));
+    }
+    text
+}
+
 /// The candidate closest to `name`, if it is close enough to be a likely typo.
 pub fn closest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
     let limit = (name.chars().count() / 3).max(1);
@@ -486,6 +511,17 @@ fn distance(a: &str, b: &str, fold: bool) -> usize {
 #[cfg(test)]
 mod suggestion_tests {
     use super::*;
+
+    #[test]
+    fn listings_stop_at_a_dozen_names() {
+        assert_eq!(listing(["a", "b", "c"]), "a, b, c");
+        assert_eq!(listing(Vec::<String>::new()), "");
+        let names: Vec<String> = (1..=2000).map(|i| format!("m{i}.p")).collect();
+        let text = listing(&names);
+        assert!(text.starts_with("m1.p, m2.p, "), "{text}");
+        assert!(text.ends_with("m12.p and 1988 more"), "{text}");
+        assert_eq!(listing(&names[..LISTED]).matches(", ").count(), LISTED - 1);
+    }
 
     #[test]
     fn suggests_near_names_only() {

@@ -224,7 +224,7 @@ impl Model {
         let hint = match closest(name, names.iter().copied()) {
             Some(c) => format!("did you mean `{c}`?"),
             None if names.is_empty() => "this model has no parameters".to_string(),
-            None => format!("the parameters are {}", names.join(", ")),
+            None => format!("the parameters are {}", crate::diagnostics::listing(&names)),
         };
         Diagnostic::error(
             code::USAGE,

@@ -378,7 +378,10 @@ fn instantiate(
             let hint = match closest(&arg.name.name, names.iter().copied()) {
                 Some(n) => format!("did you mean `{n}`?"),
                 None if names.is_empty() => format!("`{qualified}` has no parameters"),
-                None => format!("the parameters of `{qualified}` are {}", names.join(", ")),
+                None => format!(
+                    "the parameters of `{qualified}` are {}",
+                    crate::diagnostics::listing(&names)
+                ),
             };
             errors.push(
                 Diagnostic::error(

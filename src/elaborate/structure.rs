@@ -120,12 +120,12 @@ fn resolve_end(
             let declared = ports.clone();
             ports.sort_unstable();
             let mut d = if !instance.is_empty() && !ports.is_empty() {
-                let list = ports.iter().map(|p| format!("`{p}`")).collect::<Vec<_>>();
+                let list = crate::diagnostics::listing(ports.iter().map(|p| format!("`{p}`")));
                 Diagnostic::error(
                     code::UNKNOWN_BOND_END,
                     format!("`{instance}` has no port `{last}`"),
                 )
-                .primary(span, format!("its ports are {}", list.join(", ")))
+                .primary(span, format!("its ports are {list}"))
             } else {
                 Diagnostic::error(
                     code::UNKNOWN_BOND_END,
@@ -183,11 +183,7 @@ pub fn check(graph: &BondGraph, incomplete: &HashSet<NodeIndex>, errors: &mut Ve
         let node = graph.node(n);
         let ports = graph.ports(n);
         let bond_list = || {
-            ports
-                .iter()
-                .map(|p| graph.bond(p.bond).number.to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
+            crate::diagnostics::listing(ports.iter().map(|p| graph.bond(p.bond).number.to_string()))
         };
         match node.element() {
             Some(kind) if ports.len() != kind.ports() => {

@@ -530,27 +530,25 @@ fn algebraic_loop(
     let through = if bond_list.is_empty() {
         String::new()
     } else {
-        format!(" (bonds {})", bond_list.join(", "))
+        format!(" (bonds {})", crate::diagnostics::listing(&bond_list))
     };
     // Where the loop is, in what the user wrote: elements, else bonds, else unknowns.
     let place = match (names.is_empty(), bond_list.is_empty()) {
-        (false, _) => format!("{}{through}", names.join(", ")),
-        (true, false) => format!("bonds {}", bond_list.join(", ")),
-        (true, true) => vars
-            .iter()
-            .map(|s| format!("`{}`", symbols.name(*s)))
-            .collect::<Vec<_>>()
-            .join(", "),
+        (false, _) => format!("{}{through}", crate::diagnostics::listing(&names)),
+        (true, false) => format!("bonds {}", crate::diagnostics::listing(&bond_list)),
+        (true, true) => {
+            crate::diagnostics::listing(vars.iter().map(|s| format!("`{}`", symbols.name(*s))))
+        }
     };
     let mut d = match why {
                 Unsolvable::Nonlinear | Unsolvable::TooLarge => Diagnostic::error(code::ALGEBRAIC_LOOP, format!("a storage element in derivative causality on a nonlinear or very large loop through {place}"))
             .note("its state would have to be differentiated through the loop: a DAE of index above one, which bgl does not reduce yet")
             .help("a compliance or resistance between the storage element and what fixes it removes the derivative causality"),
         Unsolvable::Singular if structurally_regular(vars, definitions) => Diagnostic::error(code::SINGULAR, format!("the equations through {place} are singular for these parameter values: they do not determine their unknowns"))
-            .note(format!("unknowns: {}", vars.iter().map(|s| symbols.name(*s).to_string()).collect::<Vec<_>>().join(", ")))
+            .note(format!("unknowns: {}", crate::diagnostics::listing(vars.iter().map(|s| symbols.name(*s)))))
             .help("their coefficients cancel (a resistance, inertia or compliance of the opposite sign to another, say): check the signs and values of the parameters here"),
         Unsolvable::Singular => Diagnostic::error(code::SINGULAR, format!("the model is structurally singular: the equations through {place} do not determine their unknowns"))
-            .note(format!("unknowns: {}", vars.iter().map(|s| symbols.name(*s).to_string()).collect::<Vec<_>>().join(", ")))
+            .note(format!("unknowns: {}", crate::diagnostics::listing(vars.iter().map(|s| symbols.name(*s)))))
             .help("some variable is fixed twice and another not at all: check the sources and the storage elements on this part of the graph"),
     };
     let mut spans: Vec<(Span, String)> = elements

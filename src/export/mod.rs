@@ -138,7 +138,7 @@ impl<'a> Facts<'a> {
                 format!(
                     "this model is a DAE (its algebraic loops leave {} to solve at every \
                      step): {} takes an explicit ODE",
-                    names.join(", "),
+                    crate::diagnostics::listing(&names),
                     target.name()
                 ),
             )

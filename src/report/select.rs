@@ -2,7 +2,7 @@
 //! `m?.p`), in the order of the run; `+` joins columns into one panel of a plot
 //! (`Q4+Q9`).
 
-use crate::diagnostics::{closest, code, Diagnostic};
+use crate::diagnostics::{closest, code, listing, Diagnostic};
 
 /// The indices of `names` that some pattern matches, in their order; a pattern that
 /// matches nothing is a usage error naming the closest column.
@@ -21,7 +21,7 @@ pub fn select_columns(names: &[String], patterns: &[String]) -> Result<Vec<usize
     {
         let hint = match closest(p, names.iter().map(String::as_str)) {
             Some(c) => format!("did you mean `{c}`? `*` matches any characters, `?` one"),
-            None => format!("the columns are {}", names.join(", ")),
+            None => format!("the columns are {}", listing(names)),
         };
         return Err(
             Diagnostic::error(code::USAGE, format!("`{p}` matches no column of the run"))

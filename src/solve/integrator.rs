@@ -47,7 +47,14 @@ pub struct Memory {
     api: &'static Api,
     /// The step limit between output times, for messages.
     max_steps: i64,
+    /// The start time, and how far after it the first output time is, for messages.
+    start: f64,
+    first_gap: f64,
 }
+
+/// A first output time this far after the start makes the solver's first step, which is
+/// at least about 2e-14 of it, too long for most models.
+const FAR_OFF: f64 = 1e9;
 
 impl Drop for Memory {
     fn drop(&mut self) {
@@ -64,10 +71,17 @@ impl Memory {
         if mem.is_null() {
             return Err(setup_failure("the integrator", -1, None));
         }
+        let first_gap = match &settings.times {
+            Some(times) => times.iter().find(|&&t| t > settings.start).copied(),
+            None => Some(settings.start + settings.interval.min(settings.stop - settings.start)),
+        }
+        .map_or(0.0, |t| t - settings.start);
         Ok(Memory {
             mem,
             api,
             max_steps: settings.max_steps,
+            start: settings.start,
+            first_gap,
         })
     }
 
@@ -219,15 +233,23 @@ impl Memory {
             }
             y.into_boxed_slice()
         });
+        let mut cause = if point.is_some() {
+            NOT_FINITE.to_string()
+        } else {
+            (self.api.cause)(flag, self.max_steps)
+        };
+        if time == self.start && self.first_gap >= FAR_OFF {
+            cause.push_str(&format!(
+                "; or the first output time, {} after the start, is so far off that the \
+                 solver's first step is too long: give a shorter --interval or --stop",
+                crate::symbolic::format_number(self.first_gap)
+            ));
+        }
         Failure {
             time,
             step,
             flag: flag_name(flag, self.api.flag_name),
-            cause: if point.is_some() {
-                NOT_FINITE.to_string()
-            } else {
-                (self.api.cause)(flag, self.max_steps)
-            },
+            cause,
             state,
             residual: None,
             point,

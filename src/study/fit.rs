@@ -71,7 +71,12 @@ impl Measurements {
                 .iter()
                 .find_map(|h| closest(h, run_columns.iter().map(String::as_str)))
                 .map_or_else(
-                    || format!("the run's columns are {}", run_columns.join(", ")),
+                    || {
+                        format!(
+                            "the run's columns are {}",
+                            crate::diagnostics::listing(run_columns)
+                        )
+                    },
                     |c| format!("did you mean `{c}`? the columns are matched by name"),
                 );
             return Err(bad(
@@ -402,7 +407,7 @@ pub fn fit(
                 code::FIT,
                 format!(
                     "the measurements' columns {} are not the run's: left out",
-                    data.ignored.join(", ")
+                    crate::diagnostics::listing(&data.ignored)
                 ),
             )
             .help("name a column as the run's (`bgl simulate` prints them) to fit it"),

@@ -308,7 +308,7 @@ pub fn wanted(spec: &str, columns: &[String]) -> Result<Wanted, Diagnostic> {
     let Some(index) = columns.iter().position(|c| c == column) else {
         let hint = match closest(column, columns.iter().map(String::as_str)) {
             Some(c) => format!("did you mean `{c}`?"),
-            None => format!("the columns are {}", columns.join(", ")),
+            None => format!("the columns are {}", crate::diagnostics::listing(columns)),
         };
         return Err(usage(
             format!("`{column}` is not a column of the run"),

@@ -1207,6 +1207,23 @@ fn vars_choose_the_columns_of_the_csv_and_the_summary() {
     );
 }
 
+/// A hint that lists names stops at a dozen: a pattern that matches none of a large
+/// model's 2,000 columns gets a line, not all 2,000 names.
+#[test]
+fn hints_list_a_dozen_names_of_a_large_model() {
+    let dir = scratch("many-columns");
+    let model = dir.join("chain.bgl");
+    std::fs::write(&model, bgl::generate::chain(1000)).expect("written");
+    let o = bgl(&["simulate", path(&model), "--stop", "0.1", "--vars", "p1"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(err.contains("`p1` matches no column of the run"), "{err}");
+    assert!(err.contains("m12.p and 1988 more"), "{err}");
+    assert!(!err.contains("m13.p"), "{err}");
+    assert!(err.len() < 600, "{} bytes: {err}", err.len());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// A plot's tick labels read as numbers are written (`0.018`, not `1.800e-2`), and each
 /// panel is named after its column.
 #[test]

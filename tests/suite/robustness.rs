@@ -221,6 +221,38 @@ end CompBlow;";
     );
 }
 
+/// A stop time so far off that the first output time (a 500th of it) makes the solver's
+/// first step too long fails at the start, and says that the interval is why; a nearer one
+/// does not say so.
+#[test]
+fn a_first_output_time_too_far_off_is_named_as_the_cause() {
+    let text = "model Far
+  parameter Real k = 100;
+  Se push(e = 1);  1 v;  I mass(I = 1);  C spring(C = 1/k);  R damper(R = 1);
+  bond push -> v;  bond v -> mass;  bond v -> spring;  bond v -> damper;
+end Far;";
+    let mut sources = Sources::new();
+    let a = pipeline::analyse(&mut sources, "far.bgl", text).expect("analyses");
+    let far = SimulationOptions {
+        stop: Some(1e100),
+        ..SimulationOptions::default()
+    };
+    let d = pipeline::simulate(&a, &far).expect_err("fails at the start");
+    assert_eq!(d[0].code, code::SOLVER_FAILURE, "{:?}", d[0]);
+    assert!(d[0].message.contains("at t = 0"), "{}", d[0].message);
+    let help = d[0].help.as_deref().unwrap_or("");
+    assert!(help.contains("2e97 after the start"), "{help}");
+    assert!(
+        help.contains("give a shorter --interval or --stop"),
+        "{help}"
+    );
+    let near = SimulationOptions {
+        stop: Some(10.0),
+        ..SimulationOptions::default()
+    };
+    assert!(pipeline::simulate(&a, &near).is_ok());
+}
+
 /// A file without end (a device) is refused once it passes the size bgl reads, rather
 /// than read until memory runs out: as a model and as measurements.
 #[test]
