@@ -818,8 +818,6 @@ fn looks_like_declaration(line: &str) -> bool {
         && !matches!(second, "and" | "or" | "then" | "else")
 }
 
-/// Whether declarations end here: the last thing typed is a `;` outside parentheses and
-/// strings.
 /// The name of the model that `line` starts (`model Tank`, `model Tank "a tank"`).
 fn starts_model(line: &str) -> Option<&str> {
     let mut words = line.split_whitespace();
@@ -836,6 +834,8 @@ fn ends_model(line: &str, name: &str) -> bool {
     words.next() == Some("end") && words.collect::<String>().strip_suffix(';') == Some(name)
 }
 
+/// Whether declarations end here: the last thing typed is a `;` outside parentheses and
+/// strings.
 fn ends_declaration(text: &str) -> bool {
     let (closed, last) = brackets_closed(text);
     closed && last == ';'
