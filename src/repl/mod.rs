@@ -403,12 +403,26 @@ impl Repl {
             );
         };
         let (name, value) = (name.trim(), value.trim());
-        let Ok(v) = self.evaluate_text(value) else {
+        if value.is_empty() {
             return self.usage(
-                format!("`{value}` is not a value"),
+                format!("`:set {name} =` gives no value"),
                 "give a number or an expression of the parameters",
             );
+        }
+        // What is wrong with the value, named (`mm` has no value here: did you mean `m`?).
+        let v = match self.evaluate_text(value) {
+            Ok(v) => v,
+            Err(d) => return Reply::text(self.errors(&d)),
         };
+        if !v.is_finite() {
+            return self.usage(
+                format!(
+                    "`{value}` is {}, not a finite value",
+                    report::format_value(v)
+                ),
+                "give a parameter a finite value",
+            );
+        }
         match self.session.set(name, v) {
             Ok(()) => Reply::text(format!("{name} = {}\n", report::format_value(v))),
             Err(d) => Reply::text(self.errors(&[d])),

@@ -25,14 +25,18 @@ pub fn model_summary(a: &Analysis) -> String {
         0 => String::new(),
         n => format!("; {} simplified away", count(n, "junction")),
     };
+    let listed = if states.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", states.join(", "))
+    };
     format!(
-        "{}: {}, {}, {}, {} ({}){simplified}",
+        "{}: {}, {}, {}, {}{listed}{simplified}",
         a.model.name,
         count(g.element_count(), "element"),
         count(g.graph.node_count() - g.element_count(), "junction"),
         count(g.bond_count(), "bond"),
         count(all.len(), "state"),
-        states.join(", ")
     )
 }
 

@@ -67,6 +67,52 @@ fn mass_spring_damper_step_response_is_analytic() {
     assert!(ex < 1e-7 && ep < 1e-7, "spring.q {ex:e}, mass.p {ep:e}");
 }
 
+/// The tolerance bounds each step's error, not the run's, as docs/language.md says with
+/// these numbers: over 16 periods of a lightly damped series RLC the default 1e-6 ends
+/// about 4e-5 of the range off the closed form, and 1e-8 about 7e-7. The bounds below are
+/// those within a factor of about three either way, so that a run that became much more
+/// (or suspiciously less) accurate than documented fails.
+#[test]
+fn the_tolerance_bounds_each_step_not_the_run() {
+    let a = analyse_text(
+        "rlc.bgl",
+        "model SeriesRLC
+  import Electrical.*;
+  parameter Real R = 1, L = 0.1, C = 1e-3, V = 1;
+  VoltageSource src(V = V);  Resistor r(R = R);  Inductor l(L = L);  Capacitor c(C = C);
+  Ground gnd;
+  bond src.a -> r.a;  bond r.b -> l.a;  bond l.b -> c.a;  bond c.b -> gnd.a;
+  experiment(stop = 1, interval = 0.001);
+end SeriesRLC;",
+    );
+    let (r, l, c, v) = (1.0_f64, 0.1_f64, 1e-3_f64, 1.0_f64);
+    let alpha = r / (2.0 * l);
+    let wd = (1.0 / (l * c) - alpha * alpha).sqrt();
+    let vc =
+        |t: f64| v * (1.0 - (-alpha * t).exp() * ((wd * t).cos() + alpha / wd * (wd * t).sin()));
+    let off = |rtol: Option<f64>| {
+        let run = common::simulate(
+            &a,
+            &SimulationOptions {
+                rtol,
+                ..SimulationOptions::default()
+            },
+        );
+        let q = run.column("c.capacitor.q").expect("the charge");
+        let range = 2.0 * v;
+        run.times
+            .iter()
+            .zip(&q)
+            .map(|(&t, q)| (q / c - vc(t)).abs())
+            .fold(0.0, f64::max)
+            / range
+    };
+    let default = off(None);
+    assert!((1e-5..1.2e-4).contains(&default), "rtol 1e-6: {default:e}");
+    let tight = off(Some(1e-8));
+    assert!((2e-7..2.5e-6).contains(&tight), "rtol 1e-8: {tight:e}");
+}
+
 #[test]
 fn parallel_rlc_current_step_is_analytic() {
     let a = analyse("examples/parallel_rlc.bgl");

@@ -1207,6 +1207,25 @@ fn vars_choose_the_columns_of_the_csv_and_the_summary() {
     );
 }
 
+/// A model without states (resistors on a source) is summed up without an empty list.
+#[test]
+fn a_model_without_states_is_summed_up_plainly() {
+    let dir = scratch("stateless");
+    let model = dir.join("divider.bgl");
+    std::fs::write(
+        &model,
+        "model Divider\n  Se s(e = 1);  R a(R = 1);  R b(R = 2);  1 j;\n  bond s -> j;  bond j -> a;  bond j -> b;\nend Divider;\n",
+    )
+    .expect("written");
+    let o = bgl(&["check", path(&model)]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(
+        stdout(&o).trim(),
+        "Divider: 3 elements, 1 junction, 3 bonds, 0 states"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// A hint that lists names stops at a dozen: a pattern that matches none of a large
 /// model's 2,000 columns gets a line, not all 2,000 names.
 #[test]

@@ -198,6 +198,22 @@ fn mistakes_are_diagnostics_and_the_session_goes_on() {
     // A parameter left out is no parameter called ``; help on what is not a command says so.
     let unnamed = repl.line(":set = 3").text;
     assert!(unnamed.contains("sets nothing"), "{unnamed}");
+    // A value that cannot be worked out says why, with the name it may have meant; one
+    // that is not finite says what it came to; one left out says so.
+    let typo = repl.line(":set k = mm*2").text;
+    assert!(
+        typo.contains("E0201")
+            && typo.contains("`mm` has no value here")
+            && typo.contains("did you mean `m`?"),
+        "{typo}"
+    );
+    let infinite = repl.line(":set k = m/0").text;
+    assert!(
+        infinite.contains("`m/0` is inf, not a finite value"),
+        "{infinite}"
+    );
+    let empty = repl.line(":set k =").text;
+    assert!(empty.contains("`:set k =` gives no value"), "{empty}");
     let help = repl.line(":help simm").text;
     assert!(
         help.starts_with("`:simm` is not a command (did you mean `:sim`?)")
