@@ -72,10 +72,12 @@ impl Memory {
             return Err(setup_failure("the integrator", -1, None));
         }
         let first_gap = match &settings.times {
-            Some(times) => times.iter().find(|&&t| t > settings.start).copied(),
-            None => Some(settings.start + settings.interval.min(settings.stop - settings.start)),
-        }
-        .map_or(0.0, |t| t - settings.start);
+            Some(times) => times
+                .iter()
+                .find(|&&t| t > settings.start)
+                .map_or(0.0, |t| t - settings.start),
+            None => settings.interval.min(settings.stop - settings.start),
+        };
         Ok(Memory {
             mem,
             api,
