@@ -193,33 +193,10 @@ impl Model {
         self.parameters.iter().position(|p| p.name == name)
     }
 
-    /// The usage error for a name that is not one of the parameters: an instance's
-    /// argument (`cart.m`) says where it is given and how to make it one; another name
-    /// gets the closest parameter's.
+    /// The usage error for a name that is not one of the parameters, with the closest
+    /// parameter's name (an instance's argument is made one first, see
+    /// [`crate::elaborate::expose`]).
     pub fn not_a_parameter(&self, name: &str) -> Diagnostic {
-        let instance = name.rsplit_once('.').and_then(|(inside, argument)| {
-            let prefix = format!("{inside}.");
-            let g = &self.graph;
-            g.nodes()
-                .map(|n| g.node(n))
-                .filter(|n| n.name.starts_with(&prefix))
-                .find_map(|n| n.instance)
-                .map(|span| (inside, argument, span))
-        });
-        if let Some((inside, argument, span)) = instance {
-            let own = name.replace('.', "_");
-            return Diagnostic::error(
-                code::USAGE,
-                format!(
-                    "`{name}` is an argument of the instance `{inside}`, not a parameter of model `{}`",
-                    self.name
-                ),
-            )
-            .primary(span, "its arguments are given here")
-            .help(format!(
-                "to set it from outside, declare it in the model and pass it on: `parameter Real {own} = …;` and `{argument} = {own}` in `{inside}(…)`"
-            ));
-        }
         let names: Vec<&str> = self.parameters.iter().map(|p| p.name.as_str()).collect();
         let hint = match closest(name, names.iter().copied()) {
             Some(c) => format!("did you mean `{c}`?"),

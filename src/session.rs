@@ -24,6 +24,9 @@ pub struct Session {
     /// Parameter values set on the session, by name: they survive a reload where the
     /// name still exists.
     overrides: Vec<(String, f64)>,
+    /// Arguments of the model's instances and elements made parameters (`cart.m`, see
+    /// [`Session::expose`]): the model is analysed with them, its text kept as written.
+    exposed: Vec<String>,
     /// The model's syntax trees before each change since it was loaded, for
     /// [`Session::undo`].
     history: Vec<ast::File>,
@@ -83,6 +86,7 @@ impl Session {
             libraries,
             model: None,
             overrides: Vec::new(),
+            exposed: Vec::new(),
             history: Vec::new(),
             draft: None,
             energy: false,
@@ -154,15 +158,30 @@ impl Session {
     /// Analyses `tree` and makes it the loaded model; on errors the session keeps what
     /// it had.
     fn analyse(&mut self, tree: ast::File, file: FileId) -> Result<&Analysis> {
-        self.standard_for(&tree);
-        let analysis = pipeline::analyse_tree_with(&tree, file, &self.libraries, self.energy)?;
+        let analysis = self.analysed(&tree, file)?;
         Ok(self.install(tree, analysis))
+    }
+
+    /// The analysis of `tree` as written, with the arguments made parameters (those that
+    /// are still arguments of it).
+    fn analysed(&mut self, tree: &ast::File, file: FileId) -> Result<Analysis> {
+        self.standard_for(tree);
+        let tree = if self.exposed.is_empty() {
+            std::borrow::Cow::Borrowed(tree)
+        } else {
+            let mut t = tree.clone();
+            crate::elaborate::expose_again(&mut t, &self.exposed, &self.libraries);
+            std::borrow::Cow::Owned(t)
+        };
+        pipeline::analyse_tree_with(&tree, file, &self.libraries, self.energy)
     }
 
     /// Makes an analysed tree the loaded model.
     fn install(&mut self, tree: ast::File, analysis: Analysis) -> &Analysis {
         self.overrides
             .retain(|(n, _)| analysis.model.parameter(n).is_some());
+        self.exposed
+            .retain(|n| analysis.model.parameter(n).is_some());
         let loaded = Loaded {
             tree,
             analysis,
@@ -225,8 +244,7 @@ impl Session {
     /// stays as it was.
     fn change(&mut self, tree: ast::File, file: FileId) -> Result<&Analysis> {
         let before = self.loaded()?.tree.clone();
-        self.standard_for(&tree);
-        match pipeline::analyse_tree_with(&tree, file, &self.libraries, self.energy) {
+        match self.analysed(&tree, file) {
             Ok(analysis) => {
                 self.draft = None;
                 self.history.push(before);
@@ -276,6 +294,12 @@ impl Session {
                     if let (Some((_, v)), Some(e)) = (set, &mut p.value) {
                         e.kind = ast::ExprKind::Number(*v);
                     }
+                }
+            }
+            // An argument made a parameter and set is written as the argument.
+            for (n, v) in &self.overrides {
+                if self.exposed.contains(n) {
+                    crate::elaborate::write_argument(model, n, *v);
                 }
             }
         }
@@ -336,6 +360,7 @@ impl Session {
     /// Sets a parameter for the runs and analyses that follow; an unknown name is a
     /// usage error that suggests the closest.
     pub fn set(&mut self, name: &str, value: f64) -> std::result::Result<(), Diagnostic> {
+        self.expose(&[name])?;
         let a = self.analysis().map_err(|mut d| d.remove(0))?;
         self.parameter_index(a, name)?;
         if !value.is_finite() {
@@ -348,6 +373,50 @@ impl Session {
         match self.overrides.iter_mut().find(|(n, _)| n == name) {
             Some((_, v)) => *v = value,
             None => self.overrides.push((name.to_string(), value)),
+        }
+        Ok(())
+    }
+
+    /// Makes each of `names` that is an argument of the model's own instances or elements
+    /// (`cart.m` of `Mass cart(m = 2)`, `spring.C` of `C spring(C = 1/k)`) a parameter of
+    /// the model, bound to the argument's value, so that it can be set, swept and fitted
+    /// without compiling per value; the model is analysed again once. Other names are
+    /// left for the parameter lookup to report. An argument that is not a parameter's
+    /// value (one that reads `time` or a state) is an error.
+    pub fn expose(&mut self, names: &[&str]) -> std::result::Result<(), Diagnostic> {
+        let a = self.analysis().map_err(|mut d| d.remove(0))?;
+        let new: Vec<&str> = names
+            .iter()
+            .copied()
+            .filter(|n| n.contains('.') && a.model.parameter(n).is_none())
+            .collect();
+        if new.is_empty() {
+            return Ok(());
+        }
+        let file = a.file;
+        let loaded = self.loaded().map_err(|mut d| d.remove(0))?;
+        let mut tree = loaded.tree.clone();
+        crate::elaborate::expose_again(&mut tree, &self.exposed, &self.libraries);
+        crate::elaborate::expose(&mut tree, &new, &self.libraries)?;
+        let analysis = pipeline::analyse_tree_with(&tree, file, &self.libraries, self.energy)
+            .map_err(|mut d| d.remove(0))?;
+        let made: Vec<String> = new
+            .iter()
+            .filter(|n| analysis.model.parameter(n).is_some())
+            .map(|n| n.to_string())
+            .collect();
+        if made.is_empty() {
+            return Ok(());
+        }
+        self.exposed.extend(made);
+        // The model as written stays; what was computed from it is computed again.
+        if let Some(loaded) = &mut self.model {
+            *loaded = Loaded {
+                tree: std::mem::take(&mut loaded.tree),
+                analysis,
+                compiled: std::cell::OnceCell::new(),
+                sensitive: std::cell::OnceCell::new(),
+            };
         }
         Ok(())
     }
@@ -436,7 +505,14 @@ impl Session {
     }
 
     /// A sweep's plan from its words (see [`crate::study::Plan::new`]).
-    pub fn sweep_plan(&self, spec: &crate::study::Spec) -> Result<crate::study::Plan> {
+    pub fn sweep_plan(&mut self, spec: &crate::study::Spec) -> Result<crate::study::Plan> {
+        let names: Vec<&str> = spec
+            .sets
+            .iter()
+            .chain(spec.samples)
+            .filter_map(|s| s.split_once('=').map(|(n, _)| n.trim()))
+            .collect();
+        self.expose(&names).map_err(|d| vec![d])?;
         crate::study::Plan::new(self.analysis()?, spec).map_err(|d| vec![d])
     }
 
@@ -519,7 +595,8 @@ impl Session {
 
     /// A parameter's index in the loaded model, or a usage error that suggests the
     /// closest name.
-    pub fn parameter(&self, name: &str) -> std::result::Result<usize, Diagnostic> {
+    pub fn parameter(&mut self, name: &str) -> std::result::Result<usize, Diagnostic> {
+        self.expose(&[name])?;
         let a = self.analysis().map_err(|mut d| d.remove(0))?;
         self.parameter_index(a, name)
     }

@@ -467,15 +467,20 @@ impl Model {
         stop: Option<f64>,
         rtol: Option<f64>,
     ) -> PyResult<(Vec<String>, Vec<Vec<f64>>)> {
-        let session = &self.session().0;
-        let fail = |d: Vec<Diagnostic>| model_error(py, session, &d);
+        let mut guard = self.session();
+        let session = &mut guard.0;
         let spec = bgl::study::Spec {
             sets: &sets,
             summaries: &summaries,
             shard: shard.as_deref(),
             ..bgl::study::Spec::default()
         };
-        let plan = session.sweep_plan(&spec).map_err(fail)?;
+        let plan = match session.sweep_plan(&spec) {
+            Ok(p) => p,
+            Err(d) => return Err(model_error(py, session, &d)),
+        };
+        let session = &*session;
+        let fail = |d: Vec<Diagnostic>| model_error(py, session, &d);
         let mut names = vec!["run".to_string()];
         names.extend(plan.axes.iter().map(|a| a.name.clone()));
         names.extend(plan.wanted.iter().map(|w| w.label.clone()));

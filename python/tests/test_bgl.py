@@ -284,3 +284,17 @@ def test_the_notebook_reproduces_table_2_and_draws_figures_9_to_11(monkeypatch):
     ]:
         texts = svg_texts(namespace[figure]._repr_svg_())
         assert all(c in texts for c in captions), (figure, texts)
+
+
+def test_an_elements_argument_is_set_and_swept_as_on_the_command_line():
+    path = str(ROOT / "examples" / "mass_spring_damper.bgl")
+    m = bgl.load(path)
+    m.set(**{"spring.C": 0.01})
+    assert m.parameters["spring.C"] == 0.01
+    run = m.simulate(stop=2)
+    assert_same_run(run, *cli_run(path, "--set", "spring.C=0.01", "--stop", "2"))
+    table = m.sweep({"mass.I": [1, 4]}, summary=["final:spring.q"], stop=2)
+    header, rows = cli_sweep(path, "--set", "spring.C=0.01", "--set", "mass.I=1,4",
+                             "--summary", "final:spring.q", "--stop", "2")
+    expected = np.array([float(r[header.index("final:spring.q")]) for r in rows])
+    np.testing.assert_allclose(table["final:spring.q"], expected, rtol=1e-11)

@@ -13,7 +13,8 @@ pub struct Args {
     style: StyleArg,
     #[arg(long, value_enum, default_value_t = Format::Text)]
     format: Format,
-    /// Override a parameter: NAME=VALUE (repeatable)
+    /// Override a parameter, or an argument of an instance or element (`cart.m`): NAME=VALUE
+    /// (repeatable)
     #[arg(long = "set", value_name = "NAME=VALUE")]
     set: Vec<String>,
 }

@@ -37,7 +37,8 @@ pub struct Args {
     /// Where: a folder for C and MATLAB, a file for an FMU or Modelica
     #[arg(short, long = "output", value_name = "OUT")]
     output: PathBuf,
-    /// Set a parameter's default in the export (repeatable)
+    /// Set a parameter's default in the export (repeatable): a bound one keeps the value
+    /// given; an instance's argument (`tyre.k`) becomes a parameter of the export
     #[arg(long = "set", value_name = "NAME=VALUE")]
     set: Vec<String>,
     /// The FMU's interfaces: Model Exchange, Co-Simulation (CVODE inside), or both

@@ -28,7 +28,8 @@ pub struct Args {
     /// (repeatable)
     #[arg(long, value_name = "NAME=LOW:HIGH")]
     bounds: Vec<String>,
-    /// Override a parameter: NAME=VALUE (repeatable); a fitted one starts there
+    /// Override a parameter, or an argument of an instance or element (`cart.m`): NAME=VALUE
+    /// (repeatable); a fitted one starts there
     #[arg(long = "set", value_name = "NAME=VALUE")]
     set: Vec<String>,
     /// Write the fitted run and the measurements at the measurements' times here (CSV)
@@ -130,11 +131,14 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
 }
 
 /// The fitted parameters, each from its value in the session and within its bounds.
-fn unknowns(args: &Args, session: &Session) -> Result<Vec<Unknown>, Diagnostic> {
+fn unknowns(args: &Args, session: &mut Session) -> Result<Vec<Unknown>, Diagnostic> {
+    let names: Vec<&str> = args.params.iter().map(|p| p.trim()).collect();
+    for name in &names {
+        session.parameter(name)?;
+    }
     let values = session.parameters().map_err(|mut d| d.remove(0))?;
     let mut unknowns = Vec::new();
-    for name in args.params.iter().map(|p| p.trim()) {
-        session.parameter(name)?;
+    for name in names {
         let Some(&(_, start)) = values.iter().find(|(n, _)| n == name) else {
             continue;
         };

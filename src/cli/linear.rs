@@ -22,7 +22,8 @@ pub struct PointArgs {
     /// Operating point: start (the start values), steady (Newton's method), or t=T
     #[arg(long, default_value = "start")]
     at: String,
-    /// Override a parameter: NAME=VALUE (repeatable)
+    /// Override a parameter, or an argument of an instance or element (`cart.m`): NAME=VALUE
+    /// (repeatable)
     #[arg(long = "set", value_name = "NAME=VALUE")]
     set: Vec<String>,
 }

@@ -21,7 +21,8 @@ pub struct Args {
     /// separated by commas); printed as a table instead of the CSV
     #[arg(long, value_name = "STAT:COLUMN", value_delimiter = ',')]
     of: Vec<String>,
-    /// Override a parameter: NAME=VALUE (repeatable)
+    /// Override a parameter, or an argument of an instance or element (`cart.m`): NAME=VALUE
+    /// (repeatable)
     #[arg(long = "set", value_name = "NAME=VALUE")]
     set: Vec<String>,
     /// Only the sensitivities of these columns: names or patterns (`*.q`)
@@ -77,6 +78,9 @@ pub fn run(args: &Args, session: &mut Session) -> Outcome {
         Err(d) => return usage(d),
     };
     let params: Vec<&str> = args.params.iter().map(|p| p.trim()).collect();
+    if let Err(d) = session.expose(&params) {
+        return usage(d);
+    }
     let bar = Bar::new(args.quiet);
     let options = args.run.options(&bar);
     let run = super::while_running(|| session.sensitivities(&options, &params));

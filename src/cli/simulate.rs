@@ -14,7 +14,8 @@ use std::path::PathBuf;
 #[derive(clap::Args, Debug)]
 pub struct Args {
     file: PathBuf,
-    /// Override a parameter: NAME=VALUE (repeatable)
+    /// Override a parameter, or an argument of an instance or element (`cart.m`): NAME=VALUE
+    /// (repeatable)
     #[arg(long = "set", value_name = "NAME=VALUE")]
     set: Vec<String>,
     /// Write the CSV here instead of standard output

@@ -14,7 +14,8 @@ use std::path::PathBuf;
 #[derive(clap::Args, Debug)]
 pub struct Args {
     file: PathBuf,
-    /// A swept parameter: NAME=LIST (200,250,300) or NAME=START:STOP:COUNT[:log]
+    /// A swept parameter (or an instance's argument, `cart.m`): NAME=LIST (200,250,300) or
+    /// NAME=START:STOP:COUNT[:log]
     /// (repeatable: every combination runs; one value holds a parameter fixed)
     #[arg(long = "set", value_name = "NAME=VALUES")]
     set: Vec<String>,

@@ -1,6 +1,7 @@
 //! Syntax tree to model: names resolved, parameters ordered, elements and junctions made
 //! nodes of the bond graph, bonds numbered and checked, laws and signals lowered.
 
+mod expose;
 mod flatten;
 mod scope;
 mod structure;
@@ -22,6 +23,7 @@ use scope::{builtins, Context, Lowering, Named, Scope};
 use std::rc::Rc;
 
 use crate::diagnostics::closest;
+pub use expose::{expose, expose_again, write_argument};
 pub use flatten::Library;
 pub(crate) use scope::derived_value;
 pub use scope::{article, binary};

@@ -157,19 +157,27 @@ impl<'a> Facts<'a> {
             _ => None,
         };
         // Each binding in the free parameters: bound ones substituted in order, free ones
-        // kept as themselves.
+        // kept as themselves. A parameter given a value (`--set a=5`) is free with that
+        // value, whatever it was bound to, as it is in bgl's own runs.
         let index_of = |s: Sym| model.parameters.iter().position(|p| p.sym == s);
-        let free: Vec<bool> = model
-            .parameters
-            .iter()
-            .map(|p| {
-                let mut free = true;
-                p.binding
-                    .for_each_sym(&mut |s| free &= index_of(s).is_none());
+        let free: Vec<bool> = (0..model.parameters.len())
+            .map(|k| {
+                let mut free = options.overrides.iter().any(|(i, _)| *i == k);
+                if !free {
+                    free = true;
+                    model.parameters[k]
+                        .binding
+                        .for_each_sym(&mut |s| free &= index_of(s).is_none());
+                }
                 free
             })
             .collect();
         let mut bindings: Vec<Expr> = model.parameters.iter().map(|p| p.binding.clone()).collect();
+        for (k, _) in &options.overrides {
+            if let Some(p) = model.parameters.get(*k) {
+                bindings[*k] = Expr::Num(values[p.sym.0 as usize]);
+            }
+        }
         let mut as_free: Vec<Expr> = model.parameters.iter().map(|p| Expr::Sym(p.sym)).collect();
         for &p in &model.parameter_order {
             if free[p] {

@@ -15,7 +15,7 @@ pub struct Doc {
     pub span: Span,
 }
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct File {
     pub models: Vec<Model>,
     /// Components by qualified name (`Mechanical.Mass`), packages unfolded.

@@ -1522,32 +1522,91 @@ fn a_run_without_columns_writes_its_times_alone() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// `--set tyre.k=…` names an instance's argument, which the model fixes where it writes
-/// the instance: simulate and sweep both say so, pointing at that line, and tell how to
-/// make it a parameter (a usage error, exit 2; the label once made the usage printer,
-/// which had no sources to show it from, panic).
+/// `--set tyre.k=…` sets the argument the model gives its instance (`Spring tyre(k =
+/// k2)`): simulate and sweep give byte for byte what setting `k2`, which only the tyre
+/// reads, gives.
 #[test]
-fn an_instances_argument_set_from_outside_is_pointed_at() {
+fn an_instances_argument_is_set_as_the_parameter_it_is_given() {
     let model = "examples/landing_gear_components.bgl";
-    for args in [
-        &["simulate", model, "--set", "tyre.k=3"][..],
-        &[
+    let by = |name: &str| {
+        let o = bgl(&[
+            "simulate",
+            model,
+            "--set",
+            &format!("{name}=3e5"),
+            "--stop",
+            "0.5",
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        stdout(&o)
+    };
+    let nominal = bgl(&["simulate", model, "--stop", "0.5"]);
+    assert_eq!(by("tyre.k"), by("k2"));
+    assert_ne!(by("tyre.k"), stdout(&nominal));
+    let swept = |name: &str| {
+        let values = format!("{name}=2e5,3e5");
+        let o = bgl(&[
             "sweep",
             model,
             "--set",
-            "tyre.k=3,4",
+            &values,
             "--summary",
-            "final:body.velocity",
-        ],
-    ] {
-        let o = bgl(args);
-        let err = stderr(&o);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(
-            err.contains("`tyre.k` is an argument of the instance `tyre`")
-                && err.contains("Spring tyre(k = k2);")
-                && err.contains("parameter Real tyre_k"),
-            "{args:?}: {err}"
-        );
-    }
+            "max:body.velocity",
+            "--stop",
+            "0.5",
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        stdout(&o)
+            .lines()
+            .skip(1)
+            .map(|l| l.split_once(',').expect("a row").1.to_string())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(swept("tyre.k"), swept("k2"));
+}
+
+/// `--set` reaches an element's argument by its full name: the spring's compliance set
+/// to 0.01 leaves the mass at rest at F·C = 0.1 m once the damping (b/2m = 1/s) has
+/// taken the swing out by t = 60 (e^-60); an argument the element does not take is a
+/// usage error that names the one it does.
+#[test]
+fn set_reaches_an_elements_argument() {
+    let o = common::bgl(&[
+        "simulate",
+        "examples/mass_spring_damper.bgl",
+        "--set",
+        "spring.C=0.01",
+        "--stop",
+        "60",
+        "--summary",
+        "--vars",
+        "spring.q",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", common::stderr(&o));
+    let out = common::stdout(&o);
+    let row = out
+        .lines()
+        .find(|l| l.starts_with("spring.q"))
+        .expect("a row");
+    let last: f64 = row
+        .split_whitespace()
+        .nth(1)
+        .expect("final")
+        .parse()
+        .expect("a number");
+    assert!((last - 0.1).abs() < 1e-6, "{out}");
+    let o = common::bgl(&[
+        "simulate",
+        "examples/mass_spring_damper.bgl",
+        "--set",
+        "mass.X=2",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = common::stderr(&o);
+    assert!(
+        err.contains("`mass` is an `I` element, which has no `X`"),
+        "{err}"
+    );
+    assert!(err.contains("did you mean `mass.I`?"), "{err}");
+    assert!(common::stdout(&o).is_empty());
 }

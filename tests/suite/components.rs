@@ -311,3 +311,144 @@ fn instances_declared_in_a_list_are_the_same_as_one_by_one() {
     assert_eq!(text(&listed), text(&single));
     assert_eq!(listed.equations.states.len(), 5);
 }
+
+/// A cart on a spring, started at 1 m/s: its velocity is cos(√(k/m)·t).
+const CART: &str = "component Spring \"a linear spring between a and b\"
+  parameter Real k \"stiffness [N/m]\";
+  port a, b;
+  0 force;
+  C spring(C = 1/k);
+  bond a -> force;  bond force -> b;  bond force -> spring;
+end Spring;
+
+model Cart
+  parameter Real F = 0;
+  import Mechanical.*;
+  Mass cart(m = 2, v0 = 1);  Spring link(k = 100);  Fixed wall;
+  Se push(e = F*sin(time));  1 v;
+  bond wall.a -> link.a;  bond link.b -> v;  bond push -> v;  bond v -> cart.a;
+  experiment(stop = 1, interval = 0.5);
+end Cart;
+";
+
+fn final_velocity(session: &bgl::Session) -> f64 {
+    let run = session.simulate(&common::tight()).expect("a run");
+    *run.column("cart.velocity")
+        .expect("the output")
+        .last()
+        .expect("rows")
+}
+
+/// `cart.m` and `link.k`, the arguments of the model's own instances, are set like its
+/// parameters: the velocity follows the closed form for each value, and once they are
+/// parameters a new value runs the same compiled program. Tolerance: rtol 1e-10 on a
+/// unit amplitude over one second; 1e-6 leaves a hundredfold margin.
+#[test]
+fn instance_arguments_are_set_like_parameters() {
+    let mut session = bgl::Session::new();
+    session.load_text("cart.bgl", CART).expect("the model");
+    assert!((final_velocity(&session) - 50f64.sqrt().cos()).abs() < 1e-6);
+    session.set("cart.m", 4.0).expect("an instance's argument");
+    session
+        .set("link.k", 100.0)
+        .expect("a component's required parameter");
+    let compiled: *const _ = session.compiled().expect("compiled");
+    assert!((final_velocity(&session) - 5f64.cos()).abs() < 1e-6);
+    session.set("link.k", 25.0).expect("set again");
+    assert!((final_velocity(&session) - 2.5f64.cos()).abs() < 1e-6);
+    assert!(std::ptr::eq(
+        compiled,
+        session.compiled().expect("compiled")
+    ));
+    let names: Vec<String> = session
+        .parameters()
+        .expect("parameters")
+        .into_iter()
+        .map(|(n, _)| n)
+        .collect();
+    assert!(names.contains(&"cart.m".to_string()), "{names:?}");
+    // The model's text writes the values as the instances' arguments, and loads again
+    // to the same run.
+    let text = session.model_text().expect("the text");
+    assert!(text.contains("cart(m = 4, v0 = 1)"), "{text}");
+    assert!(text.contains("link(k = 25)"), "{text}");
+    let mut again = bgl::Session::new();
+    again.load_text("again.bgl", &text).expect("the text loads");
+    assert_eq!(final_velocity(&again), final_velocity(&session));
+}
+
+/// An element's law and start value are arguments too (`--set spring.C=…` as in
+/// 20-sim), and a sweep over them compiles once: each run's final displacement is the
+/// closed form q0·cos(t/√(I·C)). At rtol 1e-10 and atol 1e-12 on an amplitude of 1e-3
+/// the error is 2.7e-8 of q0 after 1.6 periods; 1e-6 leaves a margin, and a wrong period
+/// would be off by a large part of the amplitude.
+#[test]
+fn element_arguments_are_swept_like_parameters() {
+    let model = "model Oscillator
+  parameter Real k = 100;
+  I mass(I = 2);  C spring(C = 1/k, q0 = 1e-3);  1 v;
+  bond v -> mass;  bond v -> spring;
+  experiment(stop = 1, interval = 0.5);
+end Oscillator;
+";
+    let mut session = bgl::Session::new();
+    session.load_text("osc.bgl", model).expect("the model");
+    let sets = [
+        "mass.I=1,4".to_string(),
+        "spring.C=0.01".to_string(),
+        "spring.q0=1e-3,2e-3".to_string(),
+    ];
+    let summaries = ["final:spring.q".to_string()];
+    let spec = bgl::study::Spec {
+        sets: &sets,
+        summaries: &summaries,
+        ..bgl::study::Spec::default()
+    };
+    let plan = session.sweep_plan(&spec).expect("a plan");
+    let mut got = Vec::new();
+    session
+        .sweep(&plan, &common::tight(), 2, &mut |row| {
+            got.push((row.point.clone(), row.outcome.expect("a run").values[0]));
+            true
+        })
+        .expect("the sweep");
+    assert_eq!(got.len(), 4);
+    for (point, q) in got {
+        let [i, c, q0] = point[..] else {
+            panic!("three axes: {point:?}")
+        };
+        let expected = q0 * (1.0 / (i * c).sqrt()).cos();
+        assert!(
+            (q - expected).abs() < 1e-6 * q0,
+            "{point:?}: {q} against {expected}"
+        );
+    }
+}
+
+/// What cannot be a parameter says why: an argument that varies in time, a name inside
+/// an instance, an argument the instance does not take.
+#[test]
+fn arguments_that_cannot_be_parameters_say_why() {
+    let mut session = bgl::Session::new();
+    session.load_text("cart.bgl", CART).expect("the model");
+    let said = |session: &mut bgl::Session, name: &str| {
+        let d = session.set(name, 1.0).expect_err(name);
+        format!("{} | {}", d.message, d.help.unwrap_or_default())
+    };
+    let varying = said(&mut session, "push.e");
+    assert!(
+        varying.contains("it is given `e = F*sin(time)`, which reads `time`"),
+        "{varying}"
+    );
+    let inside = said(&mut session, "cart.mass.I");
+    assert!(inside.contains("is inside the instance `cart`"), "{inside}");
+    assert!(inside.contains("cart.m"), "{inside}");
+    let unknown = said(&mut session, "cart.mm");
+    assert!(unknown.contains("has no `mm`"), "{unknown}");
+    assert!(unknown.contains("did you mean `cart.m`?"), "{unknown}");
+    // Nothing was changed by the refusals.
+    assert_eq!(
+        session.parameters().expect("parameters"),
+        vec![("F".to_string(), 0.0)]
+    );
+}

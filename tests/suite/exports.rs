@@ -210,8 +210,23 @@ fn ode_examples() -> Vec<(String, String)> {
 /// and simulate it with its own CVODE (tests/python/run_fmu.py), with `args` (NAME=VALUE
 /// start values, `--stop T`); returns its table of `columns`.
 fn run_fmu(python: &str, file: &str, dir: &Path, columns: &[String], args: &[&str]) -> Table {
+    run_fmu_exported(python, file, &[], dir, columns, args)
+}
+
+/// The same with `exported` given to `bgl export` (`--set NAME=VALUE`).
+fn run_fmu_exported(
+    python: &str,
+    file: &str,
+    exported: &[&str],
+    dir: &Path,
+    columns: &[String],
+    args: &[&str],
+) -> Table {
     let fmu = dir.join("model.fmu");
-    let o = bgl(&["export", file, "--to", "fmu", "-o", &fmu.to_string_lossy()]);
+    let fmu_path = fmu.to_string_lossy();
+    let mut export = vec!["export", file, "--to", "fmu", "-o", &fmu_path];
+    export.extend(exported);
+    let o = bgl(&export);
     assert!(o.status.success(), "{file}: {}", stderr(&o));
     let csv = dir.join("fmu.csv");
     let run = Command::new(python)
@@ -298,6 +313,79 @@ fn fmu_parameters_set_in_fmpy_follow_bgl() {
         nominal.rows.last(),
         reference.rows.last(),
         "the parameters change the run"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// An instance's argument set on the export (`--set tyre.k=…`) is a parameter of the
+/// FMU, which FMPy sets as bgl's `--set` does: the landing gear's tyre stiffer by half.
+#[test]
+fn an_instances_argument_exported_is_a_parameter_of_the_fmu() {
+    let Some(python) = python_with("fmpy") else {
+        return;
+    };
+    if !have("cc", &["--version"]) {
+        return;
+    }
+    let dir = scratch("fmu-instance-argument");
+    let file = "examples/landing_gear_components.bgl";
+    let reference = simulated(file, &["--set", "tyre.k=3e5", "--stop", "0.5"], &dir);
+    let exported = ["--set", "tyre.k=2e5"];
+    let table = run_fmu_exported(
+        &python,
+        file,
+        &exported,
+        &dir,
+        &reference.header,
+        &["tyre.k=3e5", "--stop", "0.5"],
+    );
+    agree(&reference, &table, "tyre.k = 3e5 in FMPy");
+    let nominal = simulated(file, &["--stop", "0.5"], &dir);
+    assert_ne!(
+        nominal.rows.last(),
+        reference.rows.last(),
+        "tyre.k changes the run"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A bound parameter given a value on the export (`--set a=5` where `a = 2*b`) has that
+/// value in the FMU, as in bgl's run, and stays tunable: the FMU once computed it from its
+/// binding again, silently exporting a = 2. The discharge q = e^(-t/(R·C)) with R = a,
+/// to 1e-6 (FMPy runs at rtol 1e-10; a wrong a is off by 0.2).
+#[test]
+fn a_bound_parameter_set_on_the_export_keeps_its_value() {
+    let Some(python) = python_with("fmpy") else {
+        return;
+    };
+    if !have("cc", &["--version"]) {
+        return;
+    }
+    let dir = scratch("fmu-bound-parameter");
+    let file = dir.join("bound.bgl");
+    std::fs::write(
+        &file,
+        "model Bound
+  parameter Real b = 1, a = 2*b;
+  C c(C = 1, q0 = 1);  R r(R = a);  0 j;
+  bond j -> c;  bond j -> r;
+  experiment(stop = 1, interval = 0.5);
+end Bound;
+",
+    )
+    .expect("the model");
+    let file = file.to_string_lossy().into_owned();
+    let reference = simulated(&file, &["--set", "a=5"], &dir);
+    let exported = ["--set", "a=5"];
+    let table = run_fmu_exported(&python, &file, &exported, &dir, &reference.header, &[]);
+    agree(&reference, &table, "a = 5 exported, in FMPy");
+    let last = table.rows.last().expect("rows")[1];
+    assert!((last - (-0.2f64).exp()).abs() < 1e-6, "q(1) = {last}");
+    let table = run_fmu_exported(&python, &file, &exported, &dir, &reference.header, &["a=2"]);
+    let last = table.rows.last().expect("rows")[1];
+    assert!(
+        (last - (-0.5f64).exp()).abs() < 1e-6,
+        "q(1) = {last} with a = 2"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -30,6 +30,18 @@ fn value(repl: &mut Repl, line: &str) -> f64 {
         .unwrap_or_else(|_| panic!("`{line}` gave {text}"))
 }
 
+/// The last run ended at t = 1 with k = 400: q(1) = (1 − cos(ω)) / k with ω = √(k/m) =
+/// 20; the run's tolerance (rtol 1e-6) over three periods leaves a phase error of about
+/// 1e-4 of the range 2/k.
+fn assert_stiff_spring_at_one_second(repl: &mut Repl) {
+    let q = value(repl, "spring.q");
+    let exact = (1.0 - 20f64.cos()) / 400.0;
+    assert!(
+        (q - exact).abs() < 1e-4 * 2.0 / 400.0,
+        "{q} against {exact}"
+    );
+}
+
 /// The largest value of one column of the last run, as `:show` prints it.
 fn shown_max(repl: &mut Repl, column: &str) -> f64 {
     let shown = repl.line(&format!(":show {column}")).text;
@@ -67,17 +79,26 @@ fn a_parameter_set_at_the_prompt_changes_the_next_run() {
     assert_eq!(value(&mut repl, "k/m;"), 100.0);
     assert_eq!(repl.line(":set k = 4*100").text, "k = 400\n");
     assert!(repl.line(":sim 1").text.contains("101 rows"));
-    // q(1) = (1 − cos(ω)) / k with ω = √(k/m) = 20; the run's tolerance (rtol 1e-6) over
-    // three periods leaves a phase error of about 1e-4 of the range 2/k.
-    let q = value(&mut repl, "spring.q");
-    let exact = (1.0 - 20f64.cos()) / 400.0;
-    assert!(
-        (q - exact).abs() < 1e-4 * 2.0 / 400.0,
-        "{q} against {exact}"
-    );
+    assert_stiff_spring_at_one_second(&mut repl);
     // `:show` gives the largest stretch, 2/k, at the first peak π/ω or a later one.
     let max = shown_max(&mut repl, "spring.q");
     assert!((max - 2.0 / 400.0).abs() < 1e-6, "{max}");
+}
+
+/// An element's argument is set at the prompt by its full name, as `--set` sets it: the
+/// spring's compliance 1/400 gives the same run as k = 400 (q(1) = (1 − cos 20)/400).
+#[test]
+fn an_elements_argument_is_set_at_the_prompt() {
+    let (mut repl, _dir) = repl_with(OSCILLATOR);
+    assert_eq!(
+        repl.line(":set spring.C = 1/400").text,
+        "spring.C = 0.0025\n"
+    );
+    assert!(repl.line(":params").text.contains("spring.C = 0.0025"));
+    assert!(repl.line(":sim 1").text.contains("101 rows"));
+    assert_stiff_spring_at_one_second(&mut repl);
+    let refused = repl.line(":set mass.p = 1").text;
+    assert!(refused.contains("has no `p`"), "{refused}");
 }
 
 #[test]
@@ -89,12 +110,7 @@ fn commands_may_be_typed_without_their_colon() {
     assert!(loaded.contains("2 states"), "{loaded}");
     assert_eq!(repl.line("set k = 400").text, "k = 400\n");
     assert!(repl.line("sim").text.contains("101 rows"));
-    let q = value(&mut repl, "spring.q");
-    let exact = (1.0 - 20f64.cos()) / 400.0;
-    assert!(
-        (q - exact).abs() < 1e-4 * 2.0 / 400.0,
-        "{q} against {exact}"
-    );
+    assert_stiff_spring_at_one_second(&mut repl);
     assert!(repl.line("help").text.contains(":load FILE"));
     assert_eq!(repl.prompt(), "bgl> ");
     // A name of the model's stays a name: a parameter called `check` is evaluated.
