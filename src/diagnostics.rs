@@ -37,6 +37,7 @@ pub mod code {
     pub const UNITS: Code = Code::warning(218);
     pub const BAD_UNIT: Code = Code::warning(219);
     pub const JUMP: Code = Code::warning(220);
+    pub const NOTHING_TO_SHOW: Code = Code::warning(221);
     pub const PORT: Code = Code::model(308);
 
     pub const UNKNOWN_BOND_END: Code = Code::model(301);
@@ -107,6 +108,7 @@ pub mod code {
         UNITS,
         BAD_UNIT,
         JUMP,
+        NOTHING_TO_SHOW,
         PORT,
         UNKNOWN_BOND_END,
         BOND_TO_PARAMETER,

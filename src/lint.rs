@@ -27,6 +27,38 @@ pub fn lint(
     warnings
 }
 
+/// A model without states or outputs: a run would show time alone, since the columns
+/// are the states and the outputs (a resistive divider's currents are not among them).
+pub fn nothing_to_show(model: &Model, states: usize) -> Option<Diagnostic> {
+    if states > 0 || !model.outputs.is_empty() {
+        return None;
+    }
+    let g = &model.graph;
+    // A resistor's if there is one: what a network of them is built to find.
+    let elements = || g.nodes().map(|n| g.node(n));
+    let element = elements()
+        .find(|n| n.element() == Some(crate::graph::ElementKind::R))
+        .or_else(|| elements().find(|n| n.element().is_some()))
+        .map_or("r", |n| n.name.as_str());
+    Some(
+        Diagnostic::warning(
+            code::NOTHING_TO_SHOW,
+            format!(
+                "`{}` has no states and no outputs: a run's columns would be time alone",
+                model.name
+            ),
+        )
+        .primary(
+            model.name_span,
+            "nothing here changes in time or is an output",
+        )
+        .help(format!(
+            "declare what you want to see as an output: `output Real i = {element}.f;` (its \
+             flow) or `{element}.e` (its effort)"
+        )),
+    )
+}
+
 /// Parameters, inputs and tables that no law, start value, output, state, limit, stop
 /// condition, setting or other parameter reads.
 fn unused(model: &Model, tree: &ast::Model, file: FileId) -> Vec<Diagnostic> {

@@ -153,6 +153,7 @@ fn stages(
     if let Some(tree) = ast.models.first() {
         warnings.extend(crate::lint::lint(&model, &causality, tree, file));
     }
+    warnings.extend(crate::lint::nothing_to_show(&model, equations.states.len()));
     Ok(Analysis {
         file,
         warnings,
