@@ -421,6 +421,29 @@ impl Session {
         Ok(())
     }
 
+    /// Each state's rate, `der(x)`, at `time` with the states at `states` (in the order of
+    /// [`Session::columns`]) and the parameters as they now stand: what the model's
+    /// equations give there. NaN for a rate that reads an algebraic unknown (a DAE's,
+    /// which a run's columns do not hold).
+    pub fn rates(&self, time: f64, states: &[f64]) -> Result<Vec<f64>> {
+        let a = self.analysis()?;
+        let eqs = &a.equations;
+        let mut values = a
+            .model
+            .constant_values(&self.overrides_by_index(a))
+            .map_err(|d| vec![d])?;
+        values.resize(eqs.symbols.len(), f64::NAN);
+        for (s, x) in eqs.states.iter().zip(states) {
+            values[s.sym.0 as usize] = *x;
+        }
+        for (i, v) in values.iter_mut().enumerate() {
+            if eqs.symbols.kind(crate::symbolic::Sym(i as u32)) == crate::model::SymKind::Time {
+                *v = time;
+            }
+        }
+        Ok(eqs.rhs_full.iter().map(|e| e.eval(&values)).collect())
+    }
+
     /// Every parameter's value as it now stands, in declaration order.
     pub fn parameters(&self) -> Result<Vec<(String, f64)>> {
         let a = self.analysis()?;

@@ -15,22 +15,13 @@ pub fn evaluate(e: &Expr, names: &[(String, f64)]) -> Result<f64, Diagnostic> {
             match names.iter().rev().find(|(n, _)| *n == name) {
                 Some((_, v)) => *v,
                 None => {
-                    let hint = match closest(&name, names.iter().map(|(n, _)| n.as_str())) {
-                        Some(c) => format!("did you mean `{c}`?"),
-                        None => {
-                            "parameters are known, and after `:sim` the run's columns at its end"
-                                .to_string()
-                        }
-                    };
-                    return Err(Diagnostic::error(
-                        code::UNKNOWN_NAME,
-                        format!("`{name}` has no value here"),
-                    )
-                    .primary(
+                    return Err(no_value(
+                        &name,
                         path_span(path),
                         "not a parameter or a column of the last run",
-                    )
-                    .help(hint));
+                        names.iter().map(|(n, _)| n.as_str()),
+                        "parameters are known, and after `:sim` the run's columns at its end",
+                    ))
                 }
             }
         }
@@ -61,6 +52,42 @@ pub fn evaluate(e: &Expr, names: &[(String, f64)]) -> Result<f64, Diagnostic> {
                 value(b)?
             }
         }
+        // A state's rate at the last run's end, `der(mass.p)`.
+        ExprKind::Call(f, args) if f.name == "der" => {
+            let [Expr {
+                kind: ExprKind::Name(path),
+                span,
+            }] = &args[..]
+            else {
+                return Err(Diagnostic::error(code::BAD_CALL, "`der` takes one state's name")
+                    .primary(f.span, "not a state's name")
+                    .help("write `der(mass.p)` for the rate of the state `mass.p` at the last run's end"));
+            };
+            let name = format!("der({})", dotted(path));
+            match names.iter().rev().find(|(n, _)| *n == name) {
+                Some((_, v)) if v.is_nan() => {
+                    return Err(Diagnostic::error(
+                        code::UNKNOWN_NAME,
+                        format!(
+                        "`{name}` reads the model's algebraic unknowns, which a run does not keep"
+                    ),
+                    )
+                    .primary(*span, "a state of a DAE")
+                    .help("declare an output of what you want to see, and `:sim` again"))
+                }
+                Some((_, v)) => *v,
+                None => {
+                    let rates = names.iter().filter(|(n, _)| n.starts_with("der("));
+                    return Err(no_value(
+                        &name,
+                        *span,
+                        "not a state of the last run",
+                        rates.map(|(n, _)| n.as_str()),
+                        "after `:sim`, `der(x)` is the rate of the state x at the run's end",
+                    ));
+                }
+            }
+        }
         ExprKind::Call(f, args) => {
             let values = args.iter().map(value).collect::<Result<Vec<_>, _>>()?;
             let func = Func::from_name(&f.name).filter(|g| g.arity() == args.len());
@@ -88,4 +115,21 @@ pub fn evaluate(e: &Expr, names: &[(String, f64)]) -> Result<f64, Diagnostic> {
             .help("the run keeps the states and outputs: `:show` lists them"))
         }
     })
+}
+
+/// `name` has no value at the prompt: the closest of `known`, or `otherwise`.
+fn no_value<'a>(
+    name: &str,
+    span: crate::source::Span,
+    label: &str,
+    known: impl Iterator<Item = &'a str>,
+    otherwise: &str,
+) -> Diagnostic {
+    let hint = match closest(name, known) {
+        Some(c) => format!("did you mean `{c}`?"),
+        None => otherwise.to_string(),
+    };
+    Diagnostic::error(code::UNKNOWN_NAME, format!("`{name}` has no value here"))
+        .primary(span, label)
+        .help(hint)
 }

@@ -671,6 +671,10 @@ impl Repl {
             if let (Some(t), Some(row)) = (run.times.last(), run.rows.last()) {
                 names.push(("time".to_string(), *t));
                 names.extend(run.names.iter().cloned().zip(row.iter().copied()));
+                // `der(x)`: each state's rate there.
+                let rates = self.session.rates(*t, row).unwrap_or_default();
+                let states = run.names.iter().zip(rates);
+                names.extend(states.map(|(n, r)| (format!("der({n})"), r)));
             }
         }
         let expr = self.session.parse_expression(text)?;
@@ -782,7 +786,8 @@ fn help(command: &str) -> String {
     out.push_str(
         "Declarations change the model: `R leak(R = 1e4);`, `bond v -> leak;`.\n\
          A model typed whole, `model Name` to `end Name;`, replaces the one loaded.\n\
-         An expression is evaluated: `k/m`, or `mass.p/m` at the end of the last run.\n",
+         An expression is evaluated: `k/m`, or `mass.p/m` and the rate `der(mass.p)` at\n\
+         the end of the last run.\n",
     );
     out
 }
@@ -808,6 +813,13 @@ fn looks_like_declaration(line: &str) -> bool {
         .split(|c: char| !(c.is_alphanumeric() || c == '_' || c == '.'))
         .next()
         .unwrap_or("");
+    // `der(x) = …;` declares a rate; `der(x)` alone asks for the last run's.
+    if first_word == "der" {
+        let after = line
+            .split_once(')')
+            .map_or("", |(_, rest)| rest.trim_start());
+        return after.starts_with('=') && !after.starts_with("==");
+    }
     if KEYWORDS.contains(&first_word) {
         return true;
     }

@@ -101,6 +101,35 @@ fn an_elements_argument_is_set_at_the_prompt() {
     assert!(refused.contains("has no `p`"), "{refused}");
 }
 
+/// `der(x)` at the prompt is the rate of the state x at the last run's end, as the
+/// model's equations give it (checked against the same balance typed by hand: the push
+/// of 1 less the spring's k·q moves the mass, whose velocity p/m stretches the spring);
+/// `der(x) = …;` still declares one.
+#[test]
+fn a_states_rate_is_asked_for_with_der() {
+    let (mut repl, _dir) = repl_with(OSCILLATOR);
+    assert!(repl.line(":sim 1").text.contains("101 rows"));
+    let pairs = [
+        ("der(mass.p)", "1 - k*spring.q"),
+        ("der(spring.q)", "mass.p/m"),
+    ];
+    for (rate, balance) in pairs {
+        let (got, expected) = (value(&mut repl, rate), value(&mut repl, balance));
+        assert!(
+            (got - expected).abs() <= 1e-12 * expected.abs().max(1.0),
+            "{rate} = {got}, {balance} = {expected}"
+        );
+    }
+    let unknown = repl.line("der(mass.q)").text;
+    assert!(unknown.contains("did you mean `der(mass.p)`?"), "{unknown}");
+    // A declared state and its rate: x = 2·t.
+    repl.line("state Real x(start = 0);");
+    repl.line("der(x) = 2;");
+    assert!(repl.line(":sim 1").text.contains("101 rows"));
+    assert!((value(&mut repl, "x") - 2.0).abs() < 1e-9);
+    assert_eq!(value(&mut repl, "der(x)"), 2.0);
+}
+
 #[test]
 fn commands_may_be_typed_without_their_colon() {
     let (mut repl, dir) = repl_with(OSCILLATOR);
