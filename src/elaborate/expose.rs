@@ -82,7 +82,13 @@ fn expose_one(model: &mut Model, name: &str, library: &Library) -> Found {
     let given = element.args.iter().position(|a| a.name.name == argument);
     let kind = ElementKind::from_name(&type_name);
     let component = library.resolve(&type_name, "", &imports);
-    if given.is_none() {
+    // A storage element's start value not given is zero.
+    let start = match kind {
+        Some(ElementKind::I) => "p0",
+        Some(ElementKind::C) => "q0",
+        _ => "",
+    };
+    if given.is_none() && argument != start {
         let names: Vec<&str> = match (kind, &component) {
             (Some(_), _) => element.args.iter().map(|a| a.name.name.as_str()).collect(),
             (None, Some((_, c))) => own_parameters(c).map(|p| p.name.name.as_str()).collect(),
@@ -94,7 +100,7 @@ fn expose_one(model: &mut Model, name: &str, library: &Library) -> Found {
                 _ => {
                     let a = super::article(&type_name);
                     let a = a.split(' ').next().unwrap_or("a");
-                    format!("`{owner}` is {a} `{type_name}` element, which")
+                    format!("`{owner}` is {a} `{type_name}` element given no `{argument}`")
                 }
             };
             let hint = match crate::diagnostics::closest(argument, names.iter().copied()) {
@@ -102,12 +108,13 @@ fn expose_one(model: &mut Model, name: &str, library: &Library) -> Found {
                 None if names.is_empty() => format!("`{owner}` has nothing to set"),
                 None => format!("it takes {}", crate::diagnostics::listing(&names)),
             };
-            let d = Diagnostic::error(
-                code::USAGE,
-                format!("`{name}` is not a parameter: {what} has no `{argument}`"),
-            )
-            .primary(element.span, "declared here")
-            .help(hint);
+            let what = match kind {
+                Some(_) => what,
+                None => format!("{what} has no `{argument}`"),
+            };
+            let d = Diagnostic::error(code::USAGE, format!("`{name}` is not a parameter: {what}"))
+                .primary(element.span, "declared here")
+                .help(hint);
             return Found::Refused(d);
         }
     }
@@ -119,6 +126,14 @@ fn expose_one(model: &mut Model, name: &str, library: &Library) -> Found {
             let (unit, doc) = declared.map_or((None, None), |p| (p.unit.clone(), p.doc.clone()));
             (value, unit, doc)
         }
+        None if kind.is_some() => (
+            Expr {
+                kind: ExprKind::Number(0.0),
+                span: element.name.span,
+            },
+            None,
+            None,
+        ),
         None => {
             let Some(p) = declared else {
                 return Found::No;

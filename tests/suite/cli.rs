@@ -1604,7 +1604,7 @@ fn set_reaches_an_elements_argument() {
     assert_eq!(o.status.code(), Some(2));
     let err = common::stderr(&o);
     assert!(
-        err.contains("`mass` is an `I` element, which has no `X`"),
+        err.contains("`mass` is an `I` element given no `X`"),
         "{err}"
     );
     assert!(err.contains("did you mean `mass.I`?"), "{err}");

@@ -377,9 +377,9 @@ fn instance_arguments_are_set_like_parameters() {
     assert_eq!(final_velocity(&again), final_velocity(&session));
 }
 
-/// An element's law and start value are arguments too (`--set spring.C=…` as in
-/// 20-sim), and a sweep over them compiles once: each run's final displacement is the
-/// closed form q0·cos(t/√(I·C)). At rtol 1e-10 and atol 1e-12 on an amplitude of 1e-3
+/// An element's law and start values (given or not) are arguments too (`--set
+/// spring.C=…` as in 20-sim), and a sweep over them compiles once: each run's final
+/// displacement is the closed form. At rtol 1e-10 and atol 1e-12 on an amplitude of 1e-3
 /// the error is 2.7e-8 of q0 after 1.6 periods; 1e-6 leaves a margin, and a wrong period
 /// would be off by a large part of the amplitude.
 #[test]
@@ -397,6 +397,8 @@ end Oscillator;
         "mass.I=1,4".to_string(),
         "spring.C=0.01".to_string(),
         "spring.q0=1e-3,2e-3".to_string(),
+        // Not given: the mass starts at rest unless set.
+        "mass.p0=0,1e-3".to_string(),
     ];
     let summaries = ["final:spring.q".to_string()];
     let spec = bgl::study::Spec {
@@ -404,6 +406,11 @@ end Oscillator;
         summaries: &summaries,
         ..bgl::study::Spec::default()
     };
+    // The mass's start momentum, not given, is set from zero: 2 gives the spring's
+    // q = p0·√(C/I)·sin(t/√(IC)) on top.
+    session
+        .set("mass.p0", 0.0)
+        .expect("a start value not given");
     let plan = session.sweep_plan(&spec).expect("a plan");
     let mut got = Vec::new();
     session
@@ -412,12 +419,14 @@ end Oscillator;
             true
         })
         .expect("the sweep");
-    assert_eq!(got.len(), 4);
+    assert_eq!(got.len(), 8);
     for (point, q) in got {
-        let [i, c, q0] = point[..] else {
-            panic!("three axes: {point:?}")
+        let [i, c, q0, p0] = point[..] else {
+            panic!("four axes: {point:?}")
         };
-        let expected = q0 * (1.0 / (i * c).sqrt()).cos();
+        // q' = p/I, p' = -q/C: q = q0·cos(ωt) + p0/(Iω)·sin(ωt), ω = 1/√(IC), t = 1.
+        let omega = 1.0 / (i * c).sqrt();
+        let expected = q0 * omega.cos() + p0 / (i * omega) * omega.sin();
         assert!(
             (q - expected).abs() < 1e-6 * q0,
             "{point:?}: {q} against {expected}"

@@ -98,7 +98,7 @@ fn an_elements_argument_is_set_at_the_prompt() {
     assert!(repl.line(":sim 1").text.contains("101 rows"));
     assert_stiff_spring_at_one_second(&mut repl);
     let refused = repl.line(":set mass.p = 1").text;
-    assert!(refused.contains("has no `p`"), "{refused}");
+    assert!(refused.contains("given no `p`"), "{refused}");
 }
 
 /// `der(x)` at the prompt is the rate of the state x at the last run's end, as the
