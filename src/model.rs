@@ -198,7 +198,20 @@ impl Model {
     /// [`crate::elaborate::expose`]).
     pub fn not_a_parameter(&self, name: &str) -> Diagnostic {
         let names: Vec<&str> = self.parameters.iter().map(|p| p.name.as_str()).collect();
-        let hint = match closest(name, names.iter().copied()) {
+        // The model's own elements' laws may be meant too (`sprng.C`: `spring.C`).
+        let g = &self.graph;
+        let laws: Vec<String> = g
+            .nodes()
+            .map(|n| g.node(n))
+            .filter(|n| !n.name.contains('.'))
+            .filter_map(|n| {
+                let (kind, law) = (n.element()?, n.law()?);
+                let (argument, _, _) = kind.laws().iter().find(|(_, f, _)| *f == law.form)?;
+                Some(format!("{}.{argument}", n.name))
+            })
+            .collect();
+        let candidates = names.iter().copied().chain(laws.iter().map(String::as_str));
+        let hint = match closest(name, candidates) {
             Some(c) => format!("did you mean `{c}`?"),
             None if names.is_empty() => "this model has no parameters".to_string(),
             None => format!("the parameters are {}", crate::diagnostics::listing(&names)),

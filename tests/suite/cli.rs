@@ -1568,7 +1568,7 @@ fn an_instances_argument_is_set_as_the_parameter_it_is_given() {
 /// `--set` reaches an element's argument by its full name: the spring's compliance set
 /// to 0.01 leaves the mass at rest at F·C = 0.1 m once the damping (b/2m = 1/s) has
 /// taken the swing out by t = 60 (e^-60); an argument the element does not take is a
-/// usage error that names the one it does.
+/// usage error that names the one it does, and a misspelt element the law meant.
 #[test]
 fn set_reaches_an_elements_argument() {
     let o = common::bgl(&[
@@ -1609,4 +1609,17 @@ fn set_reaches_an_elements_argument() {
     );
     assert!(err.contains("did you mean `mass.I`?"), "{err}");
     assert!(common::stdout(&o).is_empty());
+    // A misspelt element is matched against the laws as well as the parameters.
+    let o = common::bgl(&[
+        "simulate",
+        "examples/mass_spring_damper.bgl",
+        "--set",
+        "sprng.C=1",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        common::stderr(&o).contains("did you mean `spring.C`?"),
+        "{}",
+        common::stderr(&o)
+    );
 }
