@@ -94,10 +94,10 @@ fn stages(
     libraries: &[(FileId, ast::File)],
     energy: bool,
 ) -> Result<Analysis> {
-    let mut components = Library::default();
+    // The model's own file may define components too, after the libraries'.
+    let components = Library::of(libraries, &ast.components);
     let mut defined: HashMap<&str, Span> = HashMap::default();
     let mut warnings = Vec::new();
-    // The model's own file may define components too, after the libraries'.
     let all = libraries
         .iter()
         .flat_map(|(_, f)| &f.components)
@@ -114,7 +114,6 @@ fn stages(
                 .help("give your component another name, or put it in a package of your own"),
             );
         }
-        components.add(name, c);
     }
     // A failure keeps the warnings: a shadowed component may be why.
     let with_warnings = |mut errors: Vec<Diagnostic>| {

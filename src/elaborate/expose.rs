@@ -31,28 +31,33 @@ pub fn expose(
     names: &[&str],
     libraries: &[(FileId, ast::File)],
 ) -> Result<(), Diagnostic> {
-    let (components, model) = (&tree.components, tree.models.first_mut());
-    let Some(model) = model else { return Ok(()) };
-    let mut library = Library::default();
-    let all = libraries.iter().flat_map(|(_, f)| &f.components);
-    for (name, c) in all.chain(components) {
-        library.add(name, c);
-    }
-    for name in names {
-        if let Found::Refused(d) = expose_one(model, name, &library) {
-            return Err(d);
-        }
-    }
-    Ok(())
+    expose_each(tree, names.iter().copied(), libraries, true)
 }
 
 /// The same for names that were made parameters before the model changed: those that
-/// are no longer arguments (their instance removed) are left out.
+/// are no longer arguments (their instance removed) are left out, with their values.
 pub fn expose_again(tree: &mut ast::File, names: &[String], libraries: &[(FileId, ast::File)]) {
+    let _ = expose_each(tree, names.iter().map(String::as_str), libraries, false);
+}
+
+/// Exposes each name; a refusal ends it with its error when `refusals` is set, and is
+/// passed over otherwise.
+fn expose_each<'n>(
+    tree: &mut ast::File,
+    names: impl Iterator<Item = &'n str>,
+    libraries: &[(FileId, ast::File)],
+    refusals: bool,
+) -> Result<(), Diagnostic> {
+    let (components, model) = (&tree.components, tree.models.first_mut());
+    let Some(model) = model else { return Ok(()) };
+    let library = Library::of(libraries, components);
     for name in names {
-        // A name that can no longer be made a parameter is dropped with its value.
-        let _ = expose(tree, &[name.as_str()], libraries);
+        match expose_one(model, name, &library) {
+            Found::Refused(d) if refusals => return Err(d),
+            _ => {}
+        }
     }
+    Ok(())
 }
 
 fn expose_one(model: &mut Model, name: &str, library: &Library) -> Found {

@@ -7,7 +7,7 @@
 use crate::diagnostics::closest;
 use crate::diagnostics::{code, Diagnostic};
 use crate::graph::ElementKind;
-use crate::source::Span;
+use crate::source::{FileId, Span};
 use crate::syntax::ast::{
     self, Expr, ExprKind, Ident, Import, JunctionDecl, JunctionKind, Model, Statement,
 };
@@ -21,6 +21,17 @@ pub struct Library<'a> {
 }
 
 impl<'a> Library<'a> {
+    /// The components of the libraries' files, then `own` (a model file's): where two
+    /// have one name, the later is used.
+    pub fn of(libraries: &'a [(FileId, ast::File)], own: &'a [(String, Model)]) -> Library<'a> {
+        let mut library = Library::default();
+        let all = libraries.iter().flat_map(|(_, f)| &f.components);
+        for (name, c) in all.chain(own) {
+            library.add(name, c);
+        }
+        library
+    }
+
     pub fn add(&mut self, qualified: &str, component: &'a Model) {
         self.components.insert(qualified.to_string(), component);
     }

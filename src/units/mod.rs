@@ -1250,12 +1250,7 @@ mod tests {
             crate::library::STANDARD.len(),
             "every file parses"
         );
-        let mut library = Library::default();
-        for (_, file) in &libraries {
-            for (name, component) in &file.components {
-                library.add(name, component);
-            }
-        }
+        let library = Library::of(&libraries, &[]);
         for (id, file) in &libraries {
             let (warnings, _) = check(file, *id, &library);
             let text: Vec<String> = warnings.iter().map(|d| d.message.clone()).collect();

@@ -1595,31 +1595,23 @@ fn set_reaches_an_elements_argument() {
         .parse()
         .expect("a number");
     assert!((last - 0.1).abs() < 1e-6, "{out}");
-    let o = common::bgl(&[
-        "simulate",
-        "examples/mass_spring_damper.bgl",
-        "--set",
+    // A usage error (exit 2, nothing on standard output) that says each of `said`.
+    let refused = |set: &str, said: &[&str]| {
+        let o = common::bgl(&["simulate", "examples/mass_spring_damper.bgl", "--set", set]);
+        assert_eq!(o.status.code(), Some(2), "{set}");
+        let err = common::stderr(&o);
+        for s in said {
+            assert!(err.contains(s), "{set}: {err}");
+        }
+        assert!(common::stdout(&o).is_empty(), "{set}");
+    };
+    refused(
         "mass.X=2",
-    ]);
-    assert_eq!(o.status.code(), Some(2));
-    let err = common::stderr(&o);
-    assert!(
-        err.contains("`mass` is an `I` element given no `X`"),
-        "{err}"
+        &[
+            "`mass` is an `I` element given no `X`",
+            "did you mean `mass.I`?",
+        ],
     );
-    assert!(err.contains("did you mean `mass.I`?"), "{err}");
-    assert!(common::stdout(&o).is_empty());
     // A misspelt element is matched against the laws as well as the parameters.
-    let o = common::bgl(&[
-        "simulate",
-        "examples/mass_spring_damper.bgl",
-        "--set",
-        "sprng.C=1",
-    ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        common::stderr(&o).contains("did you mean `spring.C`?"),
-        "{}",
-        common::stderr(&o)
-    );
+    refused("sprng.C=1", &["did you mean `spring.C`?"]);
 }

@@ -206,6 +206,13 @@ fn ode_examples() -> Vec<(String, String)> {
     files
 }
 
+/// The Python with FMPy, where a C compiler builds FMUs too; none (the test says what is
+/// missing and passes over) otherwise.
+fn fmpy_and_cc() -> Option<String> {
+    let python = python_with("fmpy")?;
+    have("cc", &["--version"]).then_some(python)
+}
+
 /// Exports `file` as an FMU, has FMPy validate it (`validate_fmu` must report nothing)
 /// and simulate it with its own CVODE (tests/python/run_fmu.py), with `args` (NAME=VALUE
 /// start values, `--stop T`); returns its table of `columns`.
@@ -251,12 +258,9 @@ fn run_fmu_exported(
 /// actuator (a time event).
 #[test]
 fn fmus_of_the_examples_run_in_fmpy_as_in_bgl() {
-    let Some(python) = python_with("fmpy") else {
+    let Some(python) = fmpy_and_cc() else {
         return;
     };
-    if !have("cc", &["--version"]) {
-        return;
-    }
     for (file, name) in ode_examples() {
         let dir = scratch(&format!("fmu-{name}"));
         let reference = simulated(&file, &[], &dir);
@@ -280,12 +284,9 @@ fn fmus_of_the_examples_run_in_fmpy_as_in_bgl() {
 /// speed and mass on the arresting gear (its start momentum follows from both).
 #[test]
 fn fmu_parameters_set_in_fmpy_follow_bgl() {
-    let Some(python) = python_with("fmpy") else {
+    let Some(python) = fmpy_and_cc() else {
         return;
     };
-    if !have("cc", &["--version"]) {
-        return;
-    }
     let dir = scratch("fmu-parameters");
     let file = "examples/arresting_gear.bgl";
     let set = ["v0=200", "M=180", "--stop", "5"];
@@ -321,12 +322,9 @@ fn fmu_parameters_set_in_fmpy_follow_bgl() {
 /// FMU, which FMPy sets as bgl's `--set` does: the landing gear's tyre stiffer by half.
 #[test]
 fn an_instances_argument_exported_is_a_parameter_of_the_fmu() {
-    let Some(python) = python_with("fmpy") else {
+    let Some(python) = fmpy_and_cc() else {
         return;
     };
-    if !have("cc", &["--version"]) {
-        return;
-    }
     let dir = scratch("fmu-instance-argument");
     let file = "examples/landing_gear_components.bgl";
     let reference = simulated(file, &["--set", "tyre.k=3e5", "--stop", "0.5"], &dir);
@@ -355,12 +353,9 @@ fn an_instances_argument_exported_is_a_parameter_of_the_fmu() {
 /// to 1e-6 (FMPy runs at rtol 1e-10; a wrong a is off by 0.2).
 #[test]
 fn a_bound_parameter_set_on_the_export_keeps_its_value() {
-    let Some(python) = python_with("fmpy") else {
+    let Some(python) = fmpy_and_cc() else {
         return;
     };
-    if !have("cc", &["--version"]) {
-        return;
-    }
     let dir = scratch("fmu-bound-parameter");
     let file = dir.join("bound.bgl");
     std::fs::write(
@@ -636,12 +631,9 @@ fn matlab_exports_take_tstop_and_parameters_and_give_the_matrices() {
 /// Exchange terminates at the event, its rows before it agreeing with bgl's.
 #[test]
 fn fmu_runs_end_at_a_stop_condition() {
-    let Some(python) = python_with("fmpy") else {
+    let Some(python) = fmpy_and_cc() else {
         return;
     };
-    if !have("cc", &["--version"]) {
-        return;
-    }
     let dir = scratch("fmu-stop");
     let file = dir.join("fall.bgl");
     std::fs::write(
