@@ -951,7 +951,18 @@ impl Freezer {
 
     /// `e` with its relations (inner ones first) replaced by their mode symbols.
     pub fn freeze(&mut self, e: &Expr) -> Expr {
-        let inner = e.map_children(&mut |x| self.freeze(x));
+        // Without relations (most laws) it is its own frozen form, shared, not rebuilt.
+        let mut relations = false;
+        e.for_each_node(&mut |x| relations |= matches!(x, Expr::Cmp(..)));
+        if relations {
+            self.freeze_relations(e)
+        } else {
+            e.clone()
+        }
+    }
+
+    fn freeze_relations(&mut self, e: &Expr) -> Expr {
+        let inner = e.map_children(&mut |x| self.freeze_relations(x));
         let Expr::Cmp(op, a, b) = &inner else {
             return inner;
         };
