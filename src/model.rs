@@ -213,7 +213,14 @@ impl Model {
         let candidates = names.iter().copied().chain(laws.iter().map(String::as_str));
         let hint = match closest(name, candidates) {
             Some(c) => format!("did you mean `{c}`?"),
-            None if names.is_empty() => "this model has no parameters".to_string(),
+            None if names.is_empty() && laws.is_empty() => {
+                "this model has no parameters".to_string()
+            }
+            None if names.is_empty() => format!(
+                "this model declares no parameters; its elements' arguments are set by their \
+                 full names: {}",
+                crate::diagnostics::listing(&laws)
+            ),
             None => format!("the parameters are {}", crate::diagnostics::listing(&names)),
         };
         Diagnostic::error(

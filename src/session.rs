@@ -366,9 +366,9 @@ impl Session {
         if !value.is_finite() {
             return Err(Diagnostic::error(
                 code::USAGE,
-                format!("`{value}` is not a finite number"),
+                format!("`{name}` cannot be {value}: a parameter's value is a finite number"),
             )
-            .help("give a parameter a finite value"));
+            .help("give a value between -1.8e308 and 1.8e308, the range of a double"));
         }
         match self.overrides.iter_mut().find(|(n, _)| n == name) {
             Some((_, v)) => *v = value,

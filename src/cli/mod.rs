@@ -423,6 +423,15 @@ fn apply_set(session: &mut Session, set: &[String]) -> Result<(), Outcome> {
                     .help("write for example `--set m1=300` or `--set k=2e4`"),
             ));
         };
+        if !v.is_finite() {
+            return Err(usage(
+                Diagnostic::error(
+                    code::USAGE,
+                    format!("`--set {name}={value}` is not a finite number"),
+                )
+                .help("give a value between -1.8e308 and 1.8e308, the range of a double"),
+            ));
+        }
         // Its label may point into the model (an instance's arguments).
         session
             .set(name, v)

@@ -1614,4 +1614,52 @@ fn set_reaches_an_elements_argument() {
     );
     // A misspelt element is matched against the laws as well as the parameters.
     refused("sprng.C=1", &["did you mean `spring.C`?"]);
+    // A value past the range of a double is named as written, not as the infinity it reads as.
+    refused("k=1e400", &["`--set k=1e400` is not a finite number"]);
+}
+
+/// A model that declares no parameters answers a `--set` name that matches nothing with
+/// the element arguments it can set, rather than with "no parameters" alone; one of them
+/// is then set: the capacitor charged through the resistor, `q = C·e·(1 − e^(−t/RC))`.
+#[test]
+fn a_model_without_parameters_names_the_arguments_it_can_set() {
+    let dir = scratch("no-parameters");
+    let model = dir.join("bare.bgl");
+    std::fs::write(
+        &model,
+        "model Bare Se push(e = 2); C spring(C = 0.5); R drag(R = 1); 1 j;
+         bond push -> j; bond j -> spring; bond j -> drag; end Bare;",
+    )
+    .expect("model");
+    let o = bgl(&["simulate", path(&model), "--set", "zzz=1"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains("declares no parameters"), "{err}");
+    for name in ["push.e", "spring.C", "drag.R"] {
+        assert!(err.contains(name), "{name}: {err}");
+    }
+    let o = bgl(&[
+        "simulate",
+        path(&model),
+        "--set",
+        "spring.C=3",
+        "--stop",
+        "6",
+        "--summary",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = stdout(&o);
+    let last: f64 = out
+        .lines()
+        .find(|l| l.starts_with("spring.q"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse().ok())
+        .expect("a final value");
+    // BDF's global error at rtol 1e-6 stays within a few times rtol: 1e-5 relative.
+    let exact = 3.0 * 2.0 * (1.0 - (-2.0f64).exp());
+    assert!(
+        (last - exact).abs() < 1e-5 * exact,
+        "{last} against {exact}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }
