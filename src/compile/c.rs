@@ -184,6 +184,7 @@ impl Program {
             ("BGL_SLOPES", self.slope_relations.len()),
             ("BGL_RATES", self.rate_relations.len()),
             ("BGL_INPUT_RATES", self.input_rates.len()),
+            ("BGL_CORNER_TABLES", self.corner_tables.len()),
         ];
         for (name, value) in defines {
             let _ = writeln!(out, "#define {name} {value}");
@@ -250,6 +251,21 @@ impl Program {
             c_number(super::MOST_WATCHED_SWITCHES),
             c_number(super::STEPS_PER_INPUT_PERIOD),
         );
+        let mut first = vec![0];
+        for xs in &self.corner_tables {
+            first.push(first.last().unwrap_or(&0) + xs.len());
+        }
+        let _ = writeln!(
+            out,
+            "/* The points of each table read in time, one table after another (table k's from\n   \
+             bgl_corner_first[k]), and the line a*time + c that reads it (a, c from\n   \
+             bgl_corner_lines): its corners are at times (x - c)/a. */\n\
+             static const double bgl_corner_points[] = {{{}}};\n\
+             static const int bgl_corner_first[] = {{{}}};\n",
+            list(&mut self.corner_tables.iter().flatten().map(|x| c_number(*x))),
+            list(&mut first.iter().map(|k| k.to_string())),
+        );
+        self.corners.write_c("bgl_corner_lines", out);
         self.rhs.write_c("bgl_rhs", out);
         self.slopes.write_c("bgl_slopes", out);
         self.rates.write_c("bgl_switch_rates", out);

@@ -50,7 +50,6 @@ pub fn fmu(facts: &Facts, kind: Kind) -> Result<Fmu> {
     let mut source = model_file(facts, &program);
     let guid = guid(&source);
     let nominals = facts.nominals();
-    let breakpoints: Vec<String> = program.breakpoints().iter().map(|t| c_number(*t)).collect();
     let _ = writeln!(
         source,
         "\n#define BGL_GUID \"{guid}\"\n\
@@ -59,11 +58,7 @@ pub fn fmu(facts: &Facts, kind: Kind) -> Result<Fmu> {
          /* Whether each state's start follows from the parameters (initial=\"calculated\"). */\n\
          static const int bgl_start_calculated[] = {{{}}};\n\
          /* Each state's scale, from bgl's run at these parameter values. */\n\
-         static const double bgl_nominals[] = {{{}}};\n\
-         /* Where inputs read from tables in time have corners (at the export's parameter\n   \
-         values): time events. */\n\
-         static const double bgl_breakpoints[] = {{{}}};\n\
-         #define BGL_BREAKPOINTS {}\n",
+         static const double bgl_nominals[] = {{{}}};\n",
         kind.model_exchange() as u8,
         kind.co_simulation() as u8,
         facts
@@ -79,13 +74,6 @@ pub fn fmu(facts: &Facts, kind: Kind) -> Result<Fmu> {
             .chain(["0".to_string()])
             .collect::<Vec<_>>()
             .join(", "),
-        breakpoints
-            .iter()
-            .cloned()
-            .chain(["0".to_string()])
-            .collect::<Vec<_>>()
-            .join(", "),
-        breakpoints.len()
     );
     source.push_str(FMI2);
     source.push_str(FMI2_CS);
@@ -756,8 +744,7 @@ EXPORT fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
         }
     }
     bgl_update_modes(m->in, m->have_before ? m->before : 0, forced);
-    for (i = 0; i < BGL_BREAKPOINTS; i++)
-        if (bgl_breakpoints[i] > t + near && bgl_breakpoints[i] < next) next = bgl_breakpoints[i];
+    next = bgl_next_corner(m->in, t, next);
     info->newDiscreteStatesNeeded = 0;
     info->terminateSimulation = bgl_stopped(m->in);
     info->nominalsOfContinuousStatesChanged = 0;
@@ -934,9 +921,7 @@ static double cs_next_time_event(Instance *m, double t, double until)
     bgl_crossings(m->in, crossing);
     for (i = 0; i < BGL_TIME_RELATIONS; i++)
         if (crossing[2 * i] > t + near && crossing[2 * i] < next) next = crossing[2 * i];
-    for (i = 0; i < BGL_BREAKPOINTS; i++)
-        if (bgl_breakpoints[i] > t + near && bgl_breakpoints[i] < next) next = bgl_breakpoints[i];
-    return next;
+    return bgl_next_corner(m->in, t, next);
 }
 
 /* Whether t is a time event: a corner of a table in time or a relation in time switching.
@@ -949,9 +934,7 @@ static int cs_is_time_event(Instance *m, double t)
     bgl_crossings(m->in, crossing);
     for (i = 0; i < BGL_TIME_RELATIONS; i++)
         if (fabs(crossing[2 * i] - t) <= near) return 1;
-    for (i = 0; i < BGL_BREAKPOINTS; i++)
-        if (fabs(bgl_breakpoints[i] - t) <= near) return 1;
-    return 0;
+    return bgl_at_corner(m->in, t);
 }
 
 /* At a time event: the relations in time that switch here take their new value. */

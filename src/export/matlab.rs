@@ -416,8 +416,9 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
     files
 }
 
-/// Where tables read in time have corners, at the export's parameter values (as the
-/// FMU's are): each ends a segment of the driver's integration.
+/// Where tables read in time have corners, at the export's parameter values (the C
+/// driver and the FMU find theirs from the parameters as set): each ends a segment of the
+/// driver's integration.
 fn corners(facts: &Facts) -> String {
     let program = super::c::program(facts);
     let times = program.as_ref().map_or(&[][..], |p| p.breakpoints());

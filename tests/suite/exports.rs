@@ -799,3 +799,66 @@ end Bump;
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A pulse of flow into a tank, 0.01 s long, that begins between two output times and
+/// `delay` after 5.5 s: the tank ends holding its area, 0.01. The C driver once stepped
+/// straight over it (its Runge–Kutta steps had grown to the output interval over the
+/// still input) and wrote 0 at the end without a word; every driver now ends a step at
+/// each corner of a table read in time, where the parameters as set put it (the FMU's
+/// corners were those of the export's parameter values). The drivers' rtol is 1e-6 of
+/// the 0.01 held: 1e-7 bounds their error with tenfold room.
+#[test]
+fn exports_meet_a_pulse_shorter_than_their_steps_where_the_parameters_put_it() {
+    if !have("cc", &["--version"]) {
+        return;
+    }
+    let dir = scratch("pulse");
+    let file = dir.join("pulse.bgl");
+    std::fs::write(
+        &file,
+        "model Pulse
+  parameter Real delay = 0;
+  table pulse = [0, 0; 5.5, 0; 5.5, 1; 5.51, 1; 5.51, 0; 30, 0];
+  Sf feed(f = interp(pulse, time - delay));
+  C tank(C = 1);
+  bond feed -> tank;
+  experiment(stop = 20, interval = 1);
+end Pulse;
+",
+    )
+    .expect("the model");
+    let file = file.to_string_lossy().into_owned();
+    let held = |table: &Table, at: f64| {
+        let j = table.header.iter().position(|h| h == "tank.q").expect("q");
+        let row = table
+            .rows
+            .iter()
+            .find(|r| (r[0] - at).abs() < 1e-9)
+            .expect("the time");
+        row[j]
+    };
+    let check = |what: &str, table: &Table, delay: f64| {
+        let before = held(table, (5.5 + delay).floor());
+        let after = held(table, (5.5 + delay).ceil());
+        assert!(before.abs() < 1e-7, "{what}: {before} before the pulse");
+        assert!((after - 0.01).abs() < 1e-7, "{what}: {after} after it");
+        assert!(
+            (held(table, 20.0) - 0.01).abs() < 1e-7,
+            "{what}: at the end"
+        );
+    };
+    for delay in [0.0, 3.0] {
+        let set = format!("delay={delay}");
+        let (table, _) = run_c(&file, &dir, &[&set]);
+        check(&format!("the C driver, {set}"), &table, delay);
+        if let Some(python) = python_with("fmpy") {
+            let columns = ["time".to_string(), "tank.q".to_string()];
+            for kind in [&["--cs"][..], &[]] {
+                let args: Vec<&str> = kind.iter().copied().chain([set.as_str()]).collect();
+                let table = run_fmu(&python, &file, &dir, &columns, &args);
+                check(&format!("the FMU {kind:?}, {set}"), &table, delay);
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
