@@ -121,19 +121,19 @@ impl Elaborator {
         let mut storage = HashMap::default();
         for &(e, n, kind) in &d.elements {
             if matches!(kind, ElementKind::I | ElementKind::C) {
-                let var = if kind == ElementKind::I { "p" } else { "q" };
-                storage.insert(
-                    n,
-                    self.symbols
-                        .add(format!("{}.{var}", e.name.name), SymKind::State(n)),
-                );
+                let var = if kind == ElementKind::I { ".p" } else { ".q" };
+                let name = [e.name.name.as_str(), var].concat();
+                storage.insert(n, self.symbols.add(name, SymKind::State(n)));
             }
         }
         let mut bond_vars = HashMap::default();
         for b in graph.bonds() {
             let number = graph.bond(b).number;
-            let effort = self.symbols.add(format!("e{number}"), SymKind::Effort(b));
-            let flow = self.symbols.add(format!("f{number}"), SymKind::Flow(b));
+            // Names of thousands of bonds: put together, not formatted.
+            let mut digits = itoa::Buffer::new();
+            let digits = digits.format(number);
+            let effort = self.symbols.add(["e", digits].concat(), SymKind::Effort(b));
+            let flow = self.symbols.add(["f", digits].concat(), SymKind::Flow(b));
             bond_vars.insert(b, (effort, flow));
         }
 

@@ -105,7 +105,7 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
             .iter()
             .find(|(_, f, _)| *f == law.form)
             .map_or("value", |(a, _, _)| *a);
-        let s = symbols.add(format!("{}.{argument}", node.name), sym_kind);
+        let s = symbols.add([node.name.as_str(), ".", argument].concat(), sym_kind);
         law_sym.insert(n, s);
         definitions.insert(s, value(law.value.clone(), Some(n), true));
     }
@@ -163,7 +163,7 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
         .enumerate()
         .map(|(j, st)| {
             symbols.add(
-                format!("der({})", model.symbols.name(st.sym)),
+                ["der(", model.symbols.name(st.sym), ")"].concat(),
                 SymKind::Rate(j),
             )
         })
