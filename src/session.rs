@@ -568,6 +568,16 @@ impl Session {
             .map(|name| self.parameter_index(a, name))
             .collect::<std::result::Result<Vec<usize>, Diagnostic>>()
             .map_err(|d| vec![d])?;
+        // One parameter named twice would give each of its columns twice.
+        for (k, name) in parameters.iter().enumerate() {
+            if parameters[..k].contains(name) {
+                return Err(vec![Diagnostic::error(
+                    code::USAGE,
+                    format!("`{name}` is named twice"),
+                )
+                .help("name each parameter once")]);
+            }
+        }
         let loaded = self.loaded()?;
         let compiled = match loaded.sensitive.get() {
             Some(c) => c,

@@ -293,6 +293,7 @@ fn the_sensitivity_command_writes_columns_and_a_table_and_refuses_bad_input() {
     let csv = csv.to_str().expect("a path");
     for (args, exit, says) in [
         (vec!["--params", "kk"], 2, "did you mean `k`?"),
+        (vec!["--params", "k,F,k"], 2, "`k` is named twice"),
         (
             vec!["--params", "k", "--of", "t_max:spring.q"],
             2,
