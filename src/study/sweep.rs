@@ -232,13 +232,19 @@ impl Plan {
                 })
                 .collect()
         } else {
-            spec.summaries
-                .iter()
-                .flat_map(|s| s.split(','))
-                .map(str::trim)
-                .filter(|s| !s.is_empty())
-                .map(|s| wanted(s, &columns))
-                .collect::<Result<_, _>>()?
+            let mut all: Vec<Wanted> = Vec::new();
+            let asked = spec.summaries.iter().flat_map(|s| s.split(','));
+            for s in asked.map(str::trim).filter(|s| !s.is_empty()) {
+                let w = wanted(s, &columns)?;
+                // Asked for twice, given once (as `--vars` gives a column once).
+                if !all
+                    .iter()
+                    .any(|a| a.statistic == w.statistic && a.column == w.column)
+                {
+                    all.push(w);
+                }
+            }
+            all
         };
         let runs = match spec.shard {
             None => 0..total,

@@ -121,7 +121,8 @@ fn csv_rows(text: &str) -> Vec<Vec<String>> {
 
 /// Sweeping the stiffness: the greatest stretch is 2/k (the closed form, to the solver's
 /// 1e-6 relative tolerance and the 1 ms output grid: 1e-4 relative is loose), and the
-/// stretch limit fails exactly where 2/k > 0.015, k < 133.3.
+/// stretch limit fails exactly where 2/k > 0.015, k < 133.3. A summary asked for twice is
+/// one column, as `--vars` gives a column once.
 #[test]
 fn a_sweep_of_the_stiffness_matches_the_closed_form_and_the_limit() {
     let dir = scratch("stiffness");
@@ -131,6 +132,8 @@ fn a_sweep_of_the_stiffness_matches_the_closed_form_and_the_limit() {
         &model,
         "--set",
         "k=100:200:5",
+        "--summary",
+        "max:spring.q",
         "--summary",
         "max:spring.q",
     ]);
