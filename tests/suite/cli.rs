@@ -13,6 +13,13 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
+/// Writes the model `text` as `name` in `dir`; its path.
+fn model_in(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let model = dir.join(name);
+    std::fs::write(&model, text).expect("the model");
+    model
+}
+
 fn path(p: &Path) -> &str {
     p.to_str().expect("utf-8 path")
 }
@@ -607,13 +614,12 @@ fn linear_analysis_survives_edge_cases() {
     }
     // A model without states has no modes and a constant frequency response.
     let dir = scratch("stateless");
-    let model = dir.join("divider.bgl");
-    std::fs::write(
-        &model,
+    let model = model_in(
+        &dir,
+        "divider.bgl",
         "model Divider Se s(e = 10); R r1(R = 1); R r2(R = 3); 1 j;
          bond s -> j; bond j -> r1; bond j -> r2; output Real i = r1.f; end Divider;",
-    )
-    .expect("model");
+    );
     let o = bgl(&["modes", path(&model)]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let o = bgl(&[
@@ -1509,13 +1515,12 @@ end Overdamped;"
 #[test]
 fn a_run_without_columns_writes_its_times_alone() {
     let dir = scratch("no-columns");
-    let model = dir.join("fixed.bgl");
-    std::fs::write(
-        &model,
+    let model = model_in(
+        &dir,
+        "fixed.bgl",
         "model Fixed Se s(e = 1); C c1(C = 1); C c2(C = 2); 0 j;
          bond s -> j; bond j -> c1; bond j -> c2; end Fixed;",
-    )
-    .expect("model");
+    );
     let o = bgl(&["simulate", path(&model), "--stop", "1", "--interval", "0.5"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_eq!(stdout(&o), "time\n0\n0.5\n1\n");
@@ -1624,13 +1629,12 @@ fn set_reaches_an_elements_argument() {
 #[test]
 fn a_model_without_parameters_names_the_arguments_it_can_set() {
     let dir = scratch("no-parameters");
-    let model = dir.join("bare.bgl");
-    std::fs::write(
-        &model,
+    let model = model_in(
+        &dir,
+        "bare.bgl",
         "model Bare Se push(e = 2); C spring(C = 0.5); R drag(R = 1); 1 j;
          bond push -> j; bond j -> spring; bond j -> drag; end Bare;",
-    )
-    .expect("model");
+    );
     let o = bgl(&["simulate", path(&model), "--set", "zzz=1"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let err = stderr(&o);

@@ -20,6 +20,13 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
+/// Writes the model `text` as `name` in `dir`; its path, as the commands take it.
+fn model_in(dir: &Path, name: &str, text: &str) -> String {
+    let file = dir.join(name);
+    std::fs::write(&file, text).expect("the model");
+    file.to_string_lossy().into_owned()
+}
+
 pub struct Table {
     pub header: Vec<String>,
     pub rows: Vec<Vec<f64>>,
@@ -357,9 +364,9 @@ fn a_bound_parameter_set_on_the_export_keeps_its_value() {
         return;
     };
     let dir = scratch("fmu-bound-parameter");
-    let file = dir.join("bound.bgl");
-    std::fs::write(
-        &file,
+    let file = model_in(
+        &dir,
+        "bound.bgl",
         "model Bound
   parameter Real b = 1, a = 2*b;
   C c(C = 1, q0 = 1);  R r(R = a);  0 j;
@@ -367,9 +374,7 @@ fn a_bound_parameter_set_on_the_export_keeps_its_value() {
   experiment(stop = 1, interval = 0.5);
 end Bound;
 ",
-    )
-    .expect("the model");
-    let file = file.to_string_lossy().into_owned();
+    );
     let reference = simulated(&file, &["--set", "a=5"], &dir);
     let exported = ["--set", "a=5"];
     let table = run_fmu_exported(&python, &file, &exported, &dir, &reference.header, &[]);
@@ -635,18 +640,16 @@ fn fmu_runs_end_at_a_stop_condition() {
         return;
     };
     let dir = scratch("fmu-stop");
-    let file = dir.join("fall.bgl");
-    std::fs::write(
-        &file,
+    let file = model_in(
+        &dir,
+        "fall.bgl",
         "model Fall \"a mass falling until it has gone 10 m\"\n\
            Se w(e = 9.81); I m(I = 1); 1 v; bond w -> v; bond v -> m;\n\
            state Real x(start = 0); der(x) = m.f;\n\
            stop when x > 10;\n\
            experiment(stop = 5, interval = 0.1);\n\
          end Fall;\n",
-    )
-    .expect("the model");
-    let file = file.to_string_lossy().into_owned();
+    );
     let reference = simulated(&file, &[], &dir);
     let stop = reference.rows.last().expect("rows")[0];
     assert!(
@@ -689,9 +692,7 @@ fn exports_find_a_relation_true_only_between_steps() {
         return;
     }
     let dir = scratch("crest");
-    let file = dir.join("crest.bgl");
-    std::fs::write(&file, super::common::crest_model(4.9, None)).expect("the model");
-    let file = file.to_string_lossy().into_owned();
+    let file = model_in(&dir, "crest.bgl", &super::common::crest_model(4.9, None));
     let reference = |stop: f64| super::common::crest_voltage(4.9, 0.0, stop);
     let last_v = |table: &Table| {
         let j = table.header.iter().position(|h| h == "v").expect("v");
@@ -734,9 +735,9 @@ fn exports_start_afresh_at_a_tables_corner() {
         return;
     }
     let dir = scratch("corner");
-    let file = dir.join("bump.bgl");
-    std::fs::write(
-        &file,
+    let file = model_in(
+        &dir,
+        "bump.bgl",
         "model Bump
   table bump = [0, 0; 1, 0; 1.1, 0.05; 5, 0.05];
   Sf road(f = der(interp(bump, time)));
@@ -747,9 +748,7 @@ fn exports_start_afresh_at_a_tables_corner() {
   experiment(stop = 1.5, interval = 0.5);
 end Bump;
 ",
-    )
-    .expect("the model");
-    let file = file.to_string_lossy().into_owned();
+    );
     // The spring's stretch q = road − body and the body's momentum p:
     // q' = road' − p/m, p' = k·q + c·q'.
     let (k, c, m) = (2e4, 1500.0, 300.0);
@@ -813,9 +812,9 @@ fn exports_meet_a_pulse_shorter_than_their_steps_where_the_parameters_put_it() {
         return;
     }
     let dir = scratch("pulse");
-    let file = dir.join("pulse.bgl");
-    std::fs::write(
-        &file,
+    let file = model_in(
+        &dir,
+        "pulse.bgl",
         "model Pulse
   parameter Real delay = 0;
   table pulse = [0, 0; 5.5, 0; 5.5, 1; 5.51, 1; 5.51, 0; 30, 0];
@@ -825,9 +824,7 @@ fn exports_meet_a_pulse_shorter_than_their_steps_where_the_parameters_put_it() {
   experiment(stop = 20, interval = 1);
 end Pulse;
 ",
-    )
-    .expect("the model");
-    let file = file.to_string_lossy().into_owned();
+    );
     let held = |table: &Table, at: f64| {
         let j = table.header.iter().position(|h| h == "tank.q").expect("q");
         let row = table
