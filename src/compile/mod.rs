@@ -277,12 +277,13 @@ impl Program {
         let driven = rhs.iter().chain(&residuals).any(|e| e.depends_on(time));
         let (slope_relations, slope_exprs, along) = slopes(&gaps, &rhs, n, width, driven);
         let live: Vec<Expr> = relations.iter().map(|r| r.live.clone()).collect();
+        // Slots from time's to the first mode's hold the parameters.
+        let parameter = |s: &Sym| s.0 > width as u32 && (s.0 as usize) < first_mode;
         let (corner_tables, corner_exprs) =
-            time_tables(rhs.iter().chain(&residuals), Sym(width as u32), first_mode);
+            time_tables(rhs.iter().chain(&residuals), Sym(width as u32), &parameter);
         let (rate_relations, rate_exprs) =
             switching_rates(&relations, Sym(width as u32), first_mode);
         let inputs_in_time = rhs.iter().chain(&residuals).enumerate();
-        let parameter = |s: &Sym| s.0 > width as u32 && (s.0 as usize) < first_mode;
         let (_, input_rate_exprs) = sine_rates(inputs_in_time, Sym(width as u32), &parameter);
         let (time_relations, crossing_exprs) =
             time_relations(&relations, Sym(width as u32), first_mode);
@@ -832,13 +833,11 @@ pub fn gap_rate<'e>(gap: &Expr, time: Sym, rate: &dyn Fn(Sym) -> Option<&'e Expr
 /// Every table read at an affine function of time (`interp(road, time)`,
 /// `interp(t, 2*time - a)`), with the `a` and `c` of its argument `a·time + c` (in the
 /// parameters): where it passes its points is known before the run.
-fn time_tables<'a>(
+pub fn time_tables<'a>(
     exprs: impl Iterator<Item = &'a Expr>,
     time: Sym,
-    first_mode: usize,
+    parameter: &dyn Fn(&Sym) -> bool,
 ) -> (Vec<Vec<f64>>, Vec<Expr>) {
-    // Slots from time's to the first mode's hold the parameters.
-    let parameter = |s: &Sym| s.0 > time.0 && (s.0 as usize) < first_mode;
     let mut tables = Vec::new();
     let mut coefficients = Vec::new();
     let mut seen = std::collections::BTreeSet::new();

@@ -12,7 +12,7 @@
 
 use super::{unique_identifiers, Facts};
 use crate::analysis::linearize;
-use crate::compile::{gap_rate, sine_rates, Freezer, Frozen, STEPS_PER_INPUT_PERIOD};
+use crate::compile::{gap_rate, sine_rates, time_tables, Freezer, Frozen, STEPS_PER_INPUT_PERIOD};
 use crate::equations::{naming_of, Style};
 use crate::model::SymKind;
 use crate::symbolic::{format_number, CmpOp, Expr, Printer, Sym};
@@ -266,6 +266,39 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
     f.push_str("end\n");
     files.push((format!("{base}_max_step.m"), f));
 
+    // The corners of tables read in time, from the parameters as set (a table read at
+    // `time - delay` moves with `delay`).
+    let mut f = String::new();
+    header(
+        &mut f,
+        &format!("c = {base}_corners(p)"),
+        "Where tables read in time have corners, in increasing order: each ends a segment of the integration.",
+    );
+    for p in &parameter_syms {
+        let _ = writeln!(f, "{0} = p.{0};", id_of[p]);
+    }
+    let is_constant = |s: &Sym| {
+        parameter_syms.contains(s) || matches!(eqs.symbols.kind(*s), SymKind::Constant(_))
+    };
+    let full: Vec<Expr> = rhs.iter().map(|e| through(e, &laws, &law_values)).collect();
+    let (tables, lines) = time_tables(full.iter(), model.time, &is_constant);
+    let corners: Vec<String> = tables
+        .iter()
+        .zip(lines.chunks(2))
+        .map(|(xs, line)| {
+            let xs = list(xs.iter().map(|x| format_number(*x)));
+            let (a, c) = (printer.print(&line[0]), printer.print(&line[1]));
+            format!("([{xs}] - ({c}))/({a})")
+        })
+        .collect();
+    let _ = writeln!(
+        f,
+        "c = [{}];\nc = unique(c(isfinite(c)));",
+        corners.join(", ")
+    );
+    f.push_str("end\n");
+    files.push((format!("{base}_corners.m"), f));
+
     let mut f = String::new();
     header(
         &mut f,
@@ -416,15 +449,6 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
     files
 }
 
-/// Where tables read in time have corners, at the export's parameter values (the C
-/// driver and the FMU find theirs from the parameters as set): each ends a segment of the
-/// driver's integration.
-fn corners(facts: &Facts) -> String {
-    let program = super::c::program(facts);
-    let times = program.as_ref().map_or(&[][..], |p| p.breakpoints());
-    list(times.iter().map(|t| format_number(*t)))
-}
-
 /// `e` with CAMP-G's law symbols replaced by their laws, to the end.
 fn through(e: &Expr, laws: &[Sym], values: &[Expr]) -> Expr {
     let mut e = e.clone();
@@ -483,7 +507,7 @@ fn driver(facts: &Facts, base: &str, relations: &[Frozen], stops: bool) -> Strin
          t0 = {};\n\
          interval = {};\n\
          relations = {};\n\
-         corners = [{}];  % where tables in time have corners: the solver starts afresh there\n\
+         corners = {base}_corners(p);  % where tables in time have corners: the solver starts afresh there\n\
          rising = [{}];  % each relation's truth after its gap rises through zero\n\
          falling = [{}];\n\
          states = {{{}}};\n\
@@ -495,7 +519,6 @@ fn driver(facts: &Facts, base: &str, relations: &[Frozen], stops: bool) -> Strin
         format_number(x.start),
         format_number(x.interval),
         relations.len(),
-        corners(facts),
         after(1.0),
         after(-1.0),
         names(&mut facts.states.iter().map(|s| s.name.as_str())),

@@ -804,7 +804,8 @@ end Bump;
 /// straight over it (its Runge–Kutta steps had grown to the output interval over the
 /// still input) and wrote 0 at the end without a word; every driver now ends a step at
 /// each corner of a table read in time, where the parameters as set put it (the FMU's
-/// corners were those of the export's parameter values). The drivers' rtol is 1e-6 of
+/// corners, and the MATLAB driver's, were those of the export's parameter values: both
+/// missed the pulse when `delay` was set). The drivers' rtol is 1e-6 of
 /// the 0.01 held: 1e-7 bounds their error with tenfold room.
 #[test]
 fn exports_meet_a_pulse_shorter_than_their_steps_where_the_parameters_put_it() {
@@ -855,6 +856,12 @@ end Pulse;
                 let table = run_fmu(&python, &file, &dir, &columns, &args);
                 check(&format!("the FMU {kind:?}, {set}"), &table, delay);
             }
+        }
+        if have("octave-cli", &["--version"]) {
+            let header: Vec<String> = ["time", "tank.q"].map(String::from).to_vec();
+            let setup = format!("p = Pulse_parameters(struct('delay', {delay}));");
+            let (table, _) = run_octave(&file, &dir, &setup, &header, "element");
+            check(&format!("the MATLAB driver, {set}"), &table, delay);
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
