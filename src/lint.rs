@@ -59,6 +59,53 @@ pub fn nothing_to_show(model: &Model, states: usize) -> Option<Diagnostic> {
     )
 }
 
+/// The names `der(…)` is taken of in the model's own statements.
+fn rates_taken(tree: &ast::Model) -> HashSet<String> {
+    fn visit(e: &ast::Expr, names: &mut HashSet<String>) {
+        match &e.kind {
+            ast::ExprKind::Call(f, args) => {
+                if let [ast::Expr {
+                    kind: ast::ExprKind::Name(path),
+                    ..
+                }] = &args[..]
+                {
+                    if f.name == "der" {
+                        names.insert(ast::dotted(path));
+                    }
+                }
+                args.iter().for_each(|a| visit(a, names));
+            }
+            ast::ExprKind::Neg(a) | ast::ExprKind::Not(a) => visit(a, names),
+            ast::ExprKind::Binary(_, a, b) => {
+                visit(a, names);
+                visit(b, names);
+            }
+            ast::ExprKind::If(c, a, b) => {
+                visit(c, names);
+                visit(a, names);
+                visit(b, names);
+            }
+            ast::ExprKind::Number(_) | ast::ExprKind::Name(_) | ast::ExprKind::BondVar(..) => {}
+        }
+    }
+    let mut names = HashSet::new();
+    let args = |args: &[ast::Argument], names: &mut HashSet<String>| {
+        args.iter().for_each(|a| visit(&a.value, names))
+    };
+    for st in &tree.statements {
+        match st {
+            ast::Statement::Element(e) => args(&e.args, &mut names),
+            ast::Statement::State(x) => args(&x.args, &mut names),
+            ast::Statement::Output(o) | ast::Statement::Input(o) => visit(&o.value, &mut names),
+            ast::Statement::Der(d) => visit(&d.value, &mut names),
+            ast::Statement::StopWhen(x) => visit(&x.condition, &mut names),
+            ast::Statement::Assert(x) => visit(&x.condition, &mut names),
+            _ => {}
+        }
+    }
+    names
+}
+
 /// Parameters, inputs and tables that no law, start value, output, state, limit, stop
 /// condition, setting or other parameter reads.
 fn unused(model: &Model, tree: &ast::Model, file: FileId) -> Vec<Diagnostic> {
@@ -113,11 +160,14 @@ fn unused(model: &Model, tree: &ast::Model, file: FileId) -> Vec<Diagnostic> {
             .help("use it in a law, or remove it")
         })
         .collect();
+    // `der(road)` is the rate of the input's expression, in which `road` itself is gone.
+    let rates = rates_taken(tree);
     warnings.extend(
         model
             .inputs
             .iter()
             .filter(|i| own(i.span, &i.name) && !read.contains(&i.sym))
+            .filter(|i| !rates.contains(i.name.as_str()))
             .map(|i| {
                 Diagnostic::warning(code::UNUSED, format!("input `{}` is never used", i.name))
                     .primary(i.span, "declared here, read by no law")
