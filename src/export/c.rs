@@ -449,7 +449,7 @@ int main(int argc, char **argv)
     double t = bgl_start_time, stop = bgl_stop_time, interval = bgl_interval;
     double rtol = bgl_tolerance, atol = -1, h, next;
     double x[N + 1], trial[N + 1], lower[N + 1], before[BGL_RELATIONS + 1];
-    double slope[BGL_SLOPES + 1], largest;
+    double slope[BGL_SLOPES + 1], largest, corner = -INFINITY;
     int check = 0, i, watched[BGL_SLOPES + 1];
     long steps = 0, outputs = 0;
     bgl_defaults(in);
@@ -496,10 +496,11 @@ int main(int argc, char **argv)
     h = interval * 1e-3;
     next = t + interval;
     while (t < stop) {
-        double target = next < stop ? next : stop, err, peak = 0.0, reach, corner;
+        double target = next < stop ? next : stop, err, peak = 0.0, reach;
         int last = 0, crossed, output = 1;
-        /* A table's corner is stepped to, not over: a pulse shorter than a step is met. */
-        corner = bgl_next_corner(in, t, target);
+        /* A table's corner is stepped to, not over: a pulse shorter than a step is met.
+           The parameters stay as set, so the next corner is sought only once one is past. */
+        if (corner <= t + 1e-12 * fmax(1.0, fabs(t))) corner = bgl_next_corner(in, t, INFINITY);
         if (corner < target) {
             target = corner;
             output = 0;

@@ -234,6 +234,18 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
     f.push_str("end\n");
     files.push((format!("{base}_events.m"), f));
 
+    // The step bound and the tables' corners follow from the parameters alone: functions
+    // of `p`, over the right-hand sides with the laws put in.
+    let parameters_of = |out: &mut String| {
+        for p in &parameter_syms {
+            let _ = writeln!(out, "{0} = p.{0};", id_of[p]);
+        }
+    };
+    let is_constant = |s: &Sym| {
+        parameter_syms.contains(s) || matches!(eqs.symbols.kind(*s), SymKind::Constant(_))
+    };
+    let full: Vec<Expr> = rhs.iter().map(|e| through(e, &laws, &law_values)).collect();
+
     // The largest step: a fraction of the inputs' shortest period, as bgl takes it.
     let mut f = String::new();
     header(
@@ -241,18 +253,12 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
         &format!("h = {base}_max_step(p)"),
         "The largest step: the experiment's, else a fraction of the inputs' shortest period (inf: none).",
     );
-    for p in &parameter_syms {
-        let _ = writeln!(f, "{0} = p.{0};", id_of[p]);
-    }
+    parameters_of(&mut f);
     match facts.experiment.max_step {
         Some(h) => {
             let _ = writeln!(f, "h = {};", format_number(h));
         }
         None => {
-            let is_constant = |s: &Sym| {
-                parameter_syms.contains(s) || matches!(eqs.symbols.kind(*s), SymKind::Constant(_))
-            };
-            let full: Vec<Expr> = rhs.iter().map(|e| through(e, &laws, &law_values)).collect();
             let (_, rates) = sine_rates(full.iter().enumerate(), model.time, &is_constant);
             let rates: Vec<String> = rates.iter().map(|a| printer.print(a)).collect();
             let _ = writeln!(
@@ -274,13 +280,7 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
         &format!("c = {base}_corners(p)"),
         "Where tables read in time have corners, in increasing order: each ends a segment of the integration.",
     );
-    for p in &parameter_syms {
-        let _ = writeln!(f, "{0} = p.{0};", id_of[p]);
-    }
-    let is_constant = |s: &Sym| {
-        parameter_syms.contains(s) || matches!(eqs.symbols.kind(*s), SymKind::Constant(_))
-    };
-    let full: Vec<Expr> = rhs.iter().map(|e| through(e, &laws, &law_values)).collect();
+    parameters_of(&mut f);
     let (tables, lines) = time_tables(full.iter(), model.time, &is_constant);
     let corners: Vec<String> = tables
         .iter()
