@@ -141,16 +141,18 @@ impl Schedule {
         self.lins.len() + self.binaries.len() + self.others.len()
     }
 
-    /// Runs every step on the registers `r`.
+    /// Runs every step on the registers `r`, whose count is a power of two (see
+    /// [`Masked`]).
     pub fn run(&self, r: &mut [f64], tables: &[Arc<Table>]) {
-        self.run_on(&self.loops, r, tables)
+        self.run_on(&self.loops, &mut Masked::new(r), tables)
     }
 
     /// Runs every step, writing the results (registers `first_result + k`) into
     /// `out[k]` instead.
     pub fn run_into(&self, r: &mut [f64], out: &mut [f64], tables: &[Arc<Table>]) {
         let (temporaries, results) = self.loops.split_at(self.results);
-        self.run_on(temporaries, r, tables);
+        let mut r = Masked::new(r);
+        self.run_on(temporaries, &mut r, tables);
         let offset = self.first_result;
         self.run_on(results, &mut Apart { r, out, offset }, tables);
     }
@@ -167,10 +169,14 @@ impl Schedule {
                 Kind::Lin(0) => {
                     for &(dest, a, b) in &self.lins[range] {
                         let (a, b) = (a as usize, b as usize);
-                        let v = self.coefficients[a..b]
+                        let mut terms = self.coefficients[a..b]
                             .iter()
                             .zip(&self.registers[a..b])
-                            .fold(0.0, |acc, (&c, &x)| acc + c * r.get(x));
+                            .map(|(&c, &x)| c * r.get(x));
+                        // From the first term, as the unrolled loops sum (an empty sum
+                        // is 0).
+                        let first = terms.next().unwrap_or(0.0);
+                        let v = terms.fold(first, |acc, t| acc + t);
                         r.set(dest, v);
                     }
                 }
@@ -211,21 +217,40 @@ trait Registers {
     fn set(&mut self, x: Reg, v: f64);
 }
 
-impl Registers for [f64] {
+/// The registers, whose count is a power of two: an index masked by it is in bounds,
+/// which the compiler sees, so that it checks no bounds in the loops (every register a
+/// step names is in range, and masking leaves it as it is).
+struct Masked<'a> {
+    r: &'a mut [f64],
+    mask: usize,
+}
+
+impl<'a> Masked<'a> {
+    #[inline(always)]
+    fn new(r: &'a mut [f64]) -> Masked<'a> {
+        assert!(r.len().is_power_of_two(), "a tape's registers are padded");
+        Masked {
+            mask: r.len() - 1,
+            r,
+        }
+    }
+}
+
+impl Registers for Masked<'_> {
     #[inline(always)]
     fn get(&self, x: Reg) -> f64 {
-        self[x as usize]
+        self.r[x as usize & self.mask]
     }
     #[inline(always)]
     fn set(&mut self, x: Reg, v: f64) {
-        self[x as usize] = v
+        self.r[x as usize & self.mask] = v
     }
 }
 
 /// Operands read from the registers, values written into an output: register
 /// `offset + k` is `out[k]`.
 struct Apart<'a> {
-    r: &'a [f64],
+    r: Masked<'a>,
     out: &'a mut [f64],
     offset: Reg,
 }
@@ -233,7 +258,7 @@ struct Apart<'a> {
 impl Registers for Apart<'_> {
     #[inline(always)]
     fn get(&self, x: Reg) -> f64 {
-        self.r[x as usize]
+        self.r.get(x)
     }
     #[inline(always)]
     fn set(&mut self, x: Reg, v: f64) {
@@ -252,8 +277,9 @@ fn unrolled<const N: usize, R: Registers + ?Sized>(
 ) {
     let (c, x) = (c.as_chunks::<N>().0, x.as_chunks::<N>().0);
     for ((&(dest, ..), c), x) in lins.iter().zip(c).zip(x) {
-        let mut acc = 0.0;
-        for k in 0..N {
+        // From the first term: `0 + c·x` would turn a product of -0 into +0.
+        let mut acc = c[0] * r.get(x[0]);
+        for k in 1..N {
             acc += c[k] * r.get(x[k]);
         }
         r.set(dest, acc);
@@ -304,13 +330,14 @@ mod tests {
                 Kind::Mul
             ]
         );
-        let mut r = [1.5, -2.0, 0.25, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let mut r = [0.0; 16];
+        r[..3].copy_from_slice(&[1.5, -2.0, 0.25]);
         schedule.run(&mut r, &[]);
         let (x0, x1, x2) = (1.5, -2.0, 0.25);
         let r3 = x0 - x1;
         let r6 = 0.5 * r3 + 3.0 * x2;
         assert_eq!(
-            r[3..],
+            r[3..9],
             [
                 r3,
                 2.0 * x0 - x1,
@@ -347,7 +374,8 @@ mod tests {
         }
         let schedule = Schedule::new(&steps, terms, inputs + steps.len(), Reg::MAX);
         let mut r: Vec<f64> = (0..inputs + steps.len()).map(value).collect();
+        r.resize(r.len().next_power_of_two(), 0.0);
         schedule.run(&mut r, &[]);
-        assert_eq!(r[inputs..], expected);
+        assert_eq!(r[inputs..inputs + steps.len()], expected);
     }
 }

@@ -254,7 +254,8 @@ impl Tape {
                 place[x] = (block + k as usize - 1) as Reg;
             }
         }
-        file.resize(block + results.len(), 0.0);
+        // A power of two, so that the schedule's loops check no bounds (see `Masked`).
+        file.resize((block + results.len()).next_power_of_two(), 0.0);
         let moved = |x: Reg| place[x as usize];
         for (dest, step) in &mut steps {
             *dest = moved(*dest);
