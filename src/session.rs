@@ -423,11 +423,28 @@ impl Session {
 
     /// Each state's rate, `der(x)`, at `time` with the states at `states` (in the order of
     /// [`Session::columns`]) and the parameters as they now stand: what the model's
-    /// equations give there. NaN for a rate that reads an algebraic unknown (a DAE's,
-    /// which a run's columns do not hold).
+    /// equations give there. A DAE's algebraic unknowns (which a run's columns do not
+    /// hold) are settled at those states first, from zero as a run starts; every rate is
+    /// NaN where they do not settle.
     pub fn rates(&self, time: f64, states: &[f64]) -> Result<Vec<f64>> {
         let a = self.analysis()?;
         let eqs = &a.equations;
+        if !eqs.algebraic.is_empty() {
+            let pipeline::Prepared {
+                mut program, order, ..
+            } = self.prepare(&SimulationOptions::default())?;
+            let x: Vec<f64> = order
+                .iter()
+                .map(|&k| states.get(k).copied().unwrap_or(f64::NAN))
+                .collect();
+            let mut rates = vec![f64::NAN; order.len()];
+            if let Some(solved) = crate::solve::rates_at(&mut program, time, &x) {
+                for (k, &model) in order.iter().enumerate() {
+                    rates[model] = solved[k];
+                }
+            }
+            return Ok(rates);
+        }
         let mut values = a
             .model
             .constant_values(&self.overrides_by_index(a))

@@ -69,7 +69,7 @@ pub fn evaluate(e: &Expr, names: &[(String, f64)]) -> Result<f64, Diagnostic> {
                     return Err(Diagnostic::error(
                         code::UNKNOWN_NAME,
                         format!(
-                        "`{name}` reads the model's algebraic unknowns, which a run does not keep"
+                        "`{name}` has no value: the model's algebraic unknowns do not settle at the run's end"
                     ),
                     )
                     .primary(*span, "a state of a DAE")

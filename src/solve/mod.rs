@@ -282,6 +282,21 @@ fn without_variables<S: HybridSystem>(
     }
 }
 
+/// The states' rates at time `t` and the states `x` (in the solver's order), a DAE's
+/// algebraic variables settled first from zero, as a run starts; `None` where they do not
+/// settle.
+pub fn rates_at(program: &mut Program, t: f64, x: &[f64]) -> Option<Vec<f64>> {
+    let mut y = x.to_vec();
+    y.resize(program.width(), 0.0);
+    program.init_modes(t, &y, 0.0);
+    if program.m > 0 {
+        newton::settle(program, t, &mut y).ok()?;
+    }
+    let mut rates = vec![0.0; program.n];
+    program.rhs(t, &y, &mut rates);
+    Some(rates)
+}
+
 /// Integrates `program` from the states `y0`, calling `record(t, row)` at every output
 /// time and at a stop, with the states and then the outputs in `row`; `record` answering
 /// `false` ends the run there.
