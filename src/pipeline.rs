@@ -768,7 +768,8 @@ pub fn conclude(analysis: &Analysis, options: &SimulationOptions, ran: Ran) -> R
 }
 
 /// Where a value stopped being a number: the smallest part of the failing state's
-/// equation that is not finite while all its parts are, with the values it read.
+/// equation (or of the algebraic equation that would not settle) that is not finite while
+/// all its parts are, with the values it read.
 fn non_finite_note(
     analysis: &Analysis,
     options: &SimulationOptions,
@@ -776,7 +777,12 @@ fn non_finite_note(
     f: &solve::Failure,
 ) -> Option<String> {
     let eqs = &analysis.equations;
-    let (y, i) = (f.point.as_ref()?, f.state?);
+    let y = f.point.as_ref()?;
+    let equation = match (f.state, f.residual) {
+        (Some(i), _) => eqs.rhs_full.get(i)?,
+        (None, Some((k, _))) => &eqs.algebraic.get(k)?.residual,
+        (None, None) => return None,
+    };
     let mut values = analysis.model.constant_values(&options.overrides).ok()?;
     values.resize(eqs.symbols.len(), f64::NAN);
     for (k, &model_index) in order.iter().enumerate() {
@@ -786,7 +792,7 @@ fn non_finite_note(
         values[alg.sym.0 as usize] = *y.get(order.len() + k)?;
     }
     values[analysis.model.time.0 as usize] = f.time;
-    let culprit = first_non_finite(eqs.rhs_full.get(i)?, &values)?;
+    let culprit = first_non_finite(equation, &values)?;
     let name =
         |s: Sym| equations::naming_of(&analysis.model, &eqs.symbols, equations::Style::Element, s);
     let read: Vec<String> = culprit

@@ -225,7 +225,8 @@ impl<'a, S: DaeSystem> Ida<'a, S> {
         let (n, w) = (system.n(), system.width());
         let mut y_start = y0.to_vec();
         y_start.resize(w, 0.0);
-        settle(system, settings.start, &mut y_start).map_err(|u| unsettled(settings.start, u))?;
+        settle(system, settings.start, &mut y_start)
+            .map_err(|u| unsettled(settings.start, u, &y_start))?;
         let yp_start = rates(system, settings.start, &y_start);
         let ctx = Context::new()?;
         let y = ctx.vector(&y_start)?;
@@ -327,15 +328,22 @@ impl<'a, S: DaeSystem> Ida<'a, S> {
     }
 }
 
-fn unsettled(time: f64, u: Unsettled) -> Failure {
+/// `y` is where Newton's method stopped: kept when a residual there is not a number, so
+/// that the failure can say which part of its equation is not.
+fn unsettled(time: f64, u: Unsettled, y: &[f64]) -> Failure {
     Failure {
         time,
         step: 0.0,
         flag: "no consistent start".to_string(),
-        cause: "Newton's method found no values of the algebraic loop's unknowns that satisfy its equations".to_string(),
+        cause: if u.residual.is_finite() {
+            "Newton's method found no values of the algebraic loop's unknowns that satisfy its equations"
+        } else {
+            "an algebraic loop's equation is not a number there (a division by zero, or a function outside its domain such as the square root of a negative value), so Newton's method cannot settle its unknowns"
+        }
+        .to_string(),
         state: None,
         residual: Some((u.variable, u.residual)),
-        point: None,
+        point: (!u.residual.is_finite()).then(|| y.into()),
     }
 }
 
@@ -393,7 +401,7 @@ impl<S: HybridSystem> Stepper for Ida<'_, S> {
         // from a consistent point.
 
         let mut y = self.y.slice().to_vec();
-        settle(self.data.system, t, &mut y).map_err(|u| unsettled(t, u))?;
+        settle(self.data.system, t, &mut y).map_err(|u| unsettled(t, u, &y))?;
         let yp = rates(self.data.system, t, &y);
         self.y.slice_mut().copy_from_slice(&y);
         self.yp.slice_mut().copy_from_slice(&yp);

@@ -359,6 +359,41 @@ fn writing_to_a_device_writes_through_it() {
     assert!(!meta.is_file(), "/dev/null became a regular file");
 }
 
+/// A nonlinear loop whose equation divides by a parameter set to zero cannot settle at
+/// the start: the failure names the division, not only the residual that is not a number.
+#[test]
+fn an_algebraic_loop_that_divides_by_zero_names_the_division() {
+    let dir = scratch("loop_by_zero");
+    let model = model_in(
+        &dir,
+        "drain.bgl",
+        "model Drain
+  import Hydraulic.*;
+  OpenTank tank(A = 0.5, level0 = 2);
+  Orifice hole(K = 4e7);
+  Pipe line(R = 2e5);
+  Reference out;
+  0 p;
+  bond p -> tank.a;  bond p -> hole.a;  bond hole.b -> line.a;  bond line.b -> out.a;
+end Drain;
+",
+    );
+    let csv = dir.join("out.csv");
+    let o = bgl(&[
+        "simulate",
+        path(&model),
+        "--set",
+        "line.R=0",
+        "-o",
+        path(&csv),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(err.contains("`1/line.R` is inf at t = 0"), "{err}");
+    assert!(err.contains("a division by zero"), "{err}");
+    assert!(!csv.exists());
+}
+
 #[test]
 fn an_algebraic_loop_without_a_solution_says_where_and_how_far_off() {
     let dir = scratch("noroot");
