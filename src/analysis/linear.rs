@@ -22,6 +22,24 @@ pub struct Linear {
     pub d: Vec<Vec<Expr>>,
     /// Whether A, B, C, D depend on the states, time or modes (a nonlinear model).
     pub nonlinear: bool,
+    /// A DAE's algebraic unknowns `z` and the derivatives that eliminate them: then A, B,
+    /// C, D above are the derivatives with `z` held, and [`Linear::numeric`] removes `z`
+    /// at the point, through `0 = g(x, z, u)`.
+    pub algebraic: Option<Box<Eliminated>>,
+}
+
+/// The derivatives by a DAE's algebraic unknowns, and of their equations `0 = g(x, z, u)`:
+/// at a point, `dz = −g_z⁻¹ (g_x dx + g_u du)`, so that `A = f_x − f_z g_z⁻¹ g_x`, and the
+/// same for B, C and D (the implicit function theorem).
+#[derive(Clone, Debug)]
+pub struct Eliminated {
+    pub syms: Vec<Sym>,
+    /// `∂f/∂z`, `∂h/∂z` (the outputs'), and the equations' `∂g/∂x`, `∂g/∂z`, `∂g/∂u`.
+    f_z: Vec<Vec<Expr>>,
+    h_z: Vec<Vec<Expr>>,
+    g_x: Vec<Vec<Expr>>,
+    g_z: Vec<Vec<Expr>>,
+    g_u: Vec<Vec<Expr>>,
 }
 
 /// A, B, C, D at a point.
@@ -69,14 +87,6 @@ fn jacobian(rows: &[Expr], by: &[Sym]) -> Vec<Vec<Expr>> {
 /// In `Style::Element` the moduli are replaced by their laws; in `Style::Campg` they stay.
 pub fn linearize(a: &Analysis, style: Style) -> Result<Linear> {
     let eqs = &a.equations;
-    if !eqs.algebraic.is_empty() {
-        return Err(vec![Diagnostic::error(
-            code::USAGE,
-            "this model is a DAE; linear analysis needs an explicit ODE",
-        )
-        .primary(a.model.name_span, "it has nonlinear algebraic loops")
-        .help("linearise a model without nonlinear loops")]);
-    }
     let state_syms: Vec<Sym> = eqs.states.iter().map(|s| s.sym).collect();
     let depends_on_state = |e: &Expr| {
         e.symbols().iter().any(|s| {
@@ -146,6 +156,22 @@ pub fn linearize(a: &Analysis, style: Style) -> Result<Linear> {
             || has_relation(e)
     });
     let [am, bm, cm, dm] = matrices;
+    let algebraic = (!eqs.algebraic.is_empty()).then(|| {
+        let syms: Vec<Sym> = eqs.algebraic.iter().map(|z| z.sym).collect();
+        let g: Vec<Expr> = eqs
+            .algebraic
+            .iter()
+            .map(|z| substitute(&z.residual_kept))
+            .collect();
+        Box::new(Eliminated {
+            f_z: jacobian(&rhs, &syms),
+            h_z: jacobian(&output_exprs, &syms),
+            g_x: jacobian(&g, &state_syms),
+            g_z: jacobian(&g, &syms),
+            g_u: jacobian(&g, &input_syms),
+            syms,
+        })
+    });
     Ok(Linear {
         states: state_syms.iter().map(|s| name(*s)).collect(),
         inputs: input_syms.iter().map(|s| name(*s)).collect(),
@@ -156,8 +182,24 @@ pub fn linearize(a: &Analysis, style: Style) -> Result<Linear> {
         b: bm,
         c: cm,
         d: dm,
-        nonlinear,
+        // A DAE's matrices are found at a point, where its loop is solved.
+        nonlinear: nonlinear || algebraic.is_some(),
+        algebraic,
     })
+}
+
+/// The symbolic form is an explicit ODE's: a DAE's algebraic unknowns are eliminated
+/// only at a point.
+pub fn symbolic_form(a: &Analysis, lin: &Linear) -> Result<()> {
+    match &lin.algebraic {
+        None => Ok(()),
+        Some(_) => Err(vec![Diagnostic::error(
+            code::USAGE,
+            "this model is a DAE: its linear form is found at an operating point, not symbolically",
+        )
+        .primary(a.model.name_span, "it has nonlinear algebraic loops")
+        .help("leave out --symbolic: the matrices at the point (`--at start`, `--at steady`, `--at t=…`) eliminate the loop's unknowns there")]),
+    }
 }
 
 fn has_relation(e: &Expr) -> bool {
@@ -182,12 +224,32 @@ impl Linear {
         let m = |rows: &Vec<Vec<Expr>>, cols: usize| {
             DMatrix::from_fn(rows.len(), cols, |i, j| rows[i][j].eval(values))
         };
-        Numeric {
-            a: m(&self.a, self.states.len()),
-            b: m(&self.b, self.inputs.len()),
-            c: m(&self.c, self.states.len()),
-            d: m(&self.d, self.inputs.len()),
+        let (n, k) = (self.states.len(), self.inputs.len());
+        let mut num = Numeric {
+            a: m(&self.a, n),
+            b: m(&self.b, k),
+            c: m(&self.c, n),
+            d: m(&self.d, k),
+        };
+        if let Some(z) = &self.algebraic {
+            let w = z.syms.len();
+            // dz = S dx + T du, from g_z dz = −g_x dx − g_u du; NaN where g_z is singular.
+            let g_z = m(&z.g_z, w);
+            let solve = |rhs: DMatrix<f64>| {
+                let cols = rhs.ncols();
+                g_z.clone()
+                    .lu()
+                    .solve(&-rhs)
+                    .unwrap_or_else(|| DMatrix::from_element(w, cols, f64::NAN))
+            };
+            let (s, t) = (solve(m(&z.g_x, n)), solve(m(&z.g_u, k)));
+            let (f_z, h_z) = (m(&z.f_z, w), m(&z.h_z, w));
+            num.a += &f_z * &s;
+            num.b += &f_z * &t;
+            num.c += &h_z * &s;
+            num.d += &h_z * &t;
         }
+        num
     }
 
     pub fn input(&self, name: &str) -> Option<usize> {
@@ -231,18 +293,48 @@ pub fn operating_point(
             let last = run.rows.last().cloned().unwrap_or_default();
             (*t, last[..eqs.states.len()].to_vec())
         }
-        OperatingPoint::Steady => (start, steady_state(a, &values, start, starts)?),
+        OperatingPoint::Steady => (start, steady_state(a, &mut values, start, starts)?),
     };
+    if !matches!(at, OperatingPoint::Steady) {
+        settle(a, &mut values, time, &states)?;
+    }
     fill(a, &mut values, time, &states);
     differentiable(a, &values)?;
     Ok(values)
+}
+
+/// Writes a DAE's algebraic unknowns at time `time` and the states `states` into `values`
+/// (which holds the constants): Newton's method on its loops' equations from zero, on the
+/// compiled program as a run starts.
+fn settle(a: &Analysis, values: &mut [f64], time: f64, states: &[f64]) -> Result<()> {
+    let eqs = &a.equations;
+    if eqs.algebraic.is_empty() {
+        return Ok(());
+    }
+    let compiled = pipeline::compile(a)?;
+    let mut program = compiled.program.clone();
+    program.set_parameters(values);
+    let x: Vec<f64> = compiled.order.iter().map(|&k| states[k]).collect();
+    let Some(y) = crate::solve::settled(&mut program, time, &x) else {
+        return Err(vec![Diagnostic::error(
+            code::NO_STEADY_STATE,
+            "the model's algebraic loops do not settle at the operating point",
+        )
+        .primary(a.model.name_span, "linearised here")
+        .help("Newton's method found no values of the loops' unknowns there: linearise at another point with `--at`")]);
+    };
+    for (z, v) in eqs.algebraic.iter().zip(&y[x.len()..]) {
+        values[z.sym.0 as usize] = *v;
+    }
+    Ok(())
 }
 
 /// A relation exactly on its edge at the point (a slack cable at zero stretch) makes the
 /// model not differentiable there.
 fn differentiable(a: &Analysis, values: &[f64]) -> Result<()> {
     let mut edge = None;
-    for r in &a.equations.rhs_full {
+    let residuals = a.equations.algebraic.iter().map(|z| &z.residual);
+    for r in a.equations.rhs_full.iter().chain(residuals) {
         r.for_each_node(&mut |x| {
             if let Expr::Cmp(_, l, r) = x {
                 if edge.is_none() && l.eval(values) == r.eval(values) {
@@ -277,21 +369,33 @@ fn fill(a: &Analysis, values: &mut [f64], time: f64, states: &[f64]) {
     }
 }
 
-/// Newton's method on `f(x) = 0` with the analytic Jacobian.
-fn steady_state(a: &Analysis, constants: &[f64], time: f64, start: Vec<f64>) -> Result<Vec<f64>> {
+/// Newton's method on `f(x) = 0` with the analytic Jacobian; a DAE's on `f(x, z) = 0`,
+/// `g(x, z) = 0` together, its unknowns `z` settled at the start values first. Leaves
+/// the unknowns' values in `values` (which holds the constants).
+fn steady_state(a: &Analysis, values: &mut [f64], time: f64, start: Vec<f64>) -> Result<Vec<f64>> {
     let eqs = &a.equations;
+    let n = start.len();
     let syms: Vec<Sym> = eqs.states.iter().map(|s| s.sym).collect();
-    let jac = jacobian(&eqs.rhs_full, &syms);
+    let algebraic: Vec<Sym> = eqs.algebraic.iter().map(|z| z.sym).collect();
+    let unknowns: Vec<Sym> = syms.iter().chain(&algebraic).copied().collect();
+    let residuals = eqs.algebraic.iter().map(|z| z.residual.clone());
+    let rows: Vec<Expr> = eqs.rhs_full.iter().cloned().chain(residuals).collect();
+    let jac = jacobian(&rows, &unknowns);
+    settle(a, values, time, &start)?;
     let mut x = start;
-    let mut values = constants.to_vec();
+    x.extend(algebraic.iter().map(|z| values[z.0 as usize]));
     for _ in 0..100 {
-        fill(a, &mut values, time, &x);
-        let f = DVector::from_iterator(x.len(), eqs.rhs_full.iter().map(|r| r.eval(&values)));
+        fill(a, values, time, &x[..n]);
+        for (z, v) in algebraic.iter().zip(&x[n..]) {
+            values[z.0 as usize] = *v;
+        }
+        let f = DVector::from_iterator(x.len(), rows.iter().map(|r| r.eval(values)));
         let scale = 1.0 + x.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         if f.amax() <= 1e-10 * scale {
+            x.truncate(n);
             return Ok(x);
         }
-        let j = DMatrix::from_fn(x.len(), x.len(), |i, k| jac[i][k].eval(&values));
+        let j = DMatrix::from_fn(x.len(), x.len(), |i, k| jac[i][k].eval(values));
         let Some(step) = j.lu().solve(&-f) else { break };
         for (xi, d) in x.iter_mut().zip(step.iter()) {
             *xi += d;

@@ -8,7 +8,8 @@ mod transfer;
 
 pub use frequency::{bode, default_range, first_non_finite, BodePoint};
 pub use linear::{
-    finite, linearize, operating_point, rough_outputs, Linear, Needs, Numeric, OperatingPoint,
+    finite, linearize, operating_point, rough_outputs, symbolic_form, Eliminated, Linear, Needs,
+    Numeric, OperatingPoint,
 };
 pub use step::step_response;
 pub use transfer::{modes, transfer_function, Mode, TransferFunction};

@@ -222,7 +222,11 @@ pub fn linear(args: &LinearArgs, session: &mut Session) -> Outcome {
     let Ok(a) = session.analysis() else {
         return Outcome::ModelError;
     };
-    if !args.symbolic {
+    if args.symbolic {
+        if let Err(d) = analysis::symbolic_form(a, &lin) {
+            return fail(&d, session.sources());
+        }
+    } else {
         let rough: Vec<Diagnostic> = analysis::rough_outputs(&lin, &num)
             .into_iter()
             .map(|o| {
@@ -256,6 +260,11 @@ pub fn tf(args: &TfArgs, session: &mut Session) -> Outcome {
     let Ok(a) = session.analysis() else {
         return Outcome::ModelError;
     };
+    if args.symbolic {
+        if let Err(d) = analysis::symbolic_form(a, &lin) {
+            return fail(&d, session.sources());
+        }
+    }
     let tf = analysis::transfer_function(&lin, &num, i, o, args.symbolic);
     match args.format {
         Format::Text => write_output(None, &report::transfer_text(a, &tf, style)),

@@ -282,16 +282,22 @@ fn without_variables<S: HybridSystem>(
     }
 }
 
-/// The states' rates at time `t` and the states `x` (in the solver's order), a DAE's
-/// algebraic variables settled first from zero, as a run starts; `None` where they do not
-/// settle.
-pub fn rates_at(program: &mut Program, t: f64, x: &[f64]) -> Option<Vec<f64>> {
+/// `y = [x, z]` at time `t` and the states `x` (in the solver's order): a DAE's algebraic
+/// variables settled from zero, as a run starts; `None` where they do not settle.
+pub fn settled(program: &mut Program, t: f64, x: &[f64]) -> Option<Vec<f64>> {
     let mut y = x.to_vec();
     y.resize(program.width(), 0.0);
     program.init_modes(t, &y, 0.0);
     if program.m > 0 {
         newton::settle(program, t, &mut y).ok()?;
     }
+    Some(y)
+}
+
+/// The states' rates at time `t` and the states `x` (in the solver's order), a DAE's
+/// algebraic variables settled first ([`settled`]); `None` where they do not settle.
+pub fn rates_at(program: &mut Program, t: f64, x: &[f64]) -> Option<Vec<f64>> {
+    let y = settled(program, t, x)?;
     let mut rates = vec![0.0; program.n];
     program.rhs(t, &y, &mut rates);
     Some(rates)

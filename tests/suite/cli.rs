@@ -1702,3 +1702,48 @@ fn a_model_without_parameters_names_the_arguments_it_can_set() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A DAE's linear form is numeric: `--symbolic` is a usage error that says why, and its
+/// modes at a point are found (the tank's pole at the steady state, −(ρg/A)/(2K·Q + R)
+/// with Q = 0.01: −0.01962, printed to the digits the table gives).
+#[test]
+fn a_daes_symbolic_linear_form_is_refused_its_numeric_one_given() {
+    let dir = scratch("dae_linear");
+    let model = model_in(
+        &dir,
+        "drain.bgl",
+        "model Drain
+  import Hydraulic.*;
+  OpenTank tank(A = 0.5, level0 = 2);
+  Orifice hole(K = 4e7);
+  Pipe line(R = 2e5);
+  Reference out;
+  Sf feed(f = 0.01);
+  0 p;
+  bond feed -> p;
+  bond p -> tank.a;  bond p -> hole.a;  bond hole.b -> line.a;  bond line.b -> out.a;
+end Drain;
+",
+    );
+    let o = bgl(&["linear", path(&model), "--symbolic"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("this model is a DAE"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("leave out --symbolic"),
+        "{}",
+        stderr(&o)
+    );
+    let o = bgl(&[
+        "tf",
+        path(&model),
+        "--input",
+        "feed.f",
+        "--output",
+        "tank.level",
+        "--symbolic",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let o = bgl(&["modes", path(&model), "--at", "steady"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stdout(&o).contains("-0.01962 "), "{}", stdout(&o));
+}
