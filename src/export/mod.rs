@@ -127,7 +127,8 @@ impl<'a> Facts<'a> {
     ) -> Result<Facts<'a>> {
         let model = &analysis.model;
         let eqs = &analysis.equations;
-        if !eqs.algebraic.is_empty() {
+        // Modelica is acausal: its tools solve the loops' equations as written.
+        if !eqs.algebraic.is_empty() && target != Target::Modelica {
             let names: Vec<&str> = eqs
                 .algebraic
                 .iter()
@@ -145,7 +146,8 @@ impl<'a> Facts<'a> {
             .primary(model.name_span, "a DAE")
             .help(
                 "give a resistor or a storage element on the loop a law that can be solved \
-                 for its input (see `bgl causality`), or simulate it with bgl (IDA)",
+                 for its input (see `bgl causality`), export it to Modelica (`--to \
+                 modelica`), whose tools solve the loop, or simulate it with bgl (IDA)",
             )]);
         }
         let values = model

@@ -2,9 +2,11 @@
 //! (`parameter Real I = M/2`), every state is `der(x) = …` with the bond graph's laws
 //! substituted, relations stay relations (Modelica makes them events, as bgl does), tables
 //! are written out as `if` chains over their segments, and a `stop when` is a `when … then
-//! terminate(…)`. Names that are not Modelica identifiers are quoted: `'plane.p'`.
+//! terminate(…)`. A DAE's algebraic loops are written as their equations, `0 = g(x, z)`,
+//! which the tool solves. Names that are not Modelica identifiers are quoted: `'plane.p'`.
 
 use super::Facts;
+use crate::equations::Style;
 use crate::model::SymKind;
 use crate::symbolic::{format_number, Printer, Sym};
 use std::fmt::Write;
@@ -113,6 +115,16 @@ pub fn file(facts: &Facts) -> (String, String) {
                     text
                 }
             }
+            // A loop's unknown by the element it belongs to (`'hole.orifice.e'`), not its
+            // bond (`e4`).
+            SymKind::Effort(_) | SymKind::Flow(_) if eqs.algebraic.iter().any(|z| z.sym == s) => {
+                modelica_name(&crate::equations::naming_of(
+                    model,
+                    &eqs.symbols,
+                    Style::Element,
+                    s,
+                ))
+            }
             _ => modelica_name(eqs.symbols.name(s)),
         }
     };
@@ -148,6 +160,17 @@ pub fn file(facts: &Facts) -> (String, String) {
             doc(&s.doc)
         );
     }
+    // A DAE's algebraic unknowns, each starting from its consistent value at the start
+    // (as bgl settles it) for the tool's initial solve.
+    let guesses = algebraic_starts(facts);
+    for (z, guess) in eqs.algebraic.iter().zip(&guesses) {
+        let _ = writeln!(
+            out,
+            "  Real {}(start = {});",
+            name_of(z.sym),
+            format_number(*guess)
+        );
+    }
     for o in &facts.outputs {
         let _ = writeln!(
             out,
@@ -164,6 +187,9 @@ pub fn file(facts: &Facts) -> (String, String) {
             modelica_name(&s.name),
             printer.print(rhs)
         );
+    }
+    for z in &eqs.algebraic {
+        let _ = writeln!(out, "  0 = {};", printer.print(&z.residual));
     }
     for (o, value) in facts.outputs.iter().zip(&eqs.outputs) {
         let _ = writeln!(
@@ -191,4 +217,21 @@ pub fn file(facts: &Facts) -> (String, String) {
         format_number(x.rtol)
     );
     (format!("{}.mo", super::identifier(&facts.name)), out)
+}
+
+/// The algebraic unknowns' values at the start, settled on the compiled program with the
+/// export's parameters (zero where they do not settle: the tool starts from there).
+fn algebraic_starts(facts: &Facts) -> Vec<f64> {
+    let count = facts.analysis.equations.algebraic.len();
+    if count == 0 {
+        return Vec::new();
+    }
+    let settled = crate::pipeline::prepare(facts.analysis, &facts.options)
+        .ok()
+        .and_then(|mut p| {
+            let n = p.program.n;
+            let start = p.settings.start;
+            crate::solve::settled(&mut p.program, start, &p.y0).map(|y| y[n..].to_vec())
+        });
+    settled.unwrap_or_else(|| vec![0.0; count])
 }

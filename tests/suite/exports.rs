@@ -477,6 +477,55 @@ fn modelica_exports_of_the_examples_run_in_rumoca_as_in_bgl() {
     assert!(parsed_only.is_empty(), "rumoca only parsed {parsed_only:?}");
 }
 
+/// A DAE exported to Modelica keeps its algebraic loops as equations, `0 = g(x, z)`, which
+/// the tool solves: a tank drained through an orifice and a pipe in series agrees in
+/// rumoca with bgl's IDA run within the bounds of this module's comment. (rumoca parses
+/// the diode example's export but its initial projection does not converge on the
+/// exponential law: that one is checked for what it says.)
+#[test]
+fn modelica_exports_of_daes_run_in_rumoca_as_in_bgl() {
+    let Some(python) = python_with("rumoca") else {
+        return;
+    };
+    let dir = scratch("modelica-dae");
+    let drain = model_in(
+        &dir,
+        "drain.bgl",
+        "model Drain
+  import Hydraulic.*;
+  OpenTank tank(A = 0.5, level0 = 2);
+  Orifice hole(K = 4e7);
+  Pipe line(R = 2e5);
+  Reference out;
+  0 p;
+  bond p -> tank.a;  bond p -> hole.a;  bond hole.b -> line.a;  bond line.b -> out.a;
+  output Real Q = hole.orifice.f;
+  experiment(stop = 60, interval = 1);
+end Drain;
+",
+    );
+    let reference = simulated(&drain, &[], &dir);
+    let table = run_modelica(&python, &drain, &dir, &reference, &[]).expect("rumoca runs it");
+    agree(&reference, &table, "the drain in rumoca");
+    let mo = dir.join("diode.mo");
+    let o = bgl(&[
+        "export",
+        "examples/diode.bgl",
+        "--to",
+        "modelica",
+        "-o",
+        &mo.to_string_lossy(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&mo).expect("the export");
+    assert!(
+        text.contains("  Real 'diode.f'(start = 0);")
+            && text.contains("  0 = Is + 'diode.f' - Is*exp("),
+        "{text}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// A parameter set in rumoca changes the run as `--set` changes bgl's.
 #[test]
 fn modelica_parameters_set_in_rumoca_follow_bgl() {
