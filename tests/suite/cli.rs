@@ -364,20 +364,7 @@ fn writing_to_a_device_writes_through_it() {
 #[test]
 fn an_algebraic_loop_that_divides_by_zero_names_the_division() {
     let dir = scratch("loop_by_zero");
-    let model = model_in(
-        &dir,
-        "drain.bgl",
-        "model Drain
-  import Hydraulic.*;
-  OpenTank tank(A = 0.5, level0 = 2);
-  Orifice hole(K = 4e7);
-  Pipe line(R = 2e5);
-  Reference out;
-  0 p;
-  bond p -> tank.a;  bond p -> hole.a;  bond hole.b -> line.a;  bond line.b -> out.a;
-end Drain;
-",
-    );
+    let model = model_in(&dir, "drain.bgl", common::DRAIN);
     let csv = dir.join("out.csv");
     let o = bgl(&[
         "simulate",
@@ -1704,27 +1691,12 @@ fn a_model_without_parameters_names_the_arguments_it_can_set() {
 }
 
 /// A DAE's linear form is numeric: `--symbolic` is a usage error that says why, and its
-/// modes at a point are found (the tank's pole at the steady state, −(ρg/A)/(2K·Q + R)
-/// with Q = 0.01: −0.01962, printed to the digits the table gives).
+/// modes at a point are found (fed at 0.01 m³/s, the tank's pole at the steady state,
+/// −(ρg/A)/(2K·Q + R) with Q = 0.01: −0.01962, printed to the digits the table gives).
 #[test]
 fn a_daes_symbolic_linear_form_is_refused_its_numeric_one_given() {
     let dir = scratch("dae_linear");
-    let model = model_in(
-        &dir,
-        "drain.bgl",
-        "model Drain
-  import Hydraulic.*;
-  OpenTank tank(A = 0.5, level0 = 2);
-  Orifice hole(K = 4e7);
-  Pipe line(R = 2e5);
-  Reference out;
-  Sf feed(f = 0.01);
-  0 p;
-  bond feed -> p;
-  bond p -> tank.a;  bond p -> hole.a;  bond hole.b -> line.a;  bond line.b -> out.a;
-end Drain;
-",
-    );
+    let model = model_in(&dir, "drain.bgl", common::DRAIN);
     let o = bgl(&["linear", path(&model), "--symbolic"]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("this model is a DAE"), "{}", stderr(&o));
@@ -1739,11 +1711,11 @@ end Drain;
         "--input",
         "feed.f",
         "--output",
-        "tank.level",
+        "Q",
         "--symbolic",
     ]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    let o = bgl(&["modes", path(&model), "--at", "steady"]);
+    let o = bgl(&["modes", path(&model), "--at", "steady", "--set", "Qin=0.01"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(stdout(&o).contains("-0.01962 "), "{}", stdout(&o));
 }

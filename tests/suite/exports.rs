@@ -488,22 +488,7 @@ fn modelica_exports_of_daes_run_in_rumoca_as_in_bgl() {
         return;
     };
     let dir = scratch("modelica-dae");
-    let drain = model_in(
-        &dir,
-        "drain.bgl",
-        "model Drain
-  import Hydraulic.*;
-  OpenTank tank(A = 0.5, level0 = 2);
-  Orifice hole(K = 4e7);
-  Pipe line(R = 2e5);
-  Reference out;
-  0 p;
-  bond p -> tank.a;  bond p -> hole.a;  bond hole.b -> line.a;  bond line.b -> out.a;
-  output Real Q = hole.orifice.f;
-  experiment(stop = 60, interval = 1);
-end Drain;
-",
-    );
+    let drain = model_in(&dir, "drain.bgl", super::common::DRAIN);
     let reference = simulated(&drain, &[], &dir);
     let table = run_modelica(&python, &drain, &dir, &reference, &[]).expect("rumoca runs it");
     agree(&reference, &table, "the drain in rumoca");

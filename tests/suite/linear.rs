@@ -206,35 +206,20 @@ fn steady_state_and_its_absence() {
     assert_eq!(err[0].code, "E0701");
 }
 
-/// A tank fed at 0.01 m³/s and emptied through an orifice and a pipe in series: the two
-/// resistances make a nonlinear loop, so the model is a DAE, whose unknown (the orifice's
-/// pressure drop) is eliminated at the point. With Q the flow out, K·Q² + R·Q = ρ·g·q/A,
-/// so dQ/dq = (ρg/A)/(2K·Q + R) and A = −dQ/dq; the pipe's far end (the reference
-/// pressure, an input) enters as +1/(2K·Q + R). At the steady state Q = 0.01, and q
-/// follows from K·Q² + R·Q. The derivatives are exact at the point; Newton's method leaves
-/// the unknowns to 1e-12, so 1e-9 relative is rounding.
+/// `common::DRAIN` fed at 0.01 m³/s: its orifice and pipe in series make a nonlinear
+/// loop, so the model is a DAE, whose unknown (the orifice's pressure drop) is eliminated
+/// at the point. With Q the flow out, K·Q² + R·Q = ρ·g·q/A, so dQ/dq = (ρg/A)/(2K·Q + R)
+/// and A = −dQ/dq; the pipe's far end (the reference pressure, an input) enters as
+/// +1/(2K·Q + R). At the steady state Q = 0.01, and q follows from K·Q² + R·Q. The
+/// derivatives are exact at the point; Newton's method leaves the unknowns to 1e-12, so
+/// 1e-9 relative is rounding.
 #[test]
 fn a_dae_is_linearised_with_its_loop_eliminated_at_the_point() {
-    let a = common::analyse_text(
-        "drain.bgl",
-        "model Drain
-  import Hydraulic.*;
-  OpenTank tank(A = 0.5, level0 = 2);
-  Orifice hole(K = 4e7);
-  Pipe line(R = 2e5);
-  Reference out;
-  Sf feed(f = 0.01);
-  0 p;
-  bond feed -> p;
-  bond p -> tank.a;  bond p -> hole.a;  bond hole.b -> line.a;  bond line.b -> out.a;
-  output Real level = tank.level;
-end Drain;
-",
-    );
+    let a = common::analyse_text("drain.bgl", common::DRAIN);
     assert!(!a.equations.algebraic.is_empty(), "a DAE");
     let lin = linearize(&a, Style::Element).expect("linear");
     assert!(lin.nonlinear && lin.algebraic.is_some());
-    let (k, r, gain): (f64, f64, f64) = (4e7, 2e5, 1000.0 * 9.81 / 0.5);
+    let (k, r, gain) = (common::DRAIN_K, common::DRAIN_R, common::DRAIN_STIFFNESS);
     let close = |got: f64, expected: f64, what: &str| {
         assert!(
             (got - expected).abs() <= 1e-9 * expected.abs(),
@@ -245,10 +230,12 @@ end Drain;
         lin.input("feed.f").expect("feed"),
         lin.input("out.ambient.e").expect("the reference pressure"),
     );
-    let level = lin.output("level").expect("level");
+    let out = lin.output("Q").expect("Q");
+    // The feed, parameter 0, at 0.01.
+    let fed = [(0, 0.01)];
     // At the start, q = A·level0 = 1.
-    let q_flow = (-r + (r * r + 4.0 * k * gain).sqrt()) / (2.0 * k);
-    let values = operating_point(&a, &[], &OperatingPoint::Start).expect("start");
+    let q_flow = common::drain_outflow(1.0);
+    let values = operating_point(&a, &fed, &OperatingPoint::Start).expect("start");
     let num = lin.numeric(&values);
     close(
         num.a[(0, 0)],
@@ -261,9 +248,13 @@ end Drain;
         "B of the reference",
     );
     assert_eq!(num.b[(0, feed)], 1.0);
-    assert_eq!(num.c[(level, 0)], 2.0);
+    close(
+        num.c[(out, 0)],
+        gain / (2.0 * k * q_flow + r),
+        "C of the flow out",
+    );
     // At the steady state the outflow is the feed.
-    let values = operating_point(&a, &[], &OperatingPoint::Steady).expect("steady");
+    let values = operating_point(&a, &fed, &OperatingPoint::Steady).expect("steady");
     let q = (k * 0.01 * 0.01 + r * 0.01) / gain;
     close(
         values[a.equations.states[0].sym.0 as usize],
@@ -273,7 +264,8 @@ end Drain;
     let num = lin.numeric(&values);
     let pole = -gain / (2.0 * k * 0.01 + r);
     close(num.a[(0, 0)], pole, "A at the steady state");
-    let tf = transfer_function(&lin, &num, feed, level, false);
-    close(tf.gain, 2.0 / -pole, "the static gain from feed to level");
+    // The flow out follows the feed at steady state: a gain of 1.
+    let tf = transfer_function(&lin, &num, feed, out, false);
+    close(tf.gain, 1.0, "the static gain from feed to flow out");
     close(modes(&num.a)[0].eigenvalue.re, pole, "the mode");
 }

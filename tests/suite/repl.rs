@@ -1,6 +1,7 @@
 //! The REPL driven as its users drive it, line by line, checked against the oscillator's
 //! analytic response: m q'' + R q' + q/C = F, with a unit step force from rest.
 
+use crate::common;
 use bgl::repl::Repl;
 use bgl::Session;
 
@@ -130,33 +131,20 @@ fn a_states_rate_is_asked_for_with_der() {
     assert_eq!(value(&mut repl, "der(x)"), 2.0);
 }
 
-/// A DAE's rates at the prompt: the tank drains through an orifice and a pipe in series,
-/// a nonlinear loop the run leaves to IDA, whose unknowns its columns do not hold.
-/// `der(tank.volume.q)` settles them at the run's final level, and is the flow out
-/// there: the root of K·Q² + R·Q = ρ·g·q/A (Q > 0), negated. Settling stops at residuals
-/// of 1e-12 of the unknown's size, so 1e-9 relative is left for rounding.
+/// A DAE's rates at the prompt: the tank of `common::DRAIN` drains through an orifice and
+/// a pipe, a nonlinear loop the run leaves to IDA, whose unknowns its columns do not
+/// hold. `der(tank.volume.q)` settles them at the run's final volume, and is the flow out
+/// there ([`common::drain_outflow`]), negated. Settling stops at residuals of 1e-12 of
+/// the unknown's size, so 1e-9 relative is left for rounding.
 #[test]
 fn a_daes_rate_at_the_prompt_settles_its_algebraic_unknowns() {
-    const DRAIN: &str = "model Drain
-  import Hydraulic.*;
-  OpenTank tank(A = 0.5, level0 = 2);
-  Orifice hole(K = 4e7);
-  Pipe line(R = 2e5);
-  Reference out;
-  0 p;
-  bond p -> tank.a;  bond p -> hole.a;  bond hole.b -> line.a;  bond line.b -> out.a;
-  experiment(stop = 30, interval = 1);
-end Drain;
-";
     let dir = tempfile_path::Dir::new();
     let path = dir.0.join("drain.bgl");
-    std::fs::write(&path, DRAIN).expect("write the model");
+    std::fs::write(&path, common::DRAIN).expect("write the model");
     let mut repl = Repl::new(Session::new());
     assert!(repl.load(&path).text.contains("1 state"));
-    assert!(repl.line(":sim").text.contains("(IDA"));
-    let q = value(&mut repl, "tank.volume.q");
-    let (k, r, pressure) = (4e7, 2e5, q * 1000.0 * 9.81 / 0.5);
-    let flow = (-r + (r * r + 4.0 * k * pressure).sqrt()) / (2.0 * k);
+    assert!(repl.line(":sim 30").text.contains("(IDA"));
+    let flow = common::drain_outflow(value(&mut repl, "tank.volume.q"));
     let rate = value(&mut repl, "der(tank.volume.q)");
     assert!(
         (rate + flow).abs() <= 1e-9 * flow,
