@@ -184,30 +184,15 @@ def test_linear_and_transfer_functions():
         m.tf("nothing", "spring.q")
 
 
-DRAIN = """model Drain
-  import Hydraulic.*;
-  parameter Real Qin = 0.01;
-  OpenTank tank(A = 0.5, level0 = 2);
-  Orifice hole(K = 4e7);
-  Pipe line(R = 2e5);
-  Reference out;
-  Sf feed(f = Qin);
-  0 p;
-  bond feed -> p;
-  bond p -> tank.a;  bond p -> hole.a;  bond hole.b -> line.a;  bond line.b -> out.a;
-end Drain;
-"""
-
-
-def test_a_dae_is_linearised_at_its_steady_state(tmp_path):
+def test_a_dae_is_linearised_at_its_steady_state():
     # An orifice (K Q^2) and a pipe (R Q) in series make a nonlinear loop: a DAE, its
     # unknown eliminated at the point. At the steady state the outflow is the feed, 0.01,
     # and the pole is -(rho g / A) / (2 K Q + R).
-    path = tmp_path / "drain.bgl"
-    path.write_text(DRAIN)
-    m = bgl.load(str(path))
+    path = str(ROOT / "tests" / "data" / "models" / "drain.bgl")
+    m = bgl.load(path)
+    m.set(Qin=0.01)
     lin = m.linear(at="steady")
-    expected = json.loads(cli("linear", str(path), "--at", "steady", "--format", "json"))
+    expected = json.loads(cli("linear", path, "--at", "steady", "--set", "Qin=0.01", "--format", "json"))
     for name in "ABCD":
         np.testing.assert_array_equal(lin[name], np.array(expected[name]))
     pole = -(1000 * 9.81 / 0.5) / (2 * 4e7 * 0.01 + 2e5)

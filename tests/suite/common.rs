@@ -345,21 +345,7 @@ pub fn crest_voltage_from(u: f64, drop: f64, wire: f64, stop: f64) -> f64 {
 /// A tank (0.5 m², from a 2 m level, so q = 1 m³) fed at `Qin` (0 unless set) and drained
 /// through an orifice (K = 4e7) and a pipe (R = 2e5) in series: the two resistances make
 /// a nonlinear loop, so the model is a DAE. Output `Q`, the flow out.
-pub const DRAIN: &str = "model Drain
-  import Hydraulic.*;
-  parameter Real Qin = 0 \"feed [m3/s]\";
-  OpenTank tank(A = 0.5, level0 = 2);
-  Orifice hole(K = 4e7);
-  Pipe line(R = 2e5);
-  Reference out;
-  Sf feed(f = Qin);
-  0 p;
-  bond feed -> p;
-  bond p -> tank.a;  bond p -> hole.a;  bond hole.b -> line.a;  bond line.b -> out.a;
-  output Real Q = hole.orifice.f;
-  experiment(stop = 60, interval = 1);
-end Drain;
-";
+pub const DRAIN: &str = include_str!("../data/models/drain.bgl");
 
 /// [`DRAIN`]'s orifice and pipe: K, R, and the tank's pressure per volume ρ·g/A.
 pub const DRAIN_K: f64 = 4e7;
