@@ -866,6 +866,7 @@ static fmi2Status start_solver(Instance *m)
     double *x, *atol, largest;
     int i;
     free_solver(m);
+    bgl_watch(m->in, m->span, m->watched);
     if (BGL_STATES == 0) return fmi2OK;
     if (SUNContext_Create(0, &m->context) != 0) return fail(m, "cannot start SUNDIALS");
     m->y = N_VNew_Serial(BGL_STATES, m->context);
@@ -891,18 +892,18 @@ static fmi2Status start_solver(Instance *m)
     largest = bgl_max_step > 0 ? bgl_max_step : bgl_input_step(m->in);
     if (largest > 0 && CVodeSetMaxStep(m->cvode, largest) != 0)
         return fail(m, "cannot set up CVODE");
-    bgl_watch(m->in, m->span, m->watched);
     return fmi2OK;
 }
 
 /* The state at t within CVODE's last step, into m->in. */
 static void cs_state_at(Instance *m, double t)
 {
-    double *x = N_VGetArrayPointer(m->y);
     int i;
-    CVodeGetDky(m->cvode, t, 0, m->y);
-    for (i = 0; i < BGL_STATES; i++) m->in[i] = x[i];
     m->in[BGL_TIME] = t;
+    /* Nothing to integrate: the time is all there is. */
+    if (BGL_STATES == 0) return;
+    CVodeGetDky(m->cvode, t, 0, m->y);
+    for (i = 0; i < BGL_STATES; i++) m->in[i] = N_VGetArrayPointer(m->y)[i];
 }
 
 /* cs_state_at for bgl_missed_peak. */
@@ -964,17 +965,19 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real now, fmi2Real h, fmi2Bool
     (void)no_prior;
     if (m->terminated) return fmi2Discard;
     if (!m->cs) return fail(m, "fmi2DoStep is for co-simulation");
-    if (BGL_STATES == 0) {
-        m->in[BGL_TIME] = end;
-        return fmi2OK;
-    }
     while (t < end - 1e-13 * fmax(1.0, fabs(end))) {
         double stop_at = cs_next_time_event(m, t, end), reached, lo, hi, slope[BGL_SLOPES + 1];
         int flag, changed = 0, crossed, corner = 0;
         bgl_gaps(m->in, before);
         bgl_slopes(m->in, slope);
-        CVodeSetStopTime(m->cvode, stop_at);
-        flag = CVode(m->cvode, stop_at, m->y, &reached, CV_ONE_STEP);
+        /* Without states, one step to the next time event, where relations in time
+           alone are looked for as within a solver's step. */
+        reached = stop_at;
+        flag = 0;
+        if (BGL_STATES > 0) {
+            CVodeSetStopTime(m->cvode, stop_at);
+            flag = CVode(m->cvode, stop_at, m->y, &reached, CV_ONE_STEP);
+        }
         if (flag < 0) {
             char message[160];
             snprintf(message, sizeof message, "CVODE failed at t = %.9g (flag %d)", t, flag);
@@ -1014,15 +1017,12 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real now, fmi2Real h, fmi2Bool
                 m->last_time = t;
                 return fmi2Discard;
             }
-            CVodeReInit(m->cvode, t, m->y);
+            if (BGL_STATES > 0) CVodeReInit(m->cvode, t, m->y);
         }
     }
     /* The state at the communication point itself (CVODE's vector holds it). */
-    {
-        double *x = N_VGetArrayPointer(m->y);
-        for (i = 0; i < BGL_STATES; i++) m->in[i] = x[i];
-        m->in[BGL_TIME] = t;
-    }
+    for (i = 0; i < BGL_STATES; i++) m->in[i] = N_VGetArrayPointer(m->y)[i];
+    m->in[BGL_TIME] = t;
     m->last_time = t;
     return fmi2OK;
 }

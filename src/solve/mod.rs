@@ -1,6 +1,7 @@
 //! Time integration: CVODE for ODEs and IDA for DAEs, through sundials-sys (the only
 //! `unsafe` code in bgl), driven by one loop for output times and events.
 
+mod clock;
 mod cvode;
 mod driver;
 mod ida;
@@ -259,29 +260,6 @@ pub(crate) fn limit_step<'s>(
     }
 }
 
-/// A run of a system with nothing to integrate: its outputs at each output time.
-fn without_variables<S: HybridSystem>(
-    system: &mut S,
-    y: &[f64],
-    settings: &Settings,
-    record: &mut impl FnMut(f64, &[f64]) -> bool,
-) -> Run {
-    let mut row = vec![0.0; system.output_count()];
-    let mut interrupted = None;
-    for t in settings.output_times() {
-        system.outputs(t, y, &mut row);
-        if !record(t, &row) {
-            interrupted = Some(t);
-            break;
-        }
-    }
-    Run {
-        solver: "nothing to integrate".to_string(),
-        interrupted,
-        ..Run::default()
-    }
-}
-
 /// `y = [x, z]` at time `t` and the states `x` (in the solver's order): a DAE's algebraic
 /// variables settled from zero, as a run starts; `None` where they do not settle.
 pub fn settled(program: &mut Program, t: f64, x: &[f64]) -> Option<Vec<f64>> {
@@ -312,15 +290,15 @@ pub fn run(
     settings: &Settings,
     mut record: impl FnMut(f64, &[f64]) -> bool,
 ) -> Result<Run, Failure> {
-    if program.width() == 0 {
-        // A model of sources and resistors only.
-        return Ok(without_variables(program, &[], settings, &mut record));
-    }
-    let _flush = sundials::FlushSubnormals::new();
     let settings = &*limit_step(settings, program);
     let mut y = y0.to_vec();
     y.resize(program.width(), 0.0);
     program.init_modes(settings.start, &y, 1e-9 * (settings.stop - settings.start));
+    if program.width() == 0 {
+        // A model of sources and resistors only.
+        return clock::run_on_clock(program, settings, &mut record);
+    }
+    let _flush = sundials::FlushSubnormals::new();
     let dae = program.m > 0 || settings.solver == Solver::Ida;
     let (mut stepper, solver): (Box<dyn driver::Stepper + '_>, String) = if dae {
         // Rows of F = y' − f, then of the residuals g, over y = [x, z].

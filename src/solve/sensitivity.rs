@@ -445,21 +445,16 @@ pub fn run_sensitive(
     let blocks = system.blocks();
     let mut y = y0.to_vec();
     y.resize(system.width(), 0.0);
-    if n + m == 0 {
-        // The outputs and their sensitivities at each output time.
-        return Ok(super::without_variables(
-            &mut system,
-            &y,
-            settings,
-            &mut record,
-        ));
-    }
     let _flush = sundials::FlushSubnormals::new();
     // The modes from the start (the algebraic variables are settled by IDA, from 0).
     system.gather(&y);
     let horizon = 1e-9 * (settings.stop - settings.start);
     let Sensitive { program, base, .. } = &mut system;
     program.init_modes(settings.start, base, horizon);
+    if n + m == 0 {
+        // The outputs and their sensitivities at each output time and event.
+        return super::clock::run_on_clock(&mut system, settings, &mut record);
+    }
     let mut entries = Vec::new();
     system.jacobian(settings.start, &y, &mut |i, j, _| entries.push((i, j)));
     if m > 0 || settings.solver == Solver::Ida {

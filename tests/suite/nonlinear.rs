@@ -229,6 +229,49 @@ fn logic_in_conditions_gives_events_at_each_edge() {
     );
 }
 
+/// A model with nothing to integrate still switches, stops and fails its limits in time
+/// (it once held every relation at its start: `i` stayed 0 and the run never stopped).
+/// A source stepping from 0 to 2 V at t = 0.35 on 4 Ω gives i = 0.5 A after it; the
+/// square wave `sin(6t) > 0` falls at π/6 and rises at π/3; `stop when i*time > 0.43`
+/// holds from t = 0.86, and `i < 0.4` fails at 0.35. Times to 1e-9 (the root finder's
+/// rounding), values exact: each is a closed form of time alone.
+#[test]
+fn a_model_without_states_switches_stops_and_fails_limits_in_time() {
+    let a = analyse_text(
+        "switches.bgl",
+        "model Switches Se s(e = if time > 0.35 then 2 else 0); R r(R = 4); bond s -> r;
+         output Real i = r.f; output Real square = if sin(6*time) > 0 then 1 else -1;
+         assert i < 0.4 \"current limit\"; stop when i*time > 0.43;
+         experiment(stop = 2, interval = 0.1); end Switches;",
+    );
+    let t = common::simulate(&a, &SimulationOptions::default());
+    let stopped = t.stopped.expect("the stop condition holds from 0.86");
+    assert!((stopped - 0.86).abs() < 1e-9, "stopped at {stopped}");
+    let (i, square) = (t.column("i").expect("i"), t.column("square").expect("sq"));
+    for ((time, i), square) in t.times.iter().zip(i).zip(square) {
+        let want = if *time > 0.35 { 0.5 } else { 0.0 };
+        assert_eq!(i, want, "i at t = {time}");
+        let phase = 6.0 * time;
+        let want = if phase.sin() > 0.0 || *time == 0.0 {
+            1.0
+        } else {
+            -1.0
+        };
+        assert_eq!(square, want, "square at t = {time}");
+    }
+    let times: Vec<f64> = t.events.iter().map(|e| e.time).collect();
+    let pi = std::f64::consts::PI;
+    for at in [0.35, pi / 6.0] {
+        assert!(
+            times.iter().any(|x| (x - at).abs() < 1e-9),
+            "{at} in {times:?}"
+        );
+    }
+    let limit = t.limits.first().expect("the limit");
+    let failed = limit.failed.expect("it fails");
+    assert!((failed - 0.35).abs() < 1e-9, "failed at {failed}");
+}
+
 /// A diode in series with a resistor charges a capacitor from a 50 Hz sine: the diode
 /// conducts only near the crests, so between them every variable is at rest and a long
 /// step would carry the solver over the next crest unseen (IDA did, at rtol 1e-12 and
