@@ -9,6 +9,10 @@
 //! - `NAME_linear.m` for a linear model (of up to [`LINEAR_STATES`] states): A, B, C, D;
 //! - `run_NAME.m`: the driver, a script that integrates with `ode15s` from event to event
 //!   and leaves `t`, `x` (the states in bgl's order) and `y` (the outputs) behind.
+//!
+//! A DAE's algebraic unknowns follow the states in `x` and its residuals the rates in
+//! `dx`, for `ode15s` with the mass matrix `diag(1…1, 0…0)`; `NAME_settle.m` solves the
+//! loops where a run starts afresh and `NAME_slope.m` gives every variable's rate there.
 
 use super::{unique_identifiers, Facts};
 use crate::analysis::linearize;
@@ -99,21 +103,35 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
             (rhs, outputs, used)
         }
     };
+    // A DAE's algebraic unknowns follow the states in `x`, their residuals the rates in
+    // `dx`: ode15s takes them with the mass matrix diag(1…1, 0…0).
+    let algebraic: Vec<Sym> = eqs.algebraic.iter().map(|z| z.sym).collect();
+    let residuals: Vec<&Expr> = eqs
+        .algebraic
+        .iter()
+        .map(|z| match style {
+            Style::Element => &z.residual,
+            Style::Campg => &z.residual_kept,
+        })
+        .collect();
     let parameter_syms: Vec<Sym> = model.parameters.iter().map(|p| p.sym).collect();
     let mut names: Vec<String> = state_syms.iter().map(|s| display(*s)).collect();
     names.extend(model.parameters.iter().map(|p| p.name.clone()));
     names.extend(laws.iter().map(|s| display(*s)));
+    names.extend(algebraic.iter().map(|s| display(*s)));
     let ids = unique_identifiers(names.iter().map(String::as_str), RESERVED);
     let id_of: HashMap<Sym, String> = state_syms
         .iter()
         .chain(&parameter_syms)
         .chain(&laws)
+        .chain(&algebraic)
         .copied()
         .zip(ids.iter().cloned())
         .collect();
     let first_mode = eqs.symbols.len() as u32;
     let mut modes = Freezer::new(first_mode as usize);
     let rhs: Vec<Expr> = rhs.iter().map(|e| modes.freeze(e)).collect();
+    let residuals: Vec<Expr> = residuals.iter().map(|e| modes.freeze(e)).collect();
     let law_values: Vec<Expr> = laws.iter().map(|s| modes.freeze(&eqs.laws[s])).collect();
     let outputs: Vec<Expr> = outputs.iter().map(|e| modes.freeze(e)).collect();
     let stops: Vec<Expr> = eqs.stops.iter().map(|e| modes.freeze(e)).collect();
@@ -153,6 +171,15 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
                 comment(&display(*s))
             );
         }
+        for (k, z) in algebraic.iter().enumerate() {
+            let _ = writeln!(
+                out,
+                "{} = x({});  % {}, an unknown of an algebraic loop",
+                id_of[z],
+                n + k + 1,
+                comment(&display(*z))
+            );
+        }
         for p in &parameter_syms {
             let _ = writeln!(out, "{0} = p.{0};", id_of[p]);
         }
@@ -166,11 +193,16 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
     header(
         &mut f,
         &format!("dx = {base}_rhs(t, x, p, m)"),
-        "The state equations: dx = der(x), with the relations' truth m held between events.",
+        if algebraic.is_empty() {
+            "The state equations: dx = der(x), with the relations' truth m held between events."
+        } else {
+            "The state equations: dx = der(x) for the states, then each algebraic loop's residual \
+             (zero on the solution), with the relations' truth m held between events."
+        },
     );
     unpack(&mut f);
-    let _ = writeln!(f, "dx = zeros({n}, 1);");
-    for (i, e) in rhs.iter().enumerate() {
+    let _ = writeln!(f, "dx = zeros({}, 1);", n + algebraic.len());
+    for (i, e) in rhs.iter().chain(&residuals).enumerate() {
         let _ = writeln!(f, "dx({}) = {};", i + 1, printer.print(e));
     }
     f.push_str("end\n");
@@ -202,7 +234,15 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
         "The event functions: each relation's gap, watched in the direction that changes its mode.",
     );
     unpack(&mut f);
-    let slopes = peaks(&rhs, &laws, &law_values, relations, &state_syms, model.time);
+    let slopes = peaks(
+        &rhs,
+        &laws,
+        &law_values,
+        relations,
+        &state_syms,
+        &algebraic,
+        model.time,
+    );
     let _ = writeln!(
         f,
         "value = zeros({0}, 1);\nisterminal = [ones({r}, 1); zeros({1}, 1)];\ndirection = zeros({0}, 1);",
@@ -244,7 +284,11 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
     let is_constant = |s: &Sym| {
         parameter_syms.contains(s) || matches!(eqs.symbols.kind(*s), SymKind::Constant(_))
     };
-    let full: Vec<Expr> = rhs.iter().map(|e| through(e, &laws, &law_values)).collect();
+    let full: Vec<Expr> = rhs
+        .iter()
+        .chain(&residuals)
+        .map(|e| through(e, &laws, &law_values))
+        .collect();
 
     // The largest step: a fraction of the inputs' shortest period, as bgl takes it.
     let mut f = String::new();
@@ -312,7 +356,13 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
     let _ = writeln!(f, "for pass = 1:2\n  [gap, live] = relations(t, x, p);");
     let _ = writeln!(
         f,
-        "  h = 1e-9*max(1, abs(t));\n  dx = {base}_rhs(t, x, p, m);\n  [~, ahead] = relations(t + h, x + h*dx, p);\n  m = live;\n  m(gap == 0) = ahead(gap == 0);\nend\nend\n"
+        "  h = 1e-9*max(1, abs(t));\n  dx = {base}_rhs(t, x, p, m);{}\n  [~, ahead] = relations(t + h, x + h*dx, p);\n  m = live;\n  m(gap == 0) = ahead(gap == 0);\nend\nend\n",
+        // The residuals are no rates: the algebraic unknowns are held.
+        if algebraic.is_empty() {
+            String::new()
+        } else {
+            format!("\n  dx({}:end) = 0;", n + 1)
+        }
     );
     let _ = writeln!(f, "function [gap, live] = relations(t, x, p)");
     // A relation's own arguments may hold relations (rare): those read `m`, the live
@@ -375,12 +425,21 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
     for p in &parameter_syms {
         let _ = writeln!(f, "{0} = p.{0};", id_of[p]);
     }
-    let _ = writeln!(f, "x0 = zeros({n}, 1);");
+    let _ = writeln!(f, "x0 = zeros({}, 1);", n + algebraic.len());
     for (i, e) in facts.starts.iter().enumerate() {
         let _ = writeln!(f, "x0({}) = {};", i + 1, printer.print(e));
     }
+    // Where the algebraic unknowns start at the defaults, as bgl settles them: the guess
+    // the driver settles them from at the parameters it runs with.
+    for (k, z) in facts.algebraic_starts().iter().enumerate() {
+        let _ = writeln!(f, "x0({}) = {};", n + k + 1, format_number(*z));
+    }
     f.push_str("end\n");
     files.push((format!("{base}_start.m"), f));
+    if !algebraic.is_empty() {
+        files.push((format!("{base}_settle.m"), settle(&base, n)));
+        files.push((format!("{base}_slope.m"), slope(&base, n)));
+    }
 
     if !stops.is_empty() {
         let mut f = String::new();
@@ -400,7 +459,7 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
 
     // Dense matrices are what MATLAB's linear tools take; past a few hundred states they
     // cost more than the rest of the export together.
-    let linear = (n <= LINEAR_STATES).then(|| linearize(a, Style::Element));
+    let linear = (n <= LINEAR_STATES && algebraic.is_empty()).then(|| linearize(a, Style::Element));
     if let Some(Ok(linear)) = linear {
         if !linear.nonlinear {
             let mut f = String::new();
@@ -444,7 +503,7 @@ pub fn files(facts: &Facts, style: Style) -> Vec<(String, String)> {
     ));
     files.push((
         format!("run_{base}.m"),
-        driver(facts, &base, relations, !stops.is_empty()),
+        driver(facts, &base, relations, !stops.is_empty(), algebraic.len()),
     ));
     files
 }
@@ -464,12 +523,15 @@ fn through(e: &Expr, laws: &[Sym], values: &[Expr]) -> Expr {
 
 /// The rate in time of each relation's gap that varies in time of itself, along the
 /// trajectory of `rhs` (over `states`), after the relations' own gaps as event functions.
+/// A gap that reads an algebraic loop's unknown has no rate in these terms: it is not
+/// watched.
 fn peaks(
     rhs: &[Expr],
     laws: &[Sym],
     values: &[Expr],
     relations: &[Frozen],
     states: &[Sym],
+    algebraic: &[Sym],
     time: Sym,
 ) -> Vec<Expr> {
     let full: Vec<Expr> = rhs.iter().map(|e| through(e, laws, values)).collect();
@@ -477,13 +539,100 @@ fn peaks(
     relations
         .iter()
         .map(|r| through(&r.gap, laws, values))
-        .filter(|gap| gap.depends_on(time))
+        .filter(|gap| gap.depends_on(time) && !algebraic.iter().any(|z| gap.depends_on(*z)))
         .map(|gap| gap_rate(&gap, time, &rate))
         .collect()
 }
 
-fn driver(facts: &Facts, base: &str, relations: &[Frozen], stops: bool) -> String {
+/// `x = NAME_settle(t, x, p, m)`: Newton's method on a DAE's residuals for its algebraic
+/// unknowns, after the `n` states in `x`.
+fn settle(base: &str, n: usize) -> String {
+    format!(
+        "function x = {base}_settle(t, x, p, m)
+% The algebraic loops' unknowns, x({first}:end), settled at (t, x) in the modes m: Newton's
+% method with a difference-quotient Jacobian, each step halved while the residuals grow.
+% generated by bgl {version}.
+n = {n};
+for iteration = 1:100
+  r = {base}_rhs(t, x, p, m);
+  g = r(n + 1:end);
+  if all(g == 0), return; end
+  J = zeros(numel(g));
+  for k = 1:numel(g)
+    y = x;
+    h = sqrt(eps)*max(1, abs(x(n + k)));
+    y(n + k) = y(n + k) + h;
+    r = {base}_rhs(t, y, p, m);
+    J(:, k) = (r(n + 1:end) - g)/h;
+  end
+  dz = -(J \\ g);
+  step = 1;
+  while true
+    y = x;
+    y(n + 1:end) = x(n + 1:end) + step*dz;
+    r = {base}_rhs(t, y, p, m);
+    if step < 1e-10 || (all(isfinite(r(n + 1:end))) && norm(r(n + 1:end)) < norm(g)), break; end
+    step = step/2;
+  end
+  x = y;
+  if norm(step*dz) <= 1e-12*(1 + norm(x(n + 1:end))), return; end
+end
+error('{base}: the algebraic loops do not settle at t = %g', t);
+end
+",
+        first = n + 1,
+        version = env!("CARGO_PKG_VERSION"),
+    )
+}
+
+/// `d = NAME_slope(t, x, p, m)`: the rate of every variable of a DAE, its unknowns' as they
+/// follow the states (IDA's first step takes them as given).
+fn slope(base: &str, n: usize) -> String {
+    format!(
+        "function d = {base}_slope(t, x, p, m)
+% The rate of every variable at (t, x): the states' from the right-hand side, the
+% algebraic loops' unknowns' as they follow them (a difference quotient of their settled
+% values a moment later). Generated by bgl {version}.
+n = {n};
+d = {base}_rhs(t, x, p, m);
+d(n + 1:end) = 0;
+h = sqrt(eps)*max(1, abs(t));
+y = {base}_settle(t + h, x + h*d, p, m);
+d(n + 1:end) = (y(n + 1:end) - x(n + 1:end))/h;
+end
+",
+        version = env!("CARGO_PKG_VERSION"),
+    )
+}
+
+fn driver(
+    facts: &Facts,
+    base: &str,
+    relations: &[Frozen],
+    stops: bool,
+    algebraic: usize,
+) -> String {
     let x = &facts.experiment;
+    let n = facts.states.len();
+    let dae = algebraic > 0;
+    // A DAE's unknowns are settled wherever the run starts afresh; its rates are the mass
+    // matrix's rows of the right-hand side.
+    let settle_at = |time: &str, state: &str| {
+        if dae {
+            format!(
+                "\n{state} = {base}_settle({time}, {state}, p, m);\n[m, gap] = {base}_modes({time}, {state}, p);"
+            )
+        } else {
+            String::new()
+        }
+    };
+    // Every variable's rate where a segment starts, which IDA needs consistent: the
+    // states' from the right-hand side, and for a DAE its unknowns' as they follow them.
+    let slope = if dae {
+        format!("\n  slope = @(tt, xx) {base}_slope(tt, xx, p, m);")
+    } else {
+        "\n  slope = f;".to_string()
+    };
     let after = |direction: f64| {
         list(
             relations
@@ -506,6 +655,7 @@ fn driver(facts: &Facts, base: &str, relations: &[Frozen], stops: bool) -> Strin
          if ~exist('rtol', 'var'), rtol = {}; end\n\
          t0 = {};\n\
          interval = {};\n\
+         nx = {};  % the states: the first of each row of x{}\n\
          relations = {};\n\
          corners = {base}_corners(p);  % where tables in time have corners: the solver starts afresh there\n\
          rising = [{}];  % each relation's truth after its gap rises through zero\n\
@@ -518,12 +668,25 @@ fn driver(facts: &Facts, base: &str, relations: &[Frozen], stops: bool) -> Strin
         format_number(x.rtol),
         format_number(x.start),
         format_number(x.interval),
+        n,
+        if dae {
+            ", the algebraic loops' unknowns after them"
+        } else {
+            ""
+        },
         relations.len(),
         after(1.0),
         after(-1.0),
         names(&mut facts.states.iter().map(|s| s.name.as_str())),
         names(&mut facts.outputs.iter().map(|s| s.name.as_str())),
     );
+    let stopped_at = |time: &str| {
+        if stops {
+            format!("{base}_stopped({time}, x0, p, m)")
+        } else {
+            "false".to_string()
+        }
+    };
     let stopped = if stops {
         format!("{base}_stopped(tc, xc, p, m)")
     } else {
@@ -535,33 +698,48 @@ fn driver(facts: &Facts, base: &str, relations: &[Frozen], stops: bool) -> Strin
 if tstop - grid(end) > 1e-12*max(1, abs(tstop)), grid(end + 1) = tstop; end
 grid = grid(:);
 x0 = {base}_start(p);
-[m, gap] = {base}_modes(t0, x0, p);
-options = odeset('RelTol', rtol, 'AbsTol', rtol*1e-3);
+[m, gap] = {base}_modes(t0, x0, p);{settle_start}
+options = odeset('RelTol', rtol, 'AbsTol', rtol*1e-3);{mass}
 % No step longer than a fraction of the inputs' period: a solver whose variables are at
 % rest at both ends of a long step sees nothing of a crest between them.
 hmax = {base}_max_step(p);
 if hmax < inf, options = odeset(options, 'MaxStep', hmax); end
 % A relation exactly on its edge at the start (a cable at rest) takes the side the run
 % leaves it to: its truth a moment later.
-if any(gap == 0)
+if any(gap == 0) && nx > 0
   h = 1e-9*interval;
-  f = @(tt, xx) {base}_rhs(tt, xx, p, m);
-  [~, xs] = ode15s(f, [t0; t0 + h/2; t0 + h], x0, odeset(options, 'InitialSlope', f(t0, x0)));
+  f = @(tt, xx) {base}_rhs(tt, xx, p, m);{slope}
+  [~, xs] = ode15s(f, [t0; t0 + h/2; t0 + h], x0, odeset(options, 'InitialSlope', slope(t0, x0)));
   ahead = {base}_modes(t0 + h, xs(end, :).', p);
   m(gap == 0) = ahead(gap == 0);
 end
 tc = t0; xc = x0;
 t = t0; x = x0.'; y = {base}_outputs(t0, x0, p, m);
 done = 1;  % the last grid time written
-if isempty(x0)  % no states: the outputs on the grid
-  t = grid; x = zeros(numel(grid), 0);
-  for k = 2:numel(grid), y(k, :) = {base}_outputs(grid(k), x0, p, m); end
+if nx == 0  % no states: the outputs on the grid, in the modes that hold at each time
+  for k = 2:numel(grid)
+    s = grid(k);
+    m = {base}_modes(s, x0, p);{settle_s}
+    if {stopped_at}
+      % Where the stop first holds, by bisection in time.
+      lo = grid(k - 1);
+      while s - lo > 1e-13*max(1, abs(s))
+        mid = (lo + s)/2;
+        m = {base}_modes(mid, x0, p);{settle_mid}
+        if {stopped_mid}, s = mid; else lo = mid; end
+      end
+      m = {base}_modes(s, x0, p);{settle_s}
+    end
+    t(end + 1, 1) = s; y(end + 1, :) = {base}_outputs(s, x0, p, m);
+    if s < grid(k), break; end
+  end
+  x = zeros(numel(t), 0);
   done = numel(grid);
 end
 while done < numel(grid)
-  f = @(tt, xx) {base}_rhs(tt, xx, p, m);
+  f = @(tt, xx) {base}_rhs(tt, xx, p, m);{slope}
   % A consistent initial slope: Octave's ode15s is an implicit method that needs one.
-  opts = odeset(options, 'InitialSlope', f(tc, xc));
+  opts = odeset(options, 'InitialSlope', slope(tc, xc));
   if ~isempty(m)
     opts = odeset(opts, 'Events', @(tt, xx) {base}_events(tt, xx, p, m));
   end
@@ -609,10 +787,10 @@ while done < numel(grid)
     before = max([find(tt < te, 1, 'last'); 1]);
     if te >= tt(before)
       events = @(tt, xx) {base}_events(tt, xx, p, m);
-      [tr, xr, found] = bgl_crossing(f, events, ie(1), tt(before), xx(before, :).', te, [], options);
+      [tr, xr, found] = bgl_crossing(f, slope, events, ie(1), tt(before), xx(before, :).', te, [], options);
       later = span(find(span > te, 1));
       if ~found && ~isempty(later)
-        [tr, xr, found] = bgl_crossing(f, events, ie(1), tt(before), xx(before, :).', later, [], options);
+        [tr, xr, found] = bgl_crossing(f, slope, events, ie(1), tt(before), xx(before, :).', later, [], options);
       end
       if found, te = tr; xe = xr.'; end
     end
@@ -625,7 +803,7 @@ while done < numel(grid)
   % within a step: then the segment ends where it first crossed.
   [tp, order] = sort(tp); xp = xp(order, :);
   for q = find(tp(:).' < te)
-    [tm, xm, k, value] = bgl_missed_crossing(f, @(tt, xx) {base}_events(tt, xx, p, m), @(tt, xx) {base}_modes(tt, xx, p), m, [tc; tt], [xc.'; xx], tp(q), xp(q, :).', options);
+    [tm, xm, k, value] = bgl_missed_crossing(f, slope, @(tt, xx) {base}_events(tt, xx, p, m), @(tt, xx) {base}_modes(tt, xx, p), m, [tc; tt], [xc.'; xx], tp(q), xp(q, :).', options);
     if k > 0 && tm > tc
       te = tm; xe = xm.'; ie = []; flip = k;
       break;
@@ -646,12 +824,13 @@ while done < numel(grid)
   for k = ie(:).'
     if watched(k) > 0, m(k) = rising(k); else m(k) = falling(k); end
   end
-  if flip > 0, m(flip) = value; end
+  if flip > 0, m(flip) = value; end{settle_c}
   if {stopped}
     t(end + 1, 1) = tc; x(end + 1, :) = xc.'; y(end + 1, :) = {base}_outputs(tc, xc, p, m);
     break;
   end
 end
+x = x(:, 1:nx);  % the states{strip}
 if exist('plotfile', 'var')
   figure('visible', 'off');
 else
@@ -664,6 +843,19 @@ title('{name}');
 if exist('plotfile', 'var'), print('-dsvg', plotfile); end
 ",
         name = facts.name,
+        stopped_at = stopped_at("s"),
+        stopped_mid = stopped_at("mid"),
+        settle_start = settle_at("t0", "x0"),
+        mass = if dae {
+            format!("\nmass = blkdiag(eye({n}), zeros({algebraic}));\noptions = odeset(options, 'Mass', mass);")
+        } else {
+            String::new()
+        },
+        slope = slope,
+        settle_s = settle_at("s", "x0").replace('\n', "\n    "),
+        settle_mid = settle_at("mid", "x0").replace('\n', "\n        "),
+        settle_c = settle_at("tc", "xc").replace('\n', "\n  "),
+        strip = if dae { ", without the algebraic unknowns" } else { "" },
     );
     out
 }
@@ -705,7 +897,7 @@ end
 ";
 
 const BGL_MISSED_CROSSING: &str =
-    "function [te, xe, k, value] = bgl_missed_crossing(f, events, modes, m, tt, xx, tp, xp, options)
+    "function [te, xe, k, value] = bgl_missed_crossing(f, slope, events, modes, m, tt, xx, tp, xp, options)
 % Whether a relation turned and turned back unseen within a step, before the peak
 % (tp, xp) of a gap: k is the first relation that disagrees with its mode m there (0 if
 % none), value its truth there, te and xe the time and state where it first turned,
@@ -723,7 +915,7 @@ j = find(tt < tp, 1, 'last');
 while j > 1 && disagrees(tt(j), xx(j, :).')
   j = j - 1;
 end
-[te, xe, found] = bgl_crossing(f, events, k, tt(j), xx(j, :).', tp, xp, options);
+[te, xe, found] = bgl_crossing(f, slope, events, k, tt(j), xx(j, :).', tp, xp, options);
 if ~found, k = 0; end
 function d = disagrees(s, x)
   [live, all] = modes(s, x);
@@ -733,7 +925,7 @@ end
 ";
 
 const BGL_CROSSING: &str =
-    "function [te, xe, found] = bgl_crossing(f, events, k, ta, xa, tb, xb, options)
+    "function [te, xe, found] = bgl_crossing(f, slope, events, k, ta, xa, tb, xb, options)
 % Where event function k changes sign between ta and tb (xb: the state at tb, or []):
 % regula falsi (Illinois, safeguarded by bisection), the state at each time by ode15s from (ta, xa).
 % found is false (te = tb) when the function has the same sign at both ends.
@@ -773,10 +965,10 @@ te = b;
 function x = state(s)
   % Closer than IDA can step: a step of Euler's, exact to rounding there.
   if abs(s - ta) <= 1e-12*max(1, abs(ta))
-    x = xa + (s - ta)*f(ta, xa);
+    x = xa + (s - ta)*slope(ta, xa);
     return;
   end
-  [~, xs] = ode15s(f, [ta; (ta + s)/2; s], xa, odeset(options, 'InitialSlope', f(ta, xa)));
+  [~, xs] = ode15s(f, [ta; (ta + s)/2; s], xa, odeset(options, 'InitialSlope', slope(ta, xa)));
   x = xs(end, :).';
 end
 function v = gap(s, x)

@@ -127,8 +127,10 @@ impl<'a> Facts<'a> {
     ) -> Result<Facts<'a>> {
         let model = &analysis.model;
         let eqs = &analysis.equations;
-        // Modelica is acausal: its tools solve the loops' equations as written.
-        if !eqs.algebraic.is_empty() && target != Target::Modelica {
+        // Modelica is acausal: its tools solve the loops' equations as written; MATLAB's
+        // ode15s takes them with a singular mass matrix.
+        let takes_daes = matches!(target, Target::Modelica | Target::Matlab(_));
+        if !eqs.algebraic.is_empty() && !takes_daes {
             let names: Vec<&str> = eqs
                 .algebraic
                 .iter()
@@ -147,7 +149,8 @@ impl<'a> Facts<'a> {
             .help(
                 "give a resistor or a storage element on the loop a law that can be solved \
                  for its input (see `bgl causality`), export it to Modelica (`--to \
-                 modelica`), whose tools solve the loop, or simulate it with bgl (IDA)",
+                 modelica`) or MATLAB (`--to matlab`), whose solvers take the loop, or \
+                 simulate it with bgl (IDA)",
             )]);
         }
         let values = model
@@ -267,6 +270,23 @@ impl<'a> Facts<'a> {
             SymKind::Constant(c) => Some(c),
             _ => None,
         }
+    }
+
+    /// A DAE's algebraic unknowns at the start, settled on the compiled program with the
+    /// export's parameters (zero where they do not settle: the tool starts from there).
+    pub fn algebraic_starts(&self) -> Vec<f64> {
+        let count = self.analysis.equations.algebraic.len();
+        if count == 0 {
+            return Vec::new();
+        }
+        let settled = crate::pipeline::prepare(self.analysis, &self.options)
+            .ok()
+            .and_then(|mut p| {
+                let n = p.program.n;
+                let start = p.settings.start;
+                crate::solve::settled(&mut p.program, start, &p.y0).map(|y| y[n..].to_vec())
+            });
+        settled.unwrap_or_else(|| vec![0.0; count])
     }
 }
 

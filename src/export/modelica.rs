@@ -162,7 +162,7 @@ pub fn file(facts: &Facts) -> (String, String) {
     }
     // A DAE's algebraic unknowns, each starting from its consistent value at the start
     // (as bgl settles it) for the tool's initial solve.
-    let guesses = algebraic_starts(facts);
+    let guesses = facts.algebraic_starts();
     for (z, guess) in eqs.algebraic.iter().zip(&guesses) {
         let _ = writeln!(
             out,
@@ -217,21 +217,4 @@ pub fn file(facts: &Facts) -> (String, String) {
         format_number(x.rtol)
     );
     (format!("{}.mo", super::identifier(&facts.name)), out)
-}
-
-/// The algebraic unknowns' values at the start, settled on the compiled program with the
-/// export's parameters (zero where they do not settle: the tool starts from there).
-fn algebraic_starts(facts: &Facts) -> Vec<f64> {
-    let count = facts.analysis.equations.algebraic.len();
-    if count == 0 {
-        return Vec::new();
-    }
-    let settled = crate::pipeline::prepare(facts.analysis, &facts.options)
-        .ok()
-        .and_then(|mut p| {
-            let n = p.program.n;
-            let start = p.settings.start;
-            crate::solve::settled(&mut p.program, start, &p.y0).map(|y| y[n..].to_vec())
-        });
-    settled.unwrap_or_else(|| vec![0.0; count])
 }

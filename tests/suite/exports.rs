@@ -665,6 +665,59 @@ fn matlab_exports_take_tstop_and_parameters_and_give_the_matrices() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A DAE exported to MATLAB runs in Octave's ode15s with the mass matrix diag(1…1, 0…0),
+/// its loops' unknowns settled by the export's own Newton iteration where a run starts
+/// afresh, and agrees with bgl's IDA run within the bounds of this module's comment: the
+/// drain (a tank through an orifice and a pipe) in the model's names and in CAMP-G's, fed
+/// as `--set Qin=0.004` sets it; the diode example, which has no state (its unknown
+/// settled at each output time); and a capacitor charged through a diode with a knee, an
+/// `if` law inside the loop, whose unknown jumps where the knee is crossed (an event:
+/// ode15s starts afresh there, the unknown settled in the new mode and its rate given).
+#[test]
+fn matlab_exports_of_daes_run_in_octave_as_in_bgl() {
+    if !have("octave-cli", &["--version"]) {
+        return;
+    }
+    let dir = scratch("matlab-dae");
+    let drain = model_in(&dir, "drain.bgl", super::common::DRAIN);
+    let reference = simulated(&drain, &[], &dir);
+    for style in ["element", "campg"] {
+        let (table, _) = run_octave(&drain, &dir, "", &reference.header, style);
+        agree(
+            &reference,
+            &table,
+            &format!("the drain in Octave ({style})"),
+        );
+    }
+    let reference = simulated(&drain, &["--set", "Qin=0.004"], &dir);
+    let setup = "p = Drain_parameters(struct('Qin', 0.004));";
+    let (table, _) = run_octave(&drain, &dir, setup, &reference.header, "element");
+    agree(&reference, &table, "the drain fed in Octave");
+    let file = "examples/diode.bgl";
+    let diode = dir.join("diode");
+    std::fs::create_dir_all(&diode).expect("a folder");
+    let reference = simulated(file, &[], &diode);
+    let (table, _) = run_octave(file, &diode, "", &reference.header, "element");
+    agree(&reference, &table, "the diode in Octave");
+    let knee = dir.join("knee");
+    std::fs::create_dir_all(&knee).expect("a folder");
+    let file = model_in(
+        &knee,
+        "knee.bgl",
+        "model Knee \"a capacitor charged through a diode with a knee\"\n\
+           Se supply(e = 5*sin(2*pi*50*time)); R line(R = 100);\n\
+           R diode(f = if e > 0.6 then (e - 0.6)/10 else 1e-6*e); C cap(C = 1e-4);\n\
+           1 loop; bond supply -> loop; bond loop -> line; bond loop -> diode; bond loop -> cap;\n\
+           output Real v = cap.e;\n\
+           experiment(stop = 0.04, interval = 1e-3);\n\
+         end Knee;\n",
+    );
+    let reference = simulated(&file, &[], &knee);
+    let (table, _) = run_octave(&file, &knee, "", &reference.header, "element");
+    agree(&reference, &table, "the knee in Octave");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// A `stop when` ends an FMU's run where it ends bgl's: co-simulation ends at the stop
 /// time (the FMU's last successful time, 1.42784 s = sqrt(20/9.81) here); Model
 /// Exchange terminates at the event, its rows before it agreeing with bgl's.
