@@ -139,6 +139,13 @@ impl Elaborator {
 
         let inputs: HashMap<Sym, &ast::Expr> =
             d.inputs.iter().map(|(o, sym)| (*sym, &o.value)).collect();
+        // Each declared state's first `der(x) = …` (a second is an error of its own).
+        let mut rates: HashMap<Sym, &ast::Expr> = HashMap::default();
+        for x in &d.ders {
+            if let Some((_, sym)) = d.states.iter().find(|(s, _)| s.name.name == x.name.name) {
+                rates.entry(*sym).or_insert(&x.value);
+            }
+        }
         let lowering = Lowering {
             scope: &self.scope,
             graph: &graph,
@@ -148,6 +155,8 @@ impl Elaborator {
             tables: &d.tables,
             own: &own,
             inputs: &inputs,
+            rates: &rates,
+            inlining: Default::default(),
         };
         let errors = &mut self.errors;
         let parameters: Vec<Parameter> = d

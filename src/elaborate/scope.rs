@@ -117,6 +117,11 @@ pub struct Lowering<'a> {
     pub own: &'a [Sym; 4],
     /// The named inputs' expressions, for `der(road)`.
     pub inputs: &'a HashMap<Sym, &'a ast::Expr>,
+    /// Each declared state's `der(x) = …` right-hand side, for `der(x)` elsewhere.
+    pub rates: &'a HashMap<Sym, &'a ast::Expr>,
+    /// The declared states whose rates are being put in, innermost last: one met again
+    /// is defined through itself, which is reported once the outermost is put in.
+    pub inlining: std::cell::RefCell<(Vec<Sym>, Vec<Diagnostic>)>,
 }
 
 impl Lowering<'_> {
@@ -235,6 +240,58 @@ impl Lowering<'_> {
         }
     }
 
+    /// `der(x)` of a declared state: the right-hand side of its `der(x) = …`, put in (an
+    /// algebraic loop where it reads `der(x)` again through others is found later, like
+    /// any); `None` for anything else.
+    fn declared_rate(
+        &self,
+        e: &ast::Expr,
+        args: &[ast::Expr],
+        errors: &mut Vec<Diagnostic>,
+    ) -> Option<Expr> {
+        let [ast::Expr {
+            kind: ExprKind::Name(path),
+            ..
+        }] = args
+        else {
+            return None;
+        };
+        let name = ast::dotted(path);
+        let Some(Named::Signal(s)) = self.scope.get(&name) else {
+            return None;
+        };
+        let value = self.rates.get(&s)?;
+        if self.inlining.borrow().0.contains(&s) {
+            self.inlining.borrow_mut().1.push(
+                Diagnostic::error(
+                    code::BAD_CALL,
+                    format!("`der({name})` is defined through itself"),
+                )
+                .primary(e.span, "its rate, read while its own equation is put in")
+                .help(format!(
+                    "solve its `der({name}) = …` equation for `der({name})`: the right-hand \
+                     side may read states and inputs, and the rates of other declared states"
+                )),
+            );
+            return Some(Expr::zero());
+        }
+        self.inlining.borrow_mut().0.push(s);
+        // Its equation's own errors are reported where it is written.
+        let mut inner = Vec::new();
+        let rate = self.lower(value, Context::Signal, &mut inner);
+        let mut inlining = self.inlining.borrow_mut();
+        inlining.0.pop();
+        if inlining.0.is_empty() {
+            // Once, however many statements read the rate.
+            for d in inlining.1.drain(..) {
+                if !errors.contains(&d) {
+                    errors.push(d);
+                }
+            }
+        }
+        Some(if inner.is_empty() { rate } else { Expr::zero() })
+    }
+
     /// `der(m.p)` is the effort on the inertia `m`, `der(c.q)` the flow into the
     /// compliance `c`: the rates of their states, written as the element's variables.
     /// `der(…)` of an expression in time and constants (an input: `der(interp(road,
@@ -267,6 +324,9 @@ impl Lowering<'_> {
                 return crate::symbolic::diff(&self.lower(x, context, errors), time);
             }
         }
+        if let Some(rate) = self.declared_rate(e, args, errors) {
+            return rate;
+        }
         let path = match args {
             [ast::Expr {
                 kind: ExprKind::Name(path),
@@ -295,11 +355,15 @@ impl Lowering<'_> {
                 errors.push(
                     Diagnostic::error(
                         code::BAD_CALL,
-                        format!("`der({name})` can only be taken of an element's state"),
+                        format!("`der({name})` can only be taken of a state"),
                     )
-                    .primary(e.span, "not the momentum or displacement of an element")
+                    .primary(
+                        e.span,
+                        "not the momentum or displacement of an element, nor a declared state",
+                    )
                     .help(format!(
-                        "for a declared state, write the right-hand side of its `der({name}) = …` equation instead"
+                        "take `der` of an I's `p`, a C's `q`, a `state Real` with its own \
+                         `der(…) = …` equation, or an expression in time; `{name}` is none of these"
                     )),
                 );
                 return Expr::zero();

@@ -363,20 +363,17 @@ fn der_of_a_state_is_its_rate() {
             );
         }
     }
-    let mut sources = Sources::new();
-    let d = pipeline::analyse(
-        &mut sources,
+    // A declared state's rate is its equation's right-hand side: y = der(x) = -e^-t.
+    let d = common::analyse_text(
         "d.bgl",
         "model D state Real x(start = 1); der(x) = -x; output Real y = der(x);
-         Se s(e = 1); I m(I = 1); bond s -> m; end D;",
-    )
-    .expect_err("der of a declared state");
-    assert_eq!(d[0].code, code::BAD_CALL);
-    assert!(d[0]
-        .help
-        .as_deref()
-        .unwrap_or("")
-        .contains("right-hand side"));
+         Se s(e = 1); I m(I = 1); bond s -> m; experiment(stop = 1, interval = 0.25); end D;",
+    );
+    let t = common::simulate(&d, &common::tight());
+    let y = t.column("y").expect("y");
+    for (time, y) in t.times.iter().zip(y) {
+        assert!((y + (-time).exp()).abs() < 1e-8, "y at {time}: {y}");
+    }
 }
 
 /// `equations --format json` gives every free name of a DAE a value, those used only in
@@ -888,4 +885,42 @@ end Shaker;",
     let q = run.column("spring.q").expect("spring.q");
     let exact: Vec<f64> = run.times.iter().map(|t| 0.01 * (20.0 * t).sin()).collect();
     assert!(common::relative_to_range(&q, &exact) < 1e-8);
+}
+
+/// `der(x)` of a declared state is the right-hand side of its `der(x) = …`, as in
+/// Modelica, wherever it is read: in an output, in a source's law, inside a component
+/// and from outside it. An oscillator written as two declared states, x' = v and
+/// v' = −4x from x = 1, has x = cos 2t and der(v) = −4 cos 2t; a mass pushed by der(v)
+/// from rest has the momentum v = −2 sin 2t. Bound: 1e-7 at rtol 1e-10, a thousand times
+/// the solver's error on these smooth signals.
+#[test]
+fn the_rate_of_a_declared_state_is_its_equation() {
+    let a = common::analyse_text(
+        "rates.bgl",
+        "component Osc
+           port a;
+           state Real x(start = 1), v(start = 0);
+           der(x) = v;
+           der(v) = -4*x;
+           output Real acc = der(v);
+           Se push(e = der(v));
+           bond push -> a;
+         end Osc;
+         model Rates
+           Osc o;
+           I m(I = 1);
+           bond o.a -> m;
+           output Real outside = der(o.v);
+           experiment(stop = 2, interval = 0.1);
+         end Rates;",
+    );
+    let t = common::simulate(&a, &common::tight());
+    let column = |name: &str| t.column(name).unwrap_or_else(|| panic!("{name}"));
+    let (acc, outside, p) = (column("o.acc"), column("outside"), column("m.p"));
+    for (k, &time) in t.times.iter().enumerate() {
+        let (rate, momentum) = (-4.0 * (2.0 * time).cos(), -2.0 * (2.0 * time).sin());
+        assert!((acc[k] - rate).abs() < 1e-7, "o.acc at {time}: {}", acc[k]);
+        assert!((outside[k] - rate).abs() < 1e-7, "outside at {time}");
+        assert!((p[k] - momentum).abs() < 1e-7, "m.p at {time}: {}", p[k]);
+    }
 }
