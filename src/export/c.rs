@@ -198,6 +198,26 @@ static inline int bgl_update_modes(double *in, const double *before, const int *
     return changed;
 }
 
+/* At time in[BGL_TIME]: the relations in time alone that switch there take their new
+   value (each marked in `forced`, unless it is null), as bgl's time events do; returns
+   whether any did. */
+static inline int bgl_time_modes(double *in, int *forced)
+{
+    double crossing[2 * BGL_TIME_RELATIONS + 1], t = in[BGL_TIME];
+    int i, changed = 0;
+    bgl_crossings(in, crossing);
+    for (i = 0; i < BGL_TIME_RELATIONS; i++) {
+        int k = bgl_time_relation[i];
+        if (fabs(t - crossing[2 * i]) <= 1e-12 * fmax(1.0, fabs(t))) {
+            in[BGL_FIRST_MODE + k] =
+                crossing[2 * i + 1] > 0 ? bgl_after_rising[k] : bgl_after_falling[k];
+            if (forced) forced[k] = 1;
+            changed = 1;
+        }
+    }
+    return changed;
+}
+
 /* Whether some mode disagrees with the state: a relation crossed its edge. */
 static inline int bgl_crossed(const double *in)
 {
@@ -577,7 +597,14 @@ int main(int argc, char **argv)
             h *= fmin(5.0, fmax(0.2, 0.9 * pow(err > 0 ? err : 1e-10, -0.2)));
         }
         if (last && t >= target && output) {
+            int stop_here;
+            /* A relation in time that switches at this very time has switched in its
+               row, as in bgl's, and may end the run there. */
+            memcpy(in, x, N * sizeof(double));
+            in[BGL_TIME] = t;
+            stop_here = bgl_time_modes(in, 0) && bgl_stopped(in);
             row(t, x);
+            if (stop_here) break;
             outputs++;
             next = bgl_start_time + (outputs + 1) * interval;
         }

@@ -938,23 +938,6 @@ static int cs_is_time_event(Instance *m, double t)
     return bgl_at_corner(m->in, t);
 }
 
-/* At a time event: the relations in time that switch here take their new value. */
-static int cs_time_modes(Instance *m, int *forced)
-{
-    double crossing[2 * BGL_TIME_RELATIONS + 1], t = m->in[BGL_TIME];
-    int i, changed = 0;
-    bgl_crossings(m->in, crossing);
-    for (i = 0; i < BGL_TIME_RELATIONS; i++) {
-        int k = bgl_time_relation[i];
-        if (fabs(t - crossing[2 * i]) <= 1e-12 * fmax(1.0, fabs(t))) {
-            m->in[BGL_FIRST_MODE + k] =
-                crossing[2 * i + 1] > 0 ? bgl_after_rising[k] : bgl_after_falling[k];
-            forced[k] = 1;
-            changed = 1;
-        }
-    }
-    return changed;
-}
 
 EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real now, fmi2Real h, fmi2Boolean no_prior)
 {
@@ -1006,7 +989,7 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real now, fmi2Real h, fmi2Bool
             reached = hi;
             changed = bgl_update_modes(m->in, before, 0);
         } else if (reached >= stop_at && cs_is_time_event(m, reached)) {
-            changed = cs_time_modes(m, forced);
+            changed = bgl_time_modes(m->in, forced);
             changed += bgl_update_modes(m->in, before, forced);
             corner = 1;
         }

@@ -809,10 +809,11 @@ while done < numel(grid)
       break;
     end
   end
-  % Rows at grid times up to the event (ode15s may return one beyond it).
+  % Rows at grid times before the event (ode15s may return one beyond it); one at the
+  % event itself is written from there, after it, as bgl writes it.
   for k = 1:numel(tt)
     g = find(abs(grid - tt(k)) <= 1e-9*max(1, abs(tt(k))));
-    if ~isempty(g) && g > done && tt(k) <= te
+    if ~isempty(g) && g > done && (isinf(te) || tt(k) < te - 1e-9*max(1, abs(te)))
       t(end + 1, 1) = grid(g); x(end + 1, :) = xx(k, :);
       y(end + 1, :) = {base}_outputs(tt(k), xx(k, :).', p, m);
       done = g;
