@@ -680,17 +680,13 @@ fn driver(
         names(&mut facts.states.iter().map(|s| s.name.as_str())),
         names(&mut facts.outputs.iter().map(|s| s.name.as_str())),
     );
-    let stopped_at = |time: &str| {
+    // Whether a `stop when` holds at (time, state).
+    let stopped = |time: &str, state: &str| {
         if stops {
-            format!("{base}_stopped({time}, x0, p, m)")
+            format!("{base}_stopped({time}, {state}, p, m)")
         } else {
             "false".to_string()
         }
-    };
-    let stopped = if stops {
-        format!("{base}_stopped(tc, xc, p, m)")
-    } else {
-        "false".to_string()
     };
     let _ = write!(
         out,
@@ -720,7 +716,8 @@ if nx == 0  % no states: the outputs on the grid, in the modes that hold at each
   for k = 2:numel(grid)
     s = grid(k);
     m = {base}_modes(s, x0, p);{settle_s}
-    if {stopped_at}
+    ends = {stopped_at};
+    if ends
       % Where the stop first holds, by bisection in time.
       lo = grid(k - 1);
       while s - lo > 1e-13*max(1, abs(s))
@@ -731,7 +728,7 @@ if nx == 0  % no states: the outputs on the grid, in the modes that hold at each
       m = {base}_modes(s, x0, p);{settle_s}
     end
     t(end + 1, 1) = s; y(end + 1, :) = {base}_outputs(s, x0, p, m);
-    if s < grid(k), break; end
+    if ends, break; end
   end
   x = zeros(numel(t), 0);
   done = numel(grid);
@@ -826,7 +823,7 @@ while done < numel(grid)
     if watched(k) > 0, m(k) = rising(k); else m(k) = falling(k); end
   end
   if flip > 0, m(flip) = value; end{settle_c}
-  if {stopped}
+  if {stopped_c}
     t(end + 1, 1) = tc; x(end + 1, :) = xc.'; y(end + 1, :) = {base}_outputs(tc, xc, p, m);
     break;
   end
@@ -844,8 +841,9 @@ title('{name}');
 if exist('plotfile', 'var'), print('-dsvg', plotfile); end
 ",
         name = facts.name,
-        stopped_at = stopped_at("s"),
-        stopped_mid = stopped_at("mid"),
+        stopped_at = stopped("s", "x0"),
+        stopped_mid = stopped("mid", "x0"),
+        stopped_c = stopped("tc", "xc"),
         settle_start = settle_at("t0", "x0"),
         mass = if dae {
             format!("\nmass = blkdiag(eye({n}), zeros({algebraic}));\noptions = odeset(options, 'Mass', mass);")

@@ -718,6 +718,35 @@ fn matlab_exports_of_daes_run_in_octave_as_in_bgl() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A model without states stops in Octave where it stops in bgl, on an output time
+/// (`time >= 0.5`, which holds there and not before) and between two (`i > 0.3`, at 0.3):
+/// its driver bisects in time for the first instant the condition holds.
+#[test]
+fn matlab_exports_of_a_model_without_states_stop_where_bgl_does() {
+    if !have("octave-cli", &["--version"]) {
+        return;
+    }
+    for (k, condition) in ["time >= 0.5", "i > 0.3"].iter().enumerate() {
+        let dir = scratch(&format!("matlab-stateless-stop-{k}"));
+        let file = model_in(
+            &dir,
+            "ramp.bgl",
+            &format!(
+                "model Ramp Se s(e = 2*time); R r(R = 2); bond s -> r; output Real i = r.f;\n\
+                 stop when {condition}; experiment(stop = 1, interval = 0.25); end Ramp;\n"
+            ),
+        );
+        let reference = simulated(&file, &[], &dir);
+        let (table, _) = run_octave(&file, &dir, "", &reference.header, "element");
+        agree(
+            &reference,
+            &table,
+            &format!("stop when {condition} in Octave"),
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
 /// A `stop when` ends an FMU's run where it ends bgl's: co-simulation ends at the stop
 /// time (the FMU's last successful time, 1.42784 s = sqrt(20/9.81) here); Model
 /// Exchange terminates at the event, its rows before it agreeing with bgl's.
