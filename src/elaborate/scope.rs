@@ -119,10 +119,24 @@ pub struct Lowering<'a> {
     pub inputs: &'a HashMap<Sym, &'a ast::Expr>,
     /// Each declared state's `der(x) = …` right-hand side, for `der(x)` elsewhere.
     pub rates: &'a HashMap<Sym, &'a ast::Expr>,
-    /// The declared states whose rates are being put in, innermost last: one met again
-    /// is defined through itself, which is reported once the outermost is put in.
-    pub inlining: std::cell::RefCell<(Vec<Sym>, Vec<Diagnostic>)>,
+    /// The rates of declared states put in so far, and those being put in (see
+    /// [`Inlining`]).
+    pub inlining: std::cell::RefCell<Inlining>,
 }
+
+/// Rates of declared states put in: each lowered once (`None`: its equation has
+/// errors); the states whose rates are being put in, innermost last (one met again is
+/// defined through itself); and what that found, reported once the outermost is in.
+#[derive(Default)]
+pub struct Inlining {
+    done: HashMap<Sym, Option<Expr>>,
+    open: Vec<Sym>,
+    found: Vec<Diagnostic>,
+}
+
+/// How many declared states' rates may be put in one inside another: each may be an
+/// expression as deep as [`crate::syntax::MAX_DEPTH`], which every later stage walks.
+pub const MOST_NESTED_RATES: usize = 16;
 
 impl Lowering<'_> {
     /// Lowers a syntax expression, collecting every problem in `errors`.
@@ -261,8 +275,28 @@ impl Lowering<'_> {
             return None;
         };
         let value = self.rates.get(&s)?;
-        if self.inlining.borrow().0.contains(&s) {
-            self.inlining.borrow_mut().1.push(
+        if let Some(done) = self.inlining.borrow().done.get(&s) {
+            return Some(done.clone().unwrap_or_else(Expr::zero));
+        }
+        if self.inlining.borrow().open.len() >= MOST_NESTED_RATES {
+            self.inlining.borrow_mut().found.push(
+                Diagnostic::error(
+                    code::BAD_CALL,
+                    format!("rates of declared states nested more than {MOST_NESTED_RATES} deep"),
+                )
+                .primary(
+                    e.span,
+                    "one rate too many, read inside the others' equations",
+                )
+                .help(format!(
+                    "write `der({name})`'s right-hand side here, or give the states in between \
+                     equations that do not read each other's rates"
+                )),
+            );
+            return Some(Expr::zero());
+        }
+        if self.inlining.borrow().open.contains(&s) {
+            self.inlining.borrow_mut().found.push(
                 Diagnostic::error(
                     code::BAD_CALL,
                     format!("`der({name})` is defined through itself"),
@@ -275,21 +309,19 @@ impl Lowering<'_> {
             );
             return Some(Expr::zero());
         }
-        self.inlining.borrow_mut().0.push(s);
+        self.inlining.borrow_mut().open.push(s);
         // Its equation's own errors are reported where it is written.
         let mut inner = Vec::new();
         let rate = self.lower(value, Context::Signal, &mut inner);
+        let rate = inner.is_empty().then_some(rate);
         let mut inlining = self.inlining.borrow_mut();
-        inlining.0.pop();
-        if inlining.0.is_empty() {
-            // Once, however many statements read the rate.
-            for d in inlining.1.drain(..) {
-                if !errors.contains(&d) {
-                    errors.push(d);
-                }
-            }
+        inlining.open.pop();
+        inlining.done.insert(s, rate.clone());
+        if inlining.open.is_empty() {
+            // Once, however many statements read the rate: it is not put in again.
+            errors.append(&mut inlining.found);
         }
-        Some(if inner.is_empty() { rate } else { Expr::zero() })
+        Some(rate.unwrap_or_else(Expr::zero))
     }
 
     /// `der(m.p)` is the effort on the inertia `m`, `der(c.q)` the flow into the

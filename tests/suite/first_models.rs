@@ -924,3 +924,28 @@ fn the_rate_of_a_declared_state_is_its_equation() {
         assert!((p[k] - momentum).abs() < 1e-7, "m.p at {time}: {}", p[k]);
     }
 }
+
+/// Declared states whose equations read each other's rates in a chain of 20,000 are
+/// refused at the nesting bound (E0208), each rate put in once: before, every statement
+/// put in the whole chain below it again and `check` did not return in minutes.
+#[test]
+fn a_long_chain_of_declared_rates_is_refused_quickly() {
+    let mut text = String::from("model Deep\n");
+    for k in 0..20_000 {
+        text.push_str(&format!(
+            "state Real x{k}(start = 0); der(x{k}) = der(x{});\n",
+            k + 1
+        ));
+    }
+    text.push_str("state Real x20000(start = 0); der(x20000) = 1;\nend Deep;\n");
+    let d = common::within(std::time::Duration::from_secs(60), move || {
+        let mut sources = Sources::new();
+        pipeline::analyse(&mut sources, "deep.bgl", &text).expect_err("too deep")
+    });
+    assert!(d.iter().all(|d| d.code == code::BAD_CALL), "{:?}", d[0]);
+    assert!(
+        d[0].message.contains("nested more than"),
+        "{}",
+        d[0].message
+    );
+}
