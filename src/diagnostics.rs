@@ -325,16 +325,55 @@ impl Diagnostic {
     }
 }
 
-/// Renders diagnostics as text, with colour when `color` is set.
+/// The most diagnostics [`render`] prints: a file of thousands of mistakes gets the first
+/// ones and a count, as a compiler stops after a screenful, not an hour of text.
+pub const SHOWN: usize = 50;
+
+/// Renders diagnostics as text, with colour when `color` is set: the first [`SHOWN`] of
+/// them, then how many more there are.
 pub fn render(diagnostics: &[Diagnostic], sources: &Sources, color: bool) -> String {
     let mut out = Vec::new();
-    for d in diagnostics {
-        render_one(d, sources, color, &mut out);
+    // One cache for every report, holding only the files they point into.
+    let mut cache = ariadne::FnCache::new(|name: &String| {
+        sources
+            .files()
+            .find(|f| f.name == *name)
+            .map(|f| f.text.as_str())
+            .ok_or_else(|| format!("no source named {name}"))
+    });
+    for d in diagnostics.iter().take(SHOWN) {
+        render_one(d, sources, color, &mut cache, &mut out);
+    }
+    if let Some(rest) = diagnostics.get(SHOWN..).filter(|r| !r.is_empty()) {
+        let errors = rest.iter().filter(|d| d.is_error()).count();
+        let warnings = rest.len() - errors;
+        let count = |n: usize, what: &str| match n {
+            0 => None,
+            1 => Some(format!("1 more {what}")),
+            n => Some(format!("{n} more {what}s")),
+        };
+        let more: Vec<String> = [count(errors, "error"), count(warnings, "warning")]
+            .into_iter()
+            .flatten()
+            .collect();
+        out.extend(
+            format!(
+                "... and {}, not shown: fix these first (`bgl check --format json` lists them all)\n",
+                more.join(" and ")
+            )
+            .into_bytes(),
+        );
     }
     String::from_utf8_lossy(&out).into_owned()
 }
 
-fn render_one(d: &Diagnostic, sources: &Sources, color: bool, out: &mut Vec<u8>) {
+fn render_one(
+    d: &Diagnostic,
+    sources: &Sources,
+    color: bool,
+    cache: &mut impl ariadne::Cache<String>,
+    out: &mut Vec<u8>,
+) {
     let kind = match d.severity {
         Severity::Error => ReportKind::Error,
         Severity::Warning => ReportKind::Warning,
@@ -395,7 +434,6 @@ fn render_one(d: &Diagnostic, sources: &Sources, color: bool, out: &mut Vec<u8>)
     for note in &d.notes {
         report = report.with_note(note);
     }
-    let cache = ariadne::sources(sources.files().map(|f| (f.name.clone(), f.text.clone())));
     // Writing into a Vec cannot fail; a failure would only lose this one report.
     let _ = report.finish().write(cache, &mut *out);
 }
@@ -477,37 +515,67 @@ pub fn listing<S: AsRef<str>>(names: impl IntoIterator<Item = S>) -> String {
 
 /// The candidate closest to `name`, if it is close enough to be a likely typo.
 pub fn closest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
-    let limit = (name.chars().count() / 3).max(1);
-    candidates
-        .into_iter()
-        .map(|c| (distance(name, c, true), c))
-        .filter(|(d, _)| *d <= limit)
+    let exact: Vec<char> = name.chars().collect();
+    let folded: Vec<char> = name.chars().flat_map(char::to_lowercase).collect();
+    let limit = (exact.len() / 3).max(1);
+    let (mut row, mut other) = (Vec::new(), Vec::new());
+    let mut best: Option<((usize, usize), &str)> = None;
+    for c in candidates {
+        other.clear();
+        other.extend(c.chars().flat_map(char::to_lowercase));
+        let Some(d) = distance(&folded, &other, limit, &mut row) else {
+            continue;
+        };
         // Between equally close names, the one closer in case too (`r`, not `R`, for `rr`).
-        .min_by_key(|&(d, c)| (d, distance(name, c, false)))
-        .map(|(_, c)| c)
+        other.clear();
+        other.extend(c.chars());
+        let key = (
+            d,
+            distance(&exact, &other, usize::MAX, &mut row).unwrap_or(usize::MAX),
+        );
+        if best.is_none_or(|(k, _)| key < k) {
+            best = Some((key, c));
+        }
+    }
+    best.map(|(_, c)| c)
 }
 
-/// Levenshtein distance, case-insensitive when `fold`.
-fn distance(a: &str, b: &str, fold: bool) -> usize {
-    let chars = |s: &str| -> Vec<char> {
-        if fold {
-            s.to_lowercase().chars().collect()
-        } else {
-            s.chars().collect()
-        }
-    };
-    let (a, b) = (chars(a), chars(b));
-    let mut row: Vec<usize> = (0..=b.len()).collect();
+/// [`closest`] for a diagnostic that joins `so_far`: past the [`SHOWN`] that are printed no
+/// one reads the hint, so thousands of unknown names do not each search every name.
+pub fn closest_for<'a>(
+    so_far: &[Diagnostic],
+    name: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<&'a str> {
+    (so_far.len() < SHOWN)
+        .then(|| closest(name, candidates))
+        .flatten()
+}
+
+/// Levenshtein distance between `a` and `b`, or `None` once it must exceed `limit`;
+/// `row` is scratch space kept between calls.
+fn distance(a: &[char], b: &[char], limit: usize, row: &mut Vec<usize>) -> Option<usize> {
+    if a.len().abs_diff(b.len()) > limit {
+        return None;
+    }
+    row.clear();
+    row.extend(0..=b.len());
     for (i, ca) in a.iter().enumerate() {
         let mut prev = row[0];
         row[0] = i + 1;
+        let mut least = row[0];
         for (j, cb) in b.iter().enumerate() {
             let cur = row[j + 1];
             row[j + 1] = (prev + usize::from(ca != cb)).min(row[j] + 1).min(cur + 1);
             prev = cur;
+            least = least.min(row[j + 1]);
+        }
+        // Every later row is at least this row's least.
+        if least > limit {
+            return None;
         }
     }
-    row[b.len()]
+    Some(row[b.len()]).filter(|&d| d <= limit)
 }
 
 #[cfg(test)]
@@ -529,6 +597,9 @@ mod suggestion_tests {
     fn suggests_near_names_only() {
         assert_eq!(closest("k_1", ["k1", "m2", "b1"]), Some("k1"));
         assert_eq!(closest("zzz", ["k1", "m2"]), None);
+        assert_eq!(closest("rr", ["R", "r"]), Some("r"));
+        assert_eq!(closest("Mass", ["mas", "mass"]), Some("mass"));
+        assert_eq!(closest("speed", ["sped", "spead", "xx"]), Some("sped"));
     }
 }
 

@@ -36,6 +36,8 @@ impl Span {
 pub struct SourceFile {
     pub name: String,
     pub text: String,
+    /// Byte offset of each line's start, so a position is found by bisection, not a scan.
+    line_starts: Vec<u32>,
 }
 
 /// All source files of one run; spans index into it.
@@ -55,9 +57,13 @@ impl Sources {
         if text.starts_with('\u{feff}') {
             text.drain(..'\u{feff}'.len_utf8());
         }
+        let line_starts = std::iter::once(0)
+            .chain(text.match_indices('\n').map(|(i, _)| i as u32 + 1))
+            .collect();
         self.files.push(SourceFile {
             name: name.into(),
             text,
+            line_starts,
         });
         FileId(self.files.len() as u32 - 1)
     }
@@ -90,12 +96,12 @@ impl Sources {
 
     /// 1-based line and column (in characters) of a byte offset.
     pub fn line_col(&self, id: FileId, offset: u32) -> (usize, usize) {
-        let text = &self.get(id).text;
-        let offset = (offset as usize).min(text.len());
-        let before = &text[..floor_char_boundary(text, offset)];
-        let line = before.matches('\n').count() + 1;
-        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-        let col = before[line_start..].chars().count() + 1;
+        let file = self.get(id);
+        let text = &file.text;
+        let offset = floor_char_boundary(text, (offset as usize).min(text.len()));
+        let line = file.line_starts.partition_point(|&s| s as usize <= offset);
+        let line_start = file.line_starts[line - 1] as usize;
+        let col = text[line_start..offset].chars().count() + 1;
         (line, col)
     }
 

@@ -1,6 +1,6 @@
 //! Names declared in a model and the lowering of syntax expressions to symbolic ones.
 
-use crate::diagnostics::closest;
+use crate::diagnostics::{closest, closest_for};
 use crate::diagnostics::{code, Diagnostic};
 use crate::graph::{BondGraph, ElementKind, JunctionKind, NodeKind};
 use crate::model::{OwnVar, SymKind, Symbols};
@@ -539,7 +539,7 @@ impl Lowering<'_> {
             None => {
                 let mut d = Diagnostic::error(code::UNKNOWN_NAME, format!("unknown name `{name}`"))
                     .primary(span, "not declared in this model");
-                d = match closest(&name, self.scope.value_names()) {
+                d = match closest_for(errors, &name, self.scope.value_names()) {
                     Some(s) => d.help(format!("did you mean `{s}`?")),
                     None => match name.rsplit_once('.') {
                         Some((instance, _)) => d.help(self.inside(instance)),

@@ -104,6 +104,17 @@ fn resolve_end(
             );
             None
         }
+        None if errors.len() >= crate::diagnostics::SHOWN => {
+            // Past what is printed, a hint is not worth a search of every name.
+            errors.push(
+                Diagnostic::error(
+                    code::UNKNOWN_BOND_END,
+                    format!("a bond ends at `{name}`, which is not declared"),
+                )
+                .primary(span, "no element or junction of this name"),
+            );
+            None
+        }
         None => {
             let nodes: Vec<(&str, NodeIndex)> = scope.nodes().collect();
             // `inst.x` where `inst` is an instance without a port `x`: say which it has.

@@ -188,6 +188,17 @@ fn parse_diagnostic(file: FileId, e: GrammarError<'_>, text: &str) -> Diagnostic
                 .help(format!("expected {}", expected_list(&expected)))
         }
         ParseError::UnrecognizedToken {
+            token: (l, t, r), ..
+        } if mixed_port_directions(text, l) => Diagnostic::error(
+            code::SYNTAX,
+            "one `port` statement declares ports of one direction",
+        )
+        .primary(
+            Span::new(file, l, r),
+            format!("{t} follows a second direction"),
+        )
+        .help("give each direction its own statement: `port in a; port out b;`"),
+        ParseError::UnrecognizedToken {
             token: (l, t, r),
             expected,
         } => match missing_semicolon(text, l, &expected) {
@@ -263,6 +274,30 @@ fn missing_semicolon(text: &str, at: usize, expected: &[String]) -> Option<(usiz
         .filter_map(Result::ok)
         .last()?;
     Some((line_start + start, line_start + end))
+}
+
+/// Whether the token at `at` follows `, in` or `, out` in a `port` statement, as in
+/// `port in a, out b;`.
+fn mixed_port_directions(text: &str, at: usize) -> bool {
+    let Some(before) = text.get(..at) else {
+        return false;
+    };
+    let tokens: Vec<Token> = lexer::lex(before)
+        .filter_map(Result::ok)
+        .map(|(_, t, _)| t)
+        .collect();
+    let statement = tokens
+        .rsplit(|t| matches!(t, Token::Semi))
+        .next()
+        .unwrap_or_default();
+    let Some(start) = statement.iter().rposition(|t| matches!(t, Token::Port)) else {
+        return false;
+    };
+    let port = &statement[start..];
+    matches!(port, [.., Token::Comma, Token::Ident("in" | "out")])
+        && port[1..]
+            .iter()
+            .all(|t| matches!(t, Token::Comma | Token::Ident(_)))
 }
 
 fn statement_help(expected: &[String]) -> String {

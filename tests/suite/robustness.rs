@@ -316,3 +316,59 @@ fn absurdly_deep_expressions_are_refused_not_overflowed() {
     assert_eq!(o.status.code(), Some(0), "{}", crate::common::stderr(&o));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Thousands of mistakes in one file are reported in a moment, not after minutes: each
+/// unknown name searched every name for a hint and each report indexed every file again,
+/// so 20,000 unknown names took two minutes. The first screenful is printed with its
+/// hints and the rest counted; the JSON lists every one, at its own line.
+#[test]
+fn thousands_of_mistakes_are_reported_quickly_and_counted() {
+    let dir = std::env::temp_dir().join(format!("bgl-many-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a folder");
+    let n = 20_000;
+    let mut names = String::from("model Many\n  C c(C = 1); R r(R = 1);\n  bond c -> r;\n");
+    let mut bonds = String::from("model Bonds\n");
+    for k in 0..n {
+        names.push_str(&format!("  output Real y{k} = zz{k};\n"));
+        bonds.push_str(&format!("  C c{k}(C = 1);\n  bond c{k} -> j{k};\n"));
+    }
+    names.push_str("end Many;\n");
+    bonds.push_str("end Bonds;\n");
+    let cases = [
+        ("names", &names, "E0201", format!("= zz{};", n - 1)),
+        ("bonds", &bonds, "E0301", format!("-> j{};", n - 1)),
+    ];
+    let run = |args: [&str; 4]| {
+        let args: Vec<String> = args
+            .iter()
+            .filter(|a| !a.is_empty())
+            .map(|a| a.to_string())
+            .collect();
+        common::within(std::time::Duration::from_secs(30), move || {
+            let args: Vec<&str> = args.iter().map(String::as_str).collect();
+            common::bgl(&args)
+        })
+    };
+    for (file, text, code, last_use) in cases {
+        let path = dir.join(format!("{file}.bgl")).display().to_string();
+        std::fs::write(&path, text).expect("writes");
+        let o = run(["check", &path, "", ""]);
+        assert_eq!(o.status.code(), Some(1));
+        let err = common::stderr(&o);
+        assert_eq!(err.matches(&format!("[{code}]")).count(), 50, "{file}");
+        assert!(
+            err.contains(&format!("and {} more errors, not shown", n - 50)),
+            "{file}: {}",
+            &err[err.len().saturating_sub(300)..]
+        );
+        let o = run(["check", "--format", "json", &path]);
+        let json: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+        let all = json["diagnostics"].as_array().expect("a list");
+        assert_eq!(all.len(), n, "{file}");
+        // The last one's line, found by the index rather than counted from the start.
+        let last = &all[n - 1]["labels"][0];
+        let line = text.lines().position(|l| l.contains(&last_use));
+        assert_eq!(last["line"].as_u64(), line.map(|l| l as u64 + 1), "{file}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
