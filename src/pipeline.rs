@@ -1138,8 +1138,11 @@ pub fn settings(model: &Model, values: &[f64], options: &SimulationOptions) -> R
         },
         "give a stop time after the start",
     );
+    // The default interval is a share of the span: a bad stop time is reported alone.
+    let derived = options.interval.is_none() && x.interval.is_none();
     require(
-        interval.is_finite() && interval > 0.0,
+        (derived && !(stop.is_finite() && stop > start))
+            || (interval.is_finite() && interval > 0.0),
         interval_span,
         format!(
             "the output interval {} is not a positive number",

@@ -51,20 +51,31 @@ pub fn run_report(a: &Analysis, t: &Trajectory) -> String {
     } else {
         format!("atol {}", format_number(t.settings.atol))
     };
-    let mut out = format!(
-        "{}: {} states, t = {} … {}, rtol {}, {atol}, {:?}, {}; {} steps, {} rhs evaluations, {} Jacobians, {} events\n",
+    let head = format!(
+        "{}: {} states, t = {} … {}",
         a.model.name,
         a.equations.states.len(),
         format_number(t.settings.start),
         format_number(t.settings.stop),
-        format_number(t.settings.rtol),
-        t.settings.method,
-        t.solver,
-        s.steps,
-        s.rhs_evals,
-        s.jacobian_evals,
-        t.events.len()
     );
+    let mut out = if t.solver == crate::solve::NOTHING_TO_INTEGRATE {
+        // The clock's steps are no integration: only where the outputs were evaluated.
+        format!(
+            "{head}: nothing to integrate, the outputs are evaluated at each output time and event; {} events\n",
+            t.events.len()
+        )
+    } else {
+        format!(
+            "{head}, rtol {}, {atol}, {:?}, {}; {} steps, {} rhs evaluations, {} Jacobians, {} events\n",
+            format_number(t.settings.rtol),
+            t.settings.method,
+            t.solver,
+            s.steps,
+            s.rhs_evals,
+            s.jacobian_evals,
+            t.events.len()
+        )
+    };
     for e in &t.events {
         out.push_str(&format!(
             "  event at t = {}: `{}` becomes {}\n",

@@ -134,6 +134,9 @@ impl<S: HybridSystem> HybridSystem for Clock<'_, S> {
 /// stops the run, as [`super::run`] gives a model's. No step is longer than the output
 /// interval, which costs nothing here and keeps every switch between two output times in
 /// the root finder's sight.
+/// The solver a run without variables names: its clock's steps are no integration.
+pub const NOTHING_TO_INTEGRATE: &str = "nothing to integrate";
+
 pub(super) fn run_on_clock<S: HybridSystem>(
     system: &mut S,
     settings: &Settings,
@@ -152,6 +155,6 @@ pub(super) fn run_on_clock<S: HybridSystem>(
     let mut clock = Clock { system };
     let mut stepper = cvode::Cvode::new(&mut clock, &[0.0], &settings, Matrix::Dense)?;
     let mut run = driver::drive(&mut stepper, &settings, &mut |t, row| record(t, own(row)))?;
-    run.solver = "nothing to integrate".to_string();
+    run.solver = NOTHING_TO_INTEGRATE.to_string();
     Ok(run)
 }

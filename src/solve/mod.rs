@@ -13,6 +13,7 @@ mod sundials;
 mod system;
 
 use crate::compile::Program;
+pub use clock::NOTHING_TO_INTEGRATE;
 pub use sensitivity::run_sensitive;
 pub use sparse::Pattern;
 pub use system::{DaeSystem, HybridSystem, OdeSystem};

@@ -348,6 +348,19 @@ fn summary_as_text_and_json() {
         "sparse",
     ]);
     assert!(stderr(&o).contains("IDA, sparse ("), "{}", stderr(&o));
+    // Nothing to integrate: no solver's counters, which would be its clock's.
+    let o = bgl(&[
+        "simulate",
+        "tests/data/exports/switches.bgl",
+        "--summary",
+        "-v",
+    ]);
+    let err = stderr(&o);
+    assert!(err.contains(": nothing to integrate, the outputs"), "{err}");
+    assert!(
+        !err.contains("steps") && err.contains("event at t = 0.4"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -1459,6 +1472,16 @@ fn a_run_that_fails_early_prints_no_partial_csv() {
         assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
         assert_eq!(stdout(&o), "", "{args:?}");
     }
+    // A bad stop time is reported alone: the default interval, a share of the span that
+    // is not there, is no mistake of the user's; an interval given is still checked.
+    let o = bgl(&["simulate", model, "--stop", "-1"]);
+    assert!(!stderr(&o).contains("interval"), "{}", stderr(&o));
+    let o = bgl(&["simulate", model, "--stop", "-1", "--interval", "0"]);
+    assert!(
+        stderr(&o).contains("the output interval 0 is not"),
+        "{}",
+        stderr(&o)
+    );
     // The same run that works still streams its header and rows.
     let o = bgl(&["simulate", model, "--stop", "1"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
