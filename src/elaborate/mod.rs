@@ -737,10 +737,11 @@ fn experiment(lowering: &Lowering, m: &ast::Model, errors: &mut Vec<Diagnostic>)
         for arg in &x.args {
             let value = lowering.lower(&arg.value, Context::Constant, errors);
             let slot = match arg.name.name.as_str() {
-                "start" => &mut experiment.start,
-                "stop" => &mut experiment.stop,
-                "interval" => &mut experiment.interval,
-                "tolerance" => &mut experiment.tolerance,
+                // Modelica's names too: `experiment(StopTime = 1, Interval = 0.01)`.
+                "start" | "StartTime" => &mut experiment.start,
+                "stop" | "StopTime" => &mut experiment.stop,
+                "interval" | "Interval" => &mut experiment.interval,
+                "tolerance" | "Tolerance" => &mut experiment.tolerance,
                 "maxStep" => &mut experiment.max_step,
                 other => {
                     errors.push(
@@ -749,7 +750,7 @@ fn experiment(lowering: &Lowering, m: &ast::Model, errors: &mut Vec<Diagnostic>)
                             format!("unknown experiment setting `{other}`"),
                         )
                         .primary(arg.name.span, "not a setting")
-                        .help("the settings are start, stop, interval, tolerance and maxStep"),
+                        .help("the settings are start, stop, interval, tolerance and maxStep (or Modelica's StartTime, StopTime, Interval and Tolerance)"),
                     );
                     continue;
                 }

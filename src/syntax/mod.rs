@@ -199,6 +199,29 @@ fn parse_diagnostic(file: FileId, e: GrammarError<'_>, text: &str) -> Diagnostic
         )
         .help("give each direction its own statement: `port in a; port out b;`"),
         ParseError::UnrecognizedToken {
+            token: (l, _, r), ..
+        } if modelica_section(text, l).is_some() => {
+            let (start, end) = modelica_section(text, l).unwrap_or((l, r));
+            let word = &text[start..end];
+            Diagnostic::error(code::SYNTAX, format!("bgl has no `{word}` section"))
+                .primary(Span::new(file, start, end), "a Modelica section keyword")
+                .help("leave it out: a model's statements (`der(x) = …;`, `output Real y = …;`) may come in any order")
+        }
+        ParseError::UnrecognizedToken {
+            token: (l, Token::Eq, r),
+            ..
+        } if binds_a_variable(text, l).is_some() => {
+            let x = binds_a_variable(text, l).unwrap_or_default();
+            Diagnostic::error(
+                code::SYNTAX,
+                format!("a `Real` declared this way is a state, given by `der({x}) = …;`"),
+            )
+            .primary(Span::new(file, l, r), "not a state's declaration")
+            .help(format!(
+                "a value given by a formula is `output Real {x} = …;`; a constant is `parameter Real {x} = …;`"
+            ))
+        }
+        ParseError::UnrecognizedToken {
             token: (l, t, r),
             expected,
         } => match missing_semicolon(text, l, &expected) {
@@ -276,20 +299,56 @@ fn missing_semicolon(text: &str, at: usize, expected: &[String]) -> Option<(usiz
     Some((line_start + start, line_start + end))
 }
 
-/// Whether the token at `at` follows `, in` or `, out` in a `port` statement, as in
-/// `port in a, out b;`.
-fn mixed_port_directions(text: &str, at: usize) -> bool {
-    let Some(before) = text.get(..at) else {
-        return false;
-    };
-    let tokens: Vec<Token> = lexer::lex(before)
+/// Where Modelica's `equation` or `algorithm` stands right before the token at `at`, as a
+/// section heading would, after a statement's end.
+fn modelica_section(text: &str, at: usize) -> Option<(usize, usize)> {
+    let from = statement_start(text, at)?;
+    let tokens: Vec<(usize, Token, usize)> =
+        lexer::lex(&text[from..at]).filter_map(Result::ok).collect();
+    match tokens.as_slice() {
+        [.., (_, Token::Str(_) | Token::Ident(_), _), (l, Token::Ident("equation" | "algorithm"), r)]
+        | [(l, Token::Ident("equation" | "algorithm"), r)] => Some((from + l, from + r)),
+        _ => None,
+    }
+}
+
+/// The name whose state's declaration the `=` at `at` binds (`Real x = …` or `state Real x =
+/// …`), as Modelica binds a variable.
+fn binds_a_variable(text: &str, at: usize) -> Option<String> {
+    let from = statement_start(text, at)?;
+    let statement: Vec<Token> = lexer::lex(&text[from..at])
         .filter_map(Result::ok)
         .map(|(_, t, _)| t)
         .collect();
-    let statement = tokens
-        .rsplit(|t| matches!(t, Token::Semi))
-        .next()
-        .unwrap_or_default();
+    match statement.as_slice() {
+        [.., Token::Parameter | Token::Output | Token::Input, Token::Real, Token::Ident(_)] => None,
+        [.., Token::Real, Token::Ident(x)] => Some(x.to_string()),
+        _ => None,
+    }
+}
+
+/// Where the statement around `at` starts: after the last `;` before it, looking back no
+/// further than a long statement's length, so that a file of many errors is not lexed
+/// from its start for each.
+fn statement_start(text: &str, at: usize) -> Option<usize> {
+    let before = text.get(..at)?;
+    let mut from = at.saturating_sub(4096);
+    while !before.is_char_boundary(from) {
+        from += 1;
+    }
+    Some(before[from..].rfind(';').map_or(from, |i| from + i + 1))
+}
+
+/// Whether the token at `at` follows `, in` or `, out` in a `port` statement, as in
+/// `port in a, out b;`.
+fn mixed_port_directions(text: &str, at: usize) -> bool {
+    let Some(from) = statement_start(text, at) else {
+        return false;
+    };
+    let statement: Vec<Token> = lexer::lex(&text[from..at])
+        .filter_map(Result::ok)
+        .map(|(_, t, _)| t)
+        .collect();
     let Some(start) = statement.iter().rposition(|t| matches!(t, Token::Port)) else {
         return false;
     };
@@ -331,6 +390,17 @@ pub(crate) fn stop_keyword(word: &ast::Ident, diags: &mut Vec<Diagnostic>) {
             Diagnostic::error(code::SYNTAX, format!("unexpected `{} when`", word.name))
                 .primary(word.span, "expected `stop`")
                 .help("a run ends early with `stop when condition;`"),
+        );
+    }
+}
+
+/// `annotation(experiment(…));` is the only statement of a name and a parenthesis.
+pub(crate) fn annotation_keyword(word: &ast::Ident, diags: &mut Vec<Diagnostic>) {
+    if word.name != "annotation" {
+        diags.push(
+            Diagnostic::error(code::SYNTAX, format!("unexpected `{}(experiment`", word.name))
+                .primary(word.span, "expected `annotation`")
+                .help("the run's settings are `experiment(stop = …);` or Modelica's `annotation(experiment(StopTime = …));`"),
         );
     }
 }

@@ -925,6 +925,37 @@ fn the_rate_of_a_declared_state_is_its_equation() {
     }
 }
 
+/// Modelica's way of writing a state and the run's settings is read as bgl's own:
+/// `Real x(start = 2);` is `state Real x(start = 2);`, and `annotation(experiment(StartTime
+/// = …, StopTime = …, Interval = …, Tolerance = …))` is `experiment(start = …, …)`. The
+/// decay x' = −x/2 from 2 gives 2 e^(−t/2) at each of the 0.25 s rows from 1 to 3 (bound
+/// 1e-7 at the tolerance asked for, 1e-10).
+#[test]
+fn modelica_declarations_and_settings_read_as_bgl_s() {
+    let a = common::analyse_text(
+        "modelica.bgl",
+        "model Decay
+           parameter Real tau = 2;
+           Real x(start = 2);
+           der(x) = -x/tau;
+           annotation(experiment(StartTime = 1, StopTime = 3, Interval = 0.25, Tolerance = 1e-10));
+         end Decay;",
+    );
+    let t = common::simulate(&a, &SimulationOptions::default());
+    assert_eq!(t.settings.rtol, 1e-10);
+    assert_eq!(t.times.len(), 9, "{:?}", t.times);
+    let x = t.column("x").expect("x");
+    for (k, &time) in t.times.iter().enumerate() {
+        assert!((time - (1.0 + 0.25 * k as f64)).abs() < 1e-12, "{time}");
+        let want = 2.0 * (-(time - 1.0) / 2.0).exp();
+        assert!(
+            (x[k] - want).abs() < 1e-7,
+            "x at {time}: {} against {want}",
+            x[k]
+        );
+    }
+}
+
 /// Declared states whose equations read each other's rates in a chain of 20,000 are
 /// refused at the nesting bound (E0208), each rate put in once: before, every statement
 /// put in the whole chain below it again and `check` did not return in minutes.
