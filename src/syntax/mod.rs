@@ -384,23 +384,20 @@ pub(crate) fn recovered(
     span
 }
 
-pub(crate) fn stop_keyword(word: &ast::Ident, diags: &mut Vec<Diagnostic>) {
-    if word.name != "stop" {
+/// A word the grammar reads as a name where only `keyword` may stand (`stop when`,
+/// `annotation(experiment …`): another is an error, `follows` being what came after it.
+pub(crate) fn soft_keyword(
+    word: &ast::Ident,
+    keyword: &str,
+    follows: &str,
+    help: &str,
+    diags: &mut Vec<Diagnostic>,
+) {
+    if word.name != keyword {
         diags.push(
-            Diagnostic::error(code::SYNTAX, format!("unexpected `{} when`", word.name))
-                .primary(word.span, "expected `stop`")
-                .help("a run ends early with `stop when condition;`"),
-        );
-    }
-}
-
-/// `annotation(experiment(…));` is the only statement of a name and a parenthesis.
-pub(crate) fn annotation_keyword(word: &ast::Ident, diags: &mut Vec<Diagnostic>) {
-    if word.name != "annotation" {
-        diags.push(
-            Diagnostic::error(code::SYNTAX, format!("unexpected `{}(experiment`", word.name))
-                .primary(word.span, "expected `annotation`")
-                .help("the run's settings are `experiment(stop = …);` or Modelica's `annotation(experiment(StopTime = …));`"),
+            Diagnostic::error(code::SYNTAX, format!("unexpected `{}{follows}`", word.name))
+                .primary(word.span, format!("expected `{keyword}`"))
+                .help(help),
         );
     }
 }
