@@ -272,7 +272,7 @@ pub const DEFAULT_POINTS: f64 = 500.0;
 pub const DEFAULT_TOLERANCE: f64 = 1e-6;
 const MAX_STEPS: i64 = 100_000;
 /// The smallest relative tolerance: ten units in the last place of a double.
-const MIN_RTOL: f64 = 10.0 * f64::EPSILON;
+pub const MIN_RTOL: f64 = 10.0 * f64::EPSILON;
 
 /// The most output rows a run may ask for: each is kept in memory.
 pub const MAX_ROWS: usize = 10_000_000;

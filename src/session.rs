@@ -627,12 +627,15 @@ impl Session {
             .model
             .constant_values(&options.overrides)
             .map_err(|d| vec![d])?;
-        let start = pipeline::settings(&a.model, &values, &options)?.start;
-        crate::study::fit(data, unknowns, start, |p| {
+        let settings = pipeline::settings(&a.model, &values, &options)?;
+        crate::study::fit(data, unknowns, settings.start, |p, tighter| {
             let mut trial = options.clone();
             trial
                 .overrides
                 .extend(indices.iter().copied().zip(p.iter().copied()));
+            if tighter != 1.0 {
+                trial.rtol = Some((settings.rtol * tighter).max(pipeline::MIN_RTOL));
+            }
             self.sensitivities(&trial, &names)
         })
     }

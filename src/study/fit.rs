@@ -335,15 +335,16 @@ pub struct Fit {
     pub warnings: Vec<Diagnostic>,
 }
 
-/// Fits the `unknowns` to the measurements: `run(values)` runs the model with the
-/// unknowns at `values` and its sensitivities to them, a row at the start and at each of
-/// the measurements' times. Each column's residuals are divided by its scale
+/// Fits the `unknowns` to the measurements: `simulate(values, tighter)` runs the model with
+/// the unknowns at `values` and its sensitivities to them, a row at the start and at each
+/// of the measurements' times, at the run's tolerance times `tighter` (1 but for one check
+/// at the end). Each column's residuals are divided by its scale
 /// ([`Measurements::scales`]).
 pub fn fit(
     data: &Measurements,
     unknowns: &[Unknown],
     start: f64,
-    mut run: impl FnMut(&[f64]) -> Results<Sensitivities>,
+    mut simulate: impl FnMut(&[f64], f64) -> Results<Sensitivities>,
 ) -> Results<Fit> {
     if let Some(&first) = data.times.first().filter(|&&t| t < start) {
         return Err(vec![bad(
@@ -376,7 +377,7 @@ pub fn fit(
     };
     let mut last = None;
     let fitted = levenberg_marquardt(unknowns, |p| {
-        let s = run(p)?;
+        let s = simulate(p, 1.0)?;
         let out = residuals(&s)?;
         last = Some((p.to_vec(), s));
         Ok::<_, Vec<Diagnostic>>(out)
@@ -384,9 +385,9 @@ pub fn fit(
     // The run at the fitted values (the last accepted point may not be the last tried).
     let run = match last {
         Some((p, s)) if p == fitted.values => s,
-        _ => run(&fitted.values)?,
+        _ => simulate(&fitted.values, 1.0)?,
     };
-    let rms = data
+    let rms: Vec<(String, f64)> = data
         .columns
         .iter()
         .map(|(c, name, values)| {
@@ -435,6 +436,59 @@ pub fn fit(
                 ),
             )
             .help("the best value may lie beyond it: widen the bound, or check the model"),
+        );
+    }
+    // The same run at a hundredth of the tolerance measures the integration's own error at
+    // the measurements: where it is a tenth of the residuals or more, they are not noise
+    // alone, and standard errors computed as if they were understate how far off the
+    // values may be. A check that cannot run says nothing.
+    let integration = simulate(&fitted.values, 0.01).ok().map(|fine| {
+        let (coarse, fine) = (&run.trajectory.rows, &fine.trajectory.rows);
+        let mut worst: Option<(f64, f64, &str)> = None;
+        for (((c, name, values), scale), (_, residual)) in
+            data.columns.iter().zip(&scales).zip(&rms)
+        {
+            let (sum, count) = values.iter().enumerate().filter(|(_, v)| !v.is_nan()).fold(
+                (0.0, 0usize),
+                |(sum, count), (i, _)| {
+                    let row = i + offset;
+                    let e = match (coarse.get(row), fine.get(row)) {
+                        (Some(a), Some(b)) => a[*c] - b[*c],
+                        _ => f64::NAN,
+                    };
+                    (sum + e * e, count + 1)
+                },
+            );
+            let error = (sum / count.max(1) as f64).sqrt();
+            let share = error / residual;
+            if share.is_nan() || error == 0.0 {
+                continue;
+            }
+            if worst.is_none_or(|(s, _, _)| share > s) {
+                worst = Some((share, error / scale, name));
+            }
+        }
+        worst
+    });
+    if let Some(Some((share, error, name))) =
+        integration.filter(|w| w.is_some_and(|(s, _, _)| s >= 0.1))
+    {
+        warnings.push(
+            Diagnostic::warning(
+                code::FIT,
+                format!(
+                    "the integration's own error in `{name}` ({} of the measurements' size, \
+                     against a run at a hundredth of the tolerance) is {:.0} % of its residuals: \
+                     they are not noise alone, so the fitted values are as exact as the \
+                     integration and the standard errors understate how far off they may be",
+                    crate::report::format_value(error),
+                    100.0 * share.min(1e4)
+                ),
+            )
+            .help(format!(
+                "fit again with a smaller --rtol (this run's is {})",
+                crate::report::format_value(run.trajectory.settings.rtol)
+            )),
         );
     }
     let points = data.count();

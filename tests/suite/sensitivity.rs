@@ -366,6 +366,14 @@ fn a_fit_recovers_known_parameters_within_their_standard_errors() {
         assert_eq!(data.ignored, ["thermometer"]);
         let fit = s.fit(&tight(), &data, &unknowns).expect("a fit");
         assert!(fit.fitted.converged, "seed {seed}");
+        // Noise far above the tolerance: the standard errors mean what they say.
+        assert!(
+            fit.warnings
+                .iter()
+                .all(|w| !w.message.contains("integration's error")),
+            "{:?}",
+            fit.warnings
+        );
         let rms = fit.rms[0].1;
         assert!(
             (rms - 1e-3).abs() < 2e-4,
@@ -394,6 +402,49 @@ fn a_fit_recovers_known_parameters_within_their_standard_errors() {
             unknowns[i].name
         );
     }
+}
+
+/// Measurements that are a run of the model itself, at the tolerance the fit runs at
+/// (the example's 1e-8): the residuals left are mostly the integration's error, and the
+/// standard errors computed from them as if they were noise understate how far the values
+/// are off (k comes out more than two of them from 200). The fit measures that error
+/// against a run at a hundredth of the tolerance and says so (W0903).
+#[test]
+fn a_fit_to_the_models_own_run_says_its_residuals_are_the_integrations() {
+    use bgl::study::{Measurements, Unknown};
+    let s = session("examples/mass_spring_damper.bgl");
+    let columns = s.columns().expect("columns");
+    let options = SimulationOptions {
+        interval: Some(0.02),
+        ..SimulationOptions::default()
+    };
+    let run = s.simulate(&options).expect("the run");
+    let q = run.names.iter().position(|n| n == "spring.q").expect("q");
+    let mut csv = String::from("time,spring.q\n");
+    for (t, row) in run.times.iter().zip(&run.rows) {
+        csv += &format!("{t},{}\n", row[q]);
+    }
+    let data = Measurements::parse("m.csv", &csv, &columns).expect("data");
+    let unknown = |name: &str, start: f64| Unknown {
+        name: name.to_string(),
+        start,
+        low: 0.0,
+        high: f64::INFINITY,
+    };
+    let unknowns = [unknown("k", 150.0), unknown("b", 2.0)];
+    let fit = s
+        .fit(&SimulationOptions::default(), &data, &unknowns)
+        .expect("a fit");
+    let (k, se) = (fit.fitted.values[0], fit.fitted.standard_errors[0]);
+    assert!((k - 200.0).abs() > 2.0 * se, "k = {k} ± {se}");
+    assert!(
+        fit.warnings
+            .iter()
+            .any(|w| w.code == bgl::diagnostics::code::FIT
+                && w.message.contains("integration's own error in `spring.q`")),
+        "{:?}",
+        fit.warnings
+    );
 }
 
 /// `bgl fit` as a user runs it, and the measurement files it refuses (each a usage
