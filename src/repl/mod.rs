@@ -457,12 +457,17 @@ impl Repl {
                 let mut text = self.warnings(&run.warnings);
                 let (first, last) = (run.times.first(), run.times.last());
                 if let (Some(a), Some(b)) = (first, last) {
+                    // A run without variables has no steps of its own, only its clock's.
+                    let steps = if run.solver == crate::solve::NOTHING_TO_INTEGRATE {
+                        String::new()
+                    } else {
+                        format!("{} steps, ", run.stats.steps)
+                    };
                     text.push_str(&format!(
-                        "t = {} … {}: {} rows, {} steps, {} events ({}); `:show` for the values\n",
+                        "t = {} … {}: {} rows, {steps}{} events ({}); `:show` for the values\n",
                         report::format_value(*a),
                         report::format_value(*b),
                         run.times.len(),
-                        run.stats.steps,
                         run.events.len(),
                         run.solver
                     ));

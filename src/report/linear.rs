@@ -211,6 +211,9 @@ pub fn transfer_json(a: &Analysis, tf: &TransferFunction, style: Style) -> Value
 }
 
 pub fn modes_text(lin: &Linear, modes: &[Mode]) -> String {
+    if modes.is_empty() {
+        return "no states, so no modes: the model is static\n".to_string();
+    }
     let mut out = String::from(
         "eigenvalue                      natural frequency [rad/s]  damping  states taking part\n",
     );

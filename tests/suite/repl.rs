@@ -511,3 +511,27 @@ fn the_prompt_evaluates_every_function_of_the_language() {
     }
     assert!(repl.line("mod(1)").text.contains("E0208"));
 }
+
+/// A model without states at the prompt: its run names no steps (only its clock would
+/// have them), its value follows its switch, and `:modes` says there are none rather than
+/// printing an empty table.
+#[test]
+fn a_model_without_states_runs_and_has_no_modes() {
+    let mut repl = Repl::new(Session::new());
+    repl.line("model S");
+    repl.line("  Se s(e = if time > 0.5 then 1 else 0); R r(R = 2); bond s -> r;");
+    repl.line("  output Real i = r.f;");
+    repl.line("  experiment(stop = 1, interval = 0.25);");
+    let loaded = repl.line("end S;").text;
+    assert!(loaded.contains("0 states"), "{loaded}");
+    let ran = repl.line(":sim").text;
+    assert!(
+        ran.contains("5 rows, 1 events (nothing to integrate)") && !ran.contains("steps"),
+        "{ran}"
+    );
+    assert_eq!(value(&mut repl, "i"), 0.5);
+    assert!(repl
+        .line(":modes")
+        .text
+        .starts_with("no states, so no modes"));
+}
