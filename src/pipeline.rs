@@ -735,13 +735,16 @@ pub fn conclude(analysis: &Analysis, options: &SimulationOptions, ran: Ran) -> R
                 code::SOLVER_FAILURE,
                 format!(
                     "the solver failed at t = {} ({})",
-                    format_number(f.time),
+                    crate::report::format_value(f.time),
                     f.flag
                 ),
             )
             .help(f.cause.clone());
             if f.step != 0.0 {
-                d = d.note(format!("the last step size was {}", format_number(f.step)));
+                d = d.note(format!(
+                    "the last step size was {}",
+                    crate::report::format_value(f.step)
+                ));
             }
             if let Some(note) = non_finite_note(analysis, options, &order, &f) {
                 d = d.note(note);
@@ -801,7 +804,10 @@ fn non_finite_note(
         .filter(|s| {
             eqs.states.iter().any(|x| x.sym == **s) || eqs.algebraic.iter().any(|a| a.sym == **s)
         })
-        .map(|s| format!("`{}` = {}", name(*s), format_number(values[s.0 as usize])))
+        .map(|s| {
+            let value = crate::report::format_value(values[s.0 as usize]);
+            format!("`{}` = {value}", name(*s))
+        })
         .collect();
     let at = if read.is_empty() {
         String::new()
@@ -812,7 +818,7 @@ fn non_finite_note(
         "`{}` is {} at t = {}{at}",
         crate::symbolic::Printer::new(&name).print(&culprit),
         culprit.eval(&values),
-        format_number(f.time)
+        crate::report::format_value(f.time)
     ))
 }
 
