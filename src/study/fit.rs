@@ -391,14 +391,9 @@ pub fn fit(
         .columns
         .iter()
         .map(|(c, name, values)| {
-            let (sum, count) = values.iter().enumerate().filter(|(_, v)| !v.is_nan()).fold(
-                (0.0, 0usize),
-                |(sum, count), (i, v)| {
-                    let e = run.trajectory.rows[i + offset][*c] - v;
-                    (sum + e * e, count + 1)
-                },
-            );
-            (name.clone(), (sum / count.max(1) as f64).sqrt())
+            let rows = &run.trajectory.rows;
+            let rms = measured_rms(values, |i, v| rows[i + offset][*c] - v);
+            (name.clone(), rms)
         })
         .collect();
     let mut warnings = Vec::new();
@@ -448,18 +443,12 @@ pub fn fit(
         for (((c, name, values), scale), (_, residual)) in
             data.columns.iter().zip(&scales).zip(&rms)
         {
-            let (sum, count) = values.iter().enumerate().filter(|(_, v)| !v.is_nan()).fold(
-                (0.0, 0usize),
-                |(sum, count), (i, _)| {
-                    let row = i + offset;
-                    let e = match (coarse.get(row), fine.get(row)) {
-                        (Some(a), Some(b)) => a[*c] - b[*c],
-                        _ => f64::NAN,
-                    };
-                    (sum + e * e, count + 1)
-                },
-            );
-            let error = (sum / count.max(1) as f64).sqrt();
+            let error = measured_rms(values, |i, _| {
+                match (coarse.get(i + offset), fine.get(i + offset)) {
+                    (Some(a), Some(b)) => a[*c] - b[*c],
+                    _ => f64::NAN,
+                }
+            });
             let share = error / residual;
             if share.is_nan() || error == 0.0 {
                 continue;
@@ -512,6 +501,19 @@ pub fn fit(
         points,
         warnings,
     })
+}
+
+/// The root mean square of `e(i, value)` over the measured values (those not NaN) of a
+/// column, `i` being each one's index among the measurements.
+fn measured_rms(values: &[f64], e: impl Fn(usize, f64) -> f64) -> f64 {
+    let (sum, count) = values.iter().enumerate().filter(|(_, v)| !v.is_nan()).fold(
+        (0.0, 0usize),
+        |(sum, count), (i, &v)| {
+            let e = e(i, v);
+            (sum + e * e, count + 1)
+        },
+    );
+    (sum / count.max(1) as f64).sqrt()
 }
 
 #[cfg(test)]

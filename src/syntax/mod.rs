@@ -188,48 +188,18 @@ fn parse_diagnostic(file: FileId, e: GrammarError<'_>, text: &str) -> Diagnostic
                 .help(format!("expected {}", expected_list(&expected)))
         }
         ParseError::UnrecognizedToken {
-            token: (l, t, r), ..
-        } if mixed_port_directions(text, l) => Diagnostic::error(
-            code::SYNTAX,
-            "one `port` statement declares ports of one direction",
-        )
-        .primary(
-            Span::new(file, l, r),
-            format!("{t} follows a second direction"),
-        )
-        .help("give each direction its own statement: `port in a; port out b;`"),
-        ParseError::UnrecognizedToken {
-            token: (l, _, r), ..
-        } if modelica_section(text, l).is_some() => {
-            let (start, end) = modelica_section(text, l).unwrap_or((l, r));
-            let word = &text[start..end];
-            Diagnostic::error(code::SYNTAX, format!("bgl has no `{word}` section"))
-                .primary(Span::new(file, start, end), "a Modelica section keyword")
-                .help("leave it out: a model's statements (`der(x) = …;`, `output Real y = …;`) may come in any order")
-        }
-        ParseError::UnrecognizedToken {
-            token: (l, Token::Eq, r),
-            ..
-        } if binds_a_variable(text, l).is_some() => {
-            let x = binds_a_variable(text, l).unwrap_or_default();
-            Diagnostic::error(
-                code::SYNTAX,
-                format!("a `Real` declared this way is a state, given by `der({x}) = …;`"),
-            )
-            .primary(Span::new(file, l, r), "not a state's declaration")
-            .help(format!(
-                "a value given by a formula is `output Real {x} = …;`; a constant is `parameter Real {x} = …;`"
-            ))
-        }
-        ParseError::UnrecognizedToken {
             token: (l, t, r),
             expected,
-        } => match missing_semicolon(text, l, &expected) {
-            Some((start, end)) => Diagnostic::error(code::SYNTAX, "missing `;`")
+        } => match (
+            habit(file, text, l, &t, r),
+            missing_semicolon(text, l, &expected),
+        ) {
+            (Some(d), _) => d,
+            (None, Some((start, end))) => Diagnostic::error(code::SYNTAX, "missing `;`")
                 .primary(Span::new(file, start, end), "a `;` is missing after this")
                 .secondary(Span::new(file, l, r), format!("{t} comes next"))
                 .help(statement_help(&expected)),
-            None => Diagnostic::error(code::SYNTAX, format!("unexpected {t}"))
+            (None, None) => Diagnostic::error(code::SYNTAX, format!("unexpected {t}"))
                 .primary(
                     Span::new(file, l, r),
                     format!("expected {}", expected_list(&expected)),
@@ -299,32 +269,64 @@ fn missing_semicolon(text: &str, at: usize, expected: &[String]) -> Option<(usiz
     Some((line_start + start, line_start + end))
 }
 
-/// Where Modelica's `equation` or `algorithm` stands right before the token at `at`, as a
-/// section heading would, after a statement's end.
-fn modelica_section(text: &str, at: usize) -> Option<(usize, usize)> {
-    let from = statement_start(text, at)?;
-    let tokens: Vec<(usize, Token, usize)> =
-        lexer::lex(&text[from..at]).filter_map(Result::ok).collect();
-    match tokens.as_slice() {
-        [.., (_, Token::Str(_) | Token::Ident(_), _), (l, Token::Ident("equation" | "algorithm"), r)]
-        | [(l, Token::Ident("equation" | "algorithm"), r)] => Some((from + l, from + r)),
-        _ => None,
-    }
-}
-
-/// The name whose state's declaration the `=` at `at` binds (`Real x = …` or `state Real x =
-/// …`), as Modelica binds a variable.
-fn binds_a_variable(text: &str, at: usize) -> Option<String> {
-    let from = statement_start(text, at)?;
-    let statement: Vec<Token> = lexer::lex(&text[from..at])
+/// What a user writing by habit meant, when the unexpected token `t` at `l..r` says so in
+/// the statement it ends: two directions in one `port` statement, Modelica's `equation`
+/// heading, or a `Real` bound to a formula as Modelica binds a variable.
+fn habit(file: FileId, text: &str, l: usize, t: &Token, r: usize) -> Option<Diagnostic> {
+    let from = statement_start(text, l)?;
+    let tokens: Vec<(usize, Token, usize)> = lexer::lex(&text[from..l])
         .filter_map(Result::ok)
-        .map(|(_, t, _)| t)
+        .map(|(a, t, b)| (from + a, t, from + b))
         .collect();
-    match statement.as_slice() {
-        [.., Token::Parameter | Token::Output | Token::Input, Token::Real, Token::Ident(_)] => None,
-        [.., Token::Real, Token::Ident(x)] => Some(x.to_string()),
-        _ => None,
+    let kinds: Vec<&Token> = tokens.iter().map(|(_, t, _)| t).collect();
+    let port = kinds.iter().rposition(|t| matches!(t, Token::Port));
+    if let Some(port) = port.map(|p| &kinds[p + 1..]) {
+        let mixed = matches!(port, [.., Token::Comma, Token::Ident("in" | "out")])
+            && port
+                .iter()
+                .all(|t| matches!(t, Token::Comma | Token::Ident(_)));
+        if mixed {
+            return Some(
+                Diagnostic::error(
+                    code::SYNTAX,
+                    "one `port` statement declares ports of one direction",
+                )
+                .primary(
+                    Span::new(file, l, r),
+                    format!("{t} follows a second direction"),
+                )
+                .help("give each direction its own statement: `port in a; port out b;`"),
+            );
+        }
     }
+    // A section heading stands first in its statement, or after the model's name and text.
+    let section = match tokens.as_slice() {
+        [.., (_, Token::Str(_) | Token::Ident(_), _), (a, Token::Ident(w @ ("equation" | "algorithm")), b)]
+        | [(a, Token::Ident(w @ ("equation" | "algorithm")), b)] => Some((*a, *w, *b)),
+        _ => None,
+    };
+    if let Some((a, word, b)) = section {
+        return Some(
+            Diagnostic::error(code::SYNTAX, format!("bgl has no `{word}` section"))
+                .primary(Span::new(file, a, b), "a Modelica section keyword")
+                .help("leave it out: a model's statements (`der(x) = …;`, `output Real y = …;`) may come in any order"),
+        );
+    }
+    let bound = match kinds.as_slice() {
+        [.., Token::Parameter | Token::Output | Token::Input, Token::Real, Token::Ident(_)] => None,
+        [.., Token::Real, Token::Ident(x)] if *t == Token::Eq => Some(x),
+        _ => None,
+    };
+    bound.map(|x| {
+        Diagnostic::error(
+            code::SYNTAX,
+            format!("a `Real` declared this way is a state, given by `der({x}) = …;`"),
+        )
+        .primary(Span::new(file, l, r), "not a state's declaration")
+        .help(format!(
+            "a value given by a formula is `output Real {x} = …;`; a constant is `parameter Real {x} = …;`"
+        ))
+    })
 }
 
 /// Where the statement around `at` starts: after the last `;` before it, looking back no
@@ -337,26 +339,6 @@ fn statement_start(text: &str, at: usize) -> Option<usize> {
         from += 1;
     }
     Some(before[from..].rfind(';').map_or(from, |i| from + i + 1))
-}
-
-/// Whether the token at `at` follows `, in` or `, out` in a `port` statement, as in
-/// `port in a, out b;`.
-fn mixed_port_directions(text: &str, at: usize) -> bool {
-    let Some(from) = statement_start(text, at) else {
-        return false;
-    };
-    let statement: Vec<Token> = lexer::lex(&text[from..at])
-        .filter_map(Result::ok)
-        .map(|(_, t, _)| t)
-        .collect();
-    let Some(start) = statement.iter().rposition(|t| matches!(t, Token::Port)) else {
-        return false;
-    };
-    let port = &statement[start..];
-    matches!(port, [.., Token::Comma, Token::Ident("in" | "out")])
-        && port[1..]
-            .iter()
-            .all(|t| matches!(t, Token::Comma | Token::Ident(_)))
 }
 
 fn statement_help(expected: &[String]) -> String {

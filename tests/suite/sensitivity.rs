@@ -340,6 +340,17 @@ fn noisy_stretch(seed: u64) -> String {
     csv
 }
 
+/// The example's k and b as a fit's unknowns, started at 150 and 2 (the truth is 200, 4).
+fn stiffness_and_damping_from_afar() -> [bgl::study::Unknown; 2] {
+    let unknown = |name: &str, start: f64| bgl::study::Unknown {
+        name: name.to_string(),
+        start,
+        low: 0.0,
+        high: f64::INFINITY,
+    };
+    [unknown("k", 150.0), unknown("b", 2.0)]
+}
+
 /// Least squares on noisy synthetic data from known parameters, started far from them:
 /// over 30 noise draws, every estimate is within four of its reported standard errors of
 /// the truth, and the estimates scatter as the standard errors say (their spread over
@@ -348,16 +359,10 @@ fn noisy_stretch(seed: u64) -> String {
 /// factor of two fails.
 #[test]
 fn a_fit_recovers_known_parameters_within_their_standard_errors() {
-    use bgl::study::{Measurements, Unknown};
+    use bgl::study::Measurements;
     let s = session("examples/mass_spring_damper.bgl");
     let columns = s.columns().expect("columns");
-    let unknown = |name: &str, start: f64| Unknown {
-        name: name.to_string(),
-        start,
-        low: 0.0,
-        high: f64::INFINITY,
-    };
-    let unknowns = [unknown("k", 150.0), unknown("b", 2.0)];
+    let unknowns = stiffness_and_damping_from_afar();
     let truth = [200.0, 4.0];
     let mut estimates = vec![Vec::new(); 2];
     let mut errors = vec![Vec::new(); 2];
@@ -411,7 +416,7 @@ fn a_fit_recovers_known_parameters_within_their_standard_errors() {
 /// against a run at a hundredth of the tolerance and says so (W0903).
 #[test]
 fn a_fit_to_the_models_own_run_says_its_residuals_are_the_integrations() {
-    use bgl::study::{Measurements, Unknown};
+    use bgl::study::Measurements;
     let s = session("examples/mass_spring_damper.bgl");
     let columns = s.columns().expect("columns");
     let options = SimulationOptions {
@@ -425,13 +430,7 @@ fn a_fit_to_the_models_own_run_says_its_residuals_are_the_integrations() {
         csv += &format!("{t},{}\n", row[q]);
     }
     let data = Measurements::parse("m.csv", &csv, &columns).expect("data");
-    let unknown = |name: &str, start: f64| Unknown {
-        name: name.to_string(),
-        start,
-        low: 0.0,
-        high: f64::INFINITY,
-    };
-    let unknowns = [unknown("k", 150.0), unknown("b", 2.0)];
+    let unknowns = stiffness_and_damping_from_afar();
     let fit = s
         .fit(&SimulationOptions::default(), &data, &unknowns)
         .expect("a fit");
