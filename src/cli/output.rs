@@ -121,8 +121,12 @@ pub fn write_json(value: &serde_json::Value) -> Outcome {
     )
 }
 
-/// A failed write of a command's output: nothing of it was kept.
+/// A failed write of a command's output: nothing of it was kept. Standard output closed
+/// by its reader (`| head`), at whatever row, ends the command quietly.
 pub fn cannot_write(output: Option<&Path>, e: &std::io::Error) -> Outcome {
+    if output.is_none() && e.kind() == std::io::ErrorKind::BrokenPipe {
+        return Outcome::Ok;
+    }
     let what = output.map_or("standard output".to_string(), |p| {
         format!("`{}`", p.display())
     });

@@ -125,15 +125,10 @@ fn streamed(args: &Args, session: &mut Session) -> Outcome {
     });
     drop(bar);
     let run = session.conclude(&options, ran);
-    // A closed pipe (`| head`) ends the run quietly.
-    let broken_pipe = csv
-        .as_ref()
-        .and_then(|w| w.error.as_ref())
-        .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe);
     let trajectory = match run {
         Ok(t) => t,
-        Err(_) if broken_pipe => return Outcome::Ok,
         Err(d) => {
+            // A run the CSV stopped failed to write it (quietly when `| head` closed it).
             if let Some(e) = csv.as_ref().and_then(|w| w.error.as_ref()) {
                 return cannot_write(args.output.as_deref(), e);
             }

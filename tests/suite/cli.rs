@@ -817,6 +817,35 @@ fn a_long_run_streams_to_a_closed_pipe_quietly() {
 }
 
 #[test]
+fn output_closed_before_its_header_ends_quietly() {
+    // `bgl simulate m.bgl 2>&1 | head -1`: the reader may be gone before the CSV's header
+    // is written; that is the same closed pipe as after a thousand rows.
+    for args in [
+        &["simulate", "examples/mass_spring_damper.bgl"][..],
+        &["simulate", "examples/mass_spring_damper.bgl", "--summary"][..],
+        &[
+            "sweep",
+            "examples/mass_spring_damper.bgl",
+            "--set",
+            "k=100,200",
+        ][..],
+        &["equations", "examples/mass_spring_damper.bgl"][..],
+    ] {
+        let (reader, writer) = std::io::pipe().expect("a pipe");
+        drop(reader);
+        let o = Command::new(env!("CARGO_BIN_EXE_bgl"))
+            .args(args)
+            .current_dir(common::root())
+            .stdout(writer)
+            .stderr(std::process::Stdio::piped())
+            .output()
+            .expect("bgl runs");
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).is_empty(), "{args:?}: {}", stderr(&o));
+    }
+}
+
+#[test]
 fn a_library_that_redefines_a_standard_component_is_a_warning() {
     let dir = scratch("shadow");
     std::fs::write(
