@@ -82,12 +82,15 @@ fn jacobian(rows: &[Expr], by: &[Sym]) -> Vec<Vec<Expr>> {
         .collect()
 }
 
-/// The symbolic state-space form. The inputs are the sources whose value does not depend
-/// on the states; the outputs are the model's outputs, or the states when there are none.
-/// In `Style::Element` the moduli are replaced by their laws; in `Style::Campg` they stay.
+/// The symbolic state-space form. The inputs are the sources and declared inputs whose
+/// value depends neither on the states nor on another input (a source of `e = F` is a
+/// function of the input `F`, which is then the input); the outputs are the model's
+/// outputs, or the states when there are none. In `Style::Element` the moduli are
+/// replaced by their laws; in `Style::Campg` they stay.
 pub fn linearize(a: &Analysis, style: Style) -> Result<Linear> {
     let eqs = &a.equations;
     let state_syms: Vec<Sym> = eqs.states.iter().map(|s| s.sym).collect();
+    let is_signal = |s: Sym| matches!(eqs.symbols.kind(s), SymKind::Source(_) | SymKind::Input(_));
     let depends_on_state = |e: &Expr| {
         e.symbols().iter().any(|s| {
             state_syms.contains(s)
@@ -101,8 +104,12 @@ pub fn linearize(a: &Analysis, style: Style) -> Result<Linear> {
         .laws
         .keys()
         .copied()
-        .filter(|s| matches!(eqs.symbols.kind(*s), SymKind::Source(_) | SymKind::Input(_)))
+        .filter(|&s| is_signal(s))
         .filter(|s| !depends_on_state(&eqs.laws[s]))
+        .filter(|&s| {
+            let law = eqs.kept.law(s).unwrap_or(Expr::Sym(s));
+            !law.symbols().into_iter().any(|u| u != s && is_signal(u))
+        })
         .collect();
     input_syms.sort();
     // The moduli (and state-dependent sources) become their laws in element style.
@@ -114,15 +121,11 @@ pub fn linearize(a: &Analysis, style: Style) -> Result<Linear> {
     };
     let substitute = |e: &Expr| {
         let mut e = e.clone();
-        // Laws may refer to other laws: substitute until none is left.
-        for _ in 0..8 {
-            let next = simplify(&e.substitute(&|s| {
-                if keep(s) {
-                    eqs.laws.get(&s).cloned()
-                } else {
-                    None
-                }
-            }));
+        // Laws may refer to other laws: substitute until none is left (a chain of them
+        // is at most as long as there are laws).
+        for _ in 0..=eqs.laws.len() {
+            // In the others (a source of `e = F` becomes the input `F`, not its value).
+            let next = simplify(&e.substitute(&|s| if keep(s) { eqs.kept.law(s) } else { None }));
             if next == e {
                 break;
             }

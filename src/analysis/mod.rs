@@ -6,7 +6,7 @@ mod linear;
 mod step;
 mod transfer;
 
-pub use frequency::{bode, default_range, first_non_finite, BodePoint};
+pub use frequency::{bode, default_range, first_non_finite, responds, BodePoint};
 pub use linear::{
     finite, linearize, operating_point, rough_outputs, symbolic_form, Eliminated, Linear, Needs,
     Numeric, OperatingPoint,

@@ -312,6 +312,19 @@ pub fn bode(args: &BodeArgs, session: &mut Session) -> Outcome {
             .help("give 0 < --from < --to"),
         );
     }
+    if !analysis::responds(&num, i, o) {
+        let c = &args.channel;
+        return usage(
+            Diagnostic::error(
+                code::USAGE,
+                format!(
+                    "`{}` does not respond to `{}`: the transfer function between them is 0",
+                    c.output, c.input
+                ),
+            )
+            .help("`bgl linear` shows which inputs reach which states (B) and outputs (C, D): choose an input that drives this output"),
+        );
+    }
     let points = analysis::bode(&num, i, o, from, to, args.points);
     if let Some(w) = analysis::first_non_finite(&points) {
         return usage(

@@ -101,6 +101,17 @@ impl Kept {
     }
 }
 
+impl Kept {
+    /// The law of a kept symbol (a modulus, a source's value, a named input) in the kept
+    /// form: in the others, where [`Equations::laws`](super::Equations::laws) has them
+    /// substituted (a source of `e = F` is `F` here, and `F`'s value there).
+    pub fn law(&self, s: Sym) -> Option<Expr> {
+        let d = self.definitions.get(&s)?;
+        let kept = self.resolved();
+        Some(evaluate(&d.rule, kept, &[], &self.states, &self.rates))
+    }
+}
+
 /// Adds the kept form of `s`, a definition outside any loop, to `kept`.
 fn keep(
     s: Sym,

@@ -269,3 +269,84 @@ fn a_dae_is_linearised_with_its_loop_eliminated_at_the_point() {
     close(tf.gain, 1.0, "the static gain from feed to flow out");
     close(modes(&num.a)[0].eigenvalue.re, pole, "the mode");
 }
+
+/// A declared input read by a source (`input Real F = 0; Se push(e = 3*F);`) is the
+/// input of the linear model, not the source it drives: the source's value is a function
+/// of it. F's value (0) was folded into the source, so B had a column of zeros for F and
+/// H(s) was 0 without a word. Now F is the only input, B is 3 for the momentum and
+/// X/F = 3/(m s² + b s + k), by hand. Exact to round-off (1e-12).
+#[test]
+fn an_input_read_by_a_source_drives_the_model_through_it() {
+    let a = common::analyse_text(
+        "pushed.bgl",
+        "model Pushed
+  parameter Real m = 2, k = 300, b = 4;
+  input Real F = 0 \"the force [N]\";
+  input Real G = 5 \"another signal, of F\";
+  Se push(e = 3*F);  I mass(I = m);  C spring(C = 1/k);  R damper(R = b);  1 v;
+  bond push -> v;  bond v -> mass;  bond v -> spring;  bond v -> damper;
+  Se probe(e = G*F);  R leak(R = 1);  bond probe -> leak;
+  output Real x = spring.q;
+end Pushed;",
+    );
+    let lin = linearize(&a, Style::Element).expect("linear");
+    // G has a value of its own; probe's effort is a function of both, so neither it nor
+    // push is an input.
+    assert_eq!(lin.inputs, ["F", "G"]);
+    let num = lin.numeric(&operating_point(&a, &[], &OperatingPoint::Start).expect("point"));
+    let (u, y) = (lin.input("F").expect("F"), lin.output("x").expect("x"));
+    let p = lin
+        .states
+        .iter()
+        .position(|s| s == "mass.p")
+        .expect("mass.p");
+    assert_eq!(num.b[(p, u)], 3.0);
+    let tf = transfer_function(&lin, &num, u, y, true);
+    let (m, b, k) = (2.0, 4.0, 300.0);
+    for (got, want) in tf.denominator.iter().zip([k / m, b / m, 1.0]) {
+        assert!((got - want).abs() < 1e-12 * want, "{:?}", tf.denominator);
+    }
+    assert!(
+        (tf.numerator[0] - 3.0 / m).abs() < 1e-12,
+        "{:?}",
+        tf.numerator
+    );
+    assert!((tf.gain - 3.0 / k).abs() < 1e-15, "{}", tf.gain);
+}
+
+/// An output that no input reaches has the transfer function 0: Bode says so (its
+/// magnitude would be −∞ dB at every frequency) rather than that the response is not
+/// finite. `responds` finds it from the Markov parameters C Aᵏ B: zero for a second
+/// mass that the first one's force never reaches, not for a position that a force
+/// reaches only through its integral (C B = 0, C A B ≠ 0).
+#[test]
+fn an_output_no_input_reaches_is_said_to_have_no_response() {
+    let text = "model Apart
+  Se a(e = 1); I m1(I = 1); C s1(C = 1); 1 j1;
+  bond a -> j1; bond j1 -> m1; bond j1 -> s1;
+  Se b(e = 1); I m2(I = 1); R r2(R = 1); 1 j2;
+  bond b -> j2; bond j2 -> m2; bond j2 -> r2;
+end Apart;";
+    let a = common::analyse_text("apart.bgl", text);
+    let lin = linearize(&a, Style::Element).expect("linear");
+    let num = lin.numeric(&operating_point(&a, &[], &OperatingPoint::Start).expect("point"));
+    let u = lin.input("a.e").expect("a.e");
+    let out = |name: &str| lin.output(name).expect(name);
+    assert!(!bgl::analysis::responds(&num, u, out("m2.p")));
+    assert!(bgl::analysis::responds(&num, u, out("m1.p")));
+    assert!(bgl::analysis::responds(&num, u, out("s1.q")));
+    let dir = std::env::temp_dir().join(format!("bgl-apart-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let file = dir.join("apart.bgl");
+    std::fs::write(&file, text).expect("model");
+    let path = file.to_str().expect("path");
+    let o = common::bgl(&["bode", path, "--input", "a.e", "--output", "m2.p"]);
+    assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
+    assert!(
+        common::stderr(&o).contains("`m2.p` does not respond to `a.e`"),
+        "{}",
+        common::stderr(&o)
+    );
+    let o = common::bgl(&["bode", path, "--input", "a.e", "--output", "s1.q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", common::stderr(&o));
+}

@@ -20,4 +20,5 @@ mod repl;
 mod robustness;
 mod sensitivity;
 mod studies;
+mod transcripts;
 mod units;
