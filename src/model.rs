@@ -197,6 +197,46 @@ impl Model {
     /// parameter's name (an instance's argument is made one first, see
     /// [`crate::elaborate::expose`]).
     pub fn not_a_parameter(&self, name: &str) -> Diagnostic {
+        // A signal of the model's own: say what it is, and how a value is given to it.
+        let of_model = |what: &str| {
+            format!(
+                "`{name}` is {what} of model `{}`, not a parameter",
+                self.name
+            )
+        };
+        let parameter_named = |e: &Expr| match e {
+            Expr::Sym(s) => self.parameters.iter().find(|p| p.sym == *s),
+            _ => None,
+        };
+        if let Some(i) = self.inputs.iter().find(|o| o.name == name) {
+            let help = match parameter_named(&i.value) {
+                Some(p) => format!("its value is the parameter `{}`: `--set {}=…`", p.name, p.name),
+                None => format!(
+                    "its value is its expression; to set it from outside, bind it to a parameter: \
+                     `parameter Real {name}0 = …;` and `input Real {name} = {name}0;`, then `--set {name}0=…`"
+                ),
+            };
+            return Diagnostic::error(code::USAGE, of_model("an input"))
+                .primary(i.span, "declared here")
+                .help(help);
+        }
+        if let Some(o) = self.outputs.iter().find(|o| o.name == name) {
+            return Diagnostic::error(code::USAGE, of_model("an output"))
+                .primary(o.span, "computed from the model, not set")
+                .help("set the parameters it depends on instead");
+        }
+        if let Some(x) = self.aux_states.iter().find(|x| x.name == name) {
+            let help = match parameter_named(&x.start) {
+                Some(p) => format!("its start value is the parameter `{}`: `--set {}=…`", p.name, p.name),
+                None => format!(
+                    "a state's start value is set through a parameter: `state Real {name}(start = {name}0);` \
+                     with `parameter Real {name}0 = …;`, then `--set {name}0=…`"
+                ),
+            };
+            return Diagnostic::error(code::USAGE, of_model("a state"))
+                .primary(x.span, "declared here")
+                .help(help);
+        }
         let names: Vec<&str> = self.parameters.iter().map(|p| p.name.as_str()).collect();
         // The model's own elements' laws may be meant too (`sprng.C`: `spring.C`).
         let g = &self.graph;

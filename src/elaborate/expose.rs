@@ -108,7 +108,12 @@ fn expose_one(model: &mut Model, name: &str, library: &Library) -> Found {
                     format!("`{owner}` is {a} `{type_name}` element given no `{argument}`")
                 }
             };
+            let state = start.strip_suffix('0').filter(|s| *s == argument);
             let hint = match crate::diagnostics::closest(argument, names.iter().copied()) {
+                _ if state.is_some() => format!(
+                    "`{name}` is the element's state; its start value is `{owner}.{start}`: \
+                     `--set {owner}.{start}=…`"
+                ),
                 Some(c) => format!("did you mean `{owner}.{c}`?"),
                 None if names.is_empty() => format!("`{owner}` has nothing to set"),
                 None => format!("it takes {}", crate::diagnostics::listing(&names)),

@@ -1771,3 +1771,59 @@ fn a_daes_symbolic_linear_form_is_refused_its_numeric_one_given() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(stdout(&o).contains("-0.01962 "), "{}", stdout(&o));
 }
+
+/// `--set` on a name that is a signal of the model, not a parameter, says what the name
+/// is and how to give it a value (not "did you mean `m`?", the nearest parameter by
+/// spelling): an input bound to an expression, one bound to a parameter, an output, a
+/// declared state whose start is a parameter, and a storage element's state.
+#[test]
+fn set_on_a_signal_says_what_it_is_and_what_to_set() {
+    let dir = scratch("set_signal");
+    let file = model_in(
+        &dir,
+        "signals.bgl",
+        "model Signals
+  parameter Real m = 2, h = 10, F1 = 3;
+  input Real F = 0;  input Real G = F1;
+  Se push(e = F + G);  I mass(I = m);  C spring(C = 0.01);  1 v;
+  bond push -> v;  bond v -> mass;  bond v -> spring;
+  state Real x(start = h);  der(x) = mass.f;
+  output Real y = spring.q;
+end Signals;",
+    );
+    for (name, said, hint) in [
+        (
+            "F",
+            "`F` is an input of model `Signals`",
+            "input Real F = F0;",
+        ),
+        (
+            "G",
+            "`G` is an input of model `Signals`",
+            "the parameter `F1`: `--set F1=…`",
+        ),
+        (
+            "y",
+            "`y` is an output of model `Signals`",
+            "parameters it depends on",
+        ),
+        (
+            "x",
+            "`x` is a state of model `Signals`",
+            "the parameter `h`: `--set h=…`",
+        ),
+        (
+            "spring.q",
+            "`spring.q` is not a parameter",
+            "`--set spring.q0=…`",
+        ),
+        ("mass.p", "`mass.p` is not a parameter", "`--set mass.p0=…`"),
+    ] {
+        let set = format!("{name}=1");
+        let o = bgl(&["simulate", path(&file), "--set", &set]);
+        assert_eq!(o.status.code(), Some(2), "{name}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.contains(said) && e.contains(hint), "{name}: {e}");
+        assert!(!e.contains("did you mean"), "{name}: {e}");
+    }
+}
