@@ -22,9 +22,29 @@ pub fn lint(
     file: FileId,
 ) -> Vec<Diagnostic> {
     let mut warnings = unused(model, tree, file);
-    warnings.extend(moduli(model, causality, file));
+    warnings.extend(moduli(model, causality, file, &[]));
     warnings.extend(jumps(model, file));
     warnings
+}
+
+/// The moduli made unphysical by parameters set for a run (`--set m=0`), which the
+/// model's own values are not: the warnings [`lint`] gives the model as written, for
+/// the values of this run.
+pub fn moduli_as_set(
+    model: &Model,
+    causality: &Causality,
+    file: FileId,
+    overrides: &[(usize, f64)],
+) -> Vec<Diagnostic> {
+    if overrides.is_empty() {
+        return Vec::new();
+    }
+    let written = moduli(model, causality, file, &[]);
+    moduli(model, causality, file, overrides)
+        .into_iter()
+        .filter(|d| !written.iter().any(|w| w.message == d.message))
+        .map(|d| d.note("with the parameters as set for this run"))
+        .collect()
 }
 
 /// A model without states or outputs: a run would show time alone, since the columns
@@ -307,8 +327,13 @@ fn jumps(model: &Model, file: FileId) -> Vec<Diagnostic> {
 
 /// Linear moduli whose value, from the parameters, makes the element unphysical, or
 /// (a resistance of zero that must give its flow) makes the equations divide by zero.
-fn moduli(model: &Model, causality: &Causality, file: FileId) -> Vec<Diagnostic> {
-    let Ok(values) = model.constant_values(&[]) else {
+fn moduli(
+    model: &Model,
+    causality: &Causality,
+    file: FileId,
+    overrides: &[(usize, f64)],
+) -> Vec<Diagnostic> {
+    let Ok(values) = model.constant_values(overrides) else {
         return Vec::new();
     };
     let g = &model.graph;

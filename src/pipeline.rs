@@ -425,6 +425,12 @@ pub fn instantiate(
     let mut program = compiled.program.clone();
     program.set_parameters(&values);
     let (y0, mut warnings) = start_state(analysis, &values, settings.start)?;
+    warnings.extend(crate::lint::moduli_as_set(
+        model,
+        &analysis.causality,
+        analysis.file,
+        &options.overrides,
+    ));
     let order = compiled.order.clone();
     if settings.method == Method::Adams {
         let y: Vec<f64> = order.iter().map(|&k| y0[k]).collect();
@@ -765,7 +771,8 @@ pub fn conclude(analysis: &Analysis, options: &SimulationOptions, ran: Ran) -> R
                 },
                 (None, None) => d.primary(model.name_span, "in this model"),
             };
-            Err(vec![d])
+            // What was suspicious at the start may be why (a mass set to zero).
+            Err(std::iter::once(d).chain(start_warnings).collect())
         }
     }
 }

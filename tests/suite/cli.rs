@@ -1827,3 +1827,47 @@ end Signals;",
         assert!(!e.contains("did you mean"), "{name}: {e}");
     }
 }
+
+/// A parameter set for a run that makes a modulus unphysical is warned of as the same
+/// value written in the model is (W0217), with a note that it comes from the run's
+/// values: a negative stiffness runs with the warning; a mass of zero fails, and the
+/// warning comes with the solver's failure, whose likely cause it is. A value that was
+/// already suspicious as written is not warned of twice.
+#[test]
+fn a_modulus_made_unphysical_by_set_is_warned_of() {
+    let o = bgl(&[
+        "simulate",
+        "examples/mass_spring_damper.bgl",
+        "--set",
+        "k=-5",
+        "--summary",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("[W0217] Warning: C `spring` has modulus -0.2"),
+        "{e}"
+    );
+    assert!(e.contains("with the parameters as set for this run"), "{e}");
+    let o = bgl(&[
+        "simulate",
+        "examples/mass_spring_damper.bgl",
+        "--set",
+        "m=0",
+        "--summary",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("[E0501]") && e.contains("I `mass` has modulus 0"),
+        "{e}"
+    );
+    let o = bgl(&[
+        "simulate",
+        "examples/mass_spring_damper.bgl",
+        "--set",
+        "k=300",
+        "--summary",
+    ]);
+    assert!(!stderr(&o).contains("W0217"), "{}", stderr(&o));
+}
