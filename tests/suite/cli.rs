@@ -1835,39 +1835,37 @@ end Signals;",
 /// already suspicious as written is not warned of twice.
 #[test]
 fn a_modulus_made_unphysical_by_set_is_warned_of() {
-    let o = bgl(&[
-        "simulate",
-        "examples/mass_spring_damper.bgl",
-        "--set",
-        "k=-5",
-        "--summary",
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let e = stderr(&o);
+    let run = |model: &str, set: &str| {
+        let o = bgl(&["simulate", model, "--set", set, "--summary"]);
+        (o.status.code(), stderr(&o))
+    };
+    let msd = "examples/mass_spring_damper.bgl";
+    let (code, e) = run(msd, "k=-5");
+    assert_eq!(code, Some(0), "{e}");
     assert!(
         e.contains("[W0217] Warning: C `spring` has modulus -0.2"),
         "{e}"
     );
     assert!(e.contains("with the parameters as set for this run"), "{e}");
-    let o = bgl(&[
-        "simulate",
-        "examples/mass_spring_damper.bgl",
-        "--set",
-        "m=0",
-        "--summary",
-    ]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    let e = stderr(&o);
+    let (code, e) = run(msd, "m=0");
+    assert_eq!(code, Some(1), "{e}");
     assert!(
         e.contains("[E0501]") && e.contains("I `mass` has modulus 0"),
         "{e}"
     );
-    let o = bgl(&[
-        "simulate",
-        "examples/mass_spring_damper.bgl",
-        "--set",
-        "k=300",
-        "--summary",
-    ]);
-    assert!(!stderr(&o).contains("W0217"), "{}", stderr(&o));
+    let (_, e) = run(msd, "k=300");
+    assert!(!e.contains("W0217"), "{e}");
+    let dir = scratch("modulus_as_set");
+    let leaky = model_in(
+        &dir,
+        "leaky.bgl",
+        "model Leaky
+  parameter Real b = 1;
+  Se s(e = 1);  R leak(R = -5);  I m(I = b);  1 j;
+  bond s -> j;  bond j -> leak;  bond j -> m;
+end Leaky;",
+    );
+    let (_, e) = run(path(&leaky), "b=2");
+    assert_eq!(e.matches("[W0217]").count(), 1, "{e}");
+    assert!(!e.contains("as set for this run"), "{e}");
 }
