@@ -219,10 +219,10 @@ def svg_texts(svg):
 
 
 def test_a_run_draws_its_columns_as_svg():
-    """The plot's data lines are the run's columns: each line's points are an affine map
-    of the column against time (to a pixel: points are rounded to whole pixels, and the
-    affine map is fitted to them), with the caption and units
-    of `bgl simulate --plot`."""
+    """The plot's data lines are the run's columns: each line draws the pixels of an
+    affine map of the column against time (points are rounded to whole pixels, and a
+    column of pixels keeps its first, last, lowest and highest point), with the caption
+    and units of `bgl simulate --plot`."""
     import xml.etree.ElementTree as ET
 
     m = bgl.load(ROOT / "examples" / "arresting_gear.bgl")
@@ -234,12 +234,25 @@ def test_a_run_draws_its_columns_as_svg():
         np.array([[float(v) for v in p.split(",")] for p in line.get("points").split()])
         for line in ET.fromstring(svg).iter(SVG + "polyline")
     ]
-    data = [line for line in lines if len(line) == len(r)]
+    data = [line for line in lines if 100 < len(line) <= min(4 * 900, len(r))]
     assert len(data) == 3
     for line, name in zip(data, ["THETA", "Q4", "Q9"]):
-        for pixels, values in [(line[:, 0], r.time), (line[:, 1], r[name])]:
-            slope, offset = np.polyfit(values, pixels, 1)
-            assert np.abs(slope * values + offset - pixels).max() <= 1.0, name
+        t, y = r.time, r[name]
+        # The map, from the line's ends in time and its extremes in value (kept, as the
+        # first, last, lowest and highest points of their columns); pixels run down.
+        ax = (line[-1, 0] - line[0, 0]) / (t[-1] - t[0])
+        ay = (line[:, 1].min() - line[:, 1].max()) / (y.max() - y.min())
+        px = np.round(line[0, 0] + ax * (t - t[0]))
+        py = line[:, 1].max() + ay * (y - y.min())
+        # Each column of pixels spans what the rows there span, to a pixel (a row at a
+        # column's edge may round into its neighbour).
+        for c in np.unique(line[:, 0]):
+            drawn = line[line[:, 0] == c, 1]
+            rows = py[np.abs(px - c) <= 1]
+            assert rows.min() - 1 <= drawn.min() and drawn.max() <= rows.max() + 1, name
+            here, near = py[px == c], line[np.abs(line[:, 0] - c) <= 1, 1]
+            if len(here):
+                assert near.min() - 1 <= here.min() and here.max() <= near.max() + 1, name
     assert r._repr_svg_().startswith("<svg")
     with pytest.raises(KeyError):
         r.plot(["nothing"])

@@ -121,7 +121,10 @@ pub fn graph_svg(a: &Analysis, expand: bool) -> String {
         );
     }
     // Bond numbers go where no label is: the nodes' first, then each number in turn.
-    let mut taken: Vec<Rect> = (0..nodes.len()).map(|v| (at(v), sizes[v])).collect();
+    let mut taken = Taken::default();
+    for (v, &size) in sizes.iter().enumerate() {
+        taken.insert((at(v), size));
+    }
     for (b, side) in bonds.iter().zip(side) {
         let (p, q) = (at(b.tail), at(b.head));
         // The k-th of n bonds between two nodes moves off the line between their centres.
@@ -251,9 +254,53 @@ pub(crate) fn overlap(((ax, ay), (aw, ah)): Rect, ((bx, by), (bw, bh)): Rect) ->
     (ax - bx).abs() < (aw + bw) / 2.0 && (ay - by).abs() < (ah + bh) / 2.0
 }
 
+/// The labels placed so far, filed by the cells of a grid they cover, so that a new label
+/// is checked against its neighbours only (against all of them, a chain of 10,000
+/// masses took 6 s to draw).
+#[derive(Default)]
+struct Taken {
+    rects: Vec<Rect>,
+    cells: HashMap<(i64, i64), Vec<usize>>,
+}
+
+impl Taken {
+    /// The side of a cell: a few labels' size.
+    const CELL: f64 = 64.0;
+
+    /// The cells a rectangle covers; none when it is not finite.
+    fn cells(((x, y), (w, h)): Rect) -> impl Iterator<Item = (i64, i64)> {
+        let finite = [x, y, w, h].iter().all(|v| v.is_finite());
+        let span = |c: f64, size: f64| {
+            let cell = |v: f64| (v / Self::CELL).floor() as i64;
+            let (low, high) = (cell(c - size / 2.0), cell(c + size / 2.0));
+            // Empty when not finite.
+            (low..=high).filter(move |_| finite)
+        };
+        let rows = span(y, h);
+        span(x, w).flat_map(move |i| rows.clone().map(move |j| (i, j)))
+    }
+
+    fn insert(&mut self, r: Rect) {
+        let k = self.rects.len();
+        self.rects.push(r);
+        for c in Self::cells(r) {
+            self.cells.entry(c).or_default().push(k);
+        }
+    }
+
+    fn overlaps(&self, r: Rect) -> bool {
+        self.near(r).any(|k| overlap(self.rects[k], r))
+    }
+
+    /// The labels filed in the cells `r` covers (one may come more than once).
+    fn near(&self, r: Rect) -> impl Iterator<Item = usize> + '_ {
+        Self::cells(r).flat_map(|c| self.cells.get(&c).into_iter().flatten().copied())
+    }
+}
+
 /// Where a bond's number goes: beside the bond's middle, else nearer one end, on either
 /// side, the first place clear of every label placed so far.
-fn number_place(p: (f64, f64), q: (f64, f64), number: u32, taken: &mut Vec<Rect>) -> (f64, f64) {
+fn number_place(p: (f64, f64), q: (f64, f64), number: u32, taken: &mut Taken) -> (f64, f64) {
     let (dx, dy) = (q.0 - p.0, q.1 - p.1);
     let length = dx.hypot(dy).max(1e-9);
     let (nx, ny) = (dy / length, -dx / length);
@@ -266,13 +313,13 @@ fn number_place(p: (f64, f64), q: (f64, f64), number: u32, taken: &mut Vec<Rect>
     let mut first = None;
     for c in candidates {
         first.get_or_insert(c);
-        if !taken.iter().any(|&r| overlap(r, (c, size))) {
-            taken.push((c, size));
+        if !taken.overlaps((c, size)) {
+            taken.insert((c, size));
             return c;
         }
     }
     let c = first.unwrap_or(p);
-    taken.push((c, size));
+    taken.insert((c, size));
     c
 }
 
@@ -367,4 +414,28 @@ fn escape(text: &str) -> String {
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Labels all along a long chain: a new one is checked against the few it could
+    /// touch, not against every one placed before it (which made drawing quadratic), and
+    /// what overlaps is still found. A rectangle that is not finite covers no cell.
+    #[test]
+    fn a_label_is_checked_against_its_neighbours_only() {
+        let mut taken = Taken::default();
+        let size = (30.0, 12.0);
+        for k in 0..20_000 {
+            let r = ((k as f64 * 40.0, 100.0), size);
+            assert!(taken.near(r).count() <= 8, "label {k}");
+            assert!(!taken.overlaps(r));
+            taken.insert(r);
+        }
+        assert!(taken.overlaps(((400.0 + 20.0, 100.0 + 6.0), size)));
+        assert!(!taken.overlaps(((400.0, 120.0), size)));
+        assert_eq!(Taken::cells(((f64::INFINITY, 0.0), size)).count(), 0);
+        assert_eq!(Taken::cells(((f64::NAN, 0.0), size)).count(), 0);
+    }
 }

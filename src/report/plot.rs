@@ -50,7 +50,7 @@ pub fn trajectory_svg(
     let mut svg = String::new();
     {
         let height = 40 + 240 * panels.len().max(1) as u32;
-        let root = SVGBackend::with_string(&mut svg, (900, height)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (WIDTH, height)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let root = root
             .titled(title, ("sans-serif", 22))
@@ -105,16 +105,16 @@ pub fn trajectory_svg(
                     (None, Some(u)) => format!("{} [{u}]", t.names[i]),
                     _ => t.names[i].clone(),
                 };
+                // A value not measured (a fit's measurements) is left out.
+                let points = t
+                    .times
+                    .iter()
+                    .zip(&t.rows)
+                    .map(|(&x, r)| (x, r[i]))
+                    .filter(|(_, y)| y.is_finite());
+                let points = decimated(points, |x| chart.backend_coord(&(x, 0.0)).0);
                 chart
-                    .draw_series(LineSeries::new(
-                        // A value not measured (a fit's measurements) is left out.
-                        t.times
-                            .iter()
-                            .zip(&t.rows)
-                            .map(|(&x, r)| (x, r[i]))
-                            .filter(|(_, y)| y.is_finite()),
-                        colour.stroke_width(2),
-                    ))
+                    .draw_series(LineSeries::new(points, colour.stroke_width(2)))
                     .map_err(|e| e.to_string())?
                     .label(label)
                     .legend(move |(x, y)| {
@@ -128,6 +128,55 @@ pub fn trajectory_svg(
         root.present().map_err(|e| e.to_string())?;
     }
     Ok(svg)
+}
+
+/// The width of a trajectory's picture, in pixels.
+const WIDTH: u32 = 900;
+
+/// The points of a line as drawn, `column` giving each point's column of pixels: in
+/// each column the first, the lowest, the highest and the last (in their order), which
+/// draw the same pixels as every point does, so that a million-row run is a picture of a
+/// few thousand points rather than one as large as its CSV.
+pub(crate) fn decimated(
+    points: impl Iterator<Item = (f64, f64)>,
+    column: impl Fn(f64) -> i32,
+) -> Vec<(f64, f64)> {
+    let mut out = Vec::new();
+    // The current column and its points: first, lowest, highest, last, by their index.
+    type Kept = [(usize, (f64, f64)); 4];
+    let mut current: Option<(i32, Kept)> = None;
+    let flush = |mut kept: Kept, out: &mut Vec<(f64, f64)>| {
+        kept.sort_by_key(|(k, _)| *k);
+        for (j, (k, p)) in kept.iter().enumerate() {
+            if j == 0 || *k != kept[j - 1].0 {
+                out.push(*p);
+            }
+        }
+    };
+    for (k, p) in points.enumerate() {
+        let c = column(p.0);
+        match &mut current {
+            Some((cc, kept)) if *cc == c => {
+                if p.1 < kept[1].1 .1 {
+                    kept[1] = (k, p);
+                }
+                if p.1 > kept[2].1 .1 {
+                    kept[2] = (k, p);
+                }
+                kept[3] = (k, p);
+            }
+            _ => {
+                if let Some((_, kept)) = current.take() {
+                    flush(kept, &mut out);
+                }
+                current = Some((c, [(k, p); 4]));
+            }
+        }
+    }
+    if let Some((_, kept)) = current {
+        flush(kept, &mut out);
+    }
+    out
 }
 
 /// The series' labels in a box at the upper right, over a white that lets the grid show.
@@ -242,7 +291,44 @@ pub fn bode_svg(points: &[crate::analysis::BodePoint], title: &str) -> Result<St
 
 #[cfg(test)]
 mod tests {
-    use super::tick;
+    use super::{decimated, tick};
+
+    /// A signal far faster than the pixels (100,000 points, 700 columns) is drawn by at
+    /// most four points a column that are points of it, in their order, with each
+    /// column's first, last, lowest and highest value: the pixels every point draws.
+    #[test]
+    fn a_decimated_line_keeps_each_columns_first_last_and_extremes() {
+        let n = 100_000;
+        let points: Vec<(f64, f64)> = (0..n)
+            .map(|k| {
+                let t = k as f64 / n as f64;
+                (t, (3e3 * t).sin() + (1.7e4 * t).cos() * 0.3)
+            })
+            .collect();
+        let column = |x: f64| (x * 700.0).round() as i32;
+        let kept = decimated(points.iter().copied(), column);
+        assert!(kept.len() <= 4 * 701, "{}", kept.len());
+        let mut at = 0;
+        for p in &kept {
+            at += points[at..]
+                .iter()
+                .position(|q| q == p)
+                .expect("a point, in order");
+        }
+        // Each column's first, last, lowest and highest value.
+        let extremes = |ps: &[(f64, f64)]| {
+            let mut e = vec![None::<(f64, f64, f64, f64)>; 701];
+            for &(x, y) in ps {
+                let c = &mut e[column(x) as usize];
+                *c = Some(match *c {
+                    None => (y, y, y, y),
+                    Some((first, _, lo, hi)) => (first, y, lo.min(y), hi.max(y)),
+                });
+            }
+            e
+        };
+        assert_eq!(extremes(&points), extremes(&kept));
+    }
 
     #[test]
     fn ticks_read_as_people_write_them() {

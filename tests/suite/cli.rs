@@ -1388,13 +1388,16 @@ fn plots_put_joined_columns_in_one_panel_with_units_and_a_legend() {
             "no `{wanted}` in {labels:?}"
         );
     }
-    // The data lines: those with as many points as the run has rows.
+    // The data lines: long ones, of at most four points a column of pixels (the run has
+    // 8851 rows: each column's first, last, lowest and highest are drawn).
     let lines: Vec<&str> = doc
         .descendants()
         .filter(|n| n.has_tag_name("polyline"))
         .filter(|n| {
-            n.attribute("points")
-                .is_some_and(|p| p.split_whitespace().count() == rows)
+            n.attribute("points").is_some_and(|p| {
+                let count = p.split_whitespace().count();
+                count > 100 && count <= (4 * 900).min(rows)
+            })
         })
         .filter_map(|n| n.attribute("stroke"))
         .collect();
