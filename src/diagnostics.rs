@@ -68,6 +68,7 @@ pub mod code {
     pub const UNKNOWN_SIGNAL: Code = Code::usage(702);
     pub const NOT_DIFFERENTIABLE: Code = Code::model(703);
     pub const ROUGH_OUTPUT: Code = Code::warning(704);
+    pub const INACCURATE_POLYNOMIALS: Code = Code::warning(705);
 
     pub const CANNOT_EXPORT: Code = Code::model(801);
     pub const NO_COMPILER: Code = Code::usage(802);
@@ -135,6 +136,7 @@ pub mod code {
         UNKNOWN_SIGNAL,
         NOT_DIFFERENTIABLE,
         ROUGH_OUTPUT,
+        INACCURATE_POLYNOMIALS,
         CANNOT_EXPORT,
         NO_COMPILER,
         BAD_DATA,

@@ -476,8 +476,7 @@ fn stiff_for_adams(
     if jacobian.iter().any(|v| !v.is_finite()) {
         return None;
     }
-    let decays: Vec<f64> = jacobian
-        .complex_eigenvalues()
+    let decays: Vec<f64> = solve::eigenvalues(&jacobian)?
         .iter()
         .map(|l| -l.re)
         .filter(|r| *r > 0.0 && r.is_finite())

@@ -15,9 +15,10 @@ pub struct BodePoint {
 /// Bode's default range: a decade below the slowest pole and above the fastest, or
 /// 0.1 … 100 rad/s when the model has no oscillating or decaying mode.
 pub fn default_range(num: &Numeric) -> (f64, f64) {
-    let speeds: Vec<f64> = super::modes(&num.a)
+    let speeds: Vec<f64> = super::eigenvalues(&num.a)
+        .unwrap_or_default()
         .iter()
-        .map(|m| m.natural_frequency)
+        .map(|l| l.norm())
         .filter(|w| *w > 0.0)
         .collect();
     let slow = speeds.iter().copied().fold(f64::INFINITY, f64::min);

@@ -82,6 +82,9 @@ fn jacobian(rows: &[Expr], by: &[Sym]) -> Vec<Vec<Expr>> {
         .collect()
 }
 
+/// The most states linear analysis takes: its matrices are dense, n² entries each.
+pub const MAX_LINEAR_STATES: usize = 2000;
+
 /// The symbolic state-space form. The inputs are the sources and declared inputs whose
 /// value depends neither on the states nor on another input (a source of `e = F` is a
 /// function of the input `F`, which is then the input); the outputs are the model's
@@ -89,6 +92,20 @@ fn jacobian(rows: &[Expr], by: &[Sym]) -> Vec<Vec<Expr>> {
 /// replaced by their laws; in `Style::Campg` they stay.
 pub fn linearize(a: &Analysis, style: Style) -> Result<Linear> {
     let eqs = &a.equations;
+    if eqs.states.len() > MAX_LINEAR_STATES {
+        return Err(vec![Diagnostic::error(
+            code::USAGE,
+            format!(
+                "the model has {} states, more than the {MAX_LINEAR_STATES} that linear analysis takes",
+                eqs.states.len()
+            ),
+        )
+        .primary(a.model.name_span, "this model")
+        .help(format!(
+            "A alone would be {:.1} GB of numbers (it is dense: n² of them); analyse a smaller model, or simulate this one",
+            (eqs.states.len() as f64).powi(2) * 8e-9
+        ))]);
+    }
     let state_syms: Vec<Sym> = eqs.states.iter().map(|s| s.sym).collect();
     let is_signal = |s: Sym| matches!(eqs.symbols.kind(s), SymKind::Source(_) | SymKind::Input(_));
     let depends_on_state = |e: &Expr| {

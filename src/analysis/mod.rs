@@ -6,10 +6,14 @@ mod linear;
 mod step;
 mod transfer;
 
+pub use crate::solve::eigenvalues;
 pub use frequency::{bode, default_range, first_non_finite, responds, BodePoint};
 pub use linear::{
     finite, linearize, operating_point, rough_outputs, symbolic_form, Eliminated, Linear, Needs,
     Numeric, OperatingPoint,
 };
 pub use step::step_response;
-pub use transfer::{modes, transfer_function, Mode, TransferFunction};
+pub use transfer::{
+    inaccurate, modal_limit, modes, transfer_function, unconverged, Mode, TransferFunction,
+    MAX_MODAL_STATES,
+};

@@ -2,6 +2,7 @@
 //! zeros and modes.
 
 use super::linear::{Linear, Numeric};
+use crate::solve::eigenvalues;
 use crate::symbolic::{simplify, Expr};
 use nalgebra::{Complex, DMatrix};
 
@@ -11,27 +12,167 @@ pub struct TransferFunction {
     pub numerator: Vec<f64>,
     pub denominator: Vec<f64>,
     pub symbolic: Option<(Vec<Expr>, Vec<Expr>)>,
+    /// A's eigenvalues.
     pub poles: Vec<Complex<f64>>,
+    /// The eigenvalues of the zero dynamics (see [`zeros`]).
     pub zeros: Vec<Complex<f64>>,
     /// H(0), or infinite when the system integrates.
     pub gain: f64,
+    /// How far the polynomials' ratio is from `C (sI − A)⁻¹ B + D` at frequencies across
+    /// the modes, relative to the response's size there: the recursion's coefficients
+    /// lose their digits as the order grows.
+    pub coefficient_error: f64,
 }
 
-/// The characteristic polynomial coefficients c_0..c_n (c_n = 1) and the matrices M_k of
-/// adj(sI − A) = Σ M_k s^(n−k), by Faddeev–LeVerrier.
-fn leverrier(a: &DMatrix<f64>) -> (Vec<f64>, Vec<DMatrix<f64>>) {
+/// The most states a transfer function or the modes are worked out for: both cost n⁴.
+pub const MAX_MODAL_STATES: usize = 400;
+
+/// A usage error for a model with more states than [`MAX_MODAL_STATES`].
+pub fn modal_limit(states: usize, what: &str) -> Result<(), crate::diagnostics::Diagnostic> {
+    use crate::diagnostics::{code, Diagnostic};
+    if states <= MAX_MODAL_STATES {
+        return Ok(());
+    }
+    Err(Diagnostic::error(
+        code::USAGE,
+        format!("the model has {states} states, more than the {MAX_MODAL_STATES} that {what} are worked out for"),
+    )
+    .help("their cost grows as the fourth power of the states: `bgl bode` and `bgl step` evaluate the response directly, and `bgl linear` gives A, B, C, D"))
+}
+
+/// The largest relative distance between a transfer function's polynomials and the
+/// response they stand for that is not worth a warning: a millionth.
+pub const COEFFICIENT_TOLERANCE: f64 = 1e-6;
+
+/// The warning for a transfer function whose polynomials have lost their accuracy.
+pub fn inaccurate(tf: &TransferFunction) -> Option<crate::diagnostics::Diagnostic> {
+    use crate::diagnostics::{code, Diagnostic};
+    if tf.coefficient_error <= COEFFICIENT_TOLERANCE {
+        return None;
+    }
+    let warning = Diagnostic::warning(
+        code::INACCURATE_POLYNOMIALS,
+        format!(
+            "the polynomials of this transfer function of order {} are {} off the response they stand for",
+            tf.denominator.len().saturating_sub(1),
+            if tf.coefficient_error.is_finite() {
+                format!("{:.1e} (relative)", tf.coefficient_error)
+            } else {
+                "entirely".to_string()
+            }
+        ),
+    )
+    .help("their coefficients lose digits as the order grows: the poles (A's eigenvalues) and the zeros (of the zero dynamics) are computed apart and hold; `bgl bode` gives the response itself");
+    Some(warning)
+}
+
+/// The usage error for eigenvalues that did not converge.
+pub fn unconverged() -> crate::diagnostics::Diagnostic {
+    use crate::diagnostics::{code, Diagnostic};
+    Diagnostic::error(code::USAGE, "the eigenvalues of A did not converge")
+        .help("check A with `bgl linear` for entries of very different sizes (units that differ by many orders of magnitude)")
+}
+
+/// The characteristic polynomial's coefficients c_0..c_n (c_n = 1) and, for each M_k of
+/// adj(sI − A) = Σ M_k s^(n−k), `C M_k B` for one input and output, by Faddeev–LeVerrier
+/// (the matrices themselves are not kept: n of them would be n³ numbers).
+fn leverrier(
+    a: &DMatrix<f64>,
+    c_row: &nalgebra::RowDVector<f64>,
+    b_col: &nalgebra::DVector<f64>,
+) -> (Vec<f64>, Vec<f64>) {
     let n = a.nrows();
     let mut c = vec![0.0; n + 1];
     c[n] = 1.0;
-    let mut ms = Vec::with_capacity(n);
+    let mut cmb = Vec::with_capacity(n);
     let mut m = DMatrix::<f64>::zeros(n, n);
     for k in 1..=n {
         m = a * &m + DMatrix::identity(n, n) * c[n - k + 1];
         let am = a * &m;
         c[n - k] = -am.trace() / k as f64;
-        ms.push(m.clone());
+        cmb.push((c_row * &m * b_col)[(0, 0)]);
     }
-    (c, ms)
+    (c, cmb)
+}
+
+/// The transmission zeros of one input and output: with the relative degree r (the first
+/// Markov parameter C Aʳ⁻¹ B that is not zero), the eigenvalues of
+/// A − B (C Aʳ⁻¹ B)⁻¹ C Aʳ, the dynamics that hold the output at zero, but the r at the
+/// origin that the feedback adds (the output and its first r − 1 rates); with a direct
+/// term D, those of A − B C / D. `None` when an eigenvalue problem does not converge.
+fn zeros(num: &Numeric, input: usize, output: usize) -> Option<Vec<Complex<f64>>> {
+    let a = &num.a;
+    let b = num.b.column(input).into_owned();
+    let c = num.c.row(output).into_owned();
+    let d = num.d[(output, input)];
+    if d != 0.0 {
+        return eigenvalues(&(a - &b * &c / d));
+    }
+    let (c_abs, a_abs) = (c.abs(), a.abs());
+    let (mut x, mut x_abs) = (b.clone(), b.abs());
+    let mut c_power = c.clone();
+    for r in 1..=a.nrows() {
+        let markov = (&c * &x)[(0, 0)];
+        if markov.abs() > 1e-10 * (&c_abs * &x_abs)[(0, 0)] {
+            let feedback = &c_power * a / markov;
+            let mut e = eigenvalues(&(a - &b * feedback))?;
+            e.sort_by(|p, q| p.norm().total_cmp(&q.norm()));
+            return Some(e.split_off(r.min(e.len())));
+        }
+        x = a * x;
+        x_abs = &a_abs * x_abs;
+        c_power = &c_power * a;
+    }
+    Some(Vec::new())
+}
+
+/// The largest distance between the polynomials' ratio and the response itself at
+/// frequencies over the modes' range, relative to the largest response there.
+fn coefficient_error(
+    num: &Numeric,
+    input: usize,
+    output: usize,
+    numerator: &[f64],
+    denominator: &[f64],
+) -> f64 {
+    let n = num.a.nrows();
+    if n == 0 {
+        return 0.0;
+    }
+    let (low, high) = super::default_range(num);
+    let polynomial = |p: &[f64], s: Complex<f64>| {
+        p.iter()
+            .rev()
+            .fold(Complex::new(0.0, 0.0), |acc, c| acc * s + c)
+    };
+    let a: DMatrix<Complex<f64>> = num.a.map(|v| Complex::new(v, 0.0));
+    let b = num.b.column(input).map(|v| Complex::new(v, 0.0));
+    let c = num.c.row(output).map(|v| Complex::new(v, 0.0));
+    let d = num.d[(output, input)];
+    let (mut worst, mut size) = (0.0_f64, 0.0_f64);
+    for k in 0..7 {
+        let omega = low * (high / low).powf(k as f64 / 6.0);
+        let s = Complex::new(0.0, omega);
+        let jw = DMatrix::<Complex<f64>>::identity(n, n) * s - &a;
+        let Some(x) = jw.lu().solve(&b) else { continue };
+        let direct = (&c * x)[(0, 0)] + d;
+        let ratio = polynomial(numerator, s) / polynomial(denominator, s);
+        let distance = (ratio - direct).norm();
+        // Coefficients that overflowed are as far off as can be.
+        worst = if distance.is_nan() {
+            f64::INFINITY
+        } else {
+            worst.max(distance)
+        };
+        size = size.max(direct.norm());
+    }
+    if size > 0.0 {
+        worst / size
+    } else if worst > 0.0 {
+        f64::INFINITY
+    } else {
+        0.0
+    }
 }
 
 type SymbolicMatrix = Vec<Vec<Expr>>;
@@ -74,30 +215,6 @@ fn leverrier_symbolic(a: &SymbolicMatrix) -> (Vec<Expr>, Vec<SymbolicMatrix>) {
     (c, ms)
 }
 
-/// Roots of a polynomial given from the constant term up (leading zeros trimmed).
-fn roots(coefficients: &[f64]) -> Vec<Complex<f64>> {
-    let scale = coefficients.iter().fold(0.0_f64, |m, c| m.max(c.abs()));
-    let mut c = coefficients.to_vec();
-    while c.len() > 1 && c.last().is_some_and(|v| v.abs() <= 1e-12 * scale) {
-        c.pop();
-    }
-    let degree = c.len() - 1;
-    if degree == 0 {
-        return Vec::new();
-    }
-    let lead = c[degree];
-    let companion = DMatrix::from_fn(degree, degree, |i, j| {
-        if i == 0 {
-            -c[degree - 1 - j] / lead
-        } else if i == j + 1 {
-            1.0
-        } else {
-            0.0
-        }
-    });
-    companion.complex_eigenvalues().iter().copied().collect()
-}
-
 pub fn transfer_function(
     lin: &Linear,
     num: &Numeric,
@@ -106,13 +223,14 @@ pub fn transfer_function(
     symbolic: bool,
 ) -> TransferFunction {
     let n = num.a.nrows();
-    let (den, ms) = leverrier(&num.a);
+    let c_row = num.c.row(output).into_owned();
+    let b_col = num.b.column(input).into_owned();
+    let (den, cmb) = leverrier(&num.a, &c_row, &b_col);
     let d = num.d[(output, input)];
     // num(s) = Σ_k (C M_k B)_yu s^(n−k) + D_yu den(s)
     let mut numerator: Vec<f64> = den.iter().map(|c| c * d).collect();
-    for (k, m) in ms.iter().enumerate() {
-        let cmb = (num.c.row(output) * m * num.b.column(input))[(0, 0)];
-        numerator[n - (k + 1)] += cmb;
+    for (k, v) in cmb.iter().enumerate() {
+        numerator[n - (k + 1)] += v;
     }
     let symbolic = symbolic.then(|| {
         let (den, ms) = leverrier_symbolic(&lin.a);
@@ -134,8 +252,9 @@ pub fn transfer_function(
         f64::INFINITY
     };
     TransferFunction {
-        poles: roots(&den),
-        zeros: roots(&numerator),
+        poles: eigenvalues(&num.a).unwrap_or_default(),
+        zeros: zeros(num, input, output).unwrap_or_default(),
+        coefficient_error: coefficient_error(num, input, output, &numerator, &den),
         numerator,
         denominator: den,
         symbolic,
@@ -158,16 +277,17 @@ pub struct Mode {
     pub participation: Vec<f64>,
 }
 
-pub fn modes(a: &DMatrix<f64>) -> Vec<Mode> {
+/// A's modes, slowest first; `None` when its eigenvalues do not converge.
+pub fn modes(a: &DMatrix<f64>) -> Option<Vec<Mode>> {
     let n = a.nrows();
     if n == 0 {
-        return Vec::new();
+        return Some(Vec::new());
     }
     let ac: DMatrix<Complex<f64>> = a.map(|v| Complex::new(v, 0.0));
     let act = ac.transpose();
-    let mut eigenvalues: Vec<Complex<f64>> = a.complex_eigenvalues().iter().copied().collect();
+    let mut eigenvalues = eigenvalues(a)?;
     eigenvalues.sort_by(|x, y| x.norm().total_cmp(&y.norm()).then(x.im.total_cmp(&y.im)));
-    eigenvalues
+    let modes = eigenvalues
         .into_iter()
         .map(|l| {
             let right = eigenvector(&ac, l);
@@ -198,7 +318,8 @@ pub fn modes(a: &DMatrix<f64>) -> Vec<Mode> {
                 participation,
             }
         })
-        .collect()
+        .collect();
+    Some(modes)
 }
 
 /// The eigenvector of `a` for its eigenvalue `l`, by inverse iteration just beside it,

@@ -1,7 +1,7 @@
 //! The linear analysis commands: `linear`, `tf`, `modes`, `bode` and `step`, each on the
 //! model linearised at an operating point.
 
-use super::output::{distinct_outputs, fail, usage, write_output};
+use super::output::{distinct_outputs, fail, print_diagnostics, usage, write_output};
 use super::{apply_set, load, Format, Outcome, StyleArg};
 use crate::analysis::{self, Linear, Needs, Numeric, OperatingPoint};
 use crate::diagnostics::{closest, code, Diagnostic};
@@ -265,7 +265,13 @@ pub fn tf(args: &TfArgs, session: &mut Session) -> Outcome {
             return fail(&d, session.sources());
         }
     }
+    if let Err(d) = analysis::modal_limit(lin.states.len(), "transfer functions") {
+        return usage(d);
+    }
     let tf = analysis::transfer_function(&lin, &num, i, o, args.symbolic);
+    if let Some(w) = analysis::inaccurate(&tf) {
+        print_diagnostics(&[w], session.sources());
+    }
     match args.format {
         Format::Text => write_output(None, &report::transfer_text(a, &tf, style)),
         Format::Json => write_output(None, &format!("{}\n", report::transfer_json(a, &tf, style))),
@@ -280,7 +286,13 @@ pub fn modes(args: &ModesArgs, session: &mut Session) -> Outcome {
     if let Err(o) = checked(session, &lin, &num, Needs::Dynamics) {
         return o;
     }
-    write_output(None, &report::modes_text(&lin, &analysis::modes(&num.a)))
+    if let Err(d) = analysis::modal_limit(lin.states.len(), "modes") {
+        return usage(d);
+    }
+    match analysis::modes(&num.a) {
+        Some(modes) => write_output(None, &report::modes_text(&lin, &modes)),
+        None => usage(analysis::unconverged()),
+    }
 }
 
 pub fn bode(args: &BodeArgs, session: &mut Session) -> Outcome {

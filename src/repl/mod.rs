@@ -588,8 +588,11 @@ impl Repl {
 
     fn modes(&self) -> Reply {
         self.linearised(
-            |_| Ok(Needs::Dynamics),
-            |_, lin, num, _| report::modes_text(lin, &analysis::modes(&num.a)),
+            |lin| analysis::modal_limit(lin.states.len(), "modes").map(|()| Needs::Dynamics),
+            |_, lin, num, _| match analysis::modes(&num.a) {
+                Some(modes) => report::modes_text(lin, &modes),
+                None => analysis::unconverged().message,
+            },
         )
     }
 
@@ -601,7 +604,8 @@ impl Repl {
             );
         };
         let channel = |lin: &analysis::Linear| match (lin.input(input), lin.output(output)) {
-            (Some(i), Some(o)) => Ok(Needs::Channel(i, o)),
+            (Some(i), Some(o)) => analysis::modal_limit(lin.states.len(), "transfer functions")
+                .map(|()| Needs::Channel(i, o)),
             _ => Err(Diagnostic::error(
                 code::USAGE,
                 format!("`{input}` → `{output}` is not a channel of the linear model"),
@@ -615,7 +619,11 @@ impl Repl {
         self.linearised(channel, |a, lin, num, needs| match needs {
             Needs::Channel(i, o) => {
                 let tf = analysis::transfer_function(lin, num, i, o, false);
-                report::transfer_text(a, &tf, Style::Element)
+                let text = report::transfer_text(a, &tf, Style::Element);
+                match analysis::inaccurate(&tf) {
+                    Some(w) => text + &self.errors(&[w]),
+                    None => text,
+                }
             }
             _ => String::new(),
         })

@@ -4,6 +4,7 @@
 mod clock;
 mod cvode;
 mod driver;
+mod eigen;
 mod ida;
 mod integrator;
 mod newton;
@@ -14,6 +15,7 @@ mod system;
 
 use crate::compile::Program;
 pub use clock::NOTHING_TO_INTEGRATE;
+pub use eigen::eigenvalues;
 pub use sensitivity::run_sensitive;
 pub use sparse::Pattern;
 pub use system::{DaeSystem, HybridSystem, OdeSystem};

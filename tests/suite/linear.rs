@@ -164,7 +164,7 @@ fn pendulum_linearises_to_g_over_l_at_the_bottom_and_is_unstable_at_the_top() {
             &operating_point(&a, &[(theta0, angle)], &OperatingPoint::Start).expect("point"),
         )
     };
-    let bottom = modes(&at(0.0).a);
+    let bottom = modes(&at(0.0).a).expect("converges");
     let g_over_l = 9.81;
     for m in &bottom {
         assert!(
@@ -173,7 +173,7 @@ fn pendulum_linearises_to_g_over_l_at_the_bottom_and_is_unstable_at_the_top() {
             m.eigenvalue
         );
     }
-    let top = modes(&at(std::f64::consts::PI).a);
+    let top = modes(&at(std::f64::consts::PI).a).expect("converges");
     let unstable: Vec<_> = top.iter().filter(|m| m.eigenvalue.re > 1e-6).collect();
     assert_eq!(
         unstable.len(),
@@ -267,7 +267,11 @@ fn a_dae_is_linearised_with_its_loop_eliminated_at_the_point() {
     // The flow out follows the feed at steady state: a gain of 1.
     let tf = transfer_function(&lin, &num, feed, out, false);
     close(tf.gain, 1.0, "the static gain from feed to flow out");
-    close(modes(&num.a)[0].eigenvalue.re, pole, "the mode");
+    close(
+        modes(&num.a).expect("converges")[0].eigenvalue.re,
+        pole,
+        "the mode",
+    );
 }
 
 /// A declared input read by a source (`input Real F = 0; Se push(e = 3*F);`) is the
@@ -349,4 +353,76 @@ end Apart;";
     );
     let o = common::bgl(&["bode", path, "--input", "a.e", "--output", "s1.q"]);
     assert_eq!(o.status.code(), Some(0), "{}", common::stderr(&o));
+}
+
+/// A chain of 20 masses driven at its first (order 40): the polynomials of Faddeev–
+/// LeVerrier lose digits there (their ratio is far more than a millionth off the
+/// response, and W0705 says so), but the poles are A's eigenvalues and the zeros those of
+/// the zero dynamics, computed apart. A driving point of springs, dampers and masses is
+/// passive, so no zero lies right of the imaginary axis (they were at +15 ± 27i from the
+/// polynomial's roots); the zeros are those of H itself: |H| at each is far below its
+/// size elsewhere. The mass-spring-damper's polynomials are exact to the check.
+#[test]
+fn a_high_order_transfer_function_keeps_its_poles_and_zeros_and_says_its_polynomials_are_off() {
+    let a = common::analyse_text("chain20.bgl", &bgl::generate::chain(20));
+    let lin = linearize(&a, Style::Element).expect("linear");
+    let num = lin.numeric(&operating_point(&a, &[], &OperatingPoint::Start).expect("point"));
+    let (u, y) = (
+        lin.input("drive.e").expect("u"),
+        lin.output("m1.p").expect("y"),
+    );
+    let tf = transfer_function(&lin, &num, u, y, false);
+    assert!(tf.coefficient_error > 1e-6, "{}", tf.coefficient_error);
+    assert!(bgl::analysis::inaccurate(&tf).is_some());
+    let mut poles = tf.poles.clone();
+    let mut eigen = bgl::analysis::eigenvalues(&num.a).expect("converges");
+    for v in [&mut poles, &mut eigen] {
+        v.sort_by(|p, q| p.re.total_cmp(&q.re).then(p.im.total_cmp(&q.im)));
+    }
+    assert_eq!(poles, eigen);
+    // One zero fewer than poles (relative degree 1), none in the right half-plane.
+    assert_eq!(tf.zeros.len(), 39);
+    assert!(tf.zeros.iter().all(|z| z.re < 1e-6), "{:?}", tf.zeros);
+    let response = |s: Complex<f64>| {
+        let n = num.a.nrows();
+        let a: nalgebra::DMatrix<Complex<f64>> = num.a.map(|v| Complex::new(v, 0.0));
+        let b = num.b.column(u).map(|v| Complex::new(v, 0.0));
+        let c = num.c.row(y).map(|v| Complex::new(v, 0.0));
+        let m = nalgebra::DMatrix::<Complex<f64>>::identity(n, n) * s - a;
+        (c * m.lu().solve(&b).expect("not a pole"))[(0, 0)]
+    };
+    let size = response(Complex::new(0.0, 1.0)).norm();
+    for z in tf.zeros.iter().filter(|z| z.norm() > 1e-3) {
+        assert!(
+            response(*z).norm() < 1e-6 * size,
+            "{z}: {}",
+            response(*z).norm()
+        );
+    }
+    let msd = analyse("examples/mass_spring_damper.bgl");
+    let lin = linearize(&msd, Style::Element).expect("linear");
+    let num = lin.numeric(&operating_point(&msd, &[], &OperatingPoint::Start).expect("point"));
+    let tf = transfer_function(&lin, &num, 0, 0, false);
+    assert!(tf.coefficient_error < 1e-12, "{}", tf.coefficient_error);
+}
+
+/// Linear analysis refuses models it cannot hold: above 2000 states (A alone is n²
+/// numbers: the 10,000-mass chain took all 24 GB and was killed), and above 400 for the
+/// modes and transfer functions (n⁴: `bgl tf` on 100 masses ran for minutes).
+#[test]
+fn linear_analysis_refuses_what_it_cannot_hold() {
+    let a = common::analyse_text("chain1001.bgl", &bgl::generate::chain(1001));
+    let d = linearize(&a, Style::Element).expect_err("too large");
+    assert!(
+        d[0].message.contains("2002 states, more than the 2000"),
+        "{}",
+        d[0].message
+    );
+    let d = bgl::analysis::modal_limit(401, "modes").expect_err("too many");
+    assert!(
+        d.message.contains("401 states, more than the 400"),
+        "{}",
+        d.message
+    );
+    assert!(bgl::analysis::modal_limit(400, "modes").is_ok());
 }
