@@ -37,34 +37,36 @@ pub fn first_non_finite(points: &[BodePoint]) -> Option<f64> {
         .map(|p| p.omega)
 }
 
-/// Whether the output responds to the input at all. H(s) = D + Σₖ C Aᵏ B / sᵏ⁺¹ is zero
-/// exactly when D and the first n Markov parameters C Aᵏ B are (Cayley–Hamilton); each
-/// is compared with the same product taken in absolute values, so that round-off is not
-/// a response. Aᵏ B is rescaled at each step so that neither overflows.
+/// Whether the output responds to the input at all: through D, or through A and B.
 pub fn responds(num: &Numeric, input: usize, output: usize) -> bool {
-    if num.d[(output, input)] != 0.0 {
-        return true;
-    }
+    num.d[(output, input)] != 0.0 || relative_degree(num, input, output).is_some()
+}
+
+/// The relative degree of one input and output: the first r whose Markov parameter
+/// C Aʳ⁻¹ B is not zero, compared with the same product taken in absolute values so
+/// that round-off is not a response; `None` when the first n all are, and then
+/// H(s) = D (Cayley–Hamilton). Aᵏ B is rescaled at each step so that neither overflows.
+pub fn relative_degree(num: &Numeric, input: usize, output: usize) -> Option<usize> {
     let c = num.c.row(output);
     let c_abs = c.abs();
     let a_abs = num.a.abs();
     let mut x = num.b.column(input).into_owned();
     let mut x_abs = x.abs();
-    for _ in 0..num.a.nrows() {
+    for r in 1..=num.a.nrows() {
         let scale = x_abs.max();
         if scale == 0.0 || !scale.is_finite() {
-            return !scale.is_finite();
+            return (!scale.is_finite()).then_some(r);
         }
         x /= scale;
         x_abs /= scale;
         let markov = (c * &x)[(0, 0)];
         if markov.abs() > 1e-10 * (&c_abs * &x_abs)[(0, 0)] {
-            return true;
+            return Some(r);
         }
         x = &num.a * x;
         x_abs = &a_abs * x_abs;
     }
-    false
+    None
 }
 
 pub fn bode(

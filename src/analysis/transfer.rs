@@ -14,7 +14,7 @@ pub struct TransferFunction {
     pub symbolic: Option<(Vec<Expr>, Vec<Expr>)>,
     /// A's eigenvalues.
     pub poles: Vec<Complex<f64>>,
-    /// The eigenvalues of the zero dynamics (see [`zeros`]).
+    /// The eigenvalues of the zero dynamics: the dynamics that hold the output at zero.
     pub zeros: Vec<Complex<f64>>,
     /// H(0), or infinite when the system integrates.
     pub gain: f64,
@@ -108,22 +108,14 @@ fn zeros(num: &Numeric, input: usize, output: usize) -> Option<Vec<Complex<f64>>
     if d != 0.0 {
         return eigenvalues(&(a - &b * &c / d));
     }
-    let (c_abs, a_abs) = (c.abs(), a.abs());
-    let (mut x, mut x_abs) = (b.clone(), b.abs());
-    let mut c_power = c.clone();
-    for r in 1..=a.nrows() {
-        let markov = (&c * &x)[(0, 0)];
-        if markov.abs() > 1e-10 * (&c_abs * &x_abs)[(0, 0)] {
-            let feedback = &c_power * a / markov;
-            let mut e = eigenvalues(&(a - &b * feedback))?;
-            e.sort_by(|p, q| p.norm().total_cmp(&q.norm()));
-            return Some(e.split_off(r.min(e.len())));
-        }
-        x = a * x;
-        x_abs = &a_abs * x_abs;
-        c_power = &c_power * a;
-    }
-    Some(Vec::new())
+    let Some(r) = super::frequency::relative_degree(num, input, output) else {
+        return Some(Vec::new());
+    };
+    let c_power = (1..r).fold(c, |row, _| row * a);
+    let markov = (&c_power * &b)[(0, 0)];
+    let mut e = eigenvalues(&(a - &b * (&c_power * a) / markov))?;
+    e.sort_by(|p, q| p.norm().total_cmp(&q.norm()));
+    Some(e.split_off(r.min(e.len())))
 }
 
 /// The largest distance between the polynomials' ratio and the response itself at
