@@ -69,6 +69,39 @@ pub fn relative_degree(num: &Numeric, input: usize, output: usize) -> Option<usi
     None
 }
 
+/// The response of one output to one input, H(s) = C (sI − A)⁻¹ B + D.
+pub struct Response {
+    a: DMatrix<Complex<f64>>,
+    b: DMatrix<Complex<f64>>,
+    c: DMatrix<Complex<f64>>,
+    d: f64,
+}
+
+impl Response {
+    pub fn of(num: &Numeric, input: usize, output: usize) -> Response {
+        let complex = |v: &f64| Complex::new(*v, 0.0);
+        Response {
+            a: num.a.map(|v| complex(&v)),
+            b: DMatrix::from_iterator(num.a.nrows(), 1, num.b.column(input).iter().map(complex)),
+            c: DMatrix::from_iterator(1, num.a.nrows(), num.c.row(output).iter().map(complex)),
+            d: num.d[(output, input)],
+        }
+    }
+
+    /// H(s); infinite at a pole. Without states it is the direct term alone.
+    pub fn at(&self, s: Complex<f64>) -> Complex<f64> {
+        let n = self.a.nrows();
+        if n == 0 {
+            return Complex::new(self.d, 0.0);
+        }
+        let shifted = DMatrix::<Complex<f64>>::identity(n, n) * s - &self.a;
+        match shifted.lu().solve(&self.b) {
+            Some(x) => (&self.c * x)[(0, 0)] + self.d,
+            None => Complex::new(f64::INFINITY, 0.0),
+        }
+    }
+}
+
 pub fn bode(
     num: &Numeric,
     input: usize,
@@ -77,25 +110,12 @@ pub fn bode(
     to: f64,
     points: usize,
 ) -> Vec<BodePoint> {
-    let n = num.a.nrows();
-    let a: DMatrix<Complex<f64>> = num.a.map(|v| Complex::new(v, 0.0));
-    let b = num.b.column(input).map(|v| Complex::new(v, 0.0));
-    let c = num.c.row(output).map(|v| Complex::new(v, 0.0));
-    let d = num.d[(output, input)];
+    let response = Response::of(num, input, output);
     let mut out: Vec<BodePoint> = Vec::with_capacity(points);
     let steps = points.max(2) - 1;
     for k in 0..points.max(2) {
         let omega = from * (to / from).powf(k as f64 / steps as f64);
-        let jw = DMatrix::<Complex<f64>>::identity(n, n) * Complex::new(0.0, omega) - &a;
-        // Without states the response is the direct term alone.
-        let h = if n == 0 {
-            Complex::new(d, 0.0)
-        } else {
-            match jw.lu().solve(&b) {
-                Some(x) => (c.clone() * x)[(0, 0)] + d,
-                None => Complex::new(f64::INFINITY, 0.0),
-            }
-        };
+        let h = response.at(Complex::new(0.0, omega));
         let mut phase = h.arg().to_degrees();
         if let Some(prev) = out.last() {
             while phase - prev.phase_deg > 180.0 {

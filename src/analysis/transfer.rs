@@ -137,17 +137,15 @@ fn coefficient_error(
             .rev()
             .fold(Complex::new(0.0, 0.0), |acc, c| acc * s + c)
     };
-    let a: DMatrix<Complex<f64>> = num.a.map(|v| Complex::new(v, 0.0));
-    let b = num.b.column(input).map(|v| Complex::new(v, 0.0));
-    let c = num.c.row(output).map(|v| Complex::new(v, 0.0));
-    let d = num.d[(output, input)];
+    let response = super::frequency::Response::of(num, input, output);
     let (mut worst, mut size) = (0.0_f64, 0.0_f64);
     for k in 0..7 {
         let omega = low * (high / low).powf(k as f64 / 6.0);
         let s = Complex::new(0.0, omega);
-        let jw = DMatrix::<Complex<f64>>::identity(n, n) * s - &a;
-        let Some(x) = jw.lu().solve(&b) else { continue };
-        let direct = (&c * x)[(0, 0)] + d;
+        let direct = response.at(s);
+        if !direct.norm().is_finite() {
+            continue;
+        }
         let ratio = polynomial(numerator, s) / polynomial(denominator, s);
         let distance = (ratio - direct).norm();
         // Coefficients that overflowed are as far off as can be.
