@@ -10,6 +10,7 @@
 
 mod document;
 mod position;
+mod transport;
 
 use document::Document;
 use lsp_server::{Connection, Message, Notification, Request, Response};
@@ -23,7 +24,7 @@ use std::str::FromStr;
 /// Serves one client on standard input and output until it says `exit`; the component
 /// libraries are those in `libraries` (and the standard library).
 pub fn serve(libraries: &[PathBuf]) -> Result<(), String> {
-    let (connection, io) = Connection::stdio();
+    let (connection, io) = transport::stdio();
     let capabilities = lsp::ServerCapabilities {
         text_document_sync: Some(lsp::TextDocumentSyncCapability::Kind(
             lsp::TextDocumentSyncKind::FULL,
@@ -63,7 +64,7 @@ pub fn serve(libraries: &[PathBuf]) -> Result<(), String> {
     }
     drop(server);
     drop(connection);
-    io.join().map_err(|e| e.to_string())
+    io.join()
 }
 
 struct Server<'a> {

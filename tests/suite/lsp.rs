@@ -303,3 +303,51 @@ fn definition_reaches_into_the_standard_library() {
     assert!(shown.contains("units: effort in N, flow in m/s"), "{shown}");
     c.finish();
 }
+
+/// A message that cannot be read (not JSON, JSON that is not a message, a length that
+/// is not a number or too large to hold) is answered with JSON-RPC's error and id null,
+/// and the server goes on answering the messages after it.
+#[test]
+fn a_malformed_message_is_answered_and_the_server_goes_on() {
+    let mut c = Client::start();
+    let raw = |c: &mut Client, bytes: &str| {
+        c.input.write_all(bytes.as_bytes()).expect("written");
+        c.input.flush().expect("flushed");
+        c.read()
+    };
+    let cut = r#"{"jsonrpc":"2.0","id":7,"method":"#;
+    let reply = raw(
+        &mut c,
+        &format!("Content-Length: {}\r\n\r\n{cut}", cut.len()),
+    );
+    assert_eq!(reply["id"], Value::Null, "{reply}");
+    assert_eq!(reply["error"]["code"], json!(-32700), "{reply}");
+    let reply = raw(&mut c, "Content-Length: 11\r\n\r\n{\"hello\":1}");
+    assert_eq!(reply["error"]["code"], json!(-32600), "{reply}");
+    let reply = raw(&mut c, "Content-Length: lots\r\n\r\n");
+    assert_eq!(reply["error"]["code"], json!(-32700), "{reply}");
+    // Skipped without being held: 65 MB of spaces, past the 64 MB bound.
+    let n = 65 << 20;
+    c.input
+        .write_all(format!("Content-Length: {n}\r\n\r\n").as_bytes())
+        .expect("written");
+    let spaces = vec![b' '; 1 << 20];
+    for _ in 0..65 {
+        c.input.write_all(&spaces).expect("written");
+    }
+    let reply = c.read();
+    assert!(
+        reply["error"]["message"]
+            .as_str()
+            .is_some_and(|m| m.contains("at most")),
+        "{reply}"
+    );
+    let uri = "file:///tmp/bgl-lsp-test/after.bgl";
+    c.notify(
+        "textDocument/didOpen",
+        json!({"textDocument": {"uri": uri, "languageId": "bgl", "version": 1,
+            "text": "model M\n  R r(R = 1);\nend M;"}}),
+    );
+    assert_eq!(c.diagnostics()["diagnostics"][0]["code"], json!("E0303"));
+    c.finish();
+}
