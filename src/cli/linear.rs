@@ -313,8 +313,19 @@ pub fn bode(args: &BodeArgs, session: &mut Session) -> Outcome {
         Ok(x) => x,
         Err(o) => return o,
     };
-    let (low, high) = analysis::default_range(&num);
-    let (from, to) = (args.from.unwrap_or(low), args.to.unwrap_or(high));
+    // The default range needs A's eigenvalues.
+    let (from, to) = match (args.from, args.to) {
+        (Some(from), Some(to)) => (from, to),
+        (from, to) => {
+            if let Err(d) =
+                analysis::modal_limit(num.a.nrows(), "Bode's default range and the modes")
+            {
+                return usage(d.help("give the range yourself: --from and --to, in rad/s"));
+            }
+            let (low, high) = analysis::default_range(&num);
+            (from.unwrap_or(low), to.unwrap_or(high))
+        }
+    };
     if !(from > 0.0 && to > from) {
         return usage(
             Diagnostic::error(
@@ -337,15 +348,24 @@ pub fn bode(args: &BodeArgs, session: &mut Session) -> Outcome {
             .help("`bgl linear` shows which inputs reach which states (B) and outputs (C, D): choose an input that drives this output"),
         );
     }
-    let points = analysis::bode(&num, i, o, from, to, args.points);
-    if let Some(w) = analysis::first_non_finite(&points) {
-        return usage(
+    let points = match analysis::bode(&num, i, o, from, to, args.points) {
+        Ok(points) => points,
+        Err(d) => return usage(d),
+    };
+    if let Some(p) = analysis::first_non_finite(&points) {
+        let w = format_number(p.omega);
+        // −∞ dB: a response that is not zero (it responds) but smaller than a double.
+        let d = if p.magnitude_db == f64::NEG_INFINITY {
             Diagnostic::error(
                 code::USAGE,
-                format!("the response is not finite at {} rad/s", format_number(w)),
+                format!("the response at {w} rad/s is smaller than a double holds (below 1e-308)"),
             )
-            .help("give a narrower range with --from and --to"),
-        );
+            .help("give a lower --to")
+        } else {
+            Diagnostic::error(code::USAGE, format!("the response is not finite at {w} rad/s"))
+                .help("a pole lies on the range's grid: give a narrower range with --from and --to, or other --points")
+        };
+        return usage(d);
     }
     if let Some(p) = plot {
         let c = &args.channel;

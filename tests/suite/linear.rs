@@ -137,7 +137,8 @@ fn bode_of_a_second_order_system_is_analytic() {
     let a = analyse("examples/mass_spring_damper.bgl");
     let lin = linearize(&a, Style::Element).expect("linear");
     let num = lin.numeric(&operating_point(&a, &[], &OperatingPoint::Start).expect("point"));
-    let points = bode(&num, 0, lin.output("spring.q").expect("y"), 0.1, 1000.0, 81);
+    let points =
+        bode(&num, 0, lin.output("spring.q").expect("y"), 0.1, 1000.0, 81).expect("bounded");
     let (m, b, k) = (2.0_f64, 4.0_f64, 200.0_f64);
     for p in points {
         // H(jω) = 1/(k − m ω² + j b ω)
@@ -425,4 +426,94 @@ fn linear_analysis_refuses_what_it_cannot_hold() {
         d.message
     );
     assert!(bgl::analysis::modal_limit(400, "modes").is_ok());
+    // Bode's default range needs the modes; a range given needs none, and the points
+    // are bounded by their work: n·kl·(kl + ku) each, 402 · 3 · 5 here.
+    let dir = std::env::temp_dir().join(format!("bgl-bode-bound-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let file = dir.join("chain201.bgl");
+    std::fs::write(&file, bgl::generate::chain(201)).expect("model");
+    let path = file.to_str().expect("path");
+    let channel = ["bode", path, "--input", "drive.e", "--output", "m201.p"];
+    let o = common::bgl(&channel);
+    assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
+    assert!(
+        common::stderr(&o).contains("--from and --to"),
+        "{}",
+        common::stderr(&o)
+    );
+    let ranged = [&channel[..], &["--from", "1", "--to", "10", "--points"]].concat();
+    let o = common::bgl(&[&ranged[..], &["1000000"]].concat());
+    assert_eq!(o.status.code(), Some(2), "{}", common::stderr(&o));
+    let most: f64 = 1e9 / (402.0 * 3.0 * 5.0);
+    assert!(
+        common::stderr(&o).contains(&format!("at most {} frequencies", most.floor())),
+        "{}",
+        common::stderr(&o)
+    );
+    let o = common::bgl(&[&ranged[..], &["5"]].concat());
+    assert_eq!(o.status.code(), Some(0), "{}", common::stderr(&o));
+    assert_eq!(common::stdout(&o).lines().count(), 6);
+}
+
+/// The far end of a chain of 300 masses (600 states: more than the modes are worked out
+/// for, so whether it responds is read off A's pattern), against the chain's tridiagonal
+/// equations in the velocities solved by hand (Thomas's algorithm):
+/// (m s + c₍ᵢ₋₁₎ + cᵢ) Vᵢ − c₍ᵢ₋₁₎ V₍ᵢ₋₁₎ − cᵢ V₍ᵢ₊₁₎ = F δᵢ₁, with cᵢ = k/s + b between
+/// masses, k/s for the last spring to ground, and p₃₀₀ = m V₃₀₀. From the pass band to
+/// 170 dB below it: agreement to 1e-6 dB and 1e-6° is round-off over 600 eliminations.
+#[test]
+fn bode_of_a_long_chains_far_end_is_its_hand_solved_response() {
+    let n = 300;
+    let a = common::analyse_text("chain300.bgl", &bgl::generate::chain(n));
+    let lin = linearize(&a, Style::Element).expect("linear");
+    let num = lin.numeric(&operating_point(&a, &[], &OperatingPoint::Start).expect("point"));
+    let input = lin.inputs.iter().position(|i| i == "drive.e").expect("u");
+    let output = lin.output("m300.p").expect("y");
+    assert!(bgl::analysis::responds(&num, input, output));
+    let points = bode(&num, input, output, 1.0, 260.0, 40).expect("bounded");
+    let (m, k, b) = (1.0, 1e4, 1.0);
+    let mut lowest = f64::INFINITY;
+    for p in &points {
+        let s = Complex::new(0.0, p.omega);
+        let c = |i: usize| {
+            if i == 0 {
+                Complex::new(0.0, 0.0)
+            } else if i < n {
+                k / s + b
+            } else {
+                k / s
+            }
+        };
+        // Forward elimination of the tridiagonal system, then back substitution.
+        let (mut upper, mut rhs) = (
+            vec![Complex::new(0.0, 0.0); n],
+            vec![Complex::new(0.0, 0.0); n],
+        );
+        for i in 0..n {
+            let diagonal = m * s + c(i) + c(i + 1);
+            let below = -c(i);
+            let (u_prev, r_prev) = if i == 0 {
+                (Complex::new(0.0, 0.0), Complex::new(0.0, 0.0))
+            } else {
+                (upper[i - 1], rhs[i - 1])
+            };
+            let pivot = diagonal - below * u_prev;
+            upper[i] = -c(i + 1) / pivot;
+            let f = if i == 0 { 1.0 } else { 0.0 };
+            rhs[i] = (f - below * r_prev) / pivot;
+        }
+        // The last velocity is the last unknown: forward elimination alone gives it.
+        let h = m * rhs[n - 1];
+        let db = 20.0 * h.norm().log10();
+        lowest = lowest.min(db);
+        assert!((p.magnitude_db - db).abs() < 1e-6, "{p:?} against {db} dB");
+        // The phase is unwrapped along the grid: compare modulo a turn.
+        let turn = (p.phase_deg - h.arg().to_degrees()).rem_euclid(360.0);
+        assert!(
+            turn.min(360.0 - turn) < 1e-6,
+            "{p:?} against {}°",
+            h.arg().to_degrees()
+        );
+    }
+    assert!(lowest < -170.0, "down to {lowest} dB");
 }
