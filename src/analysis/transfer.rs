@@ -115,7 +115,43 @@ fn zeros(num: &Numeric, input: usize, output: usize) -> Option<Vec<Complex<f64>>
     let markov = (&c_power * &b)[(0, 0)];
     let mut e = eigenvalues(&(a - &b * (&c_power * a) / markov))?;
     e.sort_by(|p, q| p.norm().total_cmp(&q.norm()));
-    Some(e.split_off(r.min(e.len())))
+    // The feedback's r eigenvalues at the origin are a ring of round-off about it; zeros
+    // there too would be the ring's farthest (a grounded chain's far end had one at
+    // −0.5), so they are counted apart and put at 0 exactly.
+    let at_origin = zeros_at_origin(num, input, output, n_zeros(a.nrows(), r));
+    let mut kept = e.split_off((r + at_origin).min(e.len()));
+    kept.extend(std::iter::repeat_n(Complex::new(0.0, 0.0), at_origin));
+    Some(kept)
+}
+
+/// How many zeros a transfer function of order n and relative degree r has.
+fn n_zeros(n: usize, r: usize) -> usize {
+    n.saturating_sub(r)
+}
+
+/// The multiplicity of s = 0 as a zero, up to `most`: H(s) − D = −Σₖ C A⁻⁽ᵏ⁺¹⁾ B sᵏ
+/// about the origin, so it is the number of leading moments C A⁻⁽ᵏ⁺¹⁾ B that are zero
+/// (below 1e-10 of |C| |A⁻⁽ᵏ⁺¹⁾ B|, round-off). None when A is singular: a pole at the
+/// origin, which such a zero would cancel.
+fn zeros_at_origin(num: &Numeric, input: usize, output: usize, most: usize) -> usize {
+    let lu = num.a.clone().lu();
+    let c = num.c.row(output);
+    let mut x = num.b.column(input).into_owned();
+    for k in 0..most {
+        let Some(next) = lu.solve(&x) else {
+            return 0;
+        };
+        x = next;
+        let scale = x.norm();
+        if !(scale > 0.0 && scale.is_finite()) {
+            return 0;
+        }
+        x /= scale;
+        if (c * &x)[(0, 0)].abs() > 1e-10 * c.norm() {
+            return k;
+        }
+    }
+    most
 }
 
 /// The largest distance between the polynomials' ratio and the response itself at

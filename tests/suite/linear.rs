@@ -517,3 +517,40 @@ fn bode_of_a_long_chains_far_end_is_its_hand_solved_response() {
     }
     assert!(lowest < -170.0, "down to {lowest} dB");
 }
+
+/// A chain of five masses whose last spring is grounded: the far end's momentum is
+/// p₅/F = m s (b s + k)⁴ / det, from the tridiagonal equations in the velocities (each
+/// coupling (b s + k)/s, the grounded end's static momentum zero), so its zeros are the
+/// origin and −k/b four times. The origin was lost among the r eigenvalues the zero
+/// dynamics' feedback puts there (it came out at −0.506); a fourfold zero is spread by
+/// round-off as ε^¼ of its size, 1e-4 · 1e4 here, so within 20 of −1e4.
+#[test]
+fn a_zero_at_the_origin_is_kept_apart_from_the_zero_dynamics_own() {
+    let a = common::analyse_text("chain5.bgl", &bgl::generate::chain(5));
+    let lin = linearize(&a, Style::Element).expect("linear");
+    let num = lin.numeric(&operating_point(&a, &[], &OperatingPoint::Start).expect("point"));
+    let u = lin.input("drive.e").expect("u");
+    let tf = transfer_function(&lin, &num, u, lin.output("m5.p").expect("y"), false);
+    assert_eq!(tf.zeros.len(), 5, "{:?}", tf.zeros);
+    let at_origin = tf.zeros.iter().filter(|z| z.norm() == 0.0).count();
+    assert_eq!(at_origin, 1, "{:?}", tf.zeros);
+    let near = tf.zeros.iter().filter(|z| (*z + 1e4).norm() < 20.0).count();
+    assert_eq!(near, 4, "{:?}", tf.zeros);
+    // The driving point: its momentum is zero at rest too, and its other zeros are the
+    // modes of the chain with its first mass held, none near the origin.
+    let tf = transfer_function(&lin, &num, u, lin.output("m1.p").expect("y"), false);
+    assert_eq!(
+        tf.zeros.iter().filter(|z| z.norm() == 0.0).count(),
+        1,
+        "{:?}",
+        tf.zeros
+    );
+    assert!(
+        tf.zeros
+            .iter()
+            .filter(|z| z.norm() > 0.0)
+            .all(|z| z.norm() > 50.0),
+        "{:?}",
+        tf.zeros
+    );
+}
