@@ -14,6 +14,6 @@ pub use linear::{
 };
 pub use step::step_response;
 pub use transfer::{
-    inaccurate, modal_limit, modes, transfer_function, unconverged, Mode, TransferFunction,
-    MAX_MODAL_STATES,
+    inaccurate, modal_limit, modes, symbolic_limit, transfer_function, unconverged, Mode,
+    TransferFunction, MAX_MODAL_STATES,
 };

@@ -40,6 +40,24 @@ pub fn modal_limit(states: usize, what: &str) -> Result<(), crate::diagnostics::
     .help("their cost grows as the fourth power of the states: `bgl bode` and `bgl step` evaluate the response directly, and `bgl linear` gives A, B, C, D"))
 }
 
+/// The most states a symbolic transfer function is worked out for: its recursion is n⁴
+/// operations on expressions that grow with each (a 20-mass chain, 40 states, took 27 s
+/// and 130 MB; 12 masses 2.2 s).
+pub const MAX_SYMBOLIC_STATES: usize = 24;
+
+/// A usage error for `--symbolic` on more states than [`MAX_SYMBOLIC_STATES`].
+pub fn symbolic_limit(states: usize) -> Result<(), crate::diagnostics::Diagnostic> {
+    use crate::diagnostics::{code, Diagnostic};
+    if states <= MAX_SYMBOLIC_STATES {
+        return Ok(());
+    }
+    Err(Diagnostic::error(
+        code::USAGE,
+        format!("the model has {states} states, more than the {MAX_SYMBOLIC_STATES} that symbolic transfer functions are worked out for"),
+    )
+    .help("leave out --symbolic for the numeric transfer function, or take `bgl linear --symbolic` for A, B, C and D in the parameters"))
+}
+
 /// The largest relative distance between a transfer function's polynomials and the
 /// response they stand for that is not worth a warning: a millionth.
 pub const COEFFICIENT_TOLERANCE: f64 = 1e-6;

@@ -426,6 +426,14 @@ fn linear_analysis_refuses_what_it_cannot_hold() {
         d.message
     );
     assert!(bgl::analysis::modal_limit(400, "modes").is_ok());
+    // The symbolic recursion's expressions grow with each of its n⁴ steps.
+    let d = bgl::analysis::symbolic_limit(25).expect_err("too many");
+    assert!(
+        d.message.contains("25 states, more than the 24"),
+        "{}",
+        d.message
+    );
+    assert!(bgl::analysis::symbolic_limit(24).is_ok());
     // Bode's default range needs the modes; a range given needs none, and the points
     // are bounded by their work: n·kl·(kl + ku) each, 402 · 3 · 5 here.
     let dir = std::env::temp_dir().join(format!("bgl-bode-bound-{}", std::process::id()));
