@@ -29,15 +29,7 @@ pub const MAX_MODAL_STATES: usize = 400;
 
 /// A usage error for a model with more states than [`MAX_MODAL_STATES`].
 pub fn modal_limit(states: usize, what: &str) -> Result<(), crate::diagnostics::Diagnostic> {
-    use crate::diagnostics::{code, Diagnostic};
-    if states <= MAX_MODAL_STATES {
-        return Ok(());
-    }
-    Err(Diagnostic::error(
-        code::USAGE,
-        format!("the model has {states} states, more than the {MAX_MODAL_STATES} that {what} are worked out for"),
-    )
-    .help("their cost grows as the fourth power of the states: `bgl bode` and `bgl step` evaluate the response directly, and `bgl linear` gives A, B, C, D"))
+    state_limit(states, MAX_MODAL_STATES, what, "their cost grows as the fourth power of the states: `bgl bode` and `bgl step` evaluate the response directly, and `bgl linear` gives A, B, C, D")
 }
 
 /// The most states a symbolic transfer function is worked out for: its recursion is n⁴
@@ -47,15 +39,27 @@ pub const MAX_SYMBOLIC_STATES: usize = 24;
 
 /// A usage error for `--symbolic` on more states than [`MAX_SYMBOLIC_STATES`].
 pub fn symbolic_limit(states: usize) -> Result<(), crate::diagnostics::Diagnostic> {
+    state_limit(states, MAX_SYMBOLIC_STATES, "symbolic transfer functions", "leave out --symbolic for the numeric transfer function, or take `bgl linear --symbolic` for A, B, C and D in the parameters")
+}
+
+/// A usage error for more than `most` states, for `what`.
+fn state_limit(
+    states: usize,
+    most: usize,
+    what: &str,
+    help: &str,
+) -> Result<(), crate::diagnostics::Diagnostic> {
     use crate::diagnostics::{code, Diagnostic};
-    if states <= MAX_SYMBOLIC_STATES {
+    if states <= most {
         return Ok(());
     }
     Err(Diagnostic::error(
         code::USAGE,
-        format!("the model has {states} states, more than the {MAX_SYMBOLIC_STATES} that symbolic transfer functions are worked out for"),
+        format!(
+            "the model has {states} states, more than the {most} that {what} are worked out for"
+        ),
     )
-    .help("leave out --symbolic for the numeric transfer function, or take `bgl linear --symbolic` for A, B, C and D in the parameters"))
+    .help(help))
 }
 
 /// The largest relative distance between a transfer function's polynomials and the
