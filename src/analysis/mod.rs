@@ -7,7 +7,9 @@ mod step;
 mod transfer;
 
 pub use crate::solve::eigenvalues;
-pub use frequency::{bode, default_range, first_non_finite, responds, BodePoint};
+pub use frequency::{
+    bode, default_range, first_non_finite, responds, Band, BodePoint, MAX_BODE_WORK,
+};
 pub use linear::{
     finite, linearize, operating_point, rough_outputs, symbolic_form, Eliminated, Linear, Needs,
     Numeric, OperatingPoint,
@@ -15,5 +17,5 @@ pub use linear::{
 pub use step::step_response;
 pub use transfer::{
     inaccurate, modal_limit, modes, symbolic_limit, transfer_function, unconverged, Mode,
-    TransferFunction, MAX_MODAL_STATES,
+    TransferFunction, MAX_MODAL_STATES, MAX_SYMBOLIC_STATES,
 };
