@@ -216,6 +216,9 @@ impl Repl {
             return self.command(trimmed);
         }
         if let Some(name) = starts_model(trimmed) {
+            if ends_model(line, name) {
+                return self.typed_model(line);
+            }
             self.pending = line.to_string();
             self.unfinished = Unfinished::Model(name.to_string());
             return Reply::default();
@@ -866,11 +869,22 @@ fn starts_model(line: &str) -> Option<&str> {
         .filter(|name| name.chars().all(|c| c.is_alphanumeric() || c == '_'))
 }
 
-/// Whether `line` ends the model `name`: `end name;`.
+/// Whether `line` ends the model `name`: it ends with `end name;` (a comment after it
+/// aside), alone or after the model's last declaration, or its whole text on one line.
 fn ends_model(line: &str, name: &str) -> bool {
-    let code = line.split("//").next().unwrap_or("");
-    let mut words = code.split_whitespace();
-    words.next() == Some("end") && words.collect::<String>().strip_suffix(';') == Some(name)
+    let code = line.split("//").next().unwrap_or("").trim_end();
+    let Some(rest) = code.strip_suffix(';').map(str::trim_end) else {
+        return false;
+    };
+    let Some(rest) = rest.strip_suffix(name) else {
+        return false;
+    };
+    if !rest.ends_with(char::is_whitespace) {
+        return false;
+    }
+    rest.trim_end()
+        .strip_suffix("end")
+        .is_some_and(|before| before.is_empty() || before.ends_with([' ', '\t', ';']))
 }
 
 /// Whether declarations end here: the last thing typed is a `;` outside parentheses and

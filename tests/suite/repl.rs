@@ -482,6 +482,23 @@ fn a_model_typed_at_the_prompt_replaces_the_one_loaded() {
         .line(":check")
         .text
         .starts_with("(the unfinished model was dropped)\nDecay:"));
+    // Whole on one line (it waited for an `end` on a line of its own, and took the
+    // commands after it into the model), and its end after its last declaration.
+    let text = repl
+        .line("model Leak C tank(C = 2, q0 = 1); R pipe(R = 3); 0 n; bond n -> tank; bond n -> pipe; end Leak;")
+        .text;
+    assert!(text.starts_with("Leak: 2 elements"), "{text}");
+    assert_eq!(repl.prompt(), "bgl> ");
+    repl.line("model Two");
+    repl.line("  I m(I = 1); Se f(e = 1); 1 j;");
+    let text = repl
+        .line("  bond f -> j; bond j -> m; end Two; // a push")
+        .text;
+    assert!(text.starts_with("Two: 2 elements"), "{text}");
+    // `end` must be the word: `blend Two;` is no end.
+    repl.line("model Three");
+    assert_eq!(repl.line("  R blend Three;").text, "");
+    assert_eq!(repl.prompt(), "...> ");
 }
 
 /// Every function a law may call can be evaluated at the prompt, with Modelica's
