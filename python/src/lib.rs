@@ -340,7 +340,8 @@ impl Model {
         let o = lin
             .output(output)
             .ok_or_else(|| unknown("output", output, &lin.outputs))?;
-        let h = bgl::analysis::transfer_function(&lin, &num, i, o, false);
+        let h = bgl::analysis::transfer_function(&lin, &num, i, o, false)
+            .map_err(|d| PyValueError::new_err(d.message))?;
         // Highest power first, without the zero coefficients above the polynomial's degree.
         let descending = |c: &[f64]| {
             let mut d: Vec<f64> = c.iter().rev().copied().collect();

@@ -184,6 +184,22 @@ def test_linear_and_transfer_functions():
         m.tf("nothing", "spring.q")
 
 
+def test_a_transfer_function_of_too_many_states_is_refused(tmp_path):
+    # Its cost grows as n^4: a 201-mass chain (402 states) is past the 400 bgl takes,
+    # the same bound as `bgl tf` (it ran unbounded from Python).
+    lines = ["model Chain", "  Se drive(e = 1);", "  C ground(C = 1);"]
+    for i in range(1, 202):
+        lines += [f"  1 v{i}; I m{i}(I = 1); bond v{i} -> m{i};"]
+    for i in range(1, 201):
+        lines += [f"  C s{i}(C = 1); 0 f{i}; bond v{i} -> f{i}; bond f{i} -> v{i + 1}; bond f{i} -> s{i};"]
+    lines += ["  bond drive -> v1; bond v201 -> ground;", "end Chain;"]
+    path = tmp_path / "chain.bgl"
+    path.write_text("\n".join(lines) + "\n")
+    m = bgl.load(str(path))
+    with pytest.raises(ValueError, match="402 states, more than the 400"):
+        m.tf("drive.e", "m201.p")
+
+
 def test_a_dae_is_linearised_at_its_steady_state():
     # An orifice (K Q^2) and a pipe (R Q) in series make a nonlinear loop: a DAE, its
     # unknown eliminated at the point. At the steady state the outflow is the feed, 0.01,

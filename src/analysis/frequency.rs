@@ -16,8 +16,12 @@ pub struct BodePoint {
 /// Bode's default range: a decade below the slowest pole and above the fastest, or
 /// 0.1 … 100 rad/s when the model has no oscillating or decaying mode.
 pub fn default_range(num: &Numeric) -> (f64, f64) {
-    let speeds: Vec<f64> = super::eigenvalues(&num.a)
-        .unwrap_or_default()
+    range_of(&super::eigenvalues(&num.a).unwrap_or_default())
+}
+
+/// The same range from the poles.
+pub fn range_of(poles: &[Complex<f64>]) -> (f64, f64) {
+    let speeds: Vec<f64> = poles
         .iter()
         .map(|l| l.norm())
         .filter(|w| *w > 0.0)

@@ -180,16 +180,15 @@ fn zeros_at_origin(num: &Numeric, input: usize, output: usize, most: usize) -> u
 /// frequencies over the modes' range, relative to the largest response there.
 fn coefficient_error(
     num: &Numeric,
-    input: usize,
-    output: usize,
-    numerator: &[f64],
-    denominator: &[f64],
+    (input, output): (usize, usize),
+    (numerator, denominator): (&[f64], &[f64]),
+    poles: &[Complex<f64>],
 ) -> f64 {
     let n = num.a.nrows();
     if n == 0 {
         return 0.0;
     }
-    let (low, high) = super::default_range(num);
+    let (low, high) = super::frequency::range_of(poles);
     let polynomial = |p: &[f64], s: Complex<f64>| {
         p.iter()
             .rev()
@@ -263,13 +262,23 @@ fn leverrier_symbolic(a: &SymbolicMatrix) -> (Vec<Expr>, Vec<SymbolicMatrix>) {
     (c, ms)
 }
 
+/// The transfer function from `input` to `output`: its polynomials (and with `symbolic`
+/// theirs on expressions), poles, zeros and static gain; a usage error for more states
+/// than [`MAX_MODAL_STATES`] (or [`MAX_SYMBOLIC_STATES`] with `symbolic`), or when an
+/// eigenvalue problem does not converge.
 pub fn transfer_function(
     lin: &Linear,
     num: &Numeric,
     input: usize,
     output: usize,
     symbolic: bool,
-) -> TransferFunction {
+) -> Result<TransferFunction, crate::diagnostics::Diagnostic> {
+    modal_limit(num.a.nrows(), "transfer functions")?;
+    if symbolic {
+        symbolic_limit(num.a.nrows())?;
+    }
+    let poles = eigenvalues(&num.a).ok_or_else(unconverged)?;
+    let zeros = zeros(num, input, output).ok_or_else(unconverged)?;
     let n = num.a.nrows();
     let c_row = num.c.row(output).into_owned();
     let b_col = num.b.column(input).into_owned();
@@ -299,15 +308,15 @@ pub fn transfer_function(
     } else {
         f64::INFINITY
     };
-    TransferFunction {
-        poles: eigenvalues(&num.a).unwrap_or_default(),
-        zeros: zeros(num, input, output).unwrap_or_default(),
-        coefficient_error: coefficient_error(num, input, output, &numerator, &den),
+    Ok(TransferFunction {
+        coefficient_error: coefficient_error(num, (input, output), (&numerator, &den), &poles),
+        poles,
+        zeros,
         numerator,
         denominator: den,
         symbolic,
         gain,
-    }
+    })
 }
 
 /// One eigenvalue of A and how much each state takes part in it.

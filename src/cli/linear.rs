@@ -265,15 +265,10 @@ pub fn tf(args: &TfArgs, session: &mut Session) -> Outcome {
             return fail(&d, session.sources());
         }
     }
-    if let Err(d) = analysis::modal_limit(lin.states.len(), "transfer functions") {
-        return usage(d);
-    }
-    if args.symbolic {
-        if let Err(d) = analysis::symbolic_limit(lin.states.len()) {
-            return usage(d);
-        }
-    }
-    let tf = analysis::transfer_function(&lin, &num, i, o, args.symbolic);
+    let tf = match analysis::transfer_function(&lin, &num, i, o, args.symbolic) {
+        Ok(tf) => tf,
+        Err(d) => return usage(d),
+    };
     if let Some(w) = analysis::inaccurate(&tf) {
         print_diagnostics(&[w], session.sources());
     }

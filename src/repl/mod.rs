@@ -621,7 +621,10 @@ impl Repl {
         };
         self.linearised(channel, |a, lin, num, needs| match needs {
             Needs::Channel(i, o) => {
-                let tf = analysis::transfer_function(lin, num, i, o, false);
+                let tf = match analysis::transfer_function(lin, num, i, o, false) {
+                    Ok(tf) => tf,
+                    Err(d) => return self.errors(&[d]),
+                };
                 let text = report::transfer_text(a, &tf, Style::Element);
                 match analysis::inaccurate(&tf) {
                     Some(w) => text + &self.errors(&[w]),

@@ -46,7 +46,7 @@ fn mass_spring_damper_transfer_function_is_hand_derived() {
         lin.input("force.e").expect("input"),
         lin.output("spring.q").expect("output"),
     );
-    let tf = transfer_function(&lin, &num, u, y, true);
+    let tf = transfer_function(&lin, &num, u, y, true).expect("converges");
     let (m, b, k) = (2.0, 4.0, 200.0);
     let close = |x: &[f64], e: &[f64]| {
         x.len() >= e.len()
@@ -86,7 +86,8 @@ fn parallel_rlc_transfer_function_is_hand_derived() {
         lin.input("source.f").expect("u"),
         lin.output("capacitor.q").expect("y"),
         true,
-    );
+    )
+    .expect("converges");
     let name =
         |s: Sym| bgl::equations::naming_of(&a.model, &a.equations.symbols, Style::Element, s);
     let printer = Printer::new(&name);
@@ -117,7 +118,8 @@ fn landing_gear_transfer_function_has_the_poles_of_a() {
         lin.input("SF1.f").expect("road velocity"),
         lin.output("I12.p").expect("body"),
         false,
-    );
+    )
+    .expect("converges");
     let mut eig: Vec<Complex<f64>> = num.a.complex_eigenvalues().iter().copied().collect();
     let mut poles = tf.poles.clone();
     let key = |z: &Complex<f64>| (z.re, z.im);
@@ -266,7 +268,7 @@ fn a_dae_is_linearised_with_its_loop_eliminated_at_the_point() {
     let pole = -gain / (2.0 * k * 0.01 + r);
     close(num.a[(0, 0)], pole, "A at the steady state");
     // The flow out follows the feed at steady state: a gain of 1.
-    let tf = transfer_function(&lin, &num, feed, out, false);
+    let tf = transfer_function(&lin, &num, feed, out, false).expect("converges");
     close(tf.gain, 1.0, "the static gain from feed to flow out");
     close(
         modes(&num.a).expect("converges")[0].eigenvalue.re,
@@ -306,7 +308,7 @@ end Pushed;",
         .position(|s| s == "mass.p")
         .expect("mass.p");
     assert_eq!(num.b[(p, u)], 3.0);
-    let tf = transfer_function(&lin, &num, u, y, true);
+    let tf = transfer_function(&lin, &num, u, y, true).expect("converges");
     let (m, b, k) = (2.0, 4.0, 300.0);
     for (got, want) in tf.denominator.iter().zip([k / m, b / m, 1.0]) {
         assert!((got - want).abs() < 1e-12 * want, "{:?}", tf.denominator);
@@ -372,7 +374,7 @@ fn a_high_order_transfer_function_keeps_its_poles_and_zeros_and_says_its_polynom
         lin.input("drive.e").expect("u"),
         lin.output("m1.p").expect("y"),
     );
-    let tf = transfer_function(&lin, &num, u, y, false);
+    let tf = transfer_function(&lin, &num, u, y, false).expect("converges");
     assert!(tf.coefficient_error > 1e-6, "{}", tf.coefficient_error);
     assert!(bgl::analysis::inaccurate(&tf).is_some());
     let mut poles = tf.poles.clone();
@@ -403,7 +405,7 @@ fn a_high_order_transfer_function_keeps_its_poles_and_zeros_and_says_its_polynom
     let msd = analyse("examples/mass_spring_damper.bgl");
     let lin = linearize(&msd, Style::Element).expect("linear");
     let num = lin.numeric(&operating_point(&msd, &[], &OperatingPoint::Start).expect("point"));
-    let tf = transfer_function(&lin, &num, 0, 0, false);
+    let tf = transfer_function(&lin, &num, 0, 0, false).expect("converges");
     assert!(tf.coefficient_error < 1e-12, "{}", tf.coefficient_error);
 }
 
@@ -538,7 +540,8 @@ fn a_zero_at_the_origin_is_kept_apart_from_the_zero_dynamics_own() {
     let lin = linearize(&a, Style::Element).expect("linear");
     let num = lin.numeric(&operating_point(&a, &[], &OperatingPoint::Start).expect("point"));
     let u = lin.input("drive.e").expect("u");
-    let tf = transfer_function(&lin, &num, u, lin.output("m5.p").expect("y"), false);
+    let tf =
+        transfer_function(&lin, &num, u, lin.output("m5.p").expect("y"), false).expect("converges");
     assert_eq!(tf.zeros.len(), 5, "{:?}", tf.zeros);
     let at_origin = tf.zeros.iter().filter(|z| z.norm() == 0.0).count();
     assert_eq!(at_origin, 1, "{:?}", tf.zeros);
@@ -546,7 +549,8 @@ fn a_zero_at_the_origin_is_kept_apart_from_the_zero_dynamics_own() {
     assert_eq!(near, 4, "{:?}", tf.zeros);
     // The driving point: its momentum is zero at rest too, and its other zeros are the
     // modes of the chain with its first mass held, none near the origin.
-    let tf = transfer_function(&lin, &num, u, lin.output("m1.p").expect("y"), false);
+    let tf =
+        transfer_function(&lin, &num, u, lin.output("m1.p").expect("y"), false).expect("converges");
     assert_eq!(
         tf.zeros.iter().filter(|z| z.norm() == 0.0).count(),
         1,
