@@ -63,6 +63,7 @@ pub mod code {
     pub const ENERGY: Code = Code::warning(507);
     pub const TABLE_RANGE: Code = Code::warning(508);
     pub const STIFF: Code = Code::warning(509);
+    pub const DIVISOR_CROSSED: Code = Code::warning(510);
 
     pub const NO_STEADY_STATE: Code = Code::model(701);
     pub const UNKNOWN_SIGNAL: Code = Code::usage(702);
@@ -132,6 +133,7 @@ pub mod code {
         ENERGY,
         TABLE_RANGE,
         STIFF,
+        DIVISOR_CROSSED,
         NO_STEADY_STATE,
         UNKNOWN_SIGNAL,
         NOT_DIFFERENTIABLE,

@@ -705,6 +705,18 @@ pub fn conclude(analysis: &Analysis, options: &SimulationOptions, ran: Ran) -> R
                     warnings.push(crate::lint::table_warning(check, t, r.worst));
                 }
             }
+            let watched = model.limits.len() + model.table_checks.len();
+            let sides = run.limits.get(watched..).unwrap_or(&[]).chunks(2);
+            for ((rate, divisor), sides) in analysis.equations.divisors.iter().zip(sides) {
+                // The side it started on fails when it crosses; the other failed at once.
+                if let Some(t) = sides
+                    .iter()
+                    .filter_map(|r| r.failed)
+                    .find(|t| *t > settings.start)
+                {
+                    warnings.push(divisor_warning(analysis, *rate, divisor, t));
+                }
+            }
             for (l, v) in model.limits.iter().zip(&limits) {
                 if let Some(t) = v.failed {
                     warnings.push(limit_warning(
@@ -826,6 +838,34 @@ fn non_finite_note(
         culprit.eval(&values),
         crate::report::format_value(f.time)
     ))
+}
+
+/// A divisor of a rate that changed sign during the run: where it was zero the rate was
+/// infinite, and the solver stepped across.
+fn divisor_warning(analysis: &Analysis, rate: usize, divisor: &Expr, t: f64) -> Diagnostic {
+    let eqs = &analysis.equations;
+    let name =
+        |s: Sym| equations::naming_of(&analysis.model, &eqs.symbols, equations::Style::Element, s);
+    let state = eqs
+        .states
+        .get(rate)
+        .map_or_else(String::new, |x| name(x.sym));
+    let mut d = Diagnostic::warning(
+        code::DIVISOR_CROSSED,
+        format!(
+            "`{}`, which der({state}) divides by, changed sign by t = {}: the rate is infinite where it is zero, and the run past that is not the model's solution",
+            crate::symbolic::Printer::new(&name).print(divisor),
+            crate::report::format_value(t)
+        ),
+    )
+    .help("`bgl equations` shows the division; end the run before it (--stop, or `stop when` the divisor nears zero), or change the law so that it cannot vanish");
+    if let Some(n) = eqs.states.get(rate).and_then(|x| x.node) {
+        d = d.primary(
+            analysis.model.graph.node(n).span,
+            "this state's rate divides by it",
+        );
+    }
+    d
 }
 
 /// The smallest part of `e` that is not finite while all its parts are.

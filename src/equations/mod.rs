@@ -10,7 +10,7 @@ use crate::causality::{Causality, StorageCausality};
 use crate::diagnostics::{code, Diagnostic, Result};
 use crate::graph::{ElementKind, JunctionKind, LawForm, NodeKind, Port};
 use crate::model::{Model, OwnVar, SymKind, Symbols};
-use crate::symbolic::{simplify_substituted, Expr, Sym};
+use crate::symbolic::{simplify_substituted, CmpOp, Expr, Sym};
 use petgraph::stable_graph::NodeIndex;
 use resolve::{resolve, Definition, Rule};
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
@@ -57,8 +57,9 @@ pub struct Equations {
     pub kept: Kept,
     /// `stop when` conditions, fully substituted.
     pub stops: Vec<Expr>,
-    /// `assert` conditions, then the tables' range checks, fully substituted, and how far
-    /// each is from failing (see [`margin`]).
+    /// `assert` conditions, then the tables' range checks, then for each of
+    /// [`Equations::divisors`] `d > 0` and `d < 0`, fully substituted, and how far each is
+    /// from failing (see [`margin`]).
     pub limits: Vec<Expr>,
     pub margins: Vec<Expr>,
     /// The value of every kept modulus and source symbol, fully substituted.
@@ -69,6 +70,10 @@ pub struct Equations {
     pub loops: Vec<SolvedLoop>,
     /// The algebraic variables of a DAE (from nonlinear loops), for IDA; empty for an ODE.
     pub algebraic: Vec<Algebraic>,
+    /// Each divisor of a state's rate that varies with the states or time (outside a
+    /// branch of `if`), and the first state whose rate divides by it: where it changes
+    /// sign the rate is infinite, and a run that steps across is not the model's.
+    pub divisors: Vec<(usize, Expr)>,
 }
 
 pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
@@ -366,24 +371,40 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
         .chain(model.inputs.iter().map(|i| &i.sym))
         .map(|s| (*s, full[s].clone()))
         .collect();
+    let rhs_full: Vec<Expr> = rates.iter().map(|r| full[r].clone()).collect();
+    let in_time: HashSet<Sym> = state_syms.iter().copied().chain([model.time]).collect();
+    let varying = |e: &Expr| {
+        let mut found = false;
+        e.for_each_sym(&mut |s| found |= in_time.contains(&s));
+        found
+    };
+    let mut divisors: Vec<(usize, Expr)> = Vec::new();
+    let mut seen = std::collections::BTreeSet::new();
+    for (i, rate) in rhs_full.iter().enumerate() {
+        for_each_divisor(rate, &mut |d| {
+            if varying(d) && seen.insert(d.clone()) {
+                divisors.push((i, d.clone()));
+            }
+        });
+    }
+    let watched = |l: &crate::model::Limit| l.condition.clone();
+    let conditions: Vec<Expr> = model
+        .limits
+        .iter()
+        .chain(&model.table_checks)
+        .map(watched)
+        .chain(divisors.iter().flat_map(|(_, d)| {
+            [CmpOp::Gt, CmpOp::Lt].map(|op| Expr::cmp(op, d.clone(), Expr::zero()))
+        }))
+        .collect();
     Ok(Equations {
-        rhs_full: rates.iter().map(|r| full[r].clone()).collect(),
+        rhs_full,
         rates,
         outputs: model.outputs.iter().map(|o| full[&o.sym].clone()).collect(),
         output_syms: model.outputs.iter().map(|o| o.sym).collect(),
         stops: model.stops.iter().map(|s| in_full(&s.condition)).collect(),
-        limits: model
-            .limits
-            .iter()
-            .chain(&model.table_checks)
-            .map(|l| in_full(&l.condition))
-            .collect(),
-        margins: model
-            .limits
-            .iter()
-            .chain(&model.table_checks)
-            .map(|l| in_full(&margin(&l.condition)))
-            .collect(),
+        limits: conditions.iter().map(in_full).collect(),
+        margins: conditions.iter().map(|c| in_full(&margin(c))).collect(),
         starts,
         dependent: dependent
             .iter()
@@ -392,6 +413,7 @@ pub fn derive(model: &Model, causality: &Causality) -> Result<Equations> {
         kept: resolution.kept,
         loops: resolution.loops,
         algebraic: resolution.algebraic,
+        divisors,
         states,
         symbols,
         laws,
@@ -437,6 +459,22 @@ fn dependent_law(model: &Model, causality: &Causality, n: NodeIndex) -> Diagnost
 /// How far a condition is from failing, in the units of what it compares: `b - a` for
 /// `a < b`, `a - b` for `a > b`, the least of `and`'s parts and the greatest of `or`'s;
 /// negative where the condition fails. Any other truth value is 1 or -1.
+/// Calls `f` with the base of every negative power in `e` (`1/x`, `x^-0.5`), outside the
+/// branches of `if` (a branch taken only where its divisor is safe).
+fn for_each_divisor(e: &Expr, f: &mut dyn FnMut(&Expr)) {
+    match e {
+        Expr::If(..) => {}
+        Expr::Pow(base, exponent) => {
+            if matches!(**exponent, Expr::Num(x) if x < 0.0) {
+                f(base);
+            }
+            for_each_divisor(base, f);
+            for_each_divisor(exponent, f);
+        }
+        _ => e.for_each_child(&mut |c| for_each_divisor(c, f)),
+    }
+}
+
 pub fn margin(condition: &Expr) -> Expr {
     use crate::symbolic::{CmpOp, Func};
     match condition {

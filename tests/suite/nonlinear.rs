@@ -138,6 +138,47 @@ fn a_stop_condition_never_met_is_a_warning() {
     assert!(!t.warnings[0].is_error());
 }
 
+/// A resistance that falls to zero with the charge: der(q) = (1 − q)/(0.5 − q), whose
+/// solution from q = 0 reaches q = 0.5 with an infinite rate at t* = 0.5 + 0.5 ln 0.5
+/// (from ∫ (0.5 − q)/(1 − q) dq = t). CVODE stepped across and went on to q = 3.4e6 by
+/// t = 5 without a word; now the divisor's change of sign is a warning, at t* to 1e-4
+/// (the rate's singularity is where the step size collapses, so it is found less
+/// tightly than a smooth crossing). A divisor inside a branch of `if` is not watched.
+#[test]
+fn a_divisor_that_changes_sign_is_a_warning_at_the_singularity() {
+    let a = analyse_text(
+        "pinch.bgl",
+        "model Pinch Se s(e = 1); C c(C = 1); R r(R = 0.5 - c.q); 1 n;
+         bond s -> n; bond n -> c; bond n -> r; experiment(stop = 1); end Pinch;",
+    );
+    let t = common::simulate(&a, &SimulationOptions::default());
+    let w: Vec<_> = t.warnings.iter().filter(|w| w.code == "W0510").collect();
+    assert_eq!(w.len(), 1, "{:?}", t.warnings);
+    let at: f64 = w[0]
+        .message
+        .split("by t = ")
+        .nth(1)
+        .and_then(|r| r.split(':').next())
+        .and_then(|n| n.parse().ok())
+        .expect("a time");
+    let exact = 0.5 + 0.5 * 0.5f64.ln();
+    assert!((at - exact).abs() < 1e-4, "{at} against {exact}");
+    assert!(w[0].message.contains("`0.5 - c.q`"), "{}", w[0].message);
+    // The same division under a branch that avoids it, and one that never nears zero.
+    let a = analyse_text(
+        "guarded.bgl",
+        "model Guarded Se s(e = 1); C c(C = 1); R r(R = if c.q < 0.4 then 0.5 - c.q else 0.1);
+         R leak(R = 2 + c.q); 1 n; bond s -> n; bond n -> c; bond n -> r; bond n -> leak;
+         experiment(stop = 1); end Guarded;",
+    );
+    let t = common::simulate(&a, &SimulationOptions::default());
+    assert!(
+        t.warnings.iter().all(|w| w.code != "W0510"),
+        "{:?}",
+        t.warnings
+    );
+}
+
 #[test]
 fn a_charged_capacitor_discharges_from_its_start_value() {
     // der(q) = -(q/C)/R with q(0) = q0, so q = q0 exp(-t/(R C)).
