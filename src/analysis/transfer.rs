@@ -140,20 +140,15 @@ fn zeros(num: &Numeric, input: usize, output: usize) -> Option<Vec<Complex<f64>>
     // The feedback's r eigenvalues at the origin are a ring of round-off about it; zeros
     // there too would be the ring's farthest (a grounded chain's far end had one at
     // −0.5), so they are counted apart and put at 0 exactly.
-    let at_origin = zeros_at_origin(num, input, output, n_zeros(a.nrows(), r));
+    let at_origin = zeros_at_origin(num, input, output, a.nrows().saturating_sub(r));
     let mut kept = e.split_off((r + at_origin).min(e.len()));
     kept.extend(std::iter::repeat_n(Complex::new(0.0, 0.0), at_origin));
     Some(kept)
 }
 
-/// How many zeros a transfer function of order n and relative degree r has.
-fn n_zeros(n: usize, r: usize) -> usize {
-    n.saturating_sub(r)
-}
-
 /// The multiplicity of s = 0 as a zero, up to `most`: H(s) − D = −Σₖ C A⁻⁽ᵏ⁺¹⁾ B sᵏ
 /// about the origin, so it is the number of leading moments C A⁻⁽ᵏ⁺¹⁾ B that are zero
-/// (below 1e-10 of |C| |A⁻⁽ᵏ⁺¹⁾ B|, round-off). None when A is singular: a pole at the
+/// (below 1e-10 of |C| |A⁻⁽ᵏ⁺¹⁾ B|, round-off). 0 when A is singular: a pole at the
 /// origin, which such a zero would cancel.
 fn zeros_at_origin(num: &Numeric, input: usize, output: usize, most: usize) -> usize {
     let lu = num.a.clone().lu();
