@@ -366,7 +366,7 @@ fn differentiable(a: &Analysis, values: &[f64]) -> Result<()> {
     match edge {
         None => Ok(()),
         Some(relation) => {
-            let name = |s: Sym| a.equations.symbols.name(s).to_string();
+            let name = |s: Sym| naming_of(&a.model, &a.equations.symbols, Style::Element, s);
             let text = crate::symbolic::Printer::new(&name).print(&relation);
             Err(vec![Diagnostic::error(code::NOT_DIFFERENTIABLE, format!("the model is not differentiable at the operating point: `{text}` is on its edge"))
                 .primary(a.model.name_span, "linearised here")

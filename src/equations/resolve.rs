@@ -538,6 +538,8 @@ fn algebraic_loop(
         .collect();
     names.extend(outputs.iter().map(|o| format!("`{}`", o.name)));
     let bond_list: Vec<String> = bonds.iter().map(|b| b.to_string()).collect();
+    // An unknown as the model writes it (`load.f`), not by bond number (`f2`).
+    let written = |s: Sym| super::naming_of(model, symbols, super::Style::Element, s);
     let through = if bond_list.is_empty() {
         String::new()
     } else {
@@ -548,7 +550,7 @@ fn algebraic_loop(
         (false, _) => format!("{}{through}", crate::diagnostics::listing(&names)),
         (true, false) => format!("bonds {}", crate::diagnostics::listing(&bond_list)),
         (true, true) => {
-            crate::diagnostics::listing(vars.iter().map(|s| format!("`{}`", symbols.name(*s))))
+            crate::diagnostics::listing(vars.iter().map(|s| format!("`{}`", written(*s))))
         }
     };
     let mut d = match why {
@@ -556,10 +558,10 @@ fn algebraic_loop(
             .note("its state would have to be differentiated through the loop: a DAE of index above one, which bgl does not reduce yet")
             .help("a compliance or resistance between the storage element and what fixes it removes the derivative causality"),
         Unsolvable::Singular if structurally_regular(vars, definitions) => Diagnostic::error(code::SINGULAR, format!("the equations through {place} are singular for these parameter values: they do not determine their unknowns"))
-            .note(format!("unknowns: {}", crate::diagnostics::listing(vars.iter().map(|s| symbols.name(*s)))))
+            .note(format!("unknowns: {}", crate::diagnostics::listing(vars.iter().map(|s| written(*s)))))
             .help("their coefficients cancel (a resistance, inertia or compliance of the opposite sign to another, say): check the signs and values of the parameters here"),
         Unsolvable::Singular => Diagnostic::error(code::SINGULAR, format!("the model is structurally singular: the equations through {place} do not determine their unknowns"))
-            .note(format!("unknowns: {}", crate::diagnostics::listing(vars.iter().map(|s| symbols.name(*s)))))
+            .note(format!("unknowns: {}", crate::diagnostics::listing(vars.iter().map(|s| written(*s)))))
             .help("some variable is fixed twice and another not at all: check the sources and the storage elements on this part of the graph"),
     };
     let mut spans: Vec<(Span, String)> = elements

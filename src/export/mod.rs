@@ -13,6 +13,7 @@ pub mod matlab;
 pub mod modelica;
 
 use crate::diagnostics::{code, Diagnostic, Result};
+use crate::equations::{naming_of, Style};
 use crate::model::SymKind;
 use crate::pipeline::{self, Analysis, SimulationOptions};
 use crate::solve::Settings;
@@ -65,7 +66,7 @@ pub enum Target {
     C,
     Fmu(fmu::Kind),
     /// MATLAB/Octave, in the model's names or CAMP-G's.
-    Matlab(crate::equations::Style),
+    Matlab(Style),
     Modelica,
 }
 
@@ -131,10 +132,10 @@ impl<'a> Facts<'a> {
         // ode15s takes them with a singular mass matrix.
         let takes_daes = matches!(target, Target::Modelica | Target::Matlab(_));
         if !eqs.algebraic.is_empty() && !takes_daes {
-            let names: Vec<&str> = eqs
+            let names: Vec<String> = eqs
                 .algebraic
                 .iter()
-                .map(|a| eqs.symbols.name(a.sym))
+                .map(|a| naming_of(model, &eqs.symbols, Style::Element, a.sym))
                 .collect();
             return Err(vec![Diagnostic::error(
                 code::CANNOT_EXPORT,

@@ -188,6 +188,12 @@ fn an_export_of_a_dae_is_refused_with_a_diagnostic() {
     ]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("[E0801]"), "{}", stderr(&o));
+    // The unknown as the model writes it (`bgl equations`), not its CAMP-G name (f2).
+    assert!(
+        stderr(&o).contains("leave diode.f to solve"),
+        "{}",
+        stderr(&o)
+    );
     assert!(!out.exists(), "nothing is written");
     let _ = std::fs::remove_dir_all(&dir);
 }
