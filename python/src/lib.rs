@@ -395,7 +395,8 @@ impl Model {
 
     /// A sweep: `grid` maps each parameter to its values (a list, or `bgl sweep`'s words:
     /// `"150:300:7"`), every combination run; `summary` as `bgl sweep --summary` takes
-    /// it (`["max:E4", "final:Q1"]`; by default the greatest value of every output).
+    /// it (`["max:E4", "final:Q1"]`; by default the greatest value of every output, or
+    /// of every state of a model without outputs).
     /// Runs on all cores here, or, given a Dask `distributed.Client`, as one shard per
     /// worker thread on its workers (each loads the model's text and runs its slice).
     /// Returns a dict of numpy arrays: `run`, the swept parameters, the summaries (NaN

@@ -30,7 +30,8 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// What each run reports: STAT:COLUMN with STAT final, min, max, t_min or t_max
-    /// (repeatable or separated by commas) [default: max of every output]
+    /// (repeatable or separated by commas) [default: max of every output; without
+    /// outputs, of every state]
     #[arg(long, value_name = "STAT:COLUMN")]
     summary: Vec<String>,
     /// Threads to run on [default: every core]

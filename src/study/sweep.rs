@@ -92,7 +92,8 @@ pub struct Spec<'a> {
     /// How many random runs (with `samples`).
     pub runs: Option<usize>,
     pub seed: u64,
-    /// `STAT:COLUMN` for each summary (none: the greatest value of every output).
+    /// `STAT:COLUMN` for each summary (none: the greatest value of every output, or of every
+    /// state of a model without outputs).
     pub summaries: &'a [String],
     /// `I/N`.
     pub shard: Option<&'a str>,
@@ -224,7 +225,12 @@ impl Plan {
         };
         let columns = pipeline::column_names(analysis);
         let wanted = if spec.summaries.is_empty() {
-            (columns.len() - model.outputs.len()..columns.len())
+            // Every output, or every state of a model without outputs.
+            let first = match model.outputs.len() {
+                0 => 0,
+                k => columns.len() - k,
+            };
+            (first..columns.len())
                 .map(|column| Wanted {
                     label: format!("max:{}", columns[column]),
                     statistic: Statistic::Max,

@@ -162,6 +162,35 @@ fn a_sweep_of_the_stiffness_matches_the_closed_form_and_the_limit() {
     }
 }
 
+/// Without `--summary`, a model without outputs reports the greatest value of each state
+/// (the pushed spring has none): the momentum's is 1/ω = 1/√k and the stretch's 2/k, to
+/// the solver's 1e-6 relative tolerance and the 1 ms grid (the peaks fall between output
+/// times: (ωδ)²/2 ≤ 1.3e-5 relative, so 1e-4 is loose).
+#[test]
+fn a_sweep_of_a_model_without_outputs_reports_each_states_greatest_value() {
+    let dir = scratch("states");
+    let model = dir.join("pushed.bgl").display().to_string();
+    let o = bgl(&["sweep", &model, "--set", "k=100,400"]);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let rows = csv_rows(&stdout(&o));
+    assert_eq!(
+        rows[0][..3],
+        ["k", "max:mass.p", "max:spring.q"],
+        "{:?}",
+        rows[0]
+    );
+    assert_eq!(rows.len(), 3, "{rows:?}");
+    for row in &rows[1..] {
+        let k: f64 = row[0].parse().expect("k");
+        let p: f64 = row[1].parse().expect("max p");
+        let q: f64 = row[2].parse().expect("max q");
+        let w = k.sqrt();
+        assert!((p - 1.0 / w).abs() < 1e-4 / w, "k = {k}: {p}");
+        assert!((q - 2.0 / k).abs() < 1e-4 * 2.0 / k, "k = {k}: {q}");
+    }
+}
+
 /// Each row of a sweep is what `bgl simulate --summary` gives for the same values (to
 /// every digit: the same program, run the same way), in the same order whatever the
 /// number of threads; the shards of a sweep concatenate to the whole.
