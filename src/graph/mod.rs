@@ -6,6 +6,7 @@ use crate::symbolic::Expr;
 use petgraph::stable_graph::{EdgeIndex, NodeIndex, StableDiGraph};
 use petgraph::visit::EdgeRef;
 use petgraph::Direction;
+use smallvec::SmallVec;
 
 /// A junction's kind.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -345,9 +346,10 @@ impl BondGraph {
         }
     }
 
-    /// The bonds of a node, in ascending bond number.
-    pub fn ports(&self, n: NodeIndex) -> Vec<Port> {
-        let mut ports: Vec<Port> = self
+    /// The bonds of a node, in ascending bond number (a few, as most nodes have, held
+    /// without allocating).
+    pub fn ports(&self, n: NodeIndex) -> SmallVec<[Port; 4]> {
+        let mut ports: SmallVec<[Port; 4]> = self
             .graph
             .edges_directed(n, Direction::Outgoing)
             .map(|e| Port {

@@ -3,12 +3,14 @@
 pub mod ast;
 pub mod lexer;
 pub mod print;
+mod split;
 
 use crate::diagnostics::{code, Diagnostic};
 use crate::source::{FileId, Sources, Span};
 use ast::{BinOp, Expr, ExprKind, JunctionKind};
 use lalrpop_util::{ErrorRecovery, ParseError};
 use lexer::{LexError, LexErrorKind, Token};
+use std::ops::Range;
 
 lalrpop_util::lalrpop_mod!(
     #[allow(clippy::all, clippy::pedantic, unused_parens)]
@@ -18,18 +20,83 @@ lalrpop_util::lalrpop_mod!(
 
 /// Parses one file; reports every syntax error it can recover from.
 pub fn parse_file(sources: &Sources, file: FileId) -> crate::diagnostics::Result<ast::File> {
+    parse_file_from(sources, file, SPLIT_FROM)
+}
+
+/// Files from this many bytes on are read on two threads (a 1,000-mass chain is 190 KB).
+const SPLIT_FROM: usize = 32 << 10;
+
+/// [`parse_file`], reading a file of `split_from` bytes or more on two threads: the first
+/// the file without the statements of a body's second half, the second those statements.
+/// Only a file that both read without a diagnostic is taken so; any other is read again
+/// whole, so that its diagnostics are those of one reading.
+fn parse_file_from(
+    sources: &Sources,
+    file: FileId,
+    split_from: usize,
+) -> crate::diagnostics::Result<ast::File> {
     let text = &sources.get(file).text;
-    parse(sources, file, |diags, tokens| {
-        grammar::FileParser::new().parse(file, text, diags, tokens)
-    })
+    if text.len() >= split_from {
+        if let Some(tree) = split::halves(text).and_then(|s| parse_halves(sources, file, &s)) {
+            return Ok(tree);
+        }
+    }
+    parse(
+        sources,
+        file,
+        std::iter::once(0..text.len()),
+        |diags, tokens| grammar::FileParser::new().parse(file, text, diags, tokens),
+    )
+}
+
+/// The file read in the two halves of `split`, or None if either has a diagnostic (or
+/// the second thread cannot be had).
+fn parse_halves(sources: &Sources, file: FileId, split: &split::Split) -> Option<ast::File> {
+    let text = &sources.get(file).text;
+    let (rest, statements) = std::thread::scope(|scope| {
+        let second = std::thread::Builder::new()
+            .stack_size(8 << 20)
+            .spawn_scoped(scope, || {
+                parse(
+                    sources,
+                    file,
+                    std::iter::once(split.statements.clone()),
+                    |diags, tokens| {
+                        grammar::DeclarationsParser::new().parse(file, text, diags, tokens)
+                    },
+                )
+                .ok()
+            })
+            .ok()?;
+        let rest = parse(
+            sources,
+            file,
+            split.rest(text.len()).into_iter(),
+            |diags, tokens| grammar::FileParser::new().parse(file, text, diags, tokens),
+        );
+        Some((rest.ok()?, second.join().ok()??))
+    })?;
+    // The statements belong to the body that the `end` after them closes.
+    let end = split.statements.end;
+    let mut tree = rest;
+    let body = tree
+        .models
+        .iter_mut()
+        .chain(tree.components.iter_mut().map(|(_, c)| c))
+        .find(|m| (m.span.start as usize..m.span.end as usize).contains(&end))?;
+    body.statements.extend(statements);
+    Some(tree)
 }
 
 /// Parses a lone expression (the REPL and tests use it).
 pub fn parse_expr(sources: &Sources, file: FileId) -> crate::diagnostics::Result<Expr> {
     let text = &sources.get(file).text;
-    parse(sources, file, |diags, tokens| {
-        grammar::ExprParser::new().parse(file, text, diags, tokens)
-    })
+    parse(
+        sources,
+        file,
+        std::iter::once(0..text.len()),
+        |diags, tokens| grammar::ExprParser::new().parse(file, text, diags, tokens),
+    )
 }
 
 /// Parses declarations on their own (`R r2(R = 5); bond v -> r2;`), as a session adds
@@ -39,9 +106,12 @@ pub fn parse_declarations(
     file: FileId,
 ) -> crate::diagnostics::Result<Vec<ast::Statement>> {
     let text = &sources.get(file).text;
-    parse(sources, file, |diags, tokens| {
-        grammar::DeclarationsParser::new().parse(file, text, diags, tokens)
-    })
+    parse(
+        sources,
+        file,
+        std::iter::once(0..text.len()),
+        |diags, tokens| grammar::DeclarationsParser::new().parse(file, text, diags, tokens),
+    )
 }
 
 type Tokens<'t, 's> = &'t mut dyn Iterator<Item = Result<(usize, Token<'s>, usize), LexError>>;
@@ -49,9 +119,11 @@ type Tokens<'t, 's> = &'t mut dyn Iterator<Item = Result<(usize, Token<'s>, usiz
 /// Lexes `file` as one of the grammar's parsers takes its tokens (streamed: a large
 /// file's tokens are never all held at once); every lexical and syntax error it recovers
 /// from is reported.
+/// Only the tokens of `ranges` of the text are read, at their places in the file.
 fn parse<'s, T>(
     sources: &'s Sources,
     file: FileId,
+    ranges: impl Iterator<Item = Range<usize>>,
     run: impl FnOnce(&mut Vec<Diagnostic>, Tokens<'_, 's>) -> Result<T, GrammarError<'s>>,
 ) -> crate::diagnostics::Result<T> {
     let text = &sources.get(file).text;
@@ -61,7 +133,18 @@ fn parse<'s, T>(
     // operators than a tree may be deep is cut off here, before its tree is built.
     let (mut operators, mut parentheses) = (0, 0usize);
     let mut too_deep = None;
-    let mut tokens = lexer::lex(text)
+    let mut tokens = ranges
+        .flat_map(|range| {
+            let at = range.start;
+            lexer::lex(&text[range]).map(move |t| match t {
+                Ok((l, t, r)) => Ok((at + l, t, at + r)),
+                Err(e) => Err(LexError {
+                    start: at + e.start,
+                    end: at + e.end,
+                    ..e
+                }),
+            })
+        })
         .filter_map(|t| match t {
             Ok(t) => Some(Ok(t)),
             Err(e) => {
@@ -483,7 +566,105 @@ pub(crate) fn bond_number(text: &str, span: Span, diags: &mut Vec<Diagnostic>) -
 
 #[cfg(test)]
 mod tests {
-    use super::missing_semicolon;
+    use super::{missing_semicolon, parse_file_from, parse_halves, split};
+    use crate::source::Sources;
+
+    /// The guess of where to cut, tried at every line near the middle of a chain into
+    /// which something is put that a cut must not go through: a block comment, a table
+    /// over lines, a statement in a line comment, a second model or a component, a
+    /// package, a string with `;` and `end` in it, and errors in either half. The file
+    /// reads as it reads whole, tree or diagnostics.
+    #[test]
+    fn a_cut_through_what_is_not_a_statement_is_read_whole() {
+        let chain = crate::generate::chain(40);
+        let lines: Vec<&str> = chain.lines().collect();
+        let snippets = [
+            "  /*\n  I x(I = 1);\n  end Chain40;\n  */",
+            "  table t = [0, 1;\n  1, 2;\n  2, 3];",
+            "  // I y(I = 1);\n  I z(I = 2); // end",
+            "end Chain40;\ncomponent K\n  port a;\n  I k(I = 1);\n  bond a -> k;\nend K;\nmodel Chain40",
+            "end Chain40;\npackage P\n  component Q\n  port a;\n  I q(I = 1);\n  bond a -> q;\n  end Q;\nend P;\nmodel Chain40",
+            "  I w(I = 1) \"a; \n  end\";",
+            "  I v(I = ;",
+            "  end Chain40;",
+        ];
+        let mut sources = Sources::new();
+        // Cuts outside and through a snippet, read whole again and read in halves.
+        let mut counts = [[0; 2]; 2];
+        for snippet in snippets {
+            // Every line that starts within a tenth of the text's middle.
+            let offset = |at: usize| lines[..at].iter().map(|l| l.len() + 1).sum::<usize>();
+            let near = |at: &usize| offset(*at).abs_diff(chain.len() / 2) < chain.len() / 10;
+            for at in (0..lines.len()).filter(near) {
+                let mut text = lines[..at].join("\n");
+                text.push('\n');
+                text.push_str(snippet);
+                text.push('\n');
+                text.push_str(&lines[at..].join("\n"));
+                let file = sources.add(format!("at{at}.bgl"), text.as_str());
+                let whole = parse_file_from(&sources, file, usize::MAX);
+                let halves = parse_file_from(&sources, file, 0);
+                assert_eq!(
+                    format!("{halves:?}"),
+                    format!("{whole:?}"),
+                    "{snippet} at line {at}"
+                );
+                if let Some(s) = split::halves(&text) {
+                    let cut_through = s.statements.start
+                        <= text.find(snippet).unwrap_or(0) + snippet.len()
+                        && s.statements.start > text.find(snippet).unwrap_or(0);
+                    let read = parse_halves(&sources, file, &s).is_some();
+                    counts[usize::from(cut_through)][usize::from(read)] += 1;
+                }
+            }
+        }
+        // Both ways were taken: cuts read in halves, and cuts through a snippet read
+        // whole again (a cut inside the component reads in halves, rightly).
+        assert!(counts[0][1] > 0 && counts[1][0] > 0, "{counts:?}");
+    }
+
+    /// Every file of the project (examples, the standard library, the test models, the
+    /// bad ones among them) and a generated chain read the same in two halves as whole:
+    /// the same tree where both read cleanly, the same diagnostics (of one reading)
+    /// where they do not.
+    #[test]
+    fn a_file_read_in_halves_is_the_file_read_whole() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let mut texts = vec![("chain.bgl".to_string(), crate::generate::chain(30))];
+        let mut folders = vec![
+            root.join("examples"),
+            root.join("stdlib"),
+            root.join("tests/data"),
+        ];
+        while let Some(folder) = folders.pop() {
+            for entry in std::fs::read_dir(&folder).expect("a folder").flatten() {
+                let path = entry.path();
+                if path.is_dir() {
+                    folders.push(path);
+                } else if path.extension().is_some_and(|e| e == "bgl") {
+                    let text = std::fs::read_to_string(&path).expect("a model");
+                    texts.push((path.display().to_string(), text));
+                }
+            }
+        }
+        let mut split_cleanly = 0;
+        for (name, text) in &texts {
+            let mut sources = Sources::new();
+            let file = sources.add(name.as_str(), text.as_str());
+            let whole = parse_file_from(&sources, file, usize::MAX);
+            let halves = parse_file_from(&sources, file, 0);
+            assert_eq!(format!("{halves:?}"), format!("{whole:?}"), "{name}");
+            if let (Some(s), Ok(whole)) = (split::halves(text), &whole) {
+                let tree = parse_halves(&sources, file, &s).expect("both halves read");
+                assert_eq!(&tree, whole, "{name}");
+                split_cleanly += 1;
+            }
+        }
+        assert!(
+            split_cleanly > 20,
+            "only {split_cleanly} files were read in halves"
+        );
+    }
 
     /// The `;` belongs after the line's last token, whatever comments follow it (and a
     /// `//` inside a block comment or a string is neither).
