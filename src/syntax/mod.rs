@@ -623,6 +623,63 @@ mod tests {
         assert!(counts[0][1] > 0 && counts[1][0] > 0, "{counts:?}");
     }
 
+    /// Random damage near the middle of a chain, where the cut falls (comments opened or
+    /// closed, quotes, brackets, `end`s, blocks, multi-byte characters): the file reads
+    /// in halves as it reads whole. 30,000 cases found nothing when this was written; a
+    /// few hundred keep it so.
+    #[test]
+    fn a_damaged_file_reads_in_halves_as_it_reads_whole() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let chain = crate::generate::chain(20);
+        let pieces = [
+            "/*",
+            "*/",
+            "\"",
+            ";",
+            "end Chain20;",
+            "model X",
+            "component Y",
+            "(",
+            ")",
+            "[",
+            "]",
+            "//",
+            "end",
+            "\n",
+            "package P",
+            "end P;",
+            "I q(I = 1);",
+            "bond a -> b;",
+            "é",
+            "\r\n",
+        ];
+        let mut sources = Sources::new();
+        for case in 0..300 {
+            let mut text = chain.clone();
+            for _ in 0..rng.random_range(1..4) {
+                let n = text.len();
+                let mut at = if rng.random_bool(0.7) {
+                    rng.random_range(n * 2 / 5..n * 3 / 5)
+                } else {
+                    rng.random_range(0..n)
+                };
+                while !text.is_char_boundary(at) {
+                    at -= 1;
+                }
+                text.insert_str(at, pieces[rng.random_range(0..pieces.len())]);
+            }
+            let file = sources.add(format!("case{case}.bgl"), text.as_str());
+            let whole = parse_file_from(&sources, file, usize::MAX);
+            let halves = parse_file_from(&sources, file, 0);
+            assert_eq!(
+                format!("{halves:?}"),
+                format!("{whole:?}"),
+                "case {case}:\n{text}"
+            );
+        }
+    }
+
     /// Every file of the project (examples, the standard library, the test models, the
     /// bad ones among them) and a generated chain read the same in two halves as whole:
     /// the same tree where both read cleanly, the same diagnostics (of one reading)
