@@ -2,7 +2,7 @@
 
 use crate::diagnostics::{closest, closest_for};
 use crate::diagnostics::{code, Diagnostic};
-use crate::graph::{BondGraph, ElementKind, JunctionKind, NodeKind};
+use crate::graph::{BondGraph, ElementKind, JunctionKind, NodeKind, Port};
 use crate::model::{OwnVar, SymKind, Symbols};
 use crate::source::Span;
 use crate::symbolic::{CmpOp, Expr, Func, Sym, Table};
@@ -586,12 +586,45 @@ impl Lowering<'_> {
             return Expr::zero(); // a bond-count error is reported already
         };
         let (effort, flow) = self.bond_vars[&first.bond];
+        // A port of an instance (`ram.b`): its bond outside, the one whose other end is
+        // not inside the instance.
+        let outside = owner.name.rsplit_once('.').and_then(|(instance, _)| {
+            let inside = format!("{instance}.");
+            let outside = |p: &&Port| !self.graph.node(p.other).name.starts_with(&inside);
+            element.port.then(|| ports.iter().find(outside)).flatten()
+        });
+        // Its flow: into the instance, as Modelica counts a connector's flow.
+        if let (Some(port), "f") = (outside, var.name.as_str()) {
+            let (_, flow) = self.bond_vars[&port.bond];
+            return Expr::Num(port.inward()) * Expr::Sym(flow);
+        }
         match (element.element(), element.junction(), var.name.as_str()) {
-            (Some(k), _, _) if k.ports() == 2 => bad(
-                errors,
-                format!("{} `{}` has two bonds", k.name(), owner.name),
-                "name the bond: `bond[N].e` or `bond[N].f`".to_string(),
-            ),
+            (Some(k), _, _) if k.ports() == 2 => {
+                // Inside an instance bonds have no numbers of the model's: name a neighbour.
+                let help = match owner.name.contains('.') {
+                    true => ports
+                        .iter()
+                        .map(|p| self.graph.node(p.other))
+                        .find(|n| n.port)
+                        .map_or(
+                            "read it at a port of the instance (`inst.a.e`, `inst.a.f`)"
+                                .to_string(),
+                            |n| {
+                                format!(
+                                    "read it at the port it is bonded to: `{0}.e` or `{0}.f`",
+                                    n.name
+                                )
+                            },
+                        ),
+                    false => "name the bond: `bond[N].e` or `bond[N].f`".to_string(),
+                };
+                bad(
+                    errors,
+                    format!("{} `{}` has two bonds", k.name(), owner.name),
+                    help,
+                )
+            }
+
             (Some(_), _, "e") => Expr::Sym(effort),
             // An element's own flow follows its power convention (into the element).
             (Some(_), _, "f") => Expr::Num(first.inward()) * Expr::Sym(flow),

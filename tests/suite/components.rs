@@ -83,6 +83,74 @@ fn electrical_rc_from_components_charges_exponentially() {
     }
 }
 
+/// An instance's port reads as a connector does in Modelica: `r.b.e` its effort, `r.a.f`
+/// the flow into the instance there. On the series RC from 5 V the current into the
+/// resistor at a is i = (5/R) exp(-t/RC), the flow into it at b is -i, and into the
+/// source at its pin -i; the voltage at the capacitor's pin is 5 (1 - exp(-t/RC)). To
+/// the tight tolerances' 1e-7 of each signal's size.
+#[test]
+fn a_ports_effort_and_its_flow_into_the_instance_are_read() {
+    let a = analyse_text(
+        "rc.bgl",
+        "model RC import Electrical.*; parameter Real R0 = 1e3, C0 = 1e-6;
+         VoltageSource supply(V = 5); Resistor r(R = R0); Capacitor c(C = C0); Ground gnd;
+         bond supply.a -> r.a; bond r.b -> c.a; bond c.b -> gnd.a;
+         output Real into_a = r.a.f; output Real into_b = r.b.f;
+         output Real source = supply.a.f; output Real v = c.a.e;
+         experiment(stop = 5e-3, interval = 1e-4); end RC;",
+    );
+    let t = common::simulate(
+        &a,
+        &SimulationOptions {
+            rtol: Some(1e-10),
+            atol: Some(1e-14),
+            ..SimulationOptions::default()
+        },
+    );
+    let column = |name: &str| t.column(name).expect(name);
+    let (into_a, into_b, source, v) = (
+        column("into_a"),
+        column("into_b"),
+        column("source"),
+        column("v"),
+    );
+    for (k, time) in t.times.iter().enumerate() {
+        let i = 5e-3 * (-time / 1e-3).exp();
+        let close = |x: f64, exact: f64, size: f64| (x - exact).abs() < 1e-7 * size;
+        assert!(
+            close(into_a[k], i, 5e-3),
+            "r.a.f({time}) = {}, exact {i}",
+            into_a[k]
+        );
+        assert!(close(into_b[k], -i, 5e-3), "r.b.f({time}) = {}", into_b[k]);
+        assert!(
+            close(source[k], -i, 5e-3),
+            "supply.a.f({time}) = {}",
+            source[k]
+        );
+        assert!(close(v[k], 5.0 - 1e3 * i, 5.0), "c.a.e({time}) = {}", v[k]);
+    }
+}
+
+/// A two-port inside an instance has no bond numbers of the model's: the message points
+/// at the port it is bonded to.
+#[test]
+fn a_two_ports_variable_inside_an_instance_points_at_its_port() {
+    let mut sources = Sources::new();
+    let text = "model M import Hydraulic.*; import Mechanical.*;
+         PressureSource s(P = 1); Cylinder ram(A = 0.5); Mass body(m = 1);
+         bond s.a -> ram.a; bond ram.b -> body.a;
+         output Real y = ram.piston.e; end M;";
+    let Err(errors) = pipeline::analyse(&mut sources, "ram.bgl", text) else {
+        panic!("an error");
+    };
+    let help = errors
+        .iter()
+        .find_map(|d| d.help.clone())
+        .unwrap_or_default();
+    assert!(help.contains("`ram.a.e` or `ram.a.f`"), "{errors:?}");
+}
+
 #[test]
 fn a_library_folder_adds_components() {
     let dir = std::env::temp_dir().join(format!("bgl-lib-{}", std::process::id()));
