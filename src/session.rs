@@ -445,6 +445,14 @@ impl Session {
             }
             return Ok(rates);
         }
+        let values = self.values_at(a, time, states)?;
+        Ok(eqs.rhs_full.iter().map(|e| e.eval(&values)).collect())
+    }
+
+    /// Every symbol's value for `a` at `time` with the states at `states`: the parameters
+    /// as they now stand, the states, the time; NaN for the rest.
+    fn values_at(&self, a: &Analysis, time: f64, states: &[f64]) -> Result<Vec<f64>> {
+        let eqs = &a.equations;
         let mut values = a
             .model
             .constant_values(&self.overrides_by_index(a))
@@ -458,7 +466,41 @@ impl Session {
                 *v = time;
             }
         }
-        Ok(eqs.rhs_full.iter().map(|e| e.eval(&values)).collect())
+        Ok(values)
+    }
+
+    /// The value of `expr`, typed about the loaded model and reading any of its
+    /// variables (`c.capacitor.e`, `r.a.f`, `bond[3].f`, `j.e`), at `time` with the
+    /// states at `states` (in the order of [`Session::columns`]): the model is analysed
+    /// again with `expr` as one more output, and that output's equation evaluated there.
+    /// The loaded model is not changed. NaN where `expr` reads a DAE's algebraic
+    /// unknowns, which a run's columns do not hold.
+    pub fn value_at(&mut self, expr: &ast::Expr, time: f64, states: &[f64]) -> Result<f64> {
+        const TYPED: &str = "_bgl_typed_value";
+        let loaded = self.loaded()?;
+        let (mut tree, file) = (loaded.tree.clone(), loaded.analysis.file);
+        let Some(model) = tree.models.first_mut() else {
+            return Err(vec![Diagnostic::error(code::USAGE, "no model is loaded")
+                .help("load a model file first")]);
+        };
+        let name = ast::Ident {
+            name: TYPED.to_string(),
+            span: expr.span,
+        };
+        model
+            .statements
+            .push(ast::Statement::Output(ast::OutputDecl {
+                name,
+                unit: None,
+                value: expr.clone(),
+                doc: None,
+            }));
+        let a = self.analysed(&tree, file)?;
+        let Some(k) = a.model.outputs.iter().position(|o| o.name == TYPED) else {
+            return Ok(f64::NAN);
+        };
+        let values = self.values_at(&a, time, states)?;
+        Ok(a.equations.outputs[k].eval(&values))
     }
 
     /// Every parameter's value as it now stands, in declaration order.

@@ -686,6 +686,7 @@ impl Repl {
         // `k/m;` as a declaration would end: the `;` is not part of the value.
         let text = text.trim().trim_end_matches(';');
         let mut names: Vec<(String, f64)> = self.session.parameters().unwrap_or_default();
+        let mut end = None;
         if let Some(run) = &self.last_run {
             if let (Some(t), Some(row)) = (run.times.last(), run.rows.last()) {
                 names.push(("time".to_string(), *t));
@@ -694,10 +695,37 @@ impl Repl {
                 let rates = self.session.rates(*t, row).unwrap_or_default();
                 let states = run.names.iter().zip(rates);
                 names.extend(states.map(|(n, r)| (format!("der({n})"), r)));
+                let count = self
+                    .session
+                    .analysis()
+                    .map_or(0, |a| a.equations.states.len());
+                end = Some((*t, row[..count.min(row.len())].to_vec()));
             }
         }
         let expr = self.session.parse_expression(text)?;
-        evaluate::evaluate(&expr, &names).map_err(|d| vec![d])
+        let unknown = match evaluate::evaluate(&expr, &names) {
+            Ok(v) => return Ok(v),
+            Err(d) => d,
+        };
+        // Any other variable of the model (`c.capacitor.e`, `r.a.f`, `bond[3].f`): from
+        // the model's own equations at the run's end.
+        let Some((t, states)) = end.filter(|_| unknown.code == code::UNKNOWN_NAME) else {
+            return Err(vec![unknown]);
+        };
+        // Where the model does not know the name either, the prompt's own message says
+        // what it might be (a column, a rate).
+        let Ok(value) = self.session.value_at(&expr, t, &states) else {
+            return Err(vec![unknown]);
+        };
+        match value {
+            v if v.is_nan() => Err(vec![Diagnostic::error(
+                code::UNKNOWN_NAME,
+                format!("`{}` has no value: it reads the model's algebraic unknowns, which a run does not keep", text.trim()),
+            )
+            .primary(expr.span, "read at the last run's end")
+            .help("declare an output of it, and `:sim` again")]),
+            v => Ok(v),
+        }
     }
 
     fn with_model(&self, f: impl FnOnce(&Repl) -> String) -> Reply {
@@ -805,8 +833,9 @@ fn help(command: &str) -> String {
     out.push_str(
         "Declarations change the model: `R leak(R = 1e4);`, `bond v -> leak;`.\n\
          A model typed whole, `model Name` to `end Name;`, replaces the one loaded.\n\
-         An expression is evaluated: `k/m`, or `mass.p/m` and the rate `der(mass.p)` at\n\
-         the end of the last run.\n",
+         An expression is evaluated: `k/m`, or `mass.p/m`, the rate `der(mass.p)` and any\n\
+         variable of the model (`spring.e`, `r.a.f`, `x + bond[3].f`) at the end of the\n\
+         last run.\n",
     );
     out
 }

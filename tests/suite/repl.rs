@@ -131,6 +131,42 @@ fn a_states_rate_is_asked_for_with_der() {
     assert_eq!(value(&mut repl, "der(x)"), 2.0);
 }
 
+/// Any variable of the model at the prompt, not only the run's columns: from the model's
+/// own equations at the run's end, each equal to what the states there make it (the
+/// spring's force k·q, the mass's velocity p/m, the 1-junction's flow, bond 3's effort,
+/// the source's effort); the model is left as it was. A name the model does not have is
+/// still an error that says what it might be.
+#[test]
+fn any_variable_of_the_model_is_evaluated_at_the_runs_end() {
+    let (mut repl, _dir) = repl_with(OSCILLATOR);
+    repl.line("parameter Real x = 0;");
+    assert!(repl.line(":sim 1").text.contains("101 rows"));
+    let pairs = [
+        ("spring.e", "k*spring.q"),
+        ("mass.f", "mass.p/m"),
+        ("v.f", "mass.p/m"),
+        ("2*spring.f + push.e", "2*mass.p/m + 1"),
+        ("x + bond[3].e", "k*spring.q"),
+    ];
+    for (variable, from_states) in pairs {
+        let (got, expected) = (value(&mut repl, variable), value(&mut repl, from_states));
+        assert!(
+            (got - expected).abs() <= 1e-12 * expected.abs().max(1.0),
+            "{variable} = {got}, {from_states} = {expected}"
+        );
+    }
+    let unknown = repl.line("sprig.e").text;
+    assert!(
+        unknown.contains("E0201") && unknown.contains("spring"),
+        "{unknown}"
+    );
+    assert!(
+        repl.line(":eq").text.contains("der(mass.p)"),
+        "the model is as it was"
+    );
+    assert!(!repl.line(":eq").text.contains("_bgl_typed_value"));
+}
+
 /// A DAE's rates at the prompt: the tank of `common::DRAIN` drains through an orifice and
 /// a pipe, a nonlinear loop the run leaves to IDA, whose unknowns its columns do not
 /// hold. `der(tank.volume.q)` settles them at the run's final volume, and is the flow out
