@@ -83,6 +83,38 @@ fn electrical_rc_from_components_charges_exponentially() {
     }
 }
 
+/// The tolerance's absolute floor, as docs/language.md states it: the RC's charge stays
+/// near 3 µC, below the default floor of 1e-9, so the default run holds it only to about
+/// 1e-9 absolute (3e-4 of itself: here off its closed form by 2.4e-4, more than a
+/// hundred times the 1e-6 asked for), and `--atol 1e-15` to its own size (1e-5 is loose
+/// for that run's 3e-6).
+#[test]
+fn a_charge_below_the_tolerances_floor_needs_an_absolute_tolerance_of_its_size() {
+    let a = analyse_text(
+        "rc.bgl",
+        "model RC import Electrical.*; parameter Real R0 = 1e3, C0 = 1e-6;
+         VoltageSource supply(V = 5); Resistor r(R = R0); Capacitor c(C = C0); Ground gnd;
+         bond supply.a -> r.a; bond r.b -> c.a; bond c.b -> gnd.a;
+         experiment(stop = 1e-3); end RC;",
+    );
+    let exact = 5e-6 * (1.0 - (-1f64).exp());
+    let error = |atol: Option<f64>| {
+        let options = SimulationOptions {
+            atol,
+            ..SimulationOptions::default()
+        };
+        let t = common::simulate(&a, &options);
+        let q = t.column("c.capacitor.q").expect("the charge");
+        (q[q.len() - 1] - exact).abs() / exact
+    };
+    let (floored, own) = (error(None), error(Some(1e-15)));
+    assert!(
+        floored < 1e-9 / exact && floored > 1e-5,
+        "default: {floored}"
+    );
+    assert!(own < 1e-5, "--atol 1e-15: {own}");
+}
+
 /// An instance's port reads as a connector does in Modelica: `r.b.e` its effort, `r.a.f`
 /// the flow into the instance there. On the series RC from 5 V the current into the
 /// resistor at a is i = (5/R) exp(-t/RC), the flow into it at b is -i, and into the
