@@ -54,25 +54,31 @@ fn landing_gear_from_components_has_the_plain_models_equations() {
     }
 }
 
-#[test]
-fn electrical_rc_from_components_charges_exponentially() {
-    // A series RC from 5 V: v_C = 5 (1 - exp(-t/(R C))).
-    let a = analyse_text(
-        "rc.bgl",
+/// A series RC from 5 V (R = 1 kΩ, C = 1 µF) from the standard library, with the
+/// declarations `more` (outputs, the experiment).
+fn rc(more: &str) -> bgl::pipeline::Analysis {
+    let text = format!(
         "model RC import Electrical.*; parameter Real R0 = 1e3, C0 = 1e-6;
          VoltageSource supply(V = 5); Resistor r(R = R0); Capacitor c(C = C0); Ground gnd;
-         bond supply.a -> r.a; bond r.b -> c.a; bond c.b -> gnd.a;
-         output Real v = c.capacitor.e;
-         experiment(stop = 5e-3, interval = 1e-4); end RC;",
+         bond supply.a -> r.a; bond r.b -> c.a; bond c.b -> gnd.a; {more} end RC;"
     );
-    let t = common::simulate(
-        &a,
-        &SimulationOptions {
-            rtol: Some(1e-10),
-            atol: Some(1e-14),
-            ..SimulationOptions::default()
-        },
-    );
+    analyse_text("rc.bgl", &text)
+}
+
+/// The tolerances the RC's closed-form tests run at (an absolute one below its charges).
+fn rc_tight() -> SimulationOptions {
+    SimulationOptions {
+        rtol: Some(1e-10),
+        atol: Some(1e-14),
+        ..SimulationOptions::default()
+    }
+}
+
+#[test]
+fn electrical_rc_from_components_charges_exponentially() {
+    // v_C = 5 (1 - exp(-t/(R C))).
+    let a = rc("output Real v = c.capacitor.e; experiment(stop = 5e-3, interval = 1e-4);");
+    let t = common::simulate(&a, &rc_tight());
     let v = t.column("v").expect("v");
     for (time, v) in t.times.iter().zip(&v) {
         let exact = 5.0 * (1.0 - (-time / 1e-3).exp());
@@ -90,13 +96,7 @@ fn electrical_rc_from_components_charges_exponentially() {
 /// for that run's 3e-6).
 #[test]
 fn a_charge_below_the_tolerances_floor_needs_an_absolute_tolerance_of_its_size() {
-    let a = analyse_text(
-        "rc.bgl",
-        "model RC import Electrical.*; parameter Real R0 = 1e3, C0 = 1e-6;
-         VoltageSource supply(V = 5); Resistor r(R = R0); Capacitor c(C = C0); Ground gnd;
-         bond supply.a -> r.a; bond r.b -> c.a; bond c.b -> gnd.a;
-         experiment(stop = 1e-3); end RC;",
-    );
+    let a = rc("experiment(stop = 1e-3);");
     let exact = 5e-6 * (1.0 - (-1f64).exp());
     let error = |atol: Option<f64>| {
         let options = SimulationOptions {
@@ -122,23 +122,10 @@ fn a_charge_below_the_tolerances_floor_needs_an_absolute_tolerance_of_its_size()
 /// the tight tolerances' 1e-7 of each signal's size.
 #[test]
 fn a_ports_effort_and_its_flow_into_the_instance_are_read() {
-    let a = analyse_text(
-        "rc.bgl",
-        "model RC import Electrical.*; parameter Real R0 = 1e3, C0 = 1e-6;
-         VoltageSource supply(V = 5); Resistor r(R = R0); Capacitor c(C = C0); Ground gnd;
-         bond supply.a -> r.a; bond r.b -> c.a; bond c.b -> gnd.a;
-         output Real into_a = r.a.f; output Real into_b = r.b.f;
+    let a = rc("output Real into_a = r.a.f; output Real into_b = r.b.f;
          output Real source = supply.a.f; output Real v = c.a.e;
-         experiment(stop = 5e-3, interval = 1e-4); end RC;",
-    );
-    let t = common::simulate(
-        &a,
-        &SimulationOptions {
-            rtol: Some(1e-10),
-            atol: Some(1e-14),
-            ..SimulationOptions::default()
-        },
-    );
+         experiment(stop = 5e-3, interval = 1e-4);");
+    let t = common::simulate(&a, &rc_tight());
     let column = |name: &str| t.column(name).expect(name);
     let (into_a, into_b, source, v) = (
         column("into_a"),
