@@ -868,6 +868,14 @@ fn looks_like_declaration(line: &str) -> bool {
             .map_or("", |(_, rest)| rest.trim_start());
         return after.starts_with('=') && !after.starts_with("==");
     }
+    // `bond[3].f` is a bond's variable; a bond is declared `bond a -> b` or `bond 3: …`.
+    if first_word == "bond"
+        && line.trim_start()["bond".len()..]
+            .trim_start()
+            .starts_with('[')
+    {
+        return false;
+    }
     if KEYWORDS.contains(&first_word) {
         return true;
     }

@@ -147,6 +147,8 @@ fn any_variable_of_the_model_is_evaluated_at_the_runs_end() {
         ("v.f", "mass.p/m"),
         ("2*spring.f + push.e", "2*mass.p/m + 1"),
         ("x + bond[3].e", "k*spring.q"),
+        ("bond[3].e", "k*spring.q"),
+        ("bond [3].f*1", "mass.p/m"),
     ];
     for (variable, from_states) in pairs {
         let (got, expected) = (value(&mut repl, variable), value(&mut repl, from_states));
