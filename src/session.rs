@@ -351,10 +351,7 @@ impl Session {
     }
 
     fn loaded(&self) -> Result<&Loaded> {
-        self.model.as_ref().ok_or_else(|| {
-            vec![Diagnostic::error(code::USAGE, "no model is loaded")
-                .help("load a model file first")]
-        })
+        self.model.as_ref().ok_or_else(no_model)
     }
 
     /// Sets a parameter for the runs and analyses that follow; an unknown name is a
@@ -480,8 +477,7 @@ impl Session {
         let loaded = self.loaded()?;
         let (mut tree, file) = (loaded.tree.clone(), loaded.analysis.file);
         let Some(model) = tree.models.first_mut() else {
-            return Err(vec![Diagnostic::error(code::USAGE, "no model is loaded")
-                .help("load a model file first")]);
+            return Err(no_model());
         };
         let name = ast::Ident {
             name: TYPED.to_string(),
@@ -828,6 +824,11 @@ impl Default for Session {
     fn default() -> Session {
         Session::new()
     }
+}
+
+/// What a session without a loaded model answers.
+fn no_model() -> Vec<Diagnostic> {
+    vec![Diagnostic::error(code::USAGE, "no model is loaded").help("load a model file first")]
 }
 
 #[cfg(test)]

@@ -624,7 +624,6 @@ impl Lowering<'_> {
                     help,
                 )
             }
-
             (Some(_), _, "e") => Expr::Sym(effort),
             // An element's own flow follows its power convention (into the element).
             (Some(_), _, "f") => Expr::Num(first.inward()) * Expr::Sym(flow),
