@@ -718,7 +718,9 @@ impl Repl {
             return Err(vec![unknown]);
         };
         match value {
-            v if v.is_nan() => Err(vec![Diagnostic::error(
+            // NaN from a DAE's unknowns, which the columns do not hold (a NaN of the
+            // model's own arithmetic, `x/0`, is printed as it is).
+            v if v.is_nan() && self.reads_algebraic() => Err(vec![Diagnostic::error(
                 code::UNKNOWN_NAME,
                 format!("`{}` has no value: it reads the model's algebraic unknowns, which a run does not keep", text.trim()),
             )
@@ -726,6 +728,13 @@ impl Repl {
             .help("declare an output of it, and `:sim` again")]),
             v => Ok(v),
         }
+    }
+
+    /// Whether the loaded model has algebraic unknowns, which a run's columns lack.
+    fn reads_algebraic(&self) -> bool {
+        self.session
+            .analysis()
+            .is_ok_and(|a| !a.equations.algebraic.is_empty())
     }
 
     fn with_model(&self, f: impl FnOnce(&Repl) -> String) -> Reply {
